@@ -1,0 +1,6 @@
+"""Run the sksew command: ``python -m sksew``."""
+
+from sksew.cli import main
+
+if __name__ == "__main__":
+    raise SystemExit(main())

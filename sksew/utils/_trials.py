@@ -1,0 +1,473 @@
+"""Validation and conversion of trial collections.
+
+This is the one module that decides what a trial collection is. Estimators call
+:func:`check_trials` on every input, :func:`restore_form` to hand transformed
+trials back in the form they came in, and :func:`pack_trials` to give ragged
+trials to numba kernels as one contiguous block.
+
+The accepted forms (see ``DESIGN.md``):
+
+* a list (or tuple) of 2-D arrays ``(n_frames_i, n_channels)``: variable-length
+  trials, the natural form;
+* a list of 1-D sequences ``(n_frames_i,)``: univariate trials; when they all
+  have the same length the list is read as the 2-D form below;
+* a 3-D array ``(n_trials, n_frames, n_channels)``: tslearn's convention, the
+  shorter trials padded with NaN at the end;
+* a 2-D array ``(n_trials, n_frames)``: equal-length univariate trials (what
+  scikit-learn's ``check_estimator`` sends).
+"""
+
+from dataclasses import dataclass
+from numbers import Number
+
+import numpy as np
+
+from sksew.utils._sklearn_compat import validate_data
+
+__all__ = [
+    "TrialForm",
+    "check_frame_targets",
+    "check_trials",
+    "pack_trials",
+    "restore_form",
+    "unpack_trials",
+]
+
+_FORMS = ("list", "list1d", "padded", "univariate")
+
+
+@dataclass(frozen=True)
+class TrialForm:
+    """How a trial collection was given, so outputs can be given back alike.
+
+    Parameters
+    ----------
+    kind : {"list", "list1d", "padded", "univariate"}
+        ``"list"``: list of 2-D arrays; ``"list1d"``: list of 1-D arrays of
+        different lengths; ``"padded"``: 3-D NaN-padded array;
+        ``"univariate"``: 2-D array of equal-length univariate trials.
+    n_frames : int or None
+        Padded length of the 3-D form (``None`` for the other forms).
+    """
+
+    kind: str
+    n_frames: int | None = None
+
+
+def _name(estimator):
+    return "input" if estimator is None else type(estimator).__name__
+
+
+def _is_scalar(value):
+    return isinstance(value, Number | np.generic | str | bytes)
+
+
+def _detect(X):
+    """Return the form of ``X`` without converting it."""
+    if isinstance(X, list | tuple):
+        if len(X) == 0:
+            raise ValueError(
+                "A trial collection needs at least one trial; got an empty "
+                f"{type(X).__name__}."
+            )
+        first = X[0]
+        if _is_scalar(first):
+            # A flat list of numbers is one 1-D array, not a collection.
+            return "array"
+        ndims = {np.ndim(trial) if not _is_scalar(trial) else 0 for trial in X}
+        if ndims == {1}:
+            lengths = {len(trial) for trial in X}
+            return "univariate-list" if len(lengths) == 1 else "list1d"
+        return "list"
+    return "array"
+
+
+def _as_float_trial(trial, index, estimator):
+    try:
+        arr = np.asarray(trial, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"Trial {index} is not numeric: {exc}. Every trial must hold numbers "
+            f"(int or float) for {_name(estimator)}."
+        ) from None
+    return arr
+
+
+def _check_finite(trial, index, estimator, allow_nan):
+    """Raise for inf (always) and NaN (unless allowed), naming trial and frame."""
+    if np.isfinite(trial).all():
+        return
+    bad_inf = np.isinf(trial).any(axis=1)
+    if bad_inf.any():
+        frame = int(np.flatnonzero(bad_inf)[0])
+        raise ValueError(
+            f"Trial {index} contains inf at frame {frame} "
+            f"({int(bad_inf.sum())} frame(s) in all). {_name(estimator)} needs "
+            "finite values; replace or drop the bad frames."
+        )
+    if not allow_nan:
+        bad_nan = np.isnan(trial).any(axis=1)
+        frame = int(np.flatnonzero(bad_nan)[0])
+        raise ValueError(
+            f"Trial {index} contains NaN at frame {frame} "
+            f"({int(bad_nan.sum())} frame(s) in all). {_name(estimator)} does not "
+            "accept missing values inside a trial (NaN is allowed only as end "
+            "padding of a 3-D array); interpolate the gaps or cut the trial."
+        )
+
+
+def _strip_padding(trial):
+    """Drop the trailing frames that are NaN in every channel."""
+    finite_rows = ~np.isnan(trial).all(axis=1)
+    if not finite_rows.any():
+        return trial[:0]
+    return trial[: int(np.flatnonzero(finite_rows)[-1]) + 1]
+
+
+def _to_trial_list(X, kind, estimator):
+    """Convert ``X`` of a detected kind into a list of float64 2-D arrays."""
+    if kind == "list":
+        trials = []
+        for i, trial in enumerate(X):
+            arr = _as_float_trial(trial, i, estimator)
+            if arr.ndim == 1:
+                arr = arr[:, np.newaxis]
+            if arr.ndim != 2:
+                raise ValueError(
+                    f"Trial {i} has {arr.ndim} dimensions; each trial must be a "
+                    "2-D array (n_frames, n_channels) or a 1-D array (n_frames,)."
+                )
+            trials.append(arr)
+        return trials
+    if kind == "list1d":
+        return [_as_float_trial(t, i, estimator)[:, np.newaxis] for i, t in enumerate(X)]
+    if kind == "padded":
+        return [_strip_padding(trial) for trial in X]
+    raise AssertionError(f"unknown kind {kind!r}")  # pragma: no cover
+
+
+def check_trials(
+    estimator,
+    X,
+    y=None,
+    *,
+    reset,
+    allow_nan=False,
+    min_frames=1,
+    return_form=False,
+):
+    """Validate a trial collection and return it as a list of 2-D arrays.
+
+    Parameters
+    ----------
+    estimator : estimator instance or None
+        The estimator validating the input; it receives ``n_channels_in_``
+        (and ``n_features_in_`` for 2-D input) when ``reset=True``. ``None``
+        validates without touching any estimator (for functions).
+    X : trial collection
+        List of ``(n_frames_i, n_channels)`` arrays, list of 1-D arrays,
+        NaN-padded ``(n_trials, n_frames, n_channels)`` array, or
+        ``(n_trials, n_frames)`` array of univariate trials.
+    y : array-like of shape (n_trials,), default=None
+        One target per trial, validated and returned beside the trials.
+    reset : bool
+        Whether this call learns the input's shape (``fit``) or checks it
+        against what was learnt (every other method).
+    allow_nan : bool, default=False
+        Whether NaN may appear inside a trial (occlusion). Trailing frames that
+        are NaN in every channel of a 3-D array are padding either way.
+    min_frames : int, default=1
+        Fewest frames a trial may have.
+    return_form : bool, default=False
+        Whether to also return the :class:`TrialForm` of ``X``.
+
+    Returns
+    -------
+    trials : list of ndarray of shape (n_frames_i, n_channels)
+        C-contiguous float64 arrays, one per trial, in input order.
+    y : ndarray of shape (n_trials,)
+        Only when ``y`` is given.
+    form : TrialForm
+        Only when ``return_form=True``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import check_trials
+    >>> trials = check_trials(None, [np.zeros((3, 2)), np.ones((5, 2))], reset=True)
+    >>> [t.shape for t in trials]
+    [(3, 2), (5, 2)]
+    """
+    kind = _detect(X)
+    name = _name(estimator)
+    if kind == "univariate-list":
+        X, kind = np.asarray(X, dtype=object), "array"
+        try:
+            X = X.astype(np.float64)
+        except (TypeError, ValueError):
+            pass  # validate_data below gives the standard message
+    if kind == "array":
+        ndim = getattr(X, "ndim", None)
+        if ndim is None:
+            X = np.asarray(X)
+            ndim = X.ndim
+        if ndim == 3:
+            kind = "padded"
+            try:
+                X = np.asarray(X, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"The 3-D trial array is not numeric: {exc}.") from None
+            if X.shape[0] == 0:
+                raise ValueError("A trial collection needs at least one trial; got 0.")
+        elif ndim == 2 or ndim < 2:
+            # Tabular path: scikit-learn's own validation, so the common checks'
+            # messages (1-D input, sparse input, feature counts) are the usual ones.
+            kwargs = dict(
+                reset=reset,
+                dtype=np.float64,
+                ensure_all_finite=False,
+                ensure_min_features=min_frames,
+            )
+            if estimator is None:
+                from sklearn.utils import check_array
+
+                X = check_array(X, dtype=np.float64, ensure_all_finite=False)
+            elif y is None:
+                X = validate_data(estimator, X, **kwargs)
+            else:
+                X, y = validate_data(estimator, X, y, **kwargs)
+            kind = "univariate"
+        else:
+            raise ValueError(
+                f"A trial array must be 2-D (n_trials, n_frames) or 3-D "
+                f"(n_trials, n_frames, n_channels); got {ndim} dimensions."
+            )
+    form = TrialForm(kind, X.shape[1] if kind == "padded" else None)
+
+    if kind == "univariate":
+        trials = [np.ascontiguousarray(row[:, np.newaxis]) for row in X]
+    else:
+        trials = _to_trial_list(X, kind, estimator)
+        if estimator is not None and reset and hasattr(estimator, "n_features_in_"):
+            # A list has no fixed number of columns; forget a previous 2-D fit.
+            del estimator.n_features_in_
+
+    channel_counts = [t.shape[1] for t in trials]
+    if len(set(channel_counts)) > 1:
+        shown = channel_counts if len(channel_counts) <= 10 else "..."
+        first_odd = next(i for i, c in enumerate(channel_counts) if c != channel_counts[0])
+        raise ValueError(
+            "All trials must have the same number of channels; got "
+            f"{shown} (trial {first_odd} has {channel_counts[first_odd]}, trial 0 "
+            f"has {channel_counts[0]})."
+        )
+    for i, trial in enumerate(trials):
+        if trial.shape[0] == 0:
+            raise ValueError(
+                f"Trial {i} has no frames. Remove empty trials before calling "
+                f"{name}."
+            )
+        if trial.shape[0] < min_frames:
+            raise ValueError(
+                f"Trial {i} has {trial.shape[0]} frame(s); {name} needs at least "
+                f"{min_frames} per trial."
+            )
+        _check_finite(trial, i, estimator, allow_nan)
+    trials = [np.ascontiguousarray(t, dtype=np.float64) for t in trials]
+
+    n_channels = channel_counts[0]
+    if estimator is not None:
+        if reset:
+            estimator.n_channels_in_ = n_channels
+        elif hasattr(estimator, "n_channels_in_") and n_channels != estimator.n_channels_in_:
+            raise ValueError(
+                f"X has {n_channels} channel(s), but {name} was fitted with "
+                f"{estimator.n_channels_in_} channel(s)."
+            )
+
+    out = [trials]
+    if y is not None:
+        if kind != "univariate":
+            y = _check_trial_targets(y, len(trials))
+        out.append(y)
+    if return_form:
+        out.append(form)
+    return out[0] if len(out) == 1 else tuple(out)
+
+
+def _check_trial_targets(y, n_trials):
+    from sklearn.utils.validation import column_or_1d
+
+    y = column_or_1d(y, warn=True)
+    if len(y) != n_trials:
+        raise ValueError(
+            f"y must have one value per trial; got {len(y)} values for "
+            f"{n_trials} trials."
+        )
+    return y
+
+
+def check_frame_targets(y, trials):
+    """Validate per-frame targets against validated trials.
+
+    Parameters
+    ----------
+    y : array-like
+        Either one value per trial (broadcast over the trial's frames), or one
+        value per frame: a list of 1-D arrays of the trials' lengths, or an
+        array ``(n_trials, n_frames)`` when all trials have ``n_frames``.
+    trials : list of ndarray of shape (n_frames_i, n_channels)
+        Output of :func:`check_trials`.
+
+    Returns
+    -------
+    targets : list of ndarray of shape (n_frames_i,)
+        Float64 targets, one array per trial.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import check_frame_targets
+    >>> [t.tolist() for t in check_frame_targets([1.0, 2.0], [np.zeros((2, 1))] * 2)]
+    [[1.0, 1.0], [2.0, 2.0]]
+    """
+    if y is None:
+        raise ValueError(
+            "This estimator requires y to be passed, but the target y is None."
+        )
+    n_trials = len(trials)
+    lengths = [t.shape[0] for t in trials]
+    if isinstance(y, list | tuple) and len(y) and not _is_scalar(y[0]):
+        if len(y) != n_trials:
+            raise ValueError(
+                f"y must have one entry per trial; got {len(y)} for {n_trials} trials."
+            )
+        targets = []
+        for i, (target, n) in enumerate(zip(y, lengths, strict=True)):
+            target = np.asarray(target, dtype=np.float64).reshape(-1)
+            if target.shape[0] != n:
+                raise ValueError(
+                    f"y for trial {i} has {target.shape[0]} values; the trial has "
+                    f"{n} frames."
+                )
+            targets.append(target)
+    else:
+        arr = np.asarray(y, dtype=np.float64)
+        if arr.ndim == 1 or (arr.ndim == 2 and arr.shape[1] == 1 and n_trials > 1):
+            arr = arr.reshape(-1)
+            if arr.shape[0] != n_trials:
+                raise ValueError(
+                    f"y must have one value per trial or one per frame; got "
+                    f"{arr.shape[0]} values for {n_trials} trials."
+                )
+            targets = [np.full(n, value) for n, value in zip(lengths, arr, strict=True)]
+        elif arr.ndim == 2:
+            if arr.shape[0] != n_trials or len(set(lengths)) != 1 or arr.shape[1] != lengths[0]:
+                raise ValueError(
+                    f"y of shape {arr.shape} matches neither one value per trial "
+                    f"({n_trials},) nor one per frame ({n_trials}, {lengths[0]})."
+                )
+            targets = list(arr)
+        else:
+            raise ValueError(f"y must be 1-D or 2-D; got {arr.ndim} dimensions.")
+    for i, target in enumerate(targets):
+        if not np.isfinite(target).all():
+            frame = int(np.flatnonzero(~np.isfinite(target))[0])
+            raise ValueError(f"y for trial {i} is not finite (NaN or inf) at frame {frame}.")
+    return [np.ascontiguousarray(t) for t in targets]
+
+
+def restore_form(trials, form):
+    """Give transformed trials back in the form the input came in.
+
+    Parameters
+    ----------
+    trials : list of ndarray of shape (n_frames_i, n_channels_out)
+        Transformed trials.
+    form : TrialForm
+        The form returned by :func:`check_trials` for the input.
+
+    Returns
+    -------
+    X_out : list of ndarray or ndarray
+        A list for list input (1-D arrays for ``"list1d"`` when one channel
+        comes out), a NaN-padded 3-D array for 3-D input, and a 2-D array for
+        2-D input when one channel comes out (a 3-D array otherwise).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import TrialForm, restore_form
+    >>> restore_form([np.ones((2, 1)), np.ones((3, 1))], TrialForm("padded", 4)).shape
+    (2, 4, 1)
+    """
+    if form.kind not in _FORMS:
+        raise ValueError(f"form.kind must be one of {_FORMS}; got {form.kind!r}.")
+    n_out = trials[0].shape[1] if trials else 0
+    if form.kind == "list":
+        return list(trials)
+    if form.kind == "list1d":
+        return [t[:, 0] for t in trials] if n_out == 1 else list(trials)
+    lengths = {t.shape[0] for t in trials}
+    if form.kind == "univariate" and n_out == 1 and len(lengths) == 1:
+        return np.stack([t[:, 0] for t in trials])
+    n_frames = max(max(lengths), form.n_frames or 0)
+    out = np.full((len(trials), n_frames, n_out), np.nan)
+    for i, trial in enumerate(trials):
+        out[i, : trial.shape[0]] = trial
+    return out
+
+
+def pack_trials(trials):
+    """Stack ragged trials into one block for numba kernels.
+
+    Parameters
+    ----------
+    trials : list of ndarray of shape (n_frames_i, n_channels)
+        Validated trials (output of :func:`check_trials`).
+
+    Returns
+    -------
+    values : ndarray of shape (sum(n_frames_i), n_channels)
+        All frames, trial after trial, float64 and C-contiguous.
+    offsets : ndarray of shape (n_trials + 1,)
+        Int64 start of each trial in ``values``; trial ``i`` is
+        ``values[offsets[i]:offsets[i + 1]]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import pack_trials
+    >>> values, offsets = pack_trials([np.zeros((2, 1)), np.ones((3, 1))])
+    >>> values.shape, offsets.tolist()
+    ((5, 1), [0, 2, 5])
+    """
+    offsets = np.zeros(len(trials) + 1, dtype=np.int64)
+    np.cumsum([t.shape[0] for t in trials], out=offsets[1:])
+    values = np.ascontiguousarray(np.concatenate(trials, axis=0), dtype=np.float64)
+    return values, offsets
+
+
+def unpack_trials(values, offsets):
+    """Split a packed block back into trials (views of ``values``).
+
+    Parameters
+    ----------
+    values : ndarray of shape (n_total_frames, ...)
+        Packed frames.
+    offsets : ndarray of shape (n_trials + 1,)
+        Start of each trial, as returned by :func:`pack_trials`.
+
+    Returns
+    -------
+    trials : list of ndarray
+        ``values[offsets[i]:offsets[i + 1]]`` for each trial.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import unpack_trials
+    >>> [t.tolist() for t in unpack_trials(np.arange(3), np.array([0, 1, 3]))]
+    [[0], [1, 2]]
+    """
+    return [values[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
