@@ -31,7 +31,10 @@ def _build_parser():
     )
     demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     demo.add_argument(
-        "--n-tasks", type=int, default=5, help="task repetitions to simulate (default 5)"
+        "--n-tasks",
+        type=int,
+        default=5,
+        help="task repetitions to simulate (default 5)",
     )
     return parser
 

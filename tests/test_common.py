@@ -1,10 +1,6 @@
 """scikit-learn's common checks on every public sksew estimator."""
 
-import pickle
-
-import numpy as np
 import pytest
-from sklearn.base import clone
 from sklearn.utils.estimator_checks import (
     check_param_validation,
     parametrize_with_checks,

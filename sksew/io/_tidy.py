@@ -52,8 +52,7 @@ def _layout(df, names, channels, entity):
         missing = [n for n in names if n not in set(present)]
         if missing:
             raise ValueError(
-                f"{entity} name(s) {missing} are not in the frame; it holds "
-                f"{present}."
+                f"{entity} name(s) {missing} are not in the frame; it holds {present}."
             )
         if len(set(names)) != len(names):
             raise ValueError(f"names must be unique; got {names}.")
@@ -88,7 +87,15 @@ def _row_positions(df, entity, names):
         codes, uniques = pd.factorize(sub[key].to_numpy()[rows], sort=False)
         frame_code[rows] = codes
         n_frames[t] = len(uniques)
-    return selected, trial_code, trial_ids, frame_code, n_frames, name_code[selected], key
+    return (
+        selected,
+        trial_code,
+        trial_ids,
+        frame_code,
+        n_frames,
+        name_code[selected],
+        key,
+    )
 
 
 def to_trials(df, *, names=None, channels=None, entity=None, return_ids=False):
@@ -157,10 +164,13 @@ def to_trials(df, *, names=None, channels=None, entity=None, return_ids=False):
         counts = np.bincount(cell, minlength=n_frames[t] * n_names)
         if (counts != 1).any():
             bad = int(np.flatnonzero(counts != 1)[0])
-            frame_value = df.loc[selected, key].to_numpy()[rows][frame_code[rows] == bad // n_names]
+            frame_value = df.loc[selected, key].to_numpy()[rows][
+                frame_code[rows] == bad // n_names
+            ]
             what = "more than one row" if counts[bad] > 1 else "no row"
             raise ValueError(
-                f"Trial {trial_ids[t]!r} has {what} for {entity} {names[bad % n_names]!r} "
+                f"Trial {trial_ids[t]!r} has {what} for {entity} "
+                f"{names[bad % n_names]!r} "
                 f"at {key} {frame_value[0] if len(frame_value) else bad // n_names!r}; "
                 "a tidy frame needs exactly one row per trial, frame and "
                 f"{entity} (occluded frames are rows of NaN)."

@@ -74,7 +74,10 @@ def _detect(X):
         if _is_scalar(first):
             # A flat list of numbers is one 1-D array, not a collection.
             return "array"
-        ndims = {np.ndim(trial) if not _is_scalar(trial) else 0 for trial in X}
+        try:
+            ndims = {0 if _is_scalar(trial) else np.ndim(trial) for trial in X}
+        except ValueError:  # a ragged nested list: each trial is checked later
+            return "list"
         if ndims == {1}:
             lengths = {len(trial) for trial in X}
             return "univariate-list" if len(lengths) == 1 else "list1d"
@@ -140,7 +143,9 @@ def _to_trial_list(X, kind, estimator):
             trials.append(arr)
         return trials
     if kind == "list1d":
-        return [_as_float_trial(t, i, estimator)[:, np.newaxis] for i, t in enumerate(X)]
+        return [
+            _as_float_trial(t, i, estimator)[:, np.newaxis] for i, t in enumerate(X)
+        ]
     if kind == "padded":
         return [_strip_padding(trial) for trial in X]
     raise AssertionError(f"unknown kind {kind!r}")  # pragma: no cover
@@ -216,7 +221,9 @@ def check_trials(
             try:
                 X = np.asarray(X, dtype=np.float64)
             except (TypeError, ValueError) as exc:
-                raise ValueError(f"The 3-D trial array is not numeric: {exc}.") from None
+                raise ValueError(
+                    f"The 3-D trial array is not numeric: {exc}."
+                ) from None
             if X.shape[0] == 0:
                 raise ValueError("A trial collection needs at least one trial; got 0.")
         elif ndim == 2 or ndim < 2:
@@ -255,7 +262,9 @@ def check_trials(
     channel_counts = [t.shape[1] for t in trials]
     if len(set(channel_counts)) > 1:
         shown = channel_counts if len(channel_counts) <= 10 else "..."
-        first_odd = next(i for i, c in enumerate(channel_counts) if c != channel_counts[0])
+        first_odd = next(
+            i for i, c in enumerate(channel_counts) if c != channel_counts[0]
+        )
         raise ValueError(
             "All trials must have the same number of channels; got "
             f"{shown} (trial {first_odd} has {channel_counts[first_odd]}, trial 0 "
@@ -264,8 +273,7 @@ def check_trials(
     for i, trial in enumerate(trials):
         if trial.shape[0] == 0:
             raise ValueError(
-                f"Trial {i} has no frames. Remove empty trials before calling "
-                f"{name}."
+                f"Trial {i} has no frames. Remove empty trials before calling {name}."
             )
         if trial.shape[0] < min_frames:
             raise ValueError(
@@ -279,7 +287,10 @@ def check_trials(
     if estimator is not None:
         if reset:
             estimator.n_channels_in_ = n_channels
-        elif hasattr(estimator, "n_channels_in_") and n_channels != estimator.n_channels_in_:
+        elif (
+            hasattr(estimator, "n_channels_in_")
+            and n_channels != estimator.n_channels_in_
+        ):
             raise ValueError(
                 f"X has {n_channels} channel(s), but {name} was fitted with "
                 f"{estimator.n_channels_in_} channel(s)."
@@ -362,7 +373,11 @@ def check_frame_targets(y, trials):
                 )
             targets = [np.full(n, value) for n, value in zip(lengths, arr, strict=True)]
         elif arr.ndim == 2:
-            if arr.shape[0] != n_trials or len(set(lengths)) != 1 or arr.shape[1] != lengths[0]:
+            if (
+                arr.shape[0] != n_trials
+                or len(set(lengths)) != 1
+                or arr.shape[1] != lengths[0]
+            ):
                 raise ValueError(
                     f"y of shape {arr.shape} matches neither one value per trial "
                     f"({n_trials},) nor one per frame ({n_trials}, {lengths[0]})."
@@ -373,7 +388,9 @@ def check_frame_targets(y, trials):
     for i, target in enumerate(targets):
         if not np.isfinite(target).all():
             frame = int(np.flatnonzero(~np.isfinite(target))[0])
-            raise ValueError(f"y for trial {i} is not finite (NaN or inf) at frame {frame}.")
+            raise ValueError(
+                f"y for trial {i} is not finite (NaN or inf) at frame {frame}."
+            )
     return [np.ascontiguousarray(t) for t in targets]
 
 
