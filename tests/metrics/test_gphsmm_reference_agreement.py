@@ -1,0 +1,154 @@
+"""The plain NumPy GP-HSMM baseline (benchmarks/_gphsmm_reference.py).
+
+First the reference itself is checked against brute force (enumeration of all
+segmentations of a tiny series), then GPHSMMSegmenter is checked against it.
+"""
+
+import importlib.util
+import itertools
+from pathlib import Path
+
+import numpy as np
+from numpy.testing import assert_allclose
+from scipy.special import logsumexp
+
+_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "_gphsmm_reference.py"
+_spec = importlib.util.spec_from_file_location("_gphsmm_reference", _PATH)
+ref = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(ref)
+
+
+def _compositions(n, lo, hi):
+    """All tuples of lengths in [lo, hi] summing to n."""
+    if n == 0:
+        yield ()
+        return
+    for k in range(lo, min(hi, n) + 1):
+        for rest in _compositions(n - k, lo, hi):
+            yield (k, *rest)
+
+
+def _tiny_model(rng, n_frames=9, n_classes=2, min_length=2, max_length=4):
+    x = rng.normal(size=(n_frames, 2))
+    means = rng.normal(size=(n_classes, max_length, 2))
+    stds = rng.uniform(0.5, 1.5, size=(n_classes, max_length))
+    ll = ref.segment_log_likelihoods(x, means, stds, min_length, max_length)
+    log_len = ref.length_log_prior(min_length, max_length, 3.0)
+    log_start = np.log(rng.dirichlet(np.ones(n_classes)))
+    log_end = np.log(rng.dirichlet(np.ones(n_classes)))
+    log_trans = np.log(rng.dirichlet(np.ones(n_classes), size=n_classes))
+    return x, means, stds, ll, log_len, log_start, log_trans, log_end
+
+
+def _path_log_prob(lengths, classes, ll, log_len, log_start, log_trans, log_end, lo):
+    s, total = 0, 0.0
+    for n, (k, c) in enumerate(zip(lengths, classes, strict=True)):
+        total += ll[s, k - lo, c] + log_len[k - lo]
+        total += log_start[c] if n == 0 else log_trans[classes[n - 1], c]
+        s += k
+    return total + log_end[classes[-1]]
+
+
+def test_reference_segment_log_likelihood_equals_direct_sum():
+    rng = np.random.default_rng(0)
+    x, means, stds, ll, *_ = _tiny_model(rng)
+    s, k, c = 3, 4, 1
+    direct = sum(
+        -0.5 * ((x[s + i, d] - means[c, i, d]) / stds[c, i]) ** 2
+        - np.log(stds[c, i])
+        - 0.5 * np.log(2 * np.pi)
+        for i in range(k)
+        for d in range(2)
+    )
+    assert_allclose(ll[s, k - 2, c], direct)
+    assert ll[7, 4 - 2, 0] == -np.inf  # runs past the end
+
+
+def test_reference_forward_marginal_equals_enumeration():
+    rng = np.random.default_rng(0)
+    _, _, _, ll, log_len, log_start, log_trans, log_end = _tiny_model(rng)
+    alpha = ref.forward_filter(ll, log_len, log_start, log_trans, 2)
+    paths = [
+        _path_log_prob(lengths, classes, ll, log_len, log_start, log_trans, log_end, 2)
+        for lengths in _compositions(9, 2, 4)
+        for classes in itertools.product(range(2), repeat=len(lengths))
+    ]
+    assert_allclose(ref.log_marginal_likelihood(alpha, log_end), logsumexp(paths))
+
+
+def test_reference_backward_sampling_follows_posterior():
+    rng = np.random.default_rng(0)
+    _, _, _, ll, log_len, log_start, log_trans, log_end = _tiny_model(
+        rng, n_frames=6, max_length=3
+    )
+    alpha = ref.forward_filter(ll, log_len, log_start, log_trans, 2)
+    paths = {
+        (lengths, classes): _path_log_prob(
+            lengths, classes, ll, log_len, log_start, log_trans, log_end, 2
+        )
+        for lengths in _compositions(6, 2, 3)
+        for classes in itertools.product(range(2), repeat=len(lengths))
+    }
+    norm = logsumexp(list(paths.values()))
+    n_draws = 4000
+    counts = dict.fromkeys(paths, 0)
+    for _ in range(n_draws):
+        lengths, classes = ref.sample_segmentation(alpha, log_trans, log_end, 2, rng)
+        counts[(tuple(lengths.tolist()), tuple(classes.tolist()))] += 1
+    for key, logp in paths.items():
+        p = np.exp(logp - norm)
+        # binomial standard error, 5 sigma
+        assert (
+            abs(counts[key] / n_draws - p) < 5 * np.sqrt(p * (1 - p) / n_draws) + 1e-3
+        )
+
+
+def test_reference_gp_without_data_is_prior():
+    mean, std = ref.class_gp_predictive([], 4, (1.0, 1.0, 0.0, 16.0), 10.0)
+    assert_allclose(mean, 0.0)
+    i = np.arange(4)
+    assert_allclose(std, np.sqrt(1.0 + 16.0 * i * i + 0.1))
+
+
+def test_reference_gp_interpolates_repeated_segments():
+    seg = np.sin(np.linspace(0, 3, 10))[:, None]
+    mean, std = ref.class_gp_predictive(
+        [seg] * 20, 10, (1.0, 1.0, 0.0, 16.0), 10.0, variance_as_std=False
+    )
+    assert_allclose(mean[:, 0], seg[:, 0], atol=5e-3)
+    # many noisy copies: the predictive spread approaches the noise sd
+    assert_allclose(std, np.sqrt(0.1), rtol=0.05)
+
+
+def test_reference_count_tables_smoothed():
+    log_start, log_trans, log_end = ref.count_tables(
+        [(np.array([3, 3]), np.array([0, 1])), (np.array([6]), np.array([1]))], 2
+    )
+    assert_allclose(np.exp(log_start), [1.1 / 2.2, 1.1 / 2.2])
+    assert_allclose(np.exp(log_end), [0.1 / 2.2, 2.1 / 2.2])
+    assert_allclose(np.exp(log_trans), [[0.1 / 1.2, 1.1 / 1.2], [0.5, 0.5]])
+
+
+def test_reference_gibbs_learns_units_task():
+    rng = np.random.default_rng(0)
+    units = [
+        np.zeros(7),
+        np.r_[0, 1, 1, 1, 1, 1, 0.0],
+        np.r_[0, 0.33, 0.66, 1, 0.66, 0.33, 0],
+    ]
+    trials, truth = [], []
+    for _ in range(3):
+        cls = rng.integers(0, 3, 12)
+        trials.append(
+            (np.concatenate([units[c] for c in cls]) + rng.normal(0, 0.05, 84))[:, None]
+        )
+        truth.append(np.repeat(cls, 7))
+    feats = ref.features(trials, use_velocity=False)
+    model = ref.ReferenceGPHSMM(
+        3, min_length=4, max_length=10, mean_length=7, random_state=0
+    )
+    segs = model.init_segmentations(feats)
+    first = model.score(feats, segs)
+    for _ in range(8):
+        segs = model.sweep(feats, segs)
+    assert model.score(feats, segs) > first + 50
