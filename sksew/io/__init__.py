@@ -1,6 +1,13 @@
 """Device readers and writers, and the bridge to trial collections."""
 
 from sksew.exceptions import FormatError
+from sksew.io._shokac import read_shokac, write_shokac
 from sksew.io._tidy import from_trials, to_trials
 
-__all__ = ["FormatError", "from_trials", "to_trials"]
+__all__ = [
+    "FormatError",
+    "from_trials",
+    "read_shokac",
+    "to_trials",
+    "write_shokac",
+]

@@ -1,0 +1,895 @@
+"""Reader and writer of ShokacChip force logs (the sksew log format).
+
+Touchence publishes no log format for the ShokacChip three-axis tactile sensor,
+so sksew defines one (``docs/shokac.rst`` is its specification): a UTF-8 CSV
+file that starts with ``# key: value`` metadata lines, then the header
+``time_s,sensor,seq,x,y,z,temp``, then one line per sample.
+"""
+
+import codecs
+import csv
+import io
+import math
+import os
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sksew.exceptions import FormatError
+
+__all__ = ["read_shokac", "write_shokac"]
+
+FORMAT = "sksew-shokac/1"
+HEADER = "time_s,sensor,seq,x,y,z,temp"
+_COLUMNS = HEADER.split(",")
+_FLOAT_COLUMNS = ["time_s", "x", "y", "z", "temp"]
+_DTYPES = {
+    "time_s": "float64",
+    "sensor": str,
+    "seq": "int64",
+    "x": "float64",
+    "y": "float64",
+    "z": "float64",
+    "temp": "float64",
+}
+_AXES = ("x", "y", "z")
+_UNITS = ("raw", "N")
+_KNOWN_KEYS = ("format", "device", "sample_rate_hz", "units", "temp_units", "trial")
+_KNOWN_KEYS += ("n_samples",)
+_META_RE = re.compile(r"#\s*([A-Za-z_][A-Za-z0-9_.\-]*)\s*:\s?(.*)")
+_INT_RE = re.compile(r"[+-]?\d+")
+# pandas >= 3 parses floats exactly by default and deprecates float_precision.
+_CSV_PRECISION = (
+    {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+)
+
+
+# ---------------------------------------------------------------------------
+# Shared low-level helpers (also used by the serial-stream reader)
+
+
+def _load_bytes(path_or_buffer):
+    """Return ``(data, name)`` for a path or a binary/text buffer."""
+    if isinstance(path_or_buffer, str | os.PathLike):
+        name = os.fspath(path_or_buffer)
+        return Path(name).read_bytes(), name
+    if hasattr(path_or_buffer, "read"):
+        data = path_or_buffer.read()
+        name = getattr(path_or_buffer, "name", None)
+        name = name if isinstance(name, str) else "<buffer>"
+        if isinstance(data, str):
+            data = data.encode("utf-8")
+        if not isinstance(data, bytes | bytearray | memoryview):
+            raise TypeError(
+                "path_or_buffer.read() must return bytes or str; got "
+                f"{type(data).__name__}."
+            )
+        return bytes(data), name
+    raise TypeError(
+        "path_or_buffer must be a path (str or os.PathLike) or a file-like object "
+        f"with read(); got {type(path_or_buffer).__name__}."
+    )
+
+
+def _fail(name, line, message):
+    return FormatError(f"File {name!r}, line {line}: {message}")
+
+
+def _excerpt(text, width=60):
+    text = text if isinstance(text, str) else text.decode("utf-8", "replace")
+    return repr(text if len(text) <= width else text[:width] + "...")
+
+
+def _check_text(data, name, expected):
+    """Reject empty, BOM-prefixed, binary and non-UTF-8 input; normalise CRLF.
+
+    Returns the bytes with ``\\r\\n`` replaced by ``\\n``.
+    """
+    if not data:
+        raise _fail(name, 1, f"expected {expected}; got an empty file.")
+    if data.startswith(codecs.BOM_UTF8):
+        raise _fail(
+            name,
+            1,
+            f"expected {expected}; got a UTF-8 byte-order mark (BOM). Save the "
+            "file as UTF-8 without BOM.",
+        )
+    if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
+        raise _fail(
+            name, 1, f"expected UTF-8 text ({expected}); got a UTF-16 byte-order mark."
+        )
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        raise _fail(
+            name,
+            data.count(b"\n", 0, nul) + 1,
+            f"expected UTF-8 text ({expected}); got a NUL byte at offset {nul} "
+            "(binary file?).",
+        )
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise _fail(
+            name,
+            data.count(b"\n", 0, exc.start) + 1,
+            f"expected UTF-8 text ({expected}); got byte 0x{data[exc.start]:02X} "
+            f"at offset {exc.start} (binary file?).",
+        ) from None
+    if b"\r" in data:
+        arr = np.frombuffer(data, dtype=np.uint8)
+        cr = np.flatnonzero(arr == 13)
+        stray = cr[(cr + 1 >= len(arr)) | (arr[np.minimum(cr + 1, len(arr) - 1)] != 10)]
+        if len(stray):
+            pos = int(stray[0])
+            raise _fail(
+                name,
+                data.count(b"\n", 0, pos) + 1,
+                "expected lines ending in '\\n' or '\\r\\n'; got a lone carriage "
+                f"return at offset {pos}.",
+            )
+        data = data.replace(b"\r\n", b"\n")
+    return data
+
+
+def _line_bounds(block):
+    """Start and end (exclusive, without the newline) of each line of ``block``.
+
+    ``block`` must end with a newline.
+    """
+    arr = np.frombuffer(block, dtype=np.uint8)
+    ends = np.flatnonzero(arr == 10)
+    starts = np.empty_like(ends)
+    starts[:1] = 0
+    starts[1:] = ends[:-1] + 1
+    return arr, starts, ends
+
+
+# ---------------------------------------------------------------------------
+# Reading
+
+
+def _parse_metadata(data, name):
+    """Parse the ``#`` lines and the column header.
+
+    Returns ``(meta, header_line, data_start)``: the metadata dict in file
+    order, the 1-based line number of the column header and the byte offset of
+    the first data line.
+    """
+    meta = {}
+    lines = {}
+    pos, line = 0, 1
+    while True:
+        end = data.find(b"\n", pos)
+        if end < 0:
+            what = "a '# key: value' metadata line or" if line > 1 else ""
+            raise _fail(
+                name,
+                line,
+                f"expected {what} the column header {HEADER!r} ended by a "
+                f"newline; the file ends here (truncated?). Got "
+                f"{_excerpt(data[pos:])}.",
+            )
+        text = data[pos:end].decode("utf-8")
+        if line == 1 and not text.startswith("#"):
+            raise _fail(
+                name,
+                1,
+                f"expected the first line '# format: {FORMAT}' of a ShokacChip "
+                f"log; got {_excerpt(text)}.",
+            )
+        if not text.startswith("#"):
+            break
+        match = _META_RE.fullmatch(text)
+        if match is None:
+            raise _fail(
+                name,
+                line,
+                f"expected a '# key: value' metadata line; got {_excerpt(text)}.",
+            )
+        key, value = match.group(1), match.group(2).strip()
+        if key in meta:
+            raise _fail(
+                name,
+                line,
+                f"metadata key {key!r} must appear once; it already appeared on "
+                f"line {lines[key]}.",
+            )
+        if line == 1 and key != "format":
+            raise _fail(
+                name,
+                1,
+                f"expected the first line '# format: {FORMAT}'; got {_excerpt(text)}.",
+            )
+        meta[key] = value
+        lines[key] = line
+        pos, line = end + 1, line + 1
+    if meta["format"] != FORMAT:
+        raise _fail(
+            name,
+            1,
+            f"expected format {FORMAT!r}; got {meta['format']!r} (a newer or "
+            "foreign format).",
+        )
+    if text != HEADER:
+        hint = ""
+        for delimiter, word in ((";", "semicolon"), ("\t", "tab")):
+            if delimiter in text:
+                hint = f" The delimiter must be a comma, not a {word}."
+        raise _fail(
+            name,
+            line,
+            f"expected the column header {HEADER!r}; got {_excerpt(text)}.{hint}",
+        )
+    return meta, lines, line, end + 1
+
+
+def _metadata_to_attrs(meta, lines, name):
+    def need(key):
+        if key not in meta:
+            raise _fail(
+                name,
+                1,
+                f"the metadata must give '# {key}: ...'; the keys found are "
+                f"{list(meta)}.",
+            )
+        return meta[key]
+
+    fs_text = need("sample_rate_hz")
+    try:
+        fs = float(fs_text)
+    except ValueError:
+        fs = math.nan
+    if not (math.isfinite(fs) and fs > 0):
+        raise _fail(
+            name,
+            lines["sample_rate_hz"],
+            f"sample_rate_hz must be a positive number (Hz); got {fs_text!r}.",
+        )
+    units = need("units")
+    if units not in _UNITS:
+        raise _fail(
+            name,
+            lines["units"],
+            f"units must be one of {list(_UNITS)}; got {units!r}.",
+        )
+    n_samples = None
+    if "n_samples" in meta:
+        if not re.fullmatch(r"\d+", meta["n_samples"]):
+            raise _fail(
+                name,
+                lines["n_samples"],
+                f"n_samples must be a non-negative integer; got {meta['n_samples']!r}.",
+            )
+        n_samples = int(meta["n_samples"])
+    serials, calibration, extra = {}, {}, {}
+    for key, value in meta.items():
+        if key in _KNOWN_KEYS:
+            continue
+        if key.startswith("serial."):
+            serials[key[len("serial.") :]] = value
+        elif key.startswith("calibration."):
+            sensor, _, axis = key[len("calibration.") :].rpartition(".")
+            if not sensor or axis not in _AXES:
+                raise _fail(
+                    name,
+                    lines[key],
+                    "expected a key 'calibration.<sensor>.<axis>' with axis one "
+                    f"of {list(_AXES)}; got {key!r}.",
+                )
+            try:
+                coef = [float(c) for c in value.replace(",", " ").split()]
+            except ValueError:
+                coef = []
+            if not coef or not all(math.isfinite(c) for c in coef):
+                raise _fail(
+                    name,
+                    lines[key],
+                    "expected polynomial coefficients (highest power first, raw "
+                    f"counts to newtons) separated by spaces; got {value!r}.",
+                )
+            calibration.setdefault(sensor, {})[axis] = coef
+        else:
+            extra[key] = value
+    attrs = {
+        "format": meta["format"],
+        "device": meta.get("device"),
+        "fs": fs,
+        "units": units,
+        "temp_units": meta.get("temp_units", "raw"),
+        "serials": serials,
+        "calibration": calibration,
+        "calibrated": False,
+        "n_samples": n_samples,
+        "metadata": extra,
+        "file": name,
+    }
+    trial = meta.get("trial")
+    if trial is not None and _INT_RE.fullmatch(trial):
+        trial = int(trial)
+    return attrs, trial
+
+
+def _diagnose(block, name, first_line):
+    """Find the first cell that is not what its column needs; return the error."""
+    cells = pd.read_csv(
+        io.BytesIO(block),
+        header=None,
+        names=_COLUMNS,
+        dtype=str,
+        keep_default_na=False,
+        na_filter=False,
+        quoting=csv.QUOTE_NONE,
+    )
+    for column in _COLUMNS:
+        text = cells[column].to_numpy(dtype=object)
+        if column == "sensor":
+            continue
+        if column == "seq":
+            bad = ~pd.Series(text).str.fullmatch(r"\s*[+-]?\d+\s*").to_numpy(bool)
+            what = "an integer sample counter"
+        else:
+            number = pd.to_numeric(pd.Series(text), errors="coerce").to_numpy()
+            empty = pd.Series(text).str.strip().to_numpy(dtype=object) == ""
+            bad = np.isnan(number) & ~empty
+            if column == "time_s":
+                bad |= empty
+            what = "a number with a '.' decimal point" + (
+                "" if column == "time_s" else " or an empty cell (NaN)"
+            )
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            return _fail(
+                name,
+                first_line + row,
+                f"column {column!r} must hold {what}; got {text[row]!r}.",
+            )
+    return None
+
+
+def _read_one(path_or_buffer, trial, calibrated):
+    data, name = _load_bytes(path_or_buffer)
+    data = _check_text(data, name, f"a ShokacChip log starting '# format: {FORMAT}'")
+    meta, lines, header_line, start = _parse_metadata(data, name)
+    attrs, file_trial = _metadata_to_attrs(meta, lines, name)
+    first_line = header_line + 1
+    block = data[start:]
+    if block and not block.endswith(b"\n"):
+        n_lines = block.count(b"\n")
+        tail = _excerpt(block[block.rfind(b"\n") + 1 :])
+        raise _fail(
+            name,
+            first_line + n_lines,
+            "expected a data line ended by a newline; the file ends inside the "
+            f"line {tail} (truncated?).",
+        )
+    arr, starts, ends = _line_bounds(block)
+    commas = np.zeros(len(arr) + 1, dtype=np.int64)
+    np.cumsum(arr == 44, out=commas[1:])
+    n_fields = commas[ends] - commas[starts] + 1
+    bad = np.flatnonzero(n_fields != len(_COLUMNS))
+    if len(bad):
+        row = int(bad[0])
+        text = block[starts[row] : ends[row]]
+        got = (
+            "an empty line" if not text else f"{n_fields[row]} fields {_excerpt(text)}"
+        )
+        hint = (
+            " Numbers must use '.' as decimal point, not ','."
+            if n_fields[row] > len(_COLUMNS)
+            else ""
+        )
+        raise _fail(
+            name,
+            first_line + row,
+            f"expected {len(_COLUMNS)} comma-separated fields ({HEADER}); got "
+            f"{got}.{hint}",
+        )
+    n = len(ends)
+    if attrs["n_samples"] is not None and attrs["n_samples"] != n:
+        raise _fail(
+            name,
+            lines["n_samples"],
+            f"the header announces n_samples={attrs['n_samples']} data lines; the "
+            f"file holds {n} (truncated or edited?).",
+        )
+    if n:
+        try:
+            raw = pd.read_csv(
+                io.BytesIO(block),
+                header=None,
+                names=_COLUMNS,
+                dtype=_DTYPES,
+                na_values=[""],
+                keep_default_na=False,
+                quoting=csv.QUOTE_NONE,
+                **_CSV_PRECISION,
+            )
+        except (ValueError, OverflowError) as exc:
+            error = _diagnose(block, name, first_line)
+            if error is None:  # pragma: no cover - pandas found something we did not
+                error = _fail(name, first_line, f"could not parse the data: {exc}")
+            raise error from None
+    else:
+        raw = pd.DataFrame({c: pd.Series([], dtype=d) for c, d in _DTYPES.items()})
+    _check_samples(raw, name, first_line)
+    if calibrated:
+        fx, fy, fz = _apply_calibration(raw, attrs, name)
+        attrs["units"] = "N"
+        attrs["calibrated"] = True
+    else:
+        fx, fy, fz = (raw[a].to_numpy() for a in _AXES)
+    if trial is None:
+        trial = 0 if file_trial is None else file_trial
+    sensor = raw["sensor"]
+    codes = pd.factorize(sensor)[0]
+    frame = pd.Series(codes).groupby(codes).cumcount().to_numpy(dtype=np.int64)
+    df = pd.DataFrame(
+        {
+            "trial": pd.Series([trial] * n) if n else pd.Series([], dtype=np.int64),
+            "frame": frame,
+            "time": raw["time_s"].to_numpy(),
+            "sensor": sensor,
+            "fx": fx,
+            "fy": fy,
+            "fz": fz,
+            "seq": raw["seq"].to_numpy(),
+            "temp": raw["temp"].to_numpy(),
+        }
+    )
+    df.attrs = attrs
+    return df
+
+
+def _check_samples(raw, name, first_line):
+    """Validate sensor names, times and per-sensor counters of parsed rows."""
+    if not len(raw):
+        return
+    sensor = raw["sensor"]
+    missing = sensor.isna().to_numpy()
+    if missing.any():
+        row = int(np.flatnonzero(missing)[0])
+        raise _fail(
+            name,
+            first_line + row,
+            "column 'sensor' must name the sensor; got an empty cell.",
+        )
+    time = raw["time_s"].to_numpy()
+    bad = ~np.isfinite(time)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise _fail(
+            name,
+            first_line + row,
+            "column 'time_s' must hold a finite time in seconds; got "
+            + ("an empty cell." if np.isnan(time[row]) else f"{float(time[row])!r}."),
+        )
+    seq = raw["seq"].to_numpy()
+    if (seq < 0).any():
+        row = int(np.flatnonzero(seq < 0)[0])
+        raise _fail(
+            name,
+            first_line + row,
+            f"column 'seq' must hold a non-negative sample counter; got {seq[row]}.",
+        )
+    codes, names = pd.factorize(sensor)
+    order = np.argsort(codes, kind="stable")
+    same = codes[order][1:] == codes[order][:-1]
+    dseq = np.diff(seq[order])
+    bad = same & (dseq <= 0)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        prev, row = int(order[k]), int(order[k + 1])
+        raise _fail(
+            name,
+            first_line + row,
+            f"seq must increase from sample to sample of sensor "
+            f"{names[codes[row]]!r}; got {seq[row]} after {seq[prev]} on line "
+            f"{first_line + prev}.",
+        )
+    bad = same & (np.diff(time[order]) < 0)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        prev, row = int(order[k]), int(order[k + 1])
+        raise _fail(
+            name,
+            first_line + row,
+            f"time_s must not decrease from sample to sample of sensor "
+            f"{names[codes[row]]!r}; got {float(time[row])!r} after "
+            f"{float(time[prev])!r} on line {first_line + prev}.",
+        )
+    gaps = same & (dseq > 1)
+    if gaps.any():
+        lost = int((dseq[gaps] - 1).sum())
+        warnings.warn(
+            f"File {name!r}: the sample counter seq skips {lost} sample(s) in "
+            f"{int(gaps.sum())} gap(s) (first after line "
+            f"{first_line + int(order[int(np.flatnonzero(gaps)[0])])}); the "
+            "device lost them. The rows read are all kept.",
+            UserWarning,
+            stacklevel=4,
+        )
+
+
+def _apply_calibration(raw, attrs, name):
+    if attrs["units"] != "raw":
+        raise ValueError(
+            f"calibrated=True needs raw counts; file {name!r} already holds "
+            f"values in {attrs['units']!r}."
+        )
+    calibration = attrs["calibration"]
+    sensor = raw["sensor"].to_numpy(dtype=object)
+    present = list(pd.unique(sensor))
+    missing = [
+        f"{s}.{a}" for s in present for a in _AXES if a not in calibration.get(s, {})
+    ]
+    if missing:
+        raise ValueError(
+            "calibrated=True needs a '# calibration.<sensor>.<axis>: ...' line for "
+            f"every sensor and axis; file {name!r} lacks {missing}."
+        )
+    out = []
+    for axis in _AXES:
+        values = raw[axis].to_numpy().copy()
+        for s in present:
+            rows = sensor == s
+            values[rows] = np.polyval(calibration[s][axis], values[rows])
+        out.append(values)
+    return out
+
+
+def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
+    """Read ShokacChip force logs into a tidy force frame.
+
+    Reads the sksew ShokacChip log format (see the format specification in the
+    documentation, page "ShokacChip logs"): ``# key: value`` metadata lines,
+    the header ``time_s,sensor,seq,x,y,z,temp`` and one line per sample. The
+    file is validated as a whole; anything that does not follow the format
+    raises :class:`~sksew.exceptions.FormatError` naming the file, the line and
+    what was expected there. No line is skipped.
+
+    Parameters
+    ----------
+    path_or_buffer : str, os.PathLike, file-like or list of these
+        Log file(s). A list reads several files as consecutive trials.
+    trial : int, str or list, default=None
+        Value of the ``trial`` column. ``None`` uses the file's ``# trial:``
+        line, else 0; for a list of files, ``None`` numbers them 0, 1, ... and
+        a list gives one value per file.
+    calibrated : bool, default=False
+        Whether to convert raw counts to newtons with the file's calibration
+        polynomials (``# calibration.<sensor>.<axis>:`` lines). Without it,
+        ``fx, fy, fz`` are the values as stored and ``attrs["units"]`` says
+        which units they are in (``"raw"`` counts unless the file says
+        ``N``). With it, every sensor and axis needs a calibration line and the
+        file must hold raw counts, else a ``ValueError`` is raised.
+
+    Returns
+    -------
+    df : pandas.DataFrame
+        One row per sample, in file order, with columns ``trial``, ``frame``
+        (sample index of each sensor within its trial, from 0), ``time``
+        (seconds, as stored), ``sensor``, ``fx, fy, fz`` (the x, y, z
+        channels; raw counts unless calibrated), ``seq`` (the device's sample
+        counter) and ``temp`` (raw temperature reading). Empty cells are NaN.
+        ``df.attrs`` holds ``fs`` (Hz), ``units``, ``temp_units``, ``device``,
+        ``serials`` (sensor to serial number), ``calibration`` (sensor to axis
+        to coefficients), ``calibrated``, ``n_samples``, ``format``,
+        ``metadata`` (other keys, as text) and ``file``; for a list of files,
+        those of the first file plus ``files`` and ``trial_attrs`` (one dict
+        per file).
+
+    Raises
+    ------
+    FormatError
+        If a file does not follow the format.
+    ValueError
+        If ``calibrated=True`` and the calibration is missing or the values are
+        not raw counts, or files of different units are read together.
+
+    Warns
+    -----
+    UserWarning
+        If the sample counter ``seq`` of a sensor skips values (samples the
+        device lost); the warning counts them.
+
+    See Also
+    --------
+    write_shokac : Write a force frame in this format.
+    read_shokac_serial : Parse a raw capture of the Touchence hub's stream.
+    sksew.io.to_trials : Turn the frame into a trial collection.
+
+    Notes
+    -----
+    ``frame`` is not stored in the file; it is re-derived as the per-sensor
+    sample index, so several sensors sampled together line up frame by frame
+    in :func:`~sksew.io.to_trials`.
+
+    Examples
+    --------
+    >>> import io
+    >>> from sksew.io import read_shokac
+    >>> log = io.StringIO(
+    ...     "# format: sksew-shokac/1\\n"
+    ...     "# sample_rate_hz: 100\\n"
+    ...     "# units: raw\\n"
+    ...     "time_s,sensor,seq,x,y,z,temp\\n"
+    ...     "0.0,thumb,0,512,510,530,401\\n"
+    ...     "0.01,thumb,1,515,509,,401\\n"
+    ... )
+    >>> df = read_shokac(log)
+    >>> df[["frame", "time", "sensor", "fx", "fz"]]
+       frame  time sensor     fx     fz
+    0      0  0.00  thumb  512.0  530.0
+    1      1  0.01  thumb  515.0    NaN
+    >>> df.attrs["units"], df.attrs["fs"]
+    ('raw', 100.0)
+    """
+    if isinstance(path_or_buffer, list | tuple):
+        sources = list(path_or_buffer)
+        if not sources:
+            raise ValueError("path_or_buffer must name at least one file; got [].")
+        trials = list(range(len(sources))) if trial is None else trial
+        if not isinstance(trials, list | tuple | np.ndarray) or len(trials) != len(
+            sources
+        ):
+            raise ValueError(
+                f"trial must be None or a list of one value per file "
+                f"({len(sources)} files); got {trial!r}."
+            )
+        frames = [
+            _read_one(source, t, calibrated)
+            for source, t in zip(sources, trials, strict=True)
+        ]
+        units = {f.attrs["units"] for f in frames}
+        if len(units) > 1:
+            raise ValueError(
+                f"All files must hold values in the same units; got {sorted(units)}."
+            )
+        trial_attrs = [f.attrs for f in frames]
+        df = pd.concat(frames, ignore_index=True)
+        df.attrs = {
+            **trial_attrs[0],
+            "files": [a["file"] for a in trial_attrs],
+            "trial_attrs": trial_attrs,
+        }
+        return df
+    return _read_one(path_or_buffer, trial, calibrated)
+
+
+# ---------------------------------------------------------------------------
+# Writing
+
+
+def _check_meta_value(key, value):
+    text = str(value)
+    if "\n" in text or "\r" in text:
+        raise ValueError(f"Metadata {key!r} must be one line of text; got {text!r}.")
+    return text
+
+
+def write_shokac(
+    df,
+    path_or_buffer,
+    *,
+    fs=None,
+    units=None,
+    device=None,
+    serials=None,
+    calibration=None,
+    temp_units=None,
+    metadata=None,
+):
+    """Write a tidy force frame as a ShokacChip log.
+
+    Writes the sksew ShokacChip log format that :func:`read_shokac` reads:
+    metadata lines, the header ``time_s,sensor,seq,x,y,z,temp`` and one line
+    per row of ``df``, in row order. Floats are written with the shortest
+    text that reads back to the same float64, and NaN as an empty cell, so
+    ``read_shokac`` gives back the same values exactly.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Force frame of one trial with columns ``time`` (seconds), ``sensor``,
+        ``fx, fy, fz`` and optionally ``seq`` (non-negative integer counter,
+        increasing per sensor; default: ``frame`` if present, else the
+        per-sensor row index), ``temp`` (default: empty) and ``trial`` (one
+        value, written as ``# trial:``).
+    path_or_buffer : str, os.PathLike or file-like
+        Destination path, or a text or binary buffer with ``write``.
+    fs : float, default=None
+        Sample rate in Hz. ``None`` uses ``df.attrs["fs"]``.
+    units : {"raw", "N"}, default=None
+        Units of ``fx, fy, fz``. ``None`` uses ``df.attrs["units"]``, else
+        ``"raw"``.
+    device : str, default=None
+        Device description. ``None`` uses ``df.attrs["device"]``.
+    serials : dict of str to str, default=None
+        Serial number of each sensor. ``None`` uses ``df.attrs["serials"]``.
+    calibration : dict, default=None
+        ``{sensor: {"x": coefs, "y": coefs, "z": coefs}}``: polynomial
+        coefficients (highest power first) from raw counts to newtons. ``None``
+        uses ``df.attrs["calibration"]``.
+    temp_units : str, default=None
+        Units of ``temp``. ``None`` uses ``df.attrs["temp_units"]``, else
+        ``"raw"``.
+    metadata : dict of str to str, default=None
+        Further ``# key: value`` lines. ``None`` uses ``df.attrs["metadata"]``.
+
+    Returns
+    -------
+    None
+        The log is written to ``path_or_buffer``.
+
+    Raises
+    ------
+    ValueError
+        If a required column or ``fs`` is missing, ``df`` holds several
+        trials, a sensor name cannot be stored, times are not finite or ``seq``
+        does not increase per sensor.
+
+    See Also
+    --------
+    read_shokac : Read the log back.
+
+    Examples
+    --------
+    >>> import io
+    >>> import pandas as pd
+    >>> from sksew.io import read_shokac, write_shokac
+    >>> df = pd.DataFrame({"time": [0.0, 0.01], "sensor": "thumb",
+    ...                    "fx": [512.0, 515.0], "fy": 510.0, "fz": 530.0})
+    >>> buf = io.StringIO()
+    >>> write_shokac(df, buf, fs=100.0)
+    >>> print(buf.getvalue())  # doctest: +NORMALIZE_WHITESPACE
+    # format: sksew-shokac/1
+    # sample_rate_hz: 100.0
+    # units: raw
+    # temp_units: raw
+    # n_samples: 2
+    time_s,sensor,seq,x,y,z,temp
+    0.0,thumb,0,512.0,510.0,530.0,
+    0.01,thumb,1,515.0,510.0,530.0,
+    >>> _ = buf.seek(0)
+    >>> read_shokac(buf)["fx"].tolist()
+    [512.0, 515.0]
+    """
+    if not isinstance(df, pd.DataFrame):
+        raise TypeError(f"df must be a pandas DataFrame; got {type(df).__name__}.")
+    attrs = df.attrs
+    missing = [c for c in ("time", "sensor", "fx", "fy", "fz") if c not in df.columns]
+    if missing:
+        raise ValueError(
+            f"df must have columns time, sensor, fx, fy, fz; it lacks {missing}."
+        )
+    fs = attrs.get("fs") if fs is None else fs
+    if fs is None:
+        raise ValueError("fs= (sample rate in Hz) is required; df.attrs has no 'fs'.")
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0):
+        raise ValueError(f"fs must be a positive sample rate in Hz; got {fs!r}.")
+    units = attrs.get("units", "raw") if units is None else units
+    if units not in _UNITS:
+        raise ValueError(f"units must be one of {list(_UNITS)}; got {units!r}.")
+    device = attrs.get("device") if device is None else device
+    serials = attrs.get("serials") or {} if serials is None else serials
+    calibration = attrs.get("calibration") or {} if calibration is None else calibration
+    temp_units = attrs.get("temp_units", "raw") if temp_units is None else temp_units
+    metadata = attrs.get("metadata") or {} if metadata is None else metadata
+
+    trial = None
+    if "trial" in df.columns:
+        values = pd.unique(df["trial"])
+        if len(values) > 1:
+            raise ValueError(
+                "A ShokacChip log holds one trial; df holds trials "
+                f"{list(values)[:5]}. Write one file per trial, e.g. "
+                "`for t, part in df.groupby('trial'): write_shokac(part, ...)`."
+            )
+        trial = values[0] if len(values) else None
+
+    sensor = df["sensor"]
+    if sensor.isna().any():
+        raise ValueError("Column 'sensor' must name every sample's sensor; got NaN.")
+    names = pd.unique(sensor.astype(str))
+    for s in names:
+        if s == "" or any(ch in s for ch in ',"\n\r'):
+            raise ValueError(
+                "Sensor names must be non-empty and free of commas, quotes and "
+                f"newlines; got {s!r}."
+            )
+    time = df["time"].to_numpy(dtype=np.float64)
+    if not np.isfinite(time).all():
+        raise ValueError("Column 'time' must be finite (seconds); got NaN or inf.")
+    codes = pd.factorize(sensor)[0]
+    if "seq" in df.columns:
+        seq = df["seq"].to_numpy()
+    elif "frame" in df.columns:
+        seq = df["frame"].to_numpy()
+    else:
+        seq = pd.Series(codes).groupby(codes).cumcount().to_numpy()
+    if len(seq) and (
+        not np.all(np.isfinite(seq.astype(np.float64)))
+        or np.any(seq.astype(np.float64) != np.round(seq.astype(np.float64)))
+    ):
+        raise ValueError("seq must hold integers; got non-integer values.")
+    seq = seq.astype(np.int64)
+    order = np.argsort(codes, kind="stable")
+    same = codes[order][1:] == codes[order][:-1]
+    if len(seq) and ((seq < 0).any() or (same & (np.diff(seq[order]) <= 0)).any()):
+        raise ValueError(
+            "seq must be non-negative and increase from sample to sample of each "
+            "sensor."
+        )
+
+    lines = [f"# format: {FORMAT}"]
+    if device is not None:
+        lines.append(f"# device: {_check_meta_value('device', device)}")
+    lines.append(f"# sample_rate_hz: {fs!r}")
+    lines.append(f"# units: {units}")
+    lines.append(f"# temp_units: {_check_meta_value('temp_units', temp_units)}")
+    if trial is not None:
+        lines.append(f"# trial: {_check_meta_value('trial', trial)}")
+    lines.append(f"# n_samples: {len(df)}")
+    for s, serial in serials.items():
+        lines.append(f"# serial.{s}: {_check_meta_value('serial', serial)}")
+    for s, axes in calibration.items():
+        for axis in _AXES:
+            if axis in axes:
+                coef = " ".join(repr(float(c)) for c in axes[axis])
+                lines.append(f"# calibration.{s}.{axis}: {coef}")
+    for key, value in metadata.items():
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.\-]*", str(key)) or key in (
+            _KNOWN_KEYS
+        ):
+            raise ValueError(
+                "metadata keys must be identifiers (letters, digits, '_', '.', "
+                f"'-') other than {list(_KNOWN_KEYS)}; got {key!r}."
+            )
+        lines.append(f"# {key}: {_check_meta_value(key, value)}")
+    lines.append(HEADER)
+
+    body = pd.DataFrame(
+        {
+            "time_s": time,
+            "sensor": sensor.astype(str).to_numpy(dtype=object),
+            "seq": seq,
+            "x": df["fx"].to_numpy(dtype=np.float64),
+            "y": df["fy"].to_numpy(dtype=np.float64),
+            "z": df["fz"].to_numpy(dtype=np.float64),
+            "temp": (
+                df["temp"].to_numpy(dtype=np.float64)
+                if "temp" in df.columns
+                else np.full(len(df), np.nan)
+            ),
+        }
+    )
+    text = (
+        "\n".join(lines)
+        + "\n"
+        + body.to_csv(
+            header=False,
+            index=False,
+            na_rep="",
+            lineterminator="\n",
+            quoting=csv.QUOTE_NONE,
+        )
+    )
+    if isinstance(path_or_buffer, str | os.PathLike):
+        Path(path_or_buffer).write_bytes(text.encode("utf-8"))
+    elif hasattr(path_or_buffer, "write"):
+        if isinstance(path_or_buffer, io.TextIOBase):
+            path_or_buffer.write(text)
+        else:
+            try:
+                path_or_buffer.write(text.encode("utf-8"))
+            except TypeError:
+                path_or_buffer.write(text)
+    else:
+        raise TypeError(
+            "path_or_buffer must be a path or a file-like object with write(); "
+            f"got {type(path_or_buffer).__name__}."
+        )
