@@ -1,13 +1,18 @@
 """Device readers and writers, and the bridge to trial collections."""
 
 from sksew.exceptions import FormatError
+from sksew.io._motive import read_motive, write_motive
 from sksew.io._shokac import read_shokac, write_shokac
+from sksew.io._split import split_trials
 from sksew.io._tidy import from_trials, to_trials
 
 __all__ = [
     "FormatError",
     "from_trials",
+    "read_motive",
     "read_shokac",
+    "split_trials",
     "to_trials",
+    "write_motive",
     "write_shokac",
 ]
