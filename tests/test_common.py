@@ -9,7 +9,91 @@ from sklearn.utils.estimator_checks import (
 from sksew.utils.discovery import all_estimators
 
 # name -> {check: reason}; add an entry only after running and understanding the check
-EXPECTED_FAILED_CHECKS = {}
+_CALIBRATOR_RANDOM_DATA = (
+    "the check's random X with class-label y does not follow the saturating curve "
+    "F = a(1 - exp(-x/b)) (force not increasing with raw output, no saturation, or "
+    "constant force), so fit raises its documented ValueError"
+)
+_FILTER_SHORT_TRIALS = (
+    "2-D check data are univariate trials of 1-10 frames; the default padlen=15 "
+    "needs 16 frames and transform raises; tests/preprocessing/test_filter.py runs "
+    "every check on LowPassFilter(padlen=0)"
+)
+_PROJECTOR_TRIPLES = (
+    "2-D check data are univariate trials (1 channel); PlanarProjector needs x, y, "
+    "z triples and raises; tests/preprocessing/test_projection.py covers these "
+    "behaviours on 3-D marker trials"
+)
+EXPECTED_FAILED_CHECKS = {
+    "FingerWidthCalibrator": dict.fromkeys(
+        [
+            "check_estimators_dtypes",
+            "check_estimators_fit_returns_self",
+            "check_estimators_nan_inf",
+            "check_estimators_overwrite_params",
+            "check_estimators_pickle",
+            "check_fit2d_1feature",
+            "check_fit2d_1sample",
+            "check_fit_check_is_fitted",
+            "check_fit_score_takes_y",
+            "check_n_features_in_after_fitting",
+            "check_pipeline_consistency",
+            "check_positive_only_tag_during_fit",
+            "check_readonly_memmap_input",
+            "check_transformer_data_not_an_array",
+            "check_transformer_general",
+            "check_transformer_preserve_dtypes",
+        ],
+        _CALIBRATOR_RANDOM_DATA,
+    ),
+    "LowPassFilter": dict.fromkeys(
+        [
+            "check_dict_unchanged",
+            "check_dtype_object",
+            "check_estimators_dtypes",
+            "check_estimators_pickle",
+            "check_f_contiguous_array_estimator",
+            "check_fit_idempotent",
+            "check_fit_score_takes_y",
+            "check_methods_sample_order_invariance",
+            "check_methods_subset_invariance",
+            "check_pipeline_consistency",
+            "check_transformer_data_not_an_array",
+            "check_transformer_general",
+            "check_transformer_preserve_dtypes",
+        ],
+        _FILTER_SHORT_TRIALS,
+    ),
+    "PlanarProjector": dict.fromkeys(
+        [
+            "check_dict_unchanged",
+            "check_dont_overwrite_parameters",
+            "check_dtype_object",
+            "check_estimators_dtypes",
+            "check_estimators_fit_returns_self",
+            "check_estimators_overwrite_params",
+            "check_estimators_pickle",
+            "check_f_contiguous_array_estimator",
+            "check_fit2d_1feature",
+            "check_fit2d_1sample",
+            "check_fit2d_predict1d",
+            "check_fit_check_is_fitted",
+            "check_fit_idempotent",
+            "check_fit_score_takes_y",
+            "check_methods_sample_order_invariance",
+            "check_methods_subset_invariance",
+            "check_n_features_in",
+            "check_n_features_in_after_fitting",
+            "check_pipeline_consistency",
+            "check_positive_only_tag_during_fit",
+            "check_readonly_memmap_input",
+            "check_transformer_data_not_an_array",
+            "check_transformer_general",
+            "check_transformer_preserve_dtypes",
+        ],
+        _PROJECTOR_TRIPLES,
+    ),
+}
 ESTIMATORS = [est() for _, est in all_estimators()]
 
 

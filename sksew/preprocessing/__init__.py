@@ -1,0 +1,12 @@
+"""Conditioning of force and marker signals before segmentation and classification."""
+
+from sksew.preprocessing._calibration import FingerWidthCalibrator, calibration_rmse
+from sksew.preprocessing._filter import LowPassFilter
+from sksew.preprocessing._projection import PlanarProjector
+
+__all__ = [
+    "FingerWidthCalibrator",
+    "LowPassFilter",
+    "PlanarProjector",
+    "calibration_rmse",
+]
