@@ -1,0 +1,921 @@
+"""Gaussian-process hidden semi-Markov model segmentation (GP-HSMM)."""
+
+import time
+import warnings
+from numbers import Integral, Real
+
+import numpy as np
+import pandas as pd
+from joblib import Parallel, delayed
+from scipy.special import gammaln
+from sklearn.base import BaseEstimator, ClusterMixin
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.utils import check_random_state
+from sklearn.utils.validation import check_is_fitted
+
+from sksew.segmentation._gp import gp_predictive, index_kernel
+from sksew.segmentation._gphsmm_kernels import (
+    backward_sample,
+    forward_filter,
+    segment_log_likelihoods,
+    segment_statistics,
+    viterbi,
+)
+from sksew.utils._sklearn_compat import Interval, _fit_context
+from sksew.utils._trials import check_trials
+
+__all__ = ["GPHSMMSegmenter"]
+
+# Smoothing of the start, transition and end counts (Nakamura et al. 2017).
+_EPS = 0.1
+
+
+def _log_probs(counts):
+    """Log of smoothed, normalised counts ``(N + eps) / (N_row + C eps)``."""
+    total = counts.sum(axis=-1, keepdims=True)
+    return np.log((counts + _EPS) / (total + counts.shape[-1] * _EPS))
+
+
+def _length_log_prior(min_length, max_length, mean_length):
+    """Poisson log prior of the lengths, normalised over the allowed range."""
+    table = np.full(max_length + 1, -np.inf)
+    k = np.arange(min_length, max_length + 1, dtype=np.float64)
+    logp = k * np.log(mean_length) - mean_length - gammaln(k + 1)
+    table[min_length:] = logp - np.logaddexp.reduce(logp)
+    return table
+
+
+def _emission_tables(counts, sums, kernel, beta, variance_as_std):
+    """GP emission tables ``means, inv_var, log_norm`` and predictive variance."""
+    n_classes, n_index, n_features = sums.shape
+    means = np.empty((n_classes, n_index, n_features))
+    var = np.empty((n_classes, n_index))
+    for c in range(n_classes):
+        means[c], var[c], _ = gp_predictive(counts[c], sums[c], kernel, beta)
+    # The density uses the predictive variance; the reference implementation
+    # passed the variance where the standard deviation belongs (its square).
+    spread = var * var if variance_as_std else var
+    inv_var = 1.0 / spread
+    log_norm = -0.5 * n_features * np.log(2.0 * np.pi * spread)
+    return means, inv_var, log_norm, var
+
+
+class _Chain:
+    """State and bookkeeping of one blocked-Gibbs chain (not user-facing)."""
+
+    def __init__(self, features, bounds, config, seed):
+        self.features = features
+        self.bounds = bounds
+        self.cfg = config
+        self.rng = np.random.default_rng(seed)
+        n_classes, n_index = config["n_classes"], config["max_length"]
+        n_features = features[0].shape[1]
+        self.kernel = index_kernel(n_index, config["theta"])
+        self.counts = np.zeros((n_classes, n_index))
+        self.sums = np.zeros((n_classes, n_index, n_features))
+        self.trans = np.zeros((n_classes, n_classes))
+        self.start = np.zeros(n_classes)
+        self.end = np.zeros(n_classes)
+
+    # -- statistics -----------------------------------------------------------
+    def _update(self, trial, a, b, seg, c_prev, c_next, sign):
+        starts, lengths, classes = seg
+        Y = self.features[trial]
+        counts, sums = segment_statistics(
+            Y, starts, lengths, classes, self.cfg["n_classes"], self.cfg["max_length"]
+        )
+        self.counts += sign * counts
+        self.sums += sign * sums
+        self.sums[self.counts <= 0.5] = 0.0  # no drift where a class is empty
+        seq = classes
+        if len(seq) > 1:
+            np.add.at(self.trans, (seq[:-1], seq[1:]), sign)
+        if c_prev < 0:
+            self.start[seq[0]] += sign
+        else:
+            self.trans[c_prev, seq[0]] += sign
+        if c_next < 0:
+            self.end[seq[-1]] += sign
+        else:
+            self.trans[seq[-1], c_next] += sign
+
+    def _tables(self):
+        cfg = self.cfg
+        means, inv_var, log_norm, _ = _emission_tables(
+            self.counts, self.sums, self.kernel, cfg["beta"], cfg["variance_as_std"]
+        )
+        return means, inv_var, log_norm
+
+    # -- initialisation -------------------------------------------------------
+    def initialise(self):
+        """Random segmentation from the length prior, random classes."""
+        cfg = self.cfg
+        n_classes, n_index = cfg["n_classes"], cfg["max_length"]
+        flat = np.full(n_classes, -np.log(n_classes))
+        flat_trans = np.full((n_classes, n_classes), -np.log(n_classes))
+        self.segs = []
+        for trial, Y in enumerate(self.features):
+            kmin, kmax, log_len = self.bounds[trial]
+            zeros_y = np.zeros((Y.shape[0], 1))
+            means = np.zeros((n_classes, n_index, 1))
+            zeros = np.zeros((n_classes, n_index))
+            _, msg, _ = forward_filter(
+                zeros_y,
+                means,
+                zeros,
+                zeros,
+                log_len,
+                kmin,
+                kmax,
+                flat,
+                flat,
+                flat_trans,
+            )
+            seg = backward_sample(
+                zeros_y,
+                means,
+                zeros,
+                zeros,
+                log_len,
+                kmin,
+                kmax,
+                msg,
+                flat,
+                flat_trans,
+                self.rng,
+            )
+            self.segs.append(seg)
+            self._update(trial, 0, Y.shape[0], seg, -1, -1, 1.0)
+
+    # -- one sweep ------------------------------------------------------------
+    def _blocks(self, trial, block_length):
+        """Cut a trial's segmentation at boundaries into stretches of ~L frames."""
+        starts, lengths, classes = self.segs[trial]
+        ends = starts + lengths
+        n_frames = self.features[trial].shape[0]
+        if n_frames <= block_length:
+            return [(0, len(starts))]
+        target = self.rng.uniform(0.25, 1.0) * block_length
+        cuts = [0]
+        for j in range(1, len(starts)):
+            if ends[j - 1] - starts[cuts[-1]] >= target:
+                cuts.append(j)
+                target = block_length
+        cuts.append(len(starts))
+        return [(cuts[i], cuts[i + 1]) for i in range(len(cuts) - 1)]
+
+    def sweep(self):
+        cfg = self.cfg
+        blocks = []
+        for trial in range(len(self.features)):
+            parts = self._blocks(trial, cfg["block_length"])
+            # Blocks of one trial are resampled in place; keep them as lists.
+            starts, lengths, classes = self.segs[trial]
+            self.segs[trial] = [
+                (starts[i:j], lengths[i:j], classes[i:j]) for i, j in parts
+            ]
+            blocks.extend((trial, b) for b in range(len(parts)))
+        order = self.rng.permutation(len(blocks))
+        total_ll = 0.0
+        for idx in order:
+            trial, b = blocks[idx]
+            total_ll += self._resample_block(trial, b)
+        for trial in range(len(self.features)):
+            pieces = self.segs[trial]
+            self.segs[trial] = tuple(
+                np.concatenate([p[m] for p in pieces]) for m in range(3)
+            )
+        return total_ll
+
+    def _resample_block(self, trial, b):
+        pieces = self.segs[trial]
+        seg = pieces[b]
+        Y_trial = self.features[trial]
+        a = int(seg[0][0])
+        stop = int(seg[0][-1] + seg[1][-1])
+        c_prev = int(pieces[b - 1][2][-1]) if b > 0 else -1
+        c_next = int(pieces[b + 1][2][0]) if b + 1 < len(pieces) else -1
+        self._update(trial, a, stop, seg, c_prev, c_next, -1.0)
+        means, inv_var, log_norm = self._tables()
+        log_trans = _log_probs(self.trans)
+        log_start = (
+            _log_probs(self.start)
+            if c_prev < 0
+            else np.ascontiguousarray(log_trans[c_prev])
+        )
+        log_end = (
+            _log_probs(self.end)
+            if c_next < 0
+            else np.ascontiguousarray(log_trans[:, c_next])
+        )
+        kmin, kmax, log_len = self.bounds[trial]
+        Y = Y_trial[a:stop]
+        _, msg, log_marginal = forward_filter(
+            Y,
+            means,
+            inv_var,
+            log_norm,
+            log_len,
+            kmin,
+            kmax,
+            log_start,
+            log_end,
+            log_trans,
+        )
+        starts, lengths, classes = backward_sample(
+            Y,
+            means,
+            inv_var,
+            log_norm,
+            log_len,
+            kmin,
+            kmax,
+            msg,
+            log_end,
+            log_trans,
+            self.rng,
+        )
+        new = (starts + a, lengths, classes)
+        pieces[b] = new
+        self._update(trial, a, stop, new, c_prev, c_next, 1.0)
+        return log_marginal
+
+    def labels(self):
+        return [np.repeat(seg[2], seg[1]) for seg in self.segs]
+
+
+def _run_chain(features, bounds, config, seed, chain_id, verbose):
+    """Initialise and run one chain; return its segmentation and history."""
+    chain = _Chain(features, bounds, config, seed)
+    chain.initialise()
+    labels = chain.labels()
+    n_frames = sum(len(lab) for lab in labels)
+    history = []
+    converged = False
+    for sweep in range(config["max_iter"]):
+        tic = time.perf_counter()
+        ll = chain.sweep()
+        new_labels = chain.labels()
+        changed = sum(int(np.count_nonzero(o != n)) for o, n in zip(labels, new_labels))
+        labels = new_labels
+        history.append(ll)
+        if verbose:
+            n_segments = sum(len(seg[0]) for seg in chain.segs)
+            print(
+                f"[GPHSMMSegmenter] init {chain_id} sweep {sweep + 1}: "
+                f"log-likelihood {ll:.3f}, {n_segments} segments, "
+                f"{changed / n_frames:.2%} frames changed, "
+                f"{time.perf_counter() - tic:.3f} s"
+            )
+        if changed <= config["tol"] * n_frames:
+            converged = True
+            break
+    return chain.segs, np.asarray(history), converged
+
+
+class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
+    """Unsupervised segmentation of trials into recurring motion classes.
+
+    A Gaussian-process hidden semi-Markov model (GP-HSMM) [1]_, as used by the
+    sewing paper [2]_ (section V-A, Eqs. 1-3): each trial is a sequence of
+    segments; each segment belongs to one of `n_classes` motion classes and its
+    frames are drawn from that class's Gaussian process (GP) over the index of
+    the frame within the segment. Segments, their lengths and classes are
+    inferred jointly by blocked Gibbs sampling with forward filtering-backward
+    sampling; new trials are segmented by the Viterbi algorithm.
+
+    Parameters
+    ----------
+    n_classes : int, default=5
+        Number of motion classes C. Classes the data does not need stay empty,
+        so a generous value is safe.
+    min_length : int, default=3
+        Shortest segment in frames. Trials shorter than this are treated as a
+        single segment (with a warning). For real recordings choose it from
+        the shortest motion you expect, in seconds, times the frame rate
+        ``fs`` (e.g. ``int(0.3 * fs)``).
+    max_length : int, default=20
+        Longest segment in frames (K, the number of GP indices), capped by
+        each trial's length. Choose it from the longest motion in seconds
+        times ``fs``; the cost of a sweep grows linearly with it.
+    mean_length : float, default=None
+        Mean of the Poisson prior on segment lengths, in frames (the typical
+        motion duration times ``fs``). ``None`` means the midpoint of
+        `min_length` and `max_length`.
+    use_velocity : bool, default=True
+        Whether every frame also carries its velocity ``a_i = s_{i+1} - s_i``
+        as extra GP outputs (the sewing paper's Eq. 2, see Notes).
+    velocity_scale : float, default=1.0
+        Weight of the velocity channels: after standardising each velocity
+        channel to unit variance it is multiplied by `velocity_scale`, so
+        ``1.0`` weighs a velocity like a position whatever the frame rate.
+    theta : tuple of 4 float, default=(1.0, 1.0, 0.0, 16.0)
+        Kernel ``k(i, j) = theta0 exp(-theta1/2 (i-j)^2) + theta2 + theta3 i j``
+        over the within-segment frame index (the original work's values).
+    beta : float, default=10.0
+        Noise precision of the GP (noise variance ``1 / beta`` in units of
+        the standardised data).
+    variance_as_std : bool, default=False
+        Use the predictive variance where the Gaussian density expects the
+        standard deviation, as a known implementation of the original work
+        does. With the defaults this sharpens the emission about threefold;
+        ``False`` is the correct predictive density.
+    max_iter : int, default=20
+        Most Gibbs sweeps (each resamples every trial once) per restart.
+    tol : float, default=1e-3
+        Stop a restart when at most this fraction of the frames changed class
+        during a sweep.
+    n_init : int, default=3
+        Number of restarts from different random segmentations; the one with
+        the highest final log-likelihood is kept.
+    block_length : int, default=None
+        Longest stretch of frames resampled in one Gibbs step. Trials longer
+        than this are resampled in blocks that begin and end at current
+        segment boundaries, so that a single long recording still informs the
+        class GPs while one of its blocks is resampled. ``None`` means a
+        quarter of all training frames; values below ``2 * max_length`` are
+        raised to it.
+    merge_adjacent : bool, default=True
+        Whether `segments_` merges neighbouring segments of the same class
+        (the paper's post-processing, section VI-D). Labels are unaffected.
+    interpolate_gaps : bool, default=False
+        Whether NaN frames (occluded markers) are filled by linear
+        interpolation along each channel, with a warning counting them.
+        ``False`` raises an error naming the trial and frame.
+    n_jobs : int, default=None
+        Number of restarts run in parallel through joblib. ``None`` means 1
+        unless in a :obj:`joblib.parallel_backend` context; ``-1`` means all
+        processors.
+    random_state : int, RandomState instance or None, default=None
+        Seeds the restarts. Pass an int for reproducible output across calls.
+    verbose : int, default=0
+        Print one line per sweep (log-likelihood, segments, changed frames,
+        time) when positive.
+
+    Attributes
+    ----------
+    labels_ : list of ndarray of shape (n_frames_i,)
+        Class of every frame of every training trial (the last Gibbs sample of
+        the best restart).
+    segments_ : pandas.DataFrame
+        One row per segment with columns ``trial, start, stop, class,
+        log_likelihood``: trial index, first frame, frame after the last,
+        class, and the emission log-likelihood of the segment under the final
+        model.
+    transition_matrix_ : ndarray of shape (n_classes, n_classes)
+        ``p(c | c')`` at ``[c', c]``, from smoothed transition counts.
+    start_probability_ : ndarray of shape (n_classes,)
+        Probability of each class for the first segment of a trial.
+    end_probability_ : ndarray of shape (n_classes,)
+        Probability of each class for the last segment of a trial.
+    class_means_ : ndarray of shape (n_classes, max_length, n_channels_in_)
+        GP posterior mean of each class at each within-segment index, in the
+        units of the input (the motion primitives).
+    class_stds_ : ndarray of shape (n_classes, max_length, n_channels_in_)
+        Predictive standard deviation of a frame of each class at each index,
+        in the units of the input.
+    class_counts_ : ndarray of shape (n_classes, max_length)
+        Number of training frames of each class at each index.
+    log_likelihood_ : ndarray of shape (n_iter_,)
+        Per sweep of the best restart, the sum over the resampled blocks of
+        ``log p(block | rest)`` from forward filtering.
+    n_iter_ : int
+        Number of sweeps run by the best restart.
+    n_channels_in_ : int
+        Number of channels per frame seen during :term:`fit`.
+    n_features_in_ : int
+        Number of frames per trial, only when fitted on a 2-D array.
+
+    See Also
+    --------
+    sksew.preprocessing.PlanarProjector : Project markers to the horizontal plane.
+    sksew.metrics : Segmentation scores against reference labels.
+
+    Notes
+    -----
+    **Model.** Class ``c`` is a GP over the within-segment index
+    ``i = 0..K-1`` with one independent output per feature and noise
+    precision `beta`; the emission of a segment is the product of the
+    Gaussian predictive densities of its frames. Because every frame at index
+    ``i`` has the same kernel row, the exact posterior follows from the count
+    ``n_i`` and the mean of the class's frames at each index, observed with
+    noise variance ``(1 / beta) / n_i``: an ``O(K^3)`` solve per class,
+    whatever the amount of data. Segment lengths have a Poisson prior with
+    mean `mean_length`, truncated to ``[min_length, max_length]``;
+    transitions are ``p(c | c') = (N_c'c + eps) / (N_c' + C eps)`` with
+    ``eps = 0.1`` (the row-normalised Eq. 3), and the first and last classes
+    of a trial have tables of the same form.
+
+    **Eq. 2.** The paper writes the emission as ``prod_i p(a_i | s_i, X_c)``
+    with ``a_i = s_{i+1} - s_i``. We read it as: the velocity ``a_i`` is an
+    extra output of the class GP next to the position ``s_i``, both as
+    functions of the within-segment index. With `use_velocity` each frame's
+    features are its standardised position and its standardised velocity
+    times `velocity_scale`; the last frame of a trial repeats the velocity of
+    the frame before it.
+
+    **Data scaling.** Every input channel is standardised (zero mean, unit
+    variance over all training frames) inside the estimator, so the
+    original work's `theta` and `beta`, chosen for data of about unit range,
+    apply. The fitted primitives `class_means_` and `class_stds_` are given
+    back in input units.
+
+    **Inference.** Each restart starts from a random segmentation drawn from
+    the length prior with uniform random classes. A sweep visits the blocks
+    (whole trials, or stretches of long trials, see `block_length`) in random
+    order: it removes the block's segments from the class statistics and the
+    transition counts, refits the class GPs and tables, forward-filters the
+    block in log space (log-sum-exp over lengths, then over classes) and
+    samples its segments back from the last frame. ``score`` runs the same
+    forward filter with the final model, ``predict`` its max-product
+    (Viterbi) version.
+
+    **Complexity.** One sweep costs ``O(T K C D)`` for the forward pass and
+    ``O(S K^2 C D)`` for backward sampling (T frames, S segments, D
+    features), about twice the forward pass when segments last about K/2
+    frames, plus ``O(C K^3)`` per block for the GPs. Memory is ``O(T C)``:
+    no ``(T, K, C)`` table is stored.
+
+    References
+    ----------
+    .. [1] T. Nakamura, T. Nagai, D. Mochihashi, I. Kobayashi, H. Asoh and
+       M. Kaneko, "Segmenting continuous motions with hidden semi-Markov
+       models and Gaussian processes", Frontiers in Neurorobotics, 11:67,
+       2017.
+    .. [2] The sewing paper, section V-A: "Data segmentation and clustering".
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.segmentation import GPHSMMSegmenter
+    >>> rng = np.random.default_rng(0)
+    >>> units = np.array([[0, 0, 0, 0, 0, 0, 0], [0, 1, 1, 1, 1, 1, 0]], float)
+    >>> X = [units[rng.integers(0, 2, 12)].ravel() + 0.02 * rng.normal(size=84)
+    ...      for _ in range(3)]
+    >>> seg = GPHSMMSegmenter(3, min_length=5, max_length=9, mean_length=7,
+    ...                       random_state=0).fit(X)
+    >>> [lab.shape for lab in seg.labels_]
+    [(84,), (84,), (84,)]
+    >>> list(seg.segments_.columns)
+    ['trial', 'start', 'stop', 'class', 'log_likelihood']
+    """
+
+    _parameter_constraints: dict = {
+        "n_classes": [Interval(Integral, 1, None, closed="left")],
+        "min_length": [Interval(Integral, 1, None, closed="left")],
+        "max_length": [Interval(Integral, 1, None, closed="left")],
+        "mean_length": [Interval(Real, 0, None, closed="neither"), None],
+        "use_velocity": ["boolean"],
+        "velocity_scale": [Interval(Real, 0, None, closed="left")],
+        "theta": ["array-like"],
+        "beta": [Interval(Real, 0, None, closed="neither")],
+        "variance_as_std": ["boolean"],
+        "max_iter": [Interval(Integral, 1, None, closed="left")],
+        "tol": [Interval(Real, 0, 1, closed="both")],
+        "n_init": [Interval(Integral, 1, None, closed="left")],
+        "block_length": [Interval(Integral, 1, None, closed="left"), None],
+        "merge_adjacent": ["boolean"],
+        "interpolate_gaps": ["boolean"],
+        "n_jobs": [Integral, None],
+        "random_state": ["random_state"],
+        "verbose": ["verbose"],
+    }
+
+    def __init__(
+        self,
+        n_classes=5,
+        *,
+        min_length=3,
+        max_length=20,
+        mean_length=None,
+        use_velocity=True,
+        velocity_scale=1.0,
+        theta=(1.0, 1.0, 0.0, 16.0),
+        beta=10.0,
+        variance_as_std=False,
+        max_iter=20,
+        tol=1e-3,
+        n_init=3,
+        block_length=None,
+        merge_adjacent=True,
+        interpolate_gaps=False,
+        n_jobs=None,
+        random_state=None,
+        verbose=0,
+    ):
+        self.n_classes = n_classes
+        self.min_length = min_length
+        self.max_length = max_length
+        self.mean_length = mean_length
+        self.use_velocity = use_velocity
+        self.velocity_scale = velocity_scale
+        self.theta = theta
+        self.beta = beta
+        self.variance_as_std = variance_as_std
+        self.max_iter = max_iter
+        self.tol = tol
+        self.n_init = n_init
+        self.block_length = block_length
+        self.merge_adjacent = merge_adjacent
+        self.interpolate_gaps = interpolate_gaps
+        self.n_jobs = n_jobs
+        self.random_state = random_state
+        self.verbose = verbose
+
+    # -- validation helpers ---------------------------------------------------
+    def _check_params(self):
+        theta = np.asarray(self.theta, dtype=np.float64).reshape(-1)
+        if theta.shape != (4,) or not np.isfinite(theta).all() or (theta < 0).any():
+            raise ValueError(
+                "theta must hold 4 finite non-negative numbers (theta0, theta1, "
+                f"theta2, theta3); got {self.theta!r}."
+            )
+        if self.max_length < self.min_length:
+            raise ValueError(
+                f"max_length must be at least min_length={self.min_length}; got "
+                f"max_length={self.max_length}. Raise max_length or lower "
+                "min_length."
+            )
+        return theta
+
+    def _mean_length(self):
+        if self.mean_length is None:
+            return 0.5 * (self.min_length + self.max_length)
+        return float(self.mean_length)
+
+    def _check_input(self, X, reset):
+        trials, form = check_trials(
+            self, X, reset=reset, allow_nan=True, return_form=True
+        )
+        bad = [np.isnan(t).any(axis=1) for t in trials]
+        n_bad = [int(b.sum()) for b in bad]
+        if sum(n_bad) == 0:
+            return trials, form
+        first = next(i for i, n in enumerate(n_bad) if n)
+        if not self.interpolate_gaps:
+            frame = int(np.flatnonzero(bad[first])[0])
+            raise ValueError(
+                f"Trial {first} contains NaN at frame {frame} ({n_bad[first]} "
+                f"frame(s) in that trial, {sum(n_bad)} in all). "
+                "GPHSMMSegmenter needs complete frames; pass interpolate_gaps=True "
+                "to fill the gaps by linear interpolation, or cut the trial."
+            )
+        filled = []
+        for i, (trial, b) in enumerate(zip(trials, bad)):
+            if not b.any():
+                filled.append(trial)
+                continue
+            trial = trial.copy()
+            frames = np.arange(trial.shape[0])
+            for ch in range(trial.shape[1]):
+                ok = ~np.isnan(trial[:, ch])
+                if not ok.any():
+                    raise ValueError(
+                        f"Trial {i} channel {ch} is NaN in every frame; "
+                        "interpolate_gaps needs at least one value per channel. "
+                        "Drop the trial or the channel."
+                    )
+                if not ok.all():
+                    trial[~ok, ch] = np.interp(frames[~ok], frames[ok], trial[ok, ch])
+            filled.append(trial)
+        warnings.warn(
+            f"Filled {sum(n_bad)} frame(s) with missing values in "
+            f"{sum(1 for n in n_bad if n)} trial(s) by linear interpolation "
+            f"(first: trial {first}).",
+            UserWarning,
+            stacklevel=3,
+        )
+        return filled, form
+
+    def _features(self, trials):
+        """Standardised positions, plus scaled velocities."""
+        out = []
+        for trial in trials:
+            z = (trial - self._center) / self._scale
+            if self.use_velocity:
+                vel = np.zeros_like(z)
+                if z.shape[0] > 1:
+                    vel[:-1] = z[1:] - z[:-1]
+                    vel[-1] = vel[-2]
+                z = np.hstack([z, vel * self._velocity_factor])
+            out.append(np.ascontiguousarray(z))
+        return out
+
+    def _fit_scaling(self, trials):
+        allx = np.concatenate(trials, axis=0)
+        self._center = allx.mean(axis=0)
+        scale = allx.std(axis=0)
+        self._scale = np.where(scale > 0, scale, 1.0)
+        if self.use_velocity:
+            vels = np.concatenate(
+                [np.diff((t - self._center) / self._scale, axis=0) for t in trials]
+            )
+            vstd = vels.std(axis=0) if len(vels) else np.ones(allx.shape[1])
+            self._velocity_factor = self.velocity_scale / np.where(vstd > 0, vstd, 1.0)
+
+    def _bounds(self, trials):
+        """Per-trial ``(kmin, kmax, log_len)``; warns/raises on odd lengths."""
+        log_len = _length_log_prior(
+            self.min_length, self.max_length, self._mean_length()
+        )
+        bounds = []
+        short = []
+        for i, trial in enumerate(trials):
+            n = trial.shape[0]
+            if n < self.min_length:
+                short.append(i)
+                table = np.full(self.max_length + 1, -np.inf)
+                table[n] = 0.0
+                bounds.append((n, n, table))
+                continue
+            if -(-n // self.max_length) > n // self.min_length:
+                raise ValueError(
+                    f"Trial {i} has {n} frames, which cannot be split into "
+                    f"segments of min_length={self.min_length} to "
+                    f"max_length={self.max_length} frames. Widen the range "
+                    "(max_length >= 2 * min_length - 1 fits every trial)."
+                )
+            bounds.append((self.min_length, self.max_length, log_len))
+        if short:
+            i = short[0]
+            warnings.warn(
+                f"{len(short)} trial(s) are shorter than min_length="
+                f"{self.min_length} (first: trial {i} with {trials[i].shape[0]} "
+                "frames); each is treated as a single segment. Lower min_length "
+                "or drop these trials.",
+                UserWarning,
+                stacklevel=3,
+            )
+        return bounds
+
+    def _model_tables(self):
+        return (
+            self._gp_means,
+            self._gp_inv_var,
+            self._gp_log_norm,
+            np.log(self.start_probability_),
+            np.log(self.end_probability_),
+            np.log(self.transition_matrix_),
+        )
+
+    def _labels_in_form(self, labels, form):
+        if form.kind == "univariate" and len({len(lab) for lab in labels}) == 1:
+            return np.stack(labels)
+        return labels
+
+    # -- public API -----------------------------------------------------------
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y=None):
+        """Segment the training trials and learn the motion classes.
+
+        Parameters
+        ----------
+        X : trial collection
+            List of (n_frames_i, n_channels) arrays, list of 1-D arrays, 3-D
+            NaN-padded array, or (n_trials, n_frames) array of univariate
+            trials.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : object
+            Fitted estimator.
+        """
+        theta = self._check_params()
+        trials, _ = self._check_input(X, reset=True)
+        self._fit_scaling(trials)
+        features = self._features(trials)
+        bounds = self._bounds(trials)
+        n_total = sum(t.shape[0] for t in trials)
+        max_segments = sum(t.shape[0] // b[0] for t, b in zip(trials, bounds))
+        if max_segments < self.n_classes:
+            warnings.warn(
+                f"X holds {n_total} frame(s), room for at most {max_segments} "
+                f"segment(s) of min_length={self.min_length}, fewer than "
+                f"n_classes={self.n_classes}; some classes must stay empty. Lower "
+                "n_classes or min_length, or give more data.",
+                UserWarning,
+                stacklevel=2,
+            )
+        if self.block_length is None:
+            block_length = max(n_total // 4, 2 * self.max_length)
+        else:
+            block_length = max(self.block_length, 2 * self.max_length)
+        config = dict(
+            n_classes=self.n_classes,
+            max_length=self.max_length,
+            theta=theta,
+            beta=float(self.beta),
+            variance_as_std=bool(self.variance_as_std),
+            max_iter=self.max_iter,
+            tol=float(self.tol),
+            block_length=block_length,
+        )
+        rng = check_random_state(self.random_state)
+        seeds = rng.randint(np.iinfo(np.int32).max, size=self.n_init)
+        results = Parallel(n_jobs=self.n_jobs)(
+            delayed(_run_chain)(features, bounds, config, seed, r, self.verbose)
+            for r, seed in enumerate(seeds)
+        )
+        best = int(np.argmax([res[1][-1] for res in results]))
+        segs, history, converged = results[best]
+        if not converged:
+            warnings.warn(
+                f"The segmentation still changed by more than tol={self.tol} of "
+                f"the frames after max_iter={self.max_iter} sweeps; raise max_iter "
+                "for a more settled segmentation.",
+                ConvergenceWarning,
+                stacklevel=2,
+            )
+        self._set_model(features, segs, config)
+        self.log_likelihood_ = history
+        self.n_iter_ = len(history)
+        self.labels_ = [np.repeat(seg[2], seg[1]).astype(np.int64) for seg in segs]
+        self.segments_ = self._segment_table(features, segs)
+        return self
+
+    def _set_model(self, features, segs, config):
+        n_classes, n_index = self.n_classes, self.max_length
+        n_features = features[0].shape[1]
+        counts = np.zeros((n_classes, n_index))
+        sums = np.zeros((n_classes, n_index, n_features))
+        trans = np.zeros((n_classes, n_classes))
+        start = np.zeros(n_classes)
+        end = np.zeros(n_classes)
+        for Y, (starts, lengths, classes) in zip(features, segs):
+            cnt, sm = segment_statistics(
+                Y, starts, lengths, classes, n_classes, n_index
+            )
+            counts += cnt
+            sums += sm
+            np.add.at(trans, (classes[:-1], classes[1:]), 1.0)
+            start[classes[0]] += 1.0
+            end[classes[-1]] += 1.0
+        kernel = index_kernel(n_index, config["theta"])
+        means, inv_var, log_norm, var = _emission_tables(
+            counts, sums, kernel, config["beta"], config["variance_as_std"]
+        )
+        self._gp_means = means
+        self._gp_inv_var = inv_var
+        self._gp_log_norm = log_norm
+        self.transition_matrix_ = np.exp(_log_probs(trans))
+        self.start_probability_ = np.exp(_log_probs(start))
+        self.end_probability_ = np.exp(_log_probs(end))
+        n_ch = self.n_channels_in_
+        self.class_means_ = means[:, :, :n_ch] * self._scale + self._center
+        self.class_stds_ = np.sqrt(var)[:, :, None] * self._scale
+        self.class_counts_ = counts
+
+    def _segment_table(self, features, segs):
+        means, inv_var, log_norm = self._gp_means, self._gp_inv_var, self._gp_log_norm
+        rows = []
+        for trial, (Y, (starts, lengths, classes)) in enumerate(zip(features, segs)):
+            ll = segment_log_likelihoods(
+                Y, means, inv_var, log_norm, starts, lengths, classes
+            )
+            stops = starts + lengths
+            if self.merge_adjacent and len(classes) > 1:
+                new_run = np.r_[True, classes[1:] != classes[:-1]]
+                first = np.flatnonzero(new_run)
+                last = np.r_[first[1:], len(classes)] - 1
+                starts, stops, classes = starts[first], stops[last], classes[first]
+                ll = np.add.reduceat(ll, first)
+            rows.append(
+                pd.DataFrame(
+                    {
+                        "trial": np.full(len(starts), trial, dtype=np.int64),
+                        "start": starts.astype(np.int64),
+                        "stop": stops.astype(np.int64),
+                        "class": classes.astype(np.int64),
+                        "log_likelihood": ll,
+                    }
+                )
+            )
+        return pd.concat(rows, ignore_index=True)
+
+    def fit_predict(self, X, y=None):
+        """Fit the model and return the class of every training frame.
+
+        Parameters
+        ----------
+        X : trial collection
+            Training trials, as in :meth:`fit`.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_frames_i,)
+            `labels_`; an int array of shape (n_trials, n_frames) when `X` is
+            a 2-D array.
+        """
+        self.fit(X)
+        _, form = check_trials(self, X, reset=False, allow_nan=True, return_form=True)
+        return self._labels_in_form(self.labels_, form)
+
+    def predict(self, X):
+        """Segment trials with the learned classes (exact MAP, Viterbi).
+
+        Parameters
+        ----------
+        X : trial collection
+            Trials with the channels seen in :meth:`fit`.
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_frames_i,)
+            Class of every frame; an int array of shape (n_trials, n_frames)
+            when `X` is a 2-D array.
+        """
+        check_is_fitted(self)
+        labels = [np.repeat(seg[2], seg[1]) for seg in self._segment(X)[0]]
+        _, form = check_trials(self, X, reset=False, allow_nan=True, return_form=True)
+        return self._labels_in_form(labels, form)
+
+    def _segment(self, X):
+        trials, _ = self._check_input(X, reset=False)
+        features = self._features(trials)
+        bounds = self._bounds(trials)
+        means, inv_var, log_norm, log_start, log_end, log_trans = self._model_tables()
+        segs = []
+        for Y, (kmin, kmax, log_len) in zip(features, bounds):
+            starts, lengths, classes, _ = viterbi(
+                Y,
+                means,
+                inv_var,
+                log_norm,
+                log_len,
+                kmin,
+                kmax,
+                log_start,
+                log_end,
+                log_trans,
+            )
+            segs.append((starts, lengths, classes))
+        return segs, features
+
+    def predict_segments(self, X):
+        """Segment trials and return the segments as a table.
+
+        Parameters
+        ----------
+        X : trial collection
+            Trials with the channels seen in :meth:`fit`.
+
+        Returns
+        -------
+        segments : pandas.DataFrame
+            Columns ``trial, start, stop, class, log_likelihood`` as in
+            `segments_` (merged when `merge_adjacent` is true).
+        """
+        check_is_fitted(self)
+        segs, features = self._segment(X)
+        return self._segment_table(features, segs)
+
+    def score(self, X, y=None):
+        """Log marginal likelihood of trials under the fitted model.
+
+        Summed over trials, each computed by forward filtering over all
+        segmentations and classes, on the standardised features (positions
+        and scaled velocities). Higher is better, so model selection tools
+        such as :class:`~sklearn.model_selection.GridSearchCV` can choose
+        `n_classes` or the lengths without labels.
+
+        Parameters
+        ----------
+        X : trial collection
+            Trials with the channels seen in :meth:`fit`.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        score : float
+            ``sum_i log p(X_i)``.
+        """
+        check_is_fitted(self)
+        trials, _ = self._check_input(X, reset=False)
+        features = self._features(trials)
+        bounds = self._bounds(trials)
+        means, inv_var, log_norm, log_start, log_end, log_trans = self._model_tables()
+        total = 0.0
+        for Y, (kmin, kmax, log_len) in zip(features, bounds):
+            total += forward_filter(
+                Y,
+                means,
+                inv_var,
+                log_norm,
+                log_len,
+                kmin,
+                kmax,
+                log_start,
+                log_end,
+                log_trans,
+            )[2]
+        return float(total)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.allow_nan = bool(self.interpolate_gaps)
+        return tags
