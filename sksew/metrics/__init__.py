@@ -1,6 +1,7 @@
 """Distances between trials and scores of segmentations."""
 
 # --- DTW (issue 5): imports from sksew.metrics._dtw ---
+from sksew.metrics._dtw import cdist_dtw, dtw, dtw_path, lb_envelope, lb_keogh
 
 # --- segmentation scores (issue 4): imports from sksew.metrics._segmentation ---
 from sksew.metrics._segmentation import (
@@ -13,6 +14,12 @@ from sksew.metrics._segmentation import (
 )
 
 __all__ = [
+    # DTW (issue 5)
+    "cdist_dtw",
+    "dtw",
+    "dtw_path",
+    "lb_envelope",
+    "lb_keogh",
     # segmentation scores (issue 4)
     "adjusted_rand_score",
     "boundaries_from_labels",

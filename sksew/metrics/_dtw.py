@@ -1,0 +1,410 @@
+"""Dynamic time warping (DTW) distances and lower bounds between trials."""
+
+from numbers import Integral, Real
+
+import numpy as np
+from joblib import Parallel, delayed, effective_n_jobs
+
+from sksew.metrics import _dtw_kernels as _k
+from sksew.utils._trials import check_trials, pack_trials
+
+__all__ = ["cdist_dtw", "dtw", "dtw_path", "lb_envelope", "lb_keogh"]
+
+_MULTIVARIATE = ("dependent", "independent")
+
+
+def _window_args(window, max_len):
+    """Translate ``window`` into the kernels' ``(radius, frac)``.
+
+    Parameters
+    ----------
+    window : int, float or None
+        Sakoe-Chiba radius in frames (int), fraction of the longer length of
+        each pair (float in (0, 1]), or ``None`` for no band.
+    max_len : int
+        Length of the longest trial involved.
+
+    Returns
+    -------
+    radius : int
+        Radius in frames, ``-1`` for no band or when ``frac`` is used.
+    frac : float
+        Fraction of the longer length, ``0.0`` when unused.
+    """
+    if window is None:
+        return -1, 0.0
+    if isinstance(window, bool | np.bool_):
+        raise TypeError(
+            "window must be an int (frames), a float in (0, 1] or None; got "
+            f"{window!r}."
+        )
+    if isinstance(window, Integral):
+        if window < 0:
+            raise ValueError(
+                f"window in frames must be a non-negative int; got window={window}."
+            )
+        if window > max_len:
+            raise ValueError(
+                f"window={window} frames is larger than the longest trial "
+                f"({max_len} frames). Use window=None for no band, or a fraction "
+                "of the length in (0, 1]."
+            )
+        return int(window), 0.0
+    if isinstance(window, Real):
+        if not 0.0 < window <= 1.0:
+            raise ValueError(
+                "window as a fraction of the length must lie in (0, 1]; got "
+                f"window={window!r}."
+            )
+        return -1, float(window)
+    raise TypeError(
+        "window must be an int (frames), a float in (0, 1] or None; got "
+        f"{type(window).__name__}."
+    )
+
+
+def _check_multivariate(multivariate):
+    if multivariate not in _MULTIVARIATE:
+        raise ValueError(
+            f"multivariate must be one of {list(_MULTIVARIATE)}; got {multivariate!r}."
+        )
+    return multivariate == "independent"
+
+
+def _check_series(x, name):
+    """Validate one series as a trial ``(n_frames, n_channels)``."""
+    try:
+        (trial,) = check_trials(None, [x], reset=True)
+    except ValueError as exc:
+        raise ValueError(f"{name} is not a valid series: {exc}") from None
+    return trial
+
+
+def _check_collection(X, name):
+    try:
+        return check_trials(None, X, reset=True)
+    except ValueError as exc:
+        raise ValueError(f"{name} is not a valid trial collection: {exc}") from None
+
+
+def _same_channels(d_a, d_b, name_a, name_b):
+    if d_a != d_b:
+        raise ValueError(
+            f"{name_a} and {name_b} must have the same number of channels; got "
+            f"{d_a} and {d_b}."
+        )
+
+
+def _split_rows(n_rows, n_jobs):
+    """Row blocks for ``n_jobs`` workers (a few per worker, for balance)."""
+    n_workers = effective_n_jobs(n_jobs)
+    n_blocks = 1 if n_workers == 1 else min(n_rows, 4 * n_workers)
+    bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
+    blocks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
+    return n_workers, blocks
+
+
+def _run_blocks(func, n_rows, n_jobs):
+    """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
+
+    The kernels release the GIL, so threads run them in parallel; under a
+    joblib backend context (e.g. dask) the blocks go to that backend.
+    """
+    n_workers, blocks = _split_rows(n_rows, n_jobs)
+    if n_workers == 1 or len(blocks) == 1:
+        return [func(lo, hi) for lo, hi in blocks]
+    return Parallel(n_jobs=n_workers, prefer="threads")(
+        delayed(func)(lo, hi) for lo, hi in blocks
+    )
+
+
+def dtw(a, b, *, window=None, multivariate="dependent"):
+    """Dynamic time warping distance between two series.
+
+    The local cost of two frames is their squared Euclidean distance over the
+    channels; the distance is the square root of the smallest accumulated cost
+    of a warping path from the first frames to the last ones (tslearn's
+    convention, so values compare directly with ``tslearn.metrics.dtw``).
+
+    Parameters
+    ----------
+    a : array-like of shape (n_frames_a,) or (n_frames_a, n_channels)
+        First series.
+    b : array-like of shape (n_frames_b,) or (n_frames_b, n_channels)
+        Second series, with the channels of `a`.
+    window : int, float or None, default=None
+        Sakoe-Chiba band. An int is the radius in frames; a float in (0, 1] is
+        the radius as a fraction of the longer series,
+        ``floor(window * max(n_frames_a, n_frames_b))``; ``None`` means no
+        band. For series of different lengths the band is widened by the
+        length difference, as tslearn does (see Notes).
+    multivariate : {"dependent", "independent"}, default="dependent"
+        ``"dependent"``: one warping path for all channels.
+        ``"independent"``: one warping path per channel; the distance is
+        ``sqrt(sum_k cost_k)``, the square root of the summed per-channel
+        accumulated costs, i.e. ``sqrt(sum_k dtw(a[:, k], b[:, k]) ** 2)``.
+
+    Returns
+    -------
+    distance : float
+        DTW distance, in the units of the series.
+
+    See Also
+    --------
+    dtw_path : The optimal warping path as well as the distance.
+    cdist_dtw : DTW distances between all pairs of two collections of trials.
+    lb_keogh : A cheap lower bound of this distance.
+
+    Notes
+    -----
+    With ``n = n_frames_a`` and ``m = n_frames_b`` and radius ``r``, frame
+    ``i`` of `a` may be matched with the frames ``j`` of `b` such that
+    ``i - r - max(0, n - m) <= j <= i + r + max(0, m - n)``. This is
+    tslearn's Sakoe-Chiba mask; because the band widens with the length
+    difference, a warping path exists for every pair of lengths and every
+    ``r >= 0``, so no query is ever too short for a band. An int `window`
+    larger than the longer series is rejected (it usually means the window
+    was given in the wrong unit); ``None`` or ``1.0`` ask for no band.
+
+    References
+    ----------
+    .. [1] H. Sakoe and S. Chiba, "Dynamic programming algorithm optimization
+       for spoken word recognition", IEEE Trans. ASSP, 26(1), 43-49, 1978.
+    .. [2] M. Shokoohi-Yekta, B. Hu, H. Jin, J. Wang and E. Keogh,
+       "Generalizing DTW to the multi-dimensional case requires an adaptive
+       approach", Data Min. Knowl. Disc., 31, 1-31, 2017.
+
+    Examples
+    --------
+    >>> from sksew.metrics import dtw
+    >>> float(dtw([0.0, 1.0, 2.0], [0.0, 1.0, 1.0, 2.0]))
+    0.0
+    >>> float(dtw([0.0, 1.0, 2.0], [1.0, 1.0, 2.0], window=0))
+    1.0
+    """
+    a = _check_series(a, "a")
+    b = _check_series(b, "b")
+    _same_channels(a.shape[1], b.shape[1], "a", "b")
+    independent = _check_multivariate(multivariate)
+    radius, frac = _window_args(window, max(a.shape[0], b.shape[0]))
+    return float(np.sqrt(_k.dtw_pair(a, b, radius, frac, independent)))
+
+
+def dtw_path(a, b, *, window=None):
+    """Optimal warping path and DTW distance between two series.
+
+    Parameters
+    ----------
+    a : array-like of shape (n_frames_a,) or (n_frames_a, n_channels)
+        First series.
+    b : array-like of shape (n_frames_b,) or (n_frames_b, n_channels)
+        Second series, with the channels of `a`.
+    window : int, float or None, default=None
+        Sakoe-Chiba band, as in :func:`dtw`.
+
+    Returns
+    -------
+    path : list of tuple of (int, int)
+        Matched frame pairs ``(i, j)`` from ``(0, 0)`` to
+        ``(n_frames_a - 1, n_frames_b - 1)``. Among predecessors of equal
+        cost the diagonal step is preferred, then the step in `a`, then the
+        step in `b`.
+    distance : float
+        DTW distance, as returned by :func:`dtw` with
+        ``multivariate="dependent"`` (one path for all channels).
+
+    See Also
+    --------
+    dtw : The distance alone, faster and with less memory.
+
+    Notes
+    -----
+    The full ``(n_frames_a, n_frames_b)`` accumulated-cost matrix is kept in
+    memory to trace the path back.
+
+    Examples
+    --------
+    >>> from sksew.metrics import dtw_path
+    >>> path, distance = dtw_path([0.0, 1.0, 2.0], [0.0, 1.0, 1.0, 2.0])
+    >>> path
+    [(0, 0), (1, 1), (1, 2), (2, 3)]
+    >>> float(distance)
+    0.0
+    """
+    a = _check_series(a, "a")
+    b = _check_series(b, "b")
+    _same_channels(a.shape[1], b.shape[1], "a", "b")
+    n, m = a.shape[0], b.shape[0]
+    radius, frac = _window_args(window, max(n, m))
+    radius = _k.pair_radius(n, m, radius, frac)
+    acc = _k.dtw_accumulated_matrix(a, b, radius)
+    path = _k.warping_path(acc)
+    return [(int(i), int(j)) for i, j in path], float(np.sqrt(acc[-1, -1]))
+
+
+def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
+    """DTW distances between every trial of `X` and every trial of `Y`.
+
+    Parameters
+    ----------
+    X : trial collection
+        List of ``(n_frames_i, n_channels)`` arrays (lengths may differ), a
+        NaN-padded ``(n_trials, n_frames, n_channels)`` array, or an
+        ``(n_trials, n_frames)`` array of univariate trials.
+    Y : trial collection, default=None
+        Second collection, with the channels of `X`. ``None`` computes the
+        distances within `X` (symmetric, zero diagonal, each pair once).
+    window : int, float or None, default=None
+        Sakoe-Chiba band, as in :func:`dtw`; a float is a fraction of the
+        longer trial of each pair. An int larger than every trial is an
+        error.
+    multivariate : {"dependent", "independent"}, default="dependent"
+        One warping for all channels, or one per channel with the costs
+        summed, as in :func:`dtw`.
+    n_jobs : int, default=None
+        Number of threads computing blocks of rows (the kernels release the
+        GIL). ``None`` means 1 unless in a :obj:`joblib.parallel_backend`
+        context; ``-1`` means all processors.
+
+    Returns
+    -------
+    distances : ndarray of shape (n_trials_X, n_trials_Y)
+        ``distances[i, j] == dtw(X[i], Y[j], ...)``.
+
+    See Also
+    --------
+    dtw : The distance between two series.
+    sksew.neighbors.DTWNearestTemplate : Nearest-template classification,
+        with pruning instead of the full matrix.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.metrics import cdist_dtw
+    >>> X = [np.array([0.0, 1.0, 2.0]), np.array([0.0, 2.0]), np.array([2.0, 0.0])]
+    >>> cdist_dtw(X).round(3)
+    array([[0.   , 1.   , 3.   ],
+           [1.   , 0.   , 2.828],
+           [3.   , 2.828, 0.   ]])
+    """
+    independent = _check_multivariate(multivariate)
+    xs = _check_collection(X, "X")
+    symmetric = Y is None
+    ys = xs if symmetric else _check_collection(Y, "Y")
+    _same_channels(xs[0].shape[1], ys[0].shape[1], "X", "Y")
+    max_len = max(t.shape[0] for t in xs + ([] if symmetric else ys))
+    radius, frac = _window_args(window, max_len)
+    xv, xo = pack_trials(xs)
+    yv, yo = (xv, xo) if symmetric else pack_trials(ys)
+
+    def block(lo, hi):
+        return _k.cdist_block(
+            xv, xo, yv, yo, radius, frac, independent, lo, hi, symmetric
+        )
+
+    cost = np.concatenate(_run_blocks(block, len(xs), n_jobs), axis=0)
+    if symmetric:
+        cost = cost + cost.T
+    return np.sqrt(cost)
+
+
+def lb_envelope(template, *, window=None, n_frames=None):
+    """Lower and upper envelope of a template over the Sakoe-Chiba band.
+
+    Parameters
+    ----------
+    template : array-like of shape (n_frames_t,) or (n_frames_t, n_channels)
+        Series whose envelope is taken.
+    window : int, float or None, default=None
+        Sakoe-Chiba band, as in :func:`dtw`. ``None`` gives the template's
+        global minimum and maximum at every frame.
+    n_frames : int, default=None
+        Length of the queries the envelope is for (the band depends on both
+        lengths); ``None`` means the template's own length.
+
+    Returns
+    -------
+    lower : ndarray of shape (n_frames, n_channels)
+        ``lower[i, k]``: minimum of channel ``k`` of the template over the
+        frames that query frame ``i`` may be matched with.
+    upper : ndarray of shape (n_frames, n_channels)
+        The maxima, likewise.
+
+    See Also
+    --------
+    lb_keogh : The lower bound built on this envelope.
+
+    Examples
+    --------
+    >>> from sksew.metrics import lb_envelope
+    >>> lower, upper = lb_envelope([0.0, 3.0, 1.0, 2.0], window=1)
+    >>> lower.ravel().tolist(), upper.ravel().tolist()
+    ([0.0, 0.0, 1.0, 1.0], [3.0, 3.0, 3.0, 2.0])
+    """
+    t = _check_series(template, "template")
+    m = t.shape[0]
+    if n_frames is None:
+        n_frames = m
+    if (
+        isinstance(n_frames, bool | np.bool_)
+        or not isinstance(n_frames, Integral)
+        or n_frames < 1
+    ):
+        raise ValueError(f"n_frames must be a positive int; got {n_frames!r}.")
+    n = int(n_frames)
+    radius, frac = _window_args(window, max(n, m))
+    radius = _k.pair_radius(n, m, radius, frac)
+    return _k.envelope(t, n, radius)
+
+
+def lb_keogh(query, template, *, window=None):
+    """LB_Keogh lower bound of the DTW distance between query and template.
+
+    For each frame of `query`, the squared distance to the template's
+    envelope over the band of that frame (zero inside the envelope) is
+    summed, and the square root taken. Every warping path visits every query
+    frame, so ``lb_keogh(q, t) <= dtw(q, t)`` with the same `window`, for
+    both the ``"dependent"`` and the ``"independent"`` distance. With no band
+    the envelope is the template's range, so the bound is weak.
+
+    Parameters
+    ----------
+    query : array-like of shape (n_frames_q,) or (n_frames_q, n_channels)
+        Query series.
+    template : array-like of shape (n_frames_t,) or (n_frames_t, n_channels)
+        Template series, with the channels of `query`; its length may differ.
+    window : int, float or None, default=None
+        Sakoe-Chiba band, as in :func:`dtw`.
+
+    Returns
+    -------
+    bound : float
+        Lower bound of ``dtw(query, template, window=window)``, in the units
+        of the series; equal to ``tslearn.metrics.lb_keogh`` for univariate
+        series of equal length.
+
+    See Also
+    --------
+    lb_envelope : The envelope this bound uses.
+    dtw : The distance bounded.
+
+    References
+    ----------
+    .. [1] E. Keogh and C. A. Ratanamahatana, "Exact indexing of dynamic time
+       warping", Knowl. Inf. Syst., 7(3), 358-386, 2005.
+
+    Examples
+    --------
+    >>> from sksew.metrics import dtw, lb_keogh
+    >>> q, t = [0.0, 4.0, 1.0, 2.0], [0.0, 3.0, 0.0, 3.0]
+    >>> round(lb_keogh(q, t, window=1), 3), round(dtw(q, t, window=1), 3)
+    (1.0, 1.732)
+    """
+    q = _check_series(query, "query")
+    t = _check_series(template, "template")
+    _same_channels(q.shape[1], t.shape[1], "query", "template")
+    n, m = q.shape[0], t.shape[0]
+    radius, frac = _window_args(window, max(n, m))
+    radius = _k.pair_radius(n, m, radius, frac)
+    lower, upper = _k.envelope(t, n, radius)
+    return float(np.sqrt(_k.lb_keogh_pair(q, lower, upper)))

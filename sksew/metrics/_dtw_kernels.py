@@ -1,0 +1,630 @@
+"""Numba kernels of dynamic time warping (DTW).
+
+Pure functions on float64 C-contiguous arrays; the callers in
+:mod:`sksew.metrics._dtw` and :mod:`sksew.neighbors._dtw_template` validate.
+
+Conventions shared by every kernel
+----------------------------------
+* A series is an array ``(n_frames, n_channels)``. Ragged collections come as
+  ``(values, offsets)`` from :func:`sksew.utils._trials.pack_trials`.
+* The local cost of frames ``a[i]`` and ``b[j]`` is the squared Euclidean
+  distance over the channels ``c0 <= k < c1``; kernels return the
+  *accumulated* cost (the caller takes the square root).
+* ``radius < 0`` means no band. Otherwise row ``i`` of an ``n`` by ``m`` cost
+  matrix may use the columns ``i - radius - max(0, n - m) <= j <=
+  i + radius + max(0, m - n)``: tslearn's Sakoe-Chiba band, widened by the
+  length difference so that a warping path always exists.
+* ``frac > 0`` replaces ``radius`` by ``floor(frac * max(n, m))`` for each
+  pair (``window`` given as a fraction of the longer length).
+* ``independent`` sums per-channel accumulated costs (one warping per
+  channel) instead of warping all channels together.
+"""
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "cdist_block",
+    "dtw_accumulated_matrix",
+    "dtw_pair",
+    "envelope",
+    "lb_keogh_pair",
+    "nearest_template",
+]
+
+# Relative slack of the pruning threshold. Cells are pruned only when they
+# exceed the best accumulated cost so far by this factor, so rounding in the
+# lower bounds can never prune a path that ties with or beats the best; the
+# kept cells are computed exactly as in the full recursion.
+_SLACK = 1e-9
+
+
+@njit(cache=True, nogil=True)
+def pair_radius(n, m, radius, frac):
+    """Band radius of an ``n`` by ``m`` pair (``-1`` for no band)."""
+    if frac > 0.0:
+        return int(np.floor(frac * max(n, m) + 1e-9))
+    return radius
+
+
+@njit(cache=True, nogil=True)
+def _row_band(i, n, m, radius):
+    if radius < 0:
+        return 0, m - 1
+    lo = i - radius - max(0, n - m)
+    hi = i + radius + max(0, m - n)
+    return max(lo, 0), min(hi, m - 1)
+
+
+@njit(cache=True, nogil=True)
+def _cell_cost(a, i, b, j, c0, c1):
+    s = 0.0
+    for k in range(c0, c1):
+        d = a[i, k] - b[j, k]
+        s += d * d
+    return s
+
+
+@njit(cache=True, nogil=True)
+def _row_costs(a, i, b, j0, j1, c0, c1, out):
+    """Local costs of row ``i`` against columns ``j0 <= j < j1`` into ``out``."""
+    if c1 - c0 == 1:
+        x = a[i, c0]
+        for j in range(j0, j1):
+            e = x - b[j, c0]
+            out[j] = e * e
+    else:
+        for j in range(j0, j1):
+            s = 0.0
+            for k in range(c0, c1):
+                e = a[i, k] - b[j, k]
+                s += e * e
+            out[j] = s
+
+
+@njit(cache=True, nogil=True)
+def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
+    """Accumulated DTW cost of ``a`` and ``b``, or inf once it exceeds ``ub``.
+
+    Row by row over ``a``, keeping only the columns that can still lead to a
+    total of at most ``ub``: a cell is dropped when its accumulated cost plus
+    ``tail[i + 1]`` (a lower bound of the cost still to come from the rows
+    after ``i``) exceeds ``ub``; a row starts at the first kept column of the
+    previous row and stops once the cells right of the previous row's last
+    kept column exceed the threshold (they are fed from the left only). Kept
+    cells hold exactly the values of the full recursion, so a result of at
+    most ``ub`` is exact; ``ub = inf`` with a zero ``tail`` is the full
+    recursion.
+
+    Parameters
+    ----------
+    a, b : ndarray of shape (n, d) and (m, d)
+        Series, float64.
+    c0, c1 : int
+        Channels ``c0 <= k < c1`` enter the local cost.
+    radius : int
+        Band radius (``< 0`` for none).
+    ub : float
+        Abandon threshold on the accumulated cost.
+    tail : ndarray of shape (n + 1,)
+        ``tail[i]``: lower bound of the cost of rows ``i..n-1``; ``tail[n] = 0``.
+    prev, curr, cbuf : ndarray of shape (>= m,)
+        Work buffers.
+
+    Returns
+    -------
+    cost : float
+        Accumulated cost, or ``inf`` when it exceeds ``ub``.
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    inf = np.inf
+    # Row 0: only the path along the row.
+    hi = _row_band(0, n, m, radius)[1]
+    thr = ub - tail[1]
+    _row_costs(a, 0, b, 0, hi + 1, c0, c1, cbuf)
+    v = cbuf[0]
+    if v > thr:
+        return inf
+    curr[0] = v
+    ps = 0
+    pe = 0
+    for j in range(1, hi + 1):
+        v = cbuf[j] + v
+        if v > thr:
+            break
+        curr[j] = v
+        pe = j
+    for i in range(1, n):
+        prev, curr = curr, prev
+        thr = ub - tail[i + 1]
+        lo, hi = _row_band(i, n, m, radius)
+        j0 = max(lo, ps)
+        if j0 > pe + 1 or j0 > hi:
+            return inf
+        # Columns that can be reached: up to pe + 1 from above, then from
+        # the left while the cells stay under the threshold.
+        jmid = min(pe, hi)
+        _row_costs(a, i, b, j0, min(pe + 1, hi) + 1, c0, c1, cbuf)
+        # First column: no left neighbour.
+        best = prev[j0] if j0 <= pe else inf
+        if j0 - 1 >= ps:
+            best = min(best, prev[j0 - 1])
+        v = cbuf[j0] + best
+        curr[j0] = v
+        nps = j0 if v <= thr else -1
+        npe = nps
+        left = v
+        for j in range(j0 + 1, jmid + 1):
+            v = cbuf[j] + min(left, min(prev[j], prev[j - 1]))
+            curr[j] = v
+            left = v
+            if v <= thr:
+                if nps < 0:
+                    nps = j
+                npe = j
+        j = jmid + 1
+        if j == j0:
+            j += 1  # the first column was already the one right of pe
+        elif j <= hi:
+            v = cbuf[j] + min(left, prev[j - 1])
+            curr[j] = v
+            left = v
+            if v <= thr:
+                if nps < 0:
+                    nps = j
+                npe = j
+            j += 1
+        while j <= hi and left <= thr:
+            left = _cell_cost(a, i, b, j, c0, c1) + left
+            curr[j] = left
+            if left <= thr:
+                npe = j
+            j += 1
+        if nps < 0:
+            return inf
+        ps = nps
+        pe = npe
+    if pe == m - 1:
+        return curr[m - 1]
+    return inf
+
+
+@njit(cache=True, nogil=True)
+def dtw_pair(a, b, radius, frac, independent):
+    """Accumulated DTW cost of series ``a`` (n, d) and ``b`` (m, d).
+
+    Parameters
+    ----------
+    a, b : ndarray of shape (n, d) and (m, d)
+        Float64 C-contiguous series.
+    radius : int
+        Sakoe-Chiba radius in frames, ``< 0`` for no band.
+    frac : float
+        When ``> 0``, the radius is ``floor(frac * max(n, m))``.
+    independent : bool
+        Sum of per-channel costs (``True``) or one warping (``False``).
+
+    Returns
+    -------
+    cost : float
+        Accumulated squared-Euclidean cost of the best warping path(s).
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    r = pair_radius(n, m, radius, frac)
+    prev = np.empty(m)
+    curr = np.empty(m)
+    cbuf = np.empty(m)
+    tail = np.zeros(n + 1)
+    if not independent:
+        return _dtw_rows(a, b, 0, a.shape[1], r, np.inf, tail, prev, curr, cbuf)
+    total = 0.0
+    for k in range(a.shape[1]):
+        total += _dtw_rows(a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
+    return total
+
+
+@njit(cache=True, nogil=True)
+def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
+    """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y.
+
+    Parameters
+    ----------
+    xv, xo : ndarray
+        Packed values ``(n_frames_total, d)`` and offsets of X.
+    yv, yo : ndarray
+        Packed values and offsets of Y.
+    radius, frac, independent
+        As in :func:`dtw_pair`.
+    row0, row1 : int
+        Rows of X to compute.
+    upper : bool
+        Compute only columns ``j > i`` (X is Y; the rest is left at 0).
+
+    Returns
+    -------
+    cost : ndarray of shape (row1 - row0, n_y)
+        Accumulated costs.
+    """
+    ny = len(yo) - 1
+    d = xv.shape[1]
+    maxm = 1
+    for j in range(ny):
+        maxm = max(maxm, yo[j + 1] - yo[j])
+    prev = np.empty(maxm)
+    curr = np.empty(maxm)
+    cbuf = np.empty(maxm)
+    out = np.zeros((row1 - row0, ny))
+    for i in range(row0, row1):
+        a = xv[xo[i] : xo[i + 1]]
+        n = a.shape[0]
+        tail = np.zeros(n + 1)
+        jstart = i + 1 if upper else 0
+        for j in range(jstart, ny):
+            b = yv[yo[j] : yo[j + 1]]
+            r = pair_radius(n, b.shape[0], radius, frac)
+            if independent:
+                total = 0.0
+                for k in range(d):
+                    total += _dtw_rows(
+                        a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf
+                    )
+            else:
+                total = _dtw_rows(a, b, 0, d, r, np.inf, tail, prev, curr, cbuf)
+            out[i - row0, j] = total
+    return out
+
+
+@njit(cache=True, nogil=True)
+def dtw_accumulated_matrix(a, b, radius):
+    """Full accumulated-cost matrix of ``a`` (n, d) and ``b`` (m, d).
+
+    Parameters
+    ----------
+    a, b : ndarray of shape (n, d) and (m, d)
+        Float64 series.
+    radius : int
+        Band radius, ``< 0`` for none.
+
+    Returns
+    -------
+    acc : ndarray of shape (n, m)
+        ``acc[i, j]``: cost of the best path from ``(0, 0)`` to ``(i, j)``;
+        inf outside the band.
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    d = a.shape[1]
+    acc = np.full((n, m), np.inf)
+    for i in range(n):
+        lo, hi = _row_band(i, n, m, radius)
+        for j in range(lo, hi + 1):
+            c = _cell_cost(a, i, b, j, 0, d)
+            if i == 0 and j == 0:
+                acc[i, j] = c
+                continue
+            best = np.inf
+            if i > 0:
+                best = min(best, acc[i - 1, j])
+                if j > 0:
+                    best = min(best, acc[i - 1, j - 1])
+            if j > 0:
+                best = min(best, acc[i, j - 1])
+            acc[i, j] = c + best
+    return acc
+
+
+@njit(cache=True, nogil=True)
+def warping_path(acc):
+    """Backtrack the optimal path through an accumulated-cost matrix.
+
+    Parameters
+    ----------
+    acc : ndarray of shape (n, m)
+        Output of :func:`dtw_accumulated_matrix`.
+
+    Returns
+    -------
+    path : ndarray of shape (n_steps, 2)
+        Int64 ``(i, j)`` pairs from ``(0, 0)`` to ``(n - 1, m - 1)``; at each
+        step back the diagonal, then the upper, then the left predecessor is
+        preferred among equal costs (tslearn's order).
+    """
+    n, m = acc.shape
+    path = np.empty((n + m - 1, 2), dtype=np.int64)
+    i = n - 1
+    j = m - 1
+    k = 0
+    path[0, 0] = i
+    path[0, 1] = j
+    while i > 0 or j > 0:
+        if i == 0:
+            j -= 1
+        elif j == 0:
+            i -= 1
+        else:
+            dg = acc[i - 1, j - 1]
+            up = acc[i - 1, j]
+            lf = acc[i, j - 1]
+            if dg <= up and dg <= lf:
+                i -= 1
+                j -= 1
+            elif up <= lf:
+                i -= 1
+            else:
+                j -= 1
+        k += 1
+        path[k, 0] = i
+        path[k, 1] = j
+    return path[k::-1].copy()
+
+
+@njit(cache=True, nogil=True)
+def envelope(t, n, radius):
+    """Lower and upper envelope of template ``t`` over the band of each row.
+
+    Parameters
+    ----------
+    t : ndarray of shape (m, d)
+        Template, float64.
+    n : int
+        Length of the query whose rows the envelope is for.
+    radius : int
+        Band radius, ``< 0`` for none.
+
+    Returns
+    -------
+    lower, upper : ndarray of shape (n, d)
+        ``lower[i, k]`` and ``upper[i, k]``: minimum and maximum of
+        ``t[j, k]`` over the columns ``j`` that row ``i`` may use.
+    """
+    m, d = t.shape
+    lower = np.empty((n, d))
+    upper = np.empty((n, d))
+    qmax = np.empty(m, dtype=np.int64)
+    qmin = np.empty(m, dtype=np.int64)
+    for k in range(d):
+        hmax = 0
+        tmax = 0
+        hmin = 0
+        tmin = 0
+        nxt = 0
+        for i in range(n):
+            lo, hi = _row_band(i, n, m, radius)
+            while nxt <= hi:
+                v = t[nxt, k]
+                while tmax > hmax and t[qmax[tmax - 1], k] <= v:
+                    tmax -= 1
+                qmax[tmax] = nxt
+                tmax += 1
+                while tmin > hmin and t[qmin[tmin - 1], k] >= v:
+                    tmin -= 1
+                qmin[tmin] = nxt
+                tmin += 1
+                nxt += 1
+            while qmax[hmax] < lo:
+                hmax += 1
+            while qmin[hmin] < lo:
+                hmin += 1
+            upper[i, k] = t[qmax[hmax], k]
+            lower[i, k] = t[qmin[hmin], k]
+    return lower, upper
+
+
+@njit(cache=True, nogil=True)
+def _keogh_terms(q, lower, upper, out):
+    """Per-row LB_Keogh terms of query ``q`` against an envelope, into ``out``."""
+    n, d = q.shape
+    total = 0.0
+    for i in range(n):
+        s = 0.0
+        for k in range(d):
+            x = q[i, k]
+            if x > upper[i, k]:
+                e = x - upper[i, k]
+                s += e * e
+            elif x < lower[i, k]:
+                e = x - lower[i, k]
+                s += e * e
+        out[i] = s
+        total += s
+    return total
+
+
+@njit(cache=True, nogil=True)
+def lb_keogh_pair(q, lower, upper):
+    """LB_Keogh of query ``q`` (n, d) against a template envelope.
+
+    Parameters
+    ----------
+    q : ndarray of shape (n, d)
+        Query, float64.
+    lower, upper : ndarray of shape (n, d)
+        Envelope from :func:`envelope`.
+
+    Returns
+    -------
+    bound : float
+        Lower bound of the accumulated DTW cost (squared scale).
+    """
+    terms = np.empty(q.shape[0])
+    return _keogh_terms(q, lower, upper, terms)
+
+
+@njit(cache=True, nogil=True)
+def _diagonal_cost(a, b):
+    """Cost of the path down the diagonal, then along the last row/column.
+
+    The path stays inside every band of the convention above, so its cost
+    bounds the DTW cost from above.
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    d = a.shape[1]
+    s = 0.0
+    k = min(n, m)
+    for i in range(k):
+        s += _cell_cost(a, i, b, i, 0, d)
+    for i in range(k, n):
+        s += _cell_cost(a, i, b, m - 1, 0, d)
+    for j in range(k, m):
+        s += _cell_cost(a, n - 1, b, j, 0, d)
+    return s
+
+
+@njit(cache=True, nogil=True)
+def _lb_kim(a, b):
+    """First and last frame costs: both cells lie on every warping path."""
+    n = a.shape[0]
+    m = b.shape[0]
+    d = a.shape[1]
+    first = _cell_cost(a, 0, b, 0, 0, d)
+    if n == 1 and m == 1:
+        return first
+    return first + _cell_cost(a, n - 1, b, m - 1, 0, d)
+
+
+@njit(cache=True, nogil=True)
+def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, row1):
+    """Exact nearest template of each query, with pruning.
+
+    For each query: an upper bound from the cheapest diagonal path over all
+    templates; the lower bounds LB_Kim and LB_Keogh of every template; then
+    DTW in increasing order of the lower bound, stopping once the bound
+    exceeds the best cost so far, each DTW abandoned early (with the
+    cumulative LB_Keogh of the remaining rows) once it cannot beat the best.
+    Among equal distances the template of lowest index wins.
+
+    Parameters
+    ----------
+    qv, qo : ndarray
+        Packed queries ``(n_frames_total, d)`` and offsets.
+    tv, to : ndarray
+        Packed templates and offsets.
+    radius, frac, independent
+        As in :func:`dtw_pair`.
+    exclude : ndarray of shape (n_queries,)
+        Int64 template index each query must skip (``-1`` for none).
+    row0, row1 : int
+        Queries ``row0 <= q < row1`` are searched.
+
+    Returns
+    -------
+    index : ndarray of shape (row1 - row0,)
+        Int64 index of the nearest template (``-1`` when every template is
+        excluded).
+    cost : ndarray of shape (row1 - row0,)
+        Its accumulated cost.
+    """
+    nt = len(to) - 1
+    d = tv.shape[1]
+    maxm = 1
+    for t in range(nt):
+        maxm = max(maxm, to[t + 1] - to[t])
+    maxn = 1
+    for q in range(row0, row1):
+        maxn = max(maxn, qo[q + 1] - qo[q])
+    prev = np.empty(maxm)
+    curr = np.empty(maxm)
+    cbuf = np.empty(maxm)
+    lbs = np.empty(nt)
+    tails = np.zeros((nt, maxn + 1))
+    lbch = np.zeros((nt, d + 1))
+    zero_tail = np.zeros(maxn + 1)
+    terms = np.empty(maxn)
+    # Envelopes of the full band: global extremes, shared by every row.
+    gmin = np.empty((nt, d))
+    gmax = np.empty((nt, d))
+    for t in range(nt):
+        b = tv[to[t] : to[t + 1]]
+        for k in range(d):
+            gmin[t, k] = b[:, k].min()
+            gmax[t, k] = b[:, k].max()
+    out_idx = np.full(row1 - row0, -1, dtype=np.int64)
+    out_cost = np.full(row1 - row0, np.inf)
+    for q in range(row0, row1):
+        a = qv[qo[q] : qo[q + 1]]
+        n = a.shape[0]
+        skip = exclude[q]
+        ub0 = np.inf
+        for t in range(nt):
+            if t == skip:
+                lbs[t] = np.inf
+                continue
+            b = tv[to[t] : to[t + 1]]
+            ub0 = min(ub0, _diagonal_cost(a, b))
+            r = pair_radius(n, b.shape[0], radius, frac)
+            if r < 0 or r >= max(n, b.shape[0]):
+                lower = np.empty((n, d))
+                upper = np.empty((n, d))
+                for i in range(n):
+                    for k in range(d):
+                        lower[i, k] = gmin[t, k]
+                        upper[i, k] = gmax[t, k]
+            else:
+                lower, upper = envelope(b, n, r)
+            keogh = 0.0
+            if independent:
+                for k in range(d):
+                    lk = _keogh_terms(
+                        a[:, k : k + 1], lower[:, k : k + 1], upper[:, k : k + 1], terms
+                    )
+                    lbch[t, k] = lk
+                    keogh += lk
+            else:
+                keogh = _keogh_terms(a, lower, upper, terms)
+                acc = 0.0
+                tails[t, n] = 0.0
+                for i in range(n - 1, -1, -1):
+                    acc += terms[i]
+                    tails[t, i] = acc
+            lbs[t] = max(_lb_kim(a, b), keogh)
+        order = np.argsort(lbs, kind="mergesort")
+        best_cost = ub0
+        best_d = np.sqrt(ub0)
+        best_idx = -1
+        for oi in range(nt):
+            t = order[oi]
+            if t == skip:
+                continue
+            thr = best_cost * (1.0 + _SLACK)
+            if lbs[t] > thr:
+                break
+            b = tv[to[t] : to[t + 1]]
+            r = pair_radius(n, b.shape[0], radius, frac)
+            if independent:
+                rest = 0.0
+                for k in range(d):
+                    rest += lbch[t, k]
+                cost = 0.0
+                for k in range(d):
+                    rest -= lbch[t, k]
+                    ck = _dtw_rows(
+                        a,
+                        b,
+                        k,
+                        k + 1,
+                        r,
+                        thr - cost - rest,
+                        zero_tail,
+                        prev,
+                        curr,
+                        cbuf,
+                    )
+                    cost += ck
+                    if cost > thr:
+                        cost = np.inf
+                        break
+            else:
+                cost = _dtw_rows(a, b, 0, d, r, thr, tails[t], prev, curr, cbuf)
+            if cost == np.inf:
+                continue
+            dist = np.sqrt(cost)
+            if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
+                best_idx = t
+                best_d = dist
+                best_cost = cost
+        out_idx[q - row0] = best_idx
+        out_cost[q - row0] = best_cost
+    return out_idx, out_cost
