@@ -12,7 +12,8 @@ independent of ``sksew.segmentation``:
   per-index sufficient statistics;
 * a segment's emission is the product of the Gaussian predictive densities of
   its frames (predictive standard deviation, ``variance_as_std=False``);
-* segment lengths in ``[min_length, max_length]`` have a Poisson prior;
+* segment lengths in ``[min_length, max_length]`` have a Poisson prior
+  (renormalised over that range);
   transitions, start and end probabilities are smoothed counts
   ``(N + eps) / (N_row + C eps)``;
 * forward filtering in log space over ``(t, k, c)`` and backward sampling, in
@@ -102,24 +103,28 @@ def _spread(var, variance_as_std):
 def features(trials, *, use_velocity=True, velocity_scale=1.0):
     """Standardise channels over all trials and append scaled velocities.
 
-    The velocity of frame ``t`` is ``x[t+1] - x[t]`` (standardised units,
-    times `velocity_scale`); the last frame of a trial repeats the previous
-    velocity.
+    The velocity of frame ``t`` is ``z[t+1] - z[t]`` of the standardised
+    positions ``z``, divided by its standard deviation over all trials and
+    multiplied by `velocity_scale`; the last frame of a trial repeats the
+    previous velocity.
     """
     allx = np.concatenate(trials, axis=0)
     mu = allx.mean(axis=0)
     sd = allx.std(axis=0)
     sd[sd == 0] = 1.0
+    zs = [(x - mu) / sd for x in trials]
+    if not use_velocity:
+        return zs
+    diffs = np.concatenate([np.diff(z, axis=0) for z in zs])
+    vsd = diffs.std(axis=0) if len(diffs) else np.ones(allx.shape[1])
+    vsd[vsd == 0] = 1.0
     out = []
-    for x in trials:
-        z = (x - mu) / sd
-        if use_velocity:
-            v = np.zeros_like(z)
-            if z.shape[0] > 1:
-                v[:-1] = z[1:] - z[:-1]
-                v[-1] = v[-2]
-            z = np.hstack([z, velocity_scale * v])
-        out.append(z)
+    for z in zs:
+        v = np.zeros_like(z)
+        if z.shape[0] > 1:
+            v[:-1] = z[1:] - z[:-1]
+            v[-1] = v[-2]
+        out.append(np.hstack([z, velocity_scale * v / vsd]))
     return out
 
 
@@ -149,9 +154,10 @@ def segment_log_likelihoods(x, means, stds, min_length, max_length):
 
 
 def length_log_prior(min_length, max_length, mean_length):
-    """Poisson log-probability of each length ``min_length..max_length``."""
+    """Poisson log-probability of each length, renormalised over the range."""
     k = np.arange(min_length, max_length + 1, dtype=np.float64)
-    return k * np.log(mean_length) - mean_length - gammaln(k + 1)
+    logp = k * np.log(mean_length) - mean_length - gammaln(k + 1)
+    return logp - logsumexp(logp)
 
 
 def count_tables(segmentations, n_classes, eps=0.1):
@@ -193,9 +199,18 @@ def forward_filter(ll, log_len, log_start, log_trans, min_length):
             else:
                 prev = alpha[s].reshape(-1, n_classes)  # (n_len, C')
                 # sum over previous length and class c' of alpha * p(c | c')
-                into = logsumexp(prev[:, :, None] + log_trans[None], axis=(0, 1))
+                into = _lse(prev[:, :, None] + log_trans[None], axis=(0, 1))
                 alpha[t, j] = emit + into
     return alpha
+
+
+def _lse(a, axis):
+    """Log-sum-exp over ``axis`` (plain NumPy; scipy's costs 100 us a call)."""
+    m = np.max(a, axis=axis, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        out = np.log(np.sum(np.exp(a - m), axis=axis, keepdims=True)) + m
+    return np.squeeze(out, axis=axis)
 
 
 def log_marginal_likelihood(alpha, log_end):

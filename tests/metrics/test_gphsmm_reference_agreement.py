@@ -6,11 +6,14 @@ segmentations of a tiny series), then GPHSMMSegmenter is checked against it.
 
 import importlib.util
 import itertools
+import warnings
 from pathlib import Path
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 from scipy.special import logsumexp
+from sklearn.exceptions import ConvergenceWarning
 
 _PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "_gphsmm_reference.py"
 _spec = importlib.util.spec_from_file_location("_gphsmm_reference", _PATH)
@@ -152,3 +155,119 @@ def test_reference_gibbs_learns_units_task():
     for _ in range(8):
         segs = model.sweep(feats, segs)
     assert model.score(feats, segs) > first + 50
+
+
+# --- GPHSMMSegmenter against the reference ---------------------------------
+
+
+def _random_walk_trials(lengths=(40, 55), seed=0):
+    rng = np.random.default_rng(seed)
+    return [np.cumsum(rng.normal(size=(n, 2)), axis=0) for n in lengths]
+
+
+def _fit_estimator(trials, **params):
+    from sksew.segmentation import GPHSMMSegmenter
+
+    defaults = dict(
+        n_classes=3,
+        min_length=3,
+        max_length=8,
+        mean_length=5,
+        max_iter=3,
+        n_init=1,
+        merge_adjacent=False,
+        random_state=0,
+    )
+    defaults.update(params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return GPHSMMSegmenter(**defaults).fit(trials)
+
+
+def _reference_for(est, trials):
+    segs = [
+        (g["stop"].to_numpy() - g["start"].to_numpy(), g["class"].to_numpy())
+        for _, g in est.segments_.groupby("trial")
+    ]
+    feats = ref.features(
+        trials, use_velocity=est.use_velocity, velocity_scale=est.velocity_scale
+    )
+    model = ref.ReferenceGPHSMM(
+        est.n_classes,
+        min_length=est.min_length,
+        max_length=est.max_length,
+        mean_length=est.mean_length,
+        theta=est.theta,
+        beta=est.beta,
+        variance_as_std=est.variance_as_std,
+    )
+    return model, feats, segs
+
+
+@pytest.mark.parametrize("use_velocity", [True, False])
+@pytest.mark.parametrize("variance_as_std", [False, True])
+def test_estimator_score_equals_reference(use_velocity, variance_as_std):
+    trials = _random_walk_trials()
+    est = _fit_estimator(
+        trials,
+        use_velocity=use_velocity,
+        velocity_scale=2.0,
+        variance_as_std=variance_as_std,
+    )
+    model, feats, segs = _reference_for(est, trials)
+    assert_allclose(est.score(trials), model.score(feats, segs), rtol=1e-10)
+
+
+def test_estimator_gp_tables_equal_textbook_gp():
+    trials = _random_walk_trials()
+    est = _fit_estimator(trials)
+    model, feats, segs = _reference_for(est, trials)
+    means, stds = model.class_models(feats, segs)
+    assert_allclose(est._gp_means, means, atol=1e-8)
+    assert_allclose(est._gp_inv_var, 1.0 / stds**2, rtol=1e-8)
+    # the user-facing spread is the predictive sd in input units
+    assert_allclose(
+        est.class_stds_[:, :, 0], stds * np.std(np.concatenate(trials)[:, 0]), rtol=1e-8
+    )
+
+
+def _kernel_tables(means, stds):
+    inv_var = 1.0 / stds**2
+    log_norm = -0.5 * means.shape[2] * np.log(2 * np.pi * stds**2)
+    return means, inv_var, log_norm
+
+
+def test_estimator_forward_filter_equals_reference():
+    from sksew.segmentation._gphsmm_kernels import forward_filter
+
+    rng = np.random.default_rng(1)
+    x, means, stds, ll, log_len, log_start, log_trans, log_end = _tiny_model(
+        rng, n_frames=30, n_classes=3, min_length=2, max_length=6
+    )
+    alpha = ref.forward_filter(ll, log_len, log_start, log_trans, 2)
+    table = np.full(7, -np.inf)
+    table[2:] = log_len
+    _, _, log_marginal = forward_filter(
+        x, *_kernel_tables(means, stds), table, 2, 6, log_start, log_end, log_trans
+    )
+    assert_allclose(log_marginal, ref.log_marginal_likelihood(alpha, log_end))
+
+
+def test_estimator_viterbi_is_best_enumerated_path():
+    from sksew.segmentation._gphsmm_kernels import viterbi
+
+    rng = np.random.default_rng(2)
+    x, means, stds, ll, log_len, log_start, log_trans, log_end = _tiny_model(rng)
+    table = np.full(5, -np.inf)
+    table[2:] = log_len
+    _, lengths, classes, log_prob = viterbi(
+        x, *_kernel_tables(means, stds), table, 2, 4, log_start, log_end, log_trans
+    )
+    paths = {
+        (k, c): _path_log_prob(k, c, ll, log_len, log_start, log_trans, log_end, 2)
+        for k in _compositions(9, 2, 4)
+        for c in itertools.product(range(2), repeat=len(k))
+    }
+    best = max(paths, key=paths.get)
+    assert_allclose(log_prob, paths[best])
+    assert (tuple(lengths.tolist()), tuple(classes.tolist())) == best

@@ -1,0 +1,253 @@
+"""Time per Gibbs sweep and peak memory of GPHSMMSegmenter and the NumPy baseline.
+
+Data: 2-D trajectories built from ``C`` random smooth unit shapes (lengths
+around ``K / 2``) concatenated in random order with noise, cut into trials of
+at most 1,100 frames (a sewing task at 120 Hz is about 9 s), except for the
+single 72,000-frame "10-minute recording" case, which is one trial.
+
+Per-sweep time of GPHSMMSegmenter: fits with ``max_iter=1`` and
+``max_iter=1 + m`` (``n_init=1``, ``tol=0`` so it never stops early) are timed
+and ``(t_{1+m} - t_1) / m`` is reported, which leaves out validation, set-up,
+initialisation and numba compilation. The baseline
+(``_gphsmm_reference.ReferenceGPHSMM``, textbook ``N x N`` GPs and Python
+loops over frames) times its sweeps directly. Both report the median over
+``--repeats`` runs. Peak memory: each case runs in a fresh subprocess and
+reports its peak resident set size (``ru_maxrss``, the whole process,
+interpreter and numba included) and the peak of Python-level allocations
+(``tracemalloc``, which sees NumPy arrays but not numba's own allocations).
+
+Usage (one core)::
+
+    NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \\
+        python benchmarks/bench_gphsmm.py
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+
+def make_trials(n_frames, n_classes, max_length, *, n_channels=2, seed=0):
+    """Trials of concatenated noisy unit shapes; returns (trials, labels)."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 1, 64)
+    shapes = []
+    for _ in range(n_classes):
+        coef = rng.normal(size=(4, n_channels))
+        basis = np.stack([np.sin((j + 1) * np.pi * t) for j in range(4)], axis=1)
+        shapes.append(basis @ coef)
+    lo, hi = max(2, max_length // 3), max(3, (2 * max_length) // 3)
+    values, labels = [], []
+    total = 0
+    while total < n_frames:
+        c = int(rng.integers(n_classes))
+        k = int(rng.integers(lo, hi + 1))
+        idx = np.linspace(0, 63, k)
+        unit = np.stack(
+            [np.interp(idx, np.arange(64), shapes[c][:, d]) for d in range(n_channels)],
+            axis=1,
+        )
+        values.append(unit)
+        labels.append(np.full(k, c))
+        total += k
+    x = np.concatenate(values)[:n_frames]
+    x = x + 0.05 * rng.normal(size=x.shape)
+    y = np.concatenate(labels)[:n_frames]
+    trial_len = n_frames if n_frames > 20_000 else 1100
+    cuts = list(range(trial_len, n_frames - trial_len // 2, trial_len))
+    return np.split(x, cuts), np.split(y, cuts)
+
+
+def _peak_rss_mb():
+    import resource
+
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return rss / 1024 if sys.platform != "darwin" else rss / 2**20
+
+
+def run_case(impl, n_frames, max_length, n_classes, sweeps, repeats):
+    """Run one case in this process; return a dict of measurements."""
+    import tracemalloc
+
+    trials, _ = make_trials(n_frames, n_classes, max_length)
+    min_length = max(1, max_length // 4)
+    mean_length = max_length / 2
+    times = []
+    tracemalloc.start()
+    if impl == "sksew":
+        from sksew.segmentation import GPHSMMSegmenter
+
+        def fit(n_iter):
+            model = GPHSMMSegmenter(
+                n_classes=n_classes,
+                min_length=min_length,
+                max_length=max_length,
+                mean_length=mean_length,
+                max_iter=n_iter,
+                tol=0.0,
+                n_init=1,
+                random_state=0,
+            )
+            tic = time.perf_counter()
+            model.fit(trials)
+            return time.perf_counter() - tic
+
+        fit(1)  # compile the kernels (cached on disk afterwards)
+        tracemalloc.reset_peak()
+        for _ in range(repeats):
+            t1 = fit(1)
+            tm = fit(1 + sweeps)
+            times.append((tm - t1) / sweeps)
+    else:
+        sys.path.insert(0, str(HERE))
+        import _gphsmm_reference as ref
+
+        feats = ref.features(trials, use_velocity=True)
+        for rep in range(repeats):
+            model = ref.ReferenceGPHSMM(
+                n_classes,
+                min_length=min_length,
+                max_length=max_length,
+                mean_length=mean_length,
+                random_state=rep,
+            )
+            segs = model.init_segmentations(feats)
+            per = []
+            for _ in range(sweeps):
+                tic = time.perf_counter()
+                segs = model.sweep(feats, segs)
+                per.append(time.perf_counter() - tic)
+            times.append(statistics.median(per))
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return {
+        "impl": impl,
+        "T": n_frames,
+        "K": max_length,
+        "C": n_classes,
+        "trials": len(trials),
+        "sweep_s": statistics.median(times),
+        "tracemalloc_mb": peak / 2**20,
+        "rss_mb": _peak_rss_mb(),
+    }
+
+
+def _subprocess(impl, T, K, C, sweeps, repeats, timeout):
+    cmd = [
+        sys.executable, __file__, "--one", impl, str(T), str(K), str(C),
+        str(sweeps), str(repeats),
+    ]  # fmt: skip
+    try:
+        out = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=timeout, check=True
+        )
+    except subprocess.TimeoutExpired:
+        return None
+    except subprocess.CalledProcessError as exc:
+        print(exc.stderr, file=sys.stderr)
+        raise
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def cases(quick=False):
+    """(T, K, C) cases: frames sweep, K sweep, C sweep, the 10-minute goal."""
+    frames = [700, 1400, 2750, 5500, 11000, 22000, 44000, 72000]
+    out = [(T, 20, 5) for T in frames]
+    out += [(5500, K, 5) for K in (10, 40, 80, 160, 240)]
+    out += [(5500, 20, C) for C in (2, 8, 16)]
+    out += [(72000, 240, 8)]
+    if quick:
+        out = [(700, 20, 5), (5500, 20, 5)]
+    return out
+
+
+def baseline_allowed(T, K, C):
+    """The baseline runs only where one sweep takes seconds, not hours."""
+    return T <= 5500 and K <= 40 and C <= 8
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--one", nargs=6, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--sweeps", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--timeout", type=float, default=900.0)
+    args = parser.parse_args(argv)
+    if args.one:
+        impl, *nums = args.one
+        T, K, C, sweeps, repeats = (int(v) for v in nums)
+        print(json.dumps(run_case(impl, T, K, C, sweeps, repeats)))
+        return
+
+    print(
+        "threads: NUMBA_NUM_THREADS="
+        f"{os.environ.get('NUMBA_NUM_THREADS', 'unset')}, "
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}"
+    )
+    rows = []
+    for T, K, C in cases(args.quick):
+        big = T * K * C > 5500 * 40 * 8
+        reps = 1 if big else args.repeats
+        res = _subprocess("sksew", T, K, C, args.sweeps, reps, args.timeout)
+        base = None
+        if baseline_allowed(T, K, C):
+            base = _subprocess("reference", T, K, C, 2, 1, args.timeout)
+        rows.append((T, K, C, res, base))
+        print(_row(T, K, C, res, base), flush=True)
+    print()
+    print(_rst(rows))
+
+
+def _fmt(v, spec):
+    return "not run" if v is None else format(v, spec)
+
+
+def _row(T, K, C, res, base):
+    s = res["sweep_s"] if res else None
+    b = base["sweep_s"] if base else None
+    ratio = b / s if (s and b) else None
+    return (
+        f"T={T:6d} K={K:3d} C={C:2d} sksew {_fmt(s, '.4f')} s/sweep "
+        f"rss {_fmt(res and res['rss_mb'], '.0f')} MB "
+        f"py-peak {_fmt(res and res['tracemalloc_mb'], '.1f')} MB | baseline "
+        f"{_fmt(b, '.3f')} s/sweep | speed-up {_fmt(ratio, '.0f')}"
+    )
+
+
+def _rst(rows):
+    headers = [
+        "frames", "K", "C", "trials", "sksew s/sweep", "peak RSS MB",
+        "py peak MB", "baseline s/sweep", "speed-up",
+    ]  # fmt: skip
+    cells = [headers]
+    for T, K, C, res, base in rows:
+        s = res["sweep_s"] if res else None
+        b = base["sweep_s"] if base else None
+        cells.append(
+            [
+                str(T), str(K), str(C), str(res["trials"]) if res else "?",
+                _fmt(s, ".4f"), _fmt(res and res["rss_mb"], ".0f"),
+                _fmt(res and res["tracemalloc_mb"], ".1f"), _fmt(b, ".3f"),
+                _fmt(b / s if (s and b) else None, ".0f"),
+            ]
+        )  # fmt: skip
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    rule = "  ".join("=" * w for w in widths)
+    lines = [rule, "  ".join(h.ljust(w) for h, w in zip(headers, widths)), rule]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in cells[1:]]
+    lines.append(rule)
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()

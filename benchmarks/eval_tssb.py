@@ -1,0 +1,273 @@
+"""Score GPHSMMSegmenter on the Time Series Segmentation Benchmark (TSSB).
+
+Runs on the series whose classes recur (the TSSB README lists 10) and on the
+motion series (GunPoint, UWaveGestureLibrary X/Y/Z/All, Cricket X/Y/Z,
+ToeSegmentation 1/2), and prints a reStructuredText table of Covering and
+normalized Hamming distance (NHD) beside the published Covering of ClaSP and
+BinSeg.
+
+Setting ("known number of classes"): ``n_classes`` is the number of distinct
+true segment classes of the series. The published figures closest to this are
+TSSB's "known" file, where the methods are given the true number of change
+points; both are printed.
+
+Hyper-parameters, identical rule for every series (``w`` is the series'
+``window_size`` from ``desc.txt``, ``f`` the downsampling factor):
+
+* the series is downsampled by block means of ``f`` points, ``f`` chosen so
+  that at most ``--max-frames`` frames remain (``f = 1`` for most series);
+* segment lengths, in downsampled frames: ``mean_length = max(2, round(2 w /
+  f))``, ``min_length = max(2, mean_length // 2)``, ``max_length = 2 *
+  mean_length``; everything else is GPHSMMSegmenter's default except
+  ``max_iter``, ``n_init`` and ``random_state`` (command line).
+
+Predicted labels are upsampled by repetition, change points are the frames
+where the label changes, Covering follows TCPDBench (``covering_score``) and NHD
+uses Hungarian matching of classes (``normalized_hamming_distance``).
+
+Usage::
+
+    NUMBA_NUM_THREADS=1 python benchmarks/eval_tssb.py \\
+        --data /work/shared/data/segmentation/tssb
+"""
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sksew.metrics import (
+    boundaries_from_labels,
+    covering_score,
+    normalized_hamming_distance,
+)
+
+RECURRING = [
+    "Crop",
+    "EOGHorizontalSignal",
+    "EOGVerticalSignal",
+    "FreezerRegularTrain",
+    "Ham",
+    "MelbournePedestrian",
+    "MiddlePhalanxOutlineAgeGroup",
+    "MiddlePhalanxOutlineCorrect",
+    "ProximalPhalanxOutlineCorrect",
+    "Strawberry",
+]
+MOTION = [
+    "GunPoint",
+    "UWaveGestureLibraryX",
+    "UWaveGestureLibraryY",
+    "UWaveGestureLibraryZ",
+    "UWaveGestureLibraryAll",
+    "CricketX",
+    "CricketY",
+    "CricketZ",
+    "ToeSegmentation1",
+    "ToeSegmentation2",
+]
+
+
+def load_tssb(data_dir, names=None):
+    """Load TSSB series with their change points and per-point classes.
+
+    Parameters
+    ----------
+    data_dir : path-like
+        The ``tssb`` folder (holding ``datasets/`` and ``published_results/``).
+    names : list of str, default=None
+        Series to load; all 75 when ``None``.
+
+    Returns
+    -------
+    series : dict
+        ``name -> {"values", "window_size", "change_points", "labels"}``:
+        float64 values (n,), the authors' window size, int64 change points and
+        the int64 class of every point (class of segment i is ``l_i //
+        (label_cut + 1)``, the rule of claspy's loader).
+    """
+    data_dir = Path(data_dir) / "datasets"
+    props = {}
+    for line in (data_dir / "properties.txt").read_text().splitlines():
+        if line.strip():
+            row = line.strip().split(",")
+            props[row[0]] = row
+    out = {}
+    for line in (data_dir / "desc.txt").read_text().splitlines():
+        if not line.strip():
+            continue
+        name, window, *cps = line.strip().split(",")
+        if names is not None and name not in names:
+            continue
+        values = np.loadtxt(data_dir / f"{name}.txt", dtype=np.float64)
+        cps = np.array(cps, dtype=np.int64)
+        cut = int(props[name][2])
+        seg_classes = np.array([int(v) // (cut + 1) for v in props[name][4:]])
+        if seg_classes.size != cps.size + 1:
+            raise ValueError(
+                f"properties.txt gives {seg_classes.size} segment labels for {name}; "
+                f"desc.txt gives {cps.size} change points (expected "
+                f"{cps.size + 1} labels)."
+            )
+        labels = np.repeat(seg_classes, np.diff(np.r_[0, cps, values.size]))
+        out[name] = {
+            "values": values,
+            "window_size": int(window),
+            "change_points": cps,
+            "labels": labels,
+        }
+    if names is not None:
+        missing = sorted(set(names) - set(out))
+        if missing:
+            raise ValueError(f"Series not found in desc.txt: {missing}.")
+    return out
+
+
+def downsample(values, factor):
+    """Block means of ``factor`` points (the last block may be shorter)."""
+    if factor == 1:
+        return values.copy()
+    n_blocks = math.ceil(values.size / factor)
+    padded = np.full(n_blocks * factor, np.nan)
+    padded[: values.size] = values
+    return np.nanmean(padded.reshape(n_blocks, factor), axis=1)
+
+
+def hyper_parameters(window_size, n_frames, n_classes, max_frames):
+    """The fixed rule mapping a series to the segmenter's parameters."""
+    factor = max(1, math.ceil(n_frames / max_frames))
+    mean_length = max(2, round(2 * window_size / factor))
+    return factor, {
+        "n_classes": n_classes,
+        "min_length": max(2, mean_length // 2),
+        "max_length": 2 * mean_length,
+        "mean_length": float(mean_length),
+    }
+
+
+def evaluate(name, item, *, max_frames, max_iter, n_init, random_state):
+    """Fit one series and score it; return a dict of results."""
+    from sksew.segmentation import GPHSMMSegmenter
+
+    values, labels = item["values"], item["labels"]
+    n_classes = int(np.unique(labels).size)
+    factor, params = hyper_parameters(
+        item["window_size"], values.size, n_classes, max_frames
+    )
+    x = downsample(values, factor)[:, np.newaxis]
+    model = GPHSMMSegmenter(
+        **params, max_iter=max_iter, n_init=n_init, random_state=random_state
+    )
+    tic = time.perf_counter()
+    model.fit([x])
+    seconds = time.perf_counter() - tic
+    pred = np.repeat(model.labels_[0], factor)[: values.size]
+    pred_cps = boundaries_from_labels(pred)[0]
+    return {
+        "series": name,
+        "n": values.size,
+        "f": factor,
+        "C": n_classes,
+        "K": params["max_length"],
+        "covering": covering_score(item["change_points"], pred_cps, values.size),
+        "nhd": normalized_hamming_distance(labels, pred),
+        "n_cps_true": item["change_points"].size,
+        "n_cps_pred": pred_cps.size,
+        "seconds": seconds,
+    }
+
+
+def rst_table(df, columns, headers):
+    """A reStructuredText simple table of ``df[columns]``."""
+    cells = [headers] + [
+        [f"{v:.3f}" if isinstance(v, float) else str(v) for v in row]
+        for row in df[columns].itertuples(index=False)
+    ]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    rule = "  ".join("=" * w for w in widths)
+    lines = [rule, "  ".join(h.ljust(w) for h, w in zip(headers, widths)), rule]
+    for row in cells[1:]:
+        lines.append("  ".join(c.ljust(w) for c, w in zip(row, widths)))
+    lines.append(rule)
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--data", default="/work/shared/data/segmentation/tssb", help="tssb folder"
+    )
+    parser.add_argument("--max-frames", type=int, default=6000)
+    parser.add_argument("--max-iter", type=int, default=30)
+    parser.add_argument("--n-init", type=int, default=2)
+    parser.add_argument("--random-state", type=int, default=0)
+    parser.add_argument("--series", nargs="*", default=None)
+    parser.add_argument("--csv", default=None, help="also write the results here")
+    args = parser.parse_args(argv)
+
+    names = args.series or RECURRING + MOTION
+    data = load_tssb(args.data, names)
+    published = {
+        kind: pd.read_csv(
+            Path(args.data) / "published_results" / f"segmentation_covering_{kind}.csv"
+        ).set_index("dataset")
+        for kind in ("known", "unknown")
+    }
+    rows = []
+    tic = time.perf_counter()
+    for name in names:
+        res = evaluate(
+            name,
+            data[name],
+            max_frames=args.max_frames,
+            max_iter=args.max_iter,
+            n_init=args.n_init,
+            random_state=args.random_state,
+        )
+        for kind in ("known", "unknown"):
+            res[f"ClaSP_{kind}"] = float(published[kind].loc[name, "ClaSP"])
+            res[f"BinSeg_{kind}"] = float(published[kind].loc[name, "BinSeg"])
+        res["group"] = "recurring" if name in RECURRING else "motion"
+        rows.append(res)
+        print(
+            f"{name:32s} n={res['n']:6d} f={res['f']} C={res['C']} K={res['K']:3d} "
+            f"cov={res['covering']:.3f} nhd={res['nhd']:.3f} "
+            f"cps={res['n_cps_pred']}/{res['n_cps_true']} "
+            f"ClaSP={res['ClaSP_known']:.3f} BinSeg={res['BinSeg_known']:.3f} "
+            f"{res['seconds']:.1f}s",
+            flush=True,
+        )
+    df = pd.DataFrame(rows)
+    total = time.perf_counter() - tic
+    columns = [
+        "series", "n", "f", "C", "K", "n_cps_pred", "covering", "nhd",
+        "ClaSP_known", "BinSeg_known", "ClaSP_unknown", "BinSeg_unknown",
+    ]  # fmt: skip
+    headers = [
+        "series", "n", "f", "C", "K", "CPs", "Covering", "NHD",
+        "ClaSP (k)", "BinSeg (k)", "ClaSP (u)", "BinSeg (u)",
+    ]  # fmt: skip
+    means = []
+    for group in ("recurring", "motion"):
+        sub = df[df.group == group]
+        mean = {c: sub[c].mean() for c in columns[6:]}
+        mean.update(series=f"mean ({group})", n="", f="", C="", K="", n_cps_pred="")
+        means.append(mean)
+    table = pd.concat([df, pd.DataFrame(means)], ignore_index=True)
+    print()
+    print(rst_table(table, columns, headers))
+    print(f"\ntotal fit+score time: {total:.0f} s")
+    for group in ("recurring", "motion"):
+        sub = df[df.group == group]
+        for ref in ("BinSeg_known", "ClaSP_known", "BinSeg_unknown", "ClaSP_unknown"):
+            wins = int((sub.covering > sub[ref]).sum())
+            print(f"{group}: Covering above {ref} on {wins}/{len(sub)} series")
+    if args.csv:
+        df.to_csv(args.csv, index=False)
+
+
+if __name__ == "__main__":
+    main()
