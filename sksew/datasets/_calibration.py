@@ -5,7 +5,7 @@ import pandas as pd
 from scipy.signal import lfilter
 from sklearn.utils import check_random_state
 
-from sksew.datasets._common import check_int, check_real, keypoint_profile
+from sksew.datasets._common import _check_int, _check_real, _keypoint_profile
 
 __all__ = ["NOMINAL_GAIN", "calibration_parameters", "make_calibration_sweep"]
 
@@ -18,8 +18,8 @@ NOMINAL_GAIN = 0.08
 # 1.33 N over 0-10 N and 2.70 N over 0-15 N, section VI-A); the others are
 # plausible neighbours (wider or narrower fingers, softer or stiffer pads).
 _OPERATORS = {
-    0: (50.3, 708.0, 0.12),
-    1: (36.0, 470.0, 0.09),
+    0: (36.0, 467.0, 0.12),
+    1: (32.0, 420.0, 0.09),
     2: (62.0, 900.0, 0.15),
     3: (42.0, 560.0, 0.07),
 }
@@ -28,7 +28,7 @@ _DESK_NOISE = 0.01  # N, standard deviation of the desk reference sensor
 
 
 def _check_operator(operator):
-    return check_int("operator", operator, low=0, high=len(_OPERATORS) - 1)
+    return _check_int("operator", operator, low=0, high=len(_OPERATORS) - 1)
 
 
 def calibration_parameters(operator):
@@ -70,7 +70,7 @@ def calibration_parameters(operator):
     --------
     >>> from sksew.datasets import calibration_parameters
     >>> calibration_parameters(0)
-    {'a': 50.3, 'b': 708.0, 'tau': 0.12, 'nominal_gain': 0.08}
+    {'a': 36.0, 'b': 467.0, 'tau': 0.12, 'nominal_gain': 0.08}
     """
     a, b, tau = _OPERATORS[_check_operator(operator)]
     return {"a": a, "b": b, "tau": tau, "nominal_gain": NOMINAL_GAIN}
@@ -90,7 +90,7 @@ def _press_cycles(t, duration, max_force, rng):
         t_on = start + rest
         times += [t_on, t_on + rise, t_on + rise + hold, t_on + rise + hold + fall]
         levels += [0.0, max_force, max_force, 0.0]
-    return keypoint_profile(t, times, levels)
+    return _keypoint_profile(t, times, levels)
 
 
 def make_calibration_sweep(
@@ -125,7 +125,7 @@ def make_calibration_sweep(
         saturation force ``a``.
     noise : float, default=1.0
         Standard deviation of the white Gaussian noise on the raw output, in
-        raw units (1 raw unit is about 0.07 N near zero force for operator 0).
+        raw units (1 raw unit is about 0.08 N near zero force for operator 0).
     random_state : int, RandomState instance or None, default=None
         Seed of the press timing and the noise. Pass an int for identical
         sweeps across calls.
@@ -168,11 +168,13 @@ def make_calibration_sweep(
     "Before calibration" means reading the raw output with a fixed,
     operator-independent gain, ``raw * nominal_gain`` (``NOMINAL_GAIN`` =
     0.08 N per raw unit), as a bare sensor without finger-width compensation
-    would. For operator 0 with the defaults this reads about 1.3 N RMSE over
-    0-10 N and 2.7 N over 0-15 N, the paper's 1.33 and 2.70 N. The lag leaves a
-    hysteresis that no static curve removes (a few tenths of a newton at the
-    fastest part of each press), so the error after fitting equation (4) stays
-    above the noise level, as in the paper (0.59 and 1.35 N).
+    would. Over the samples with a desk force in [0, 10] N and [0, 15] N, this
+    reads about 1.34 and 2.71 N RMSE for operator 0 with the defaults (mean of
+    5 seeds), the paper's 1.33 and 2.70 N. The lag leaves a hysteresis that no
+    static curve removes (up to about 1 N at the fastest part of each press),
+    so equation (4) fitted by least squares to all samples still leaves about
+    0.9 and 0.8 N RMSE (the paper: 0.59 and 1.35 N), and its ``a`` and ``b``
+    come out 2-7 % above the true ones.
 
     Equation (4) makes the raw output grow faster than linearly with force,
     while the paper's text describes the slope of Fig. 6 as decreasing; the
@@ -196,11 +198,11 @@ def make_calibration_sweep(
     True
     """
     operator = _check_operator(operator)
-    fs = check_real("fs", fs, low=0.0, low_open=True)
-    duration = check_real("duration", duration, low=1.0)
-    noise = check_real("noise", noise, low=0.0)
+    fs = _check_real("fs", fs, low=0.0, low_open=True)
+    duration = _check_real("duration", duration, low=1.0)
+    noise = _check_real("noise", noise, low=0.0)
     a, b, tau = _OPERATORS[operator]
-    max_force = check_real("max_force", max_force, low=0.0, low_open=True)
+    max_force = _check_real("max_force", max_force, low=0.0, low_open=True)
     if max_force >= a:
         raise ValueError(
             f"max_force must be below operator {operator}'s saturation force "

@@ -5,7 +5,7 @@ from numbers import Integral, Real
 import numpy as np
 
 
-def check_int(name, value, *, low=None, high=None):
+def _check_int(name, value, *, low=None, high=None):
     """Return ``value`` as a Python int, or raise naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, Integral):
         raise TypeError(f"{name} must be an int; got {type(value).__name__} {value!r}.")
@@ -16,7 +16,7 @@ def check_int(name, value, *, low=None, high=None):
     return int(value)
 
 
-def check_real(name, value, *, low=None, high=None, low_open=False, high_open=False):
+def _check_real(name, value, *, low=None, high=None, low_open=False, high_open=False):
     """Return ``value`` as a finite float in the stated range, or raise."""
     if isinstance(value, bool) or not isinstance(value, Real):
         raise TypeError(
@@ -40,7 +40,7 @@ def check_real(name, value, *, low=None, high=None, low_open=False, high_open=Fa
     return value
 
 
-def min_jerk(tau):
+def _min_jerk(tau):
     """Minimum-jerk position profile ``10 tau^3 - 15 tau^4 + 6 tau^5``.
 
     ``tau`` is clipped to [0, 1], so the profile is 0 before a move and 1 after.
@@ -49,18 +49,18 @@ def min_jerk(tau):
     return tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
 
 
-def bend(tau):
+def _bend(tau):
     """Path-bending bump ``64 tau^3 (1 - tau)^3``: 1 at mid-move, 0 outside.
 
     Its velocity and acceleration vanish at both ends of the move, so adding
-    ``bend * via_offset`` to a minimum-jerk reach curves the path through a via
+    this bump times ``via_offset`` to a minimum-jerk reach curves the path through a via
     point without changing where or how the hand starts and stops.
     """
     tau = np.clip(tau, 0.0, 1.0)
     return 64.0 * tau**3 * (1.0 - tau) ** 3
 
 
-def keypoint_profile(t, times, levels):
+def _keypoint_profile(t, times, levels):
     """Piecewise minimum-jerk interpolation through ``(times[k], levels[k])``.
 
     The value is ``levels[0]`` before ``times[0]``, ``levels[-1]`` after
@@ -72,5 +72,5 @@ def keypoint_profile(t, times, levels):
     out = np.full(t.shape, levels[0])
     for k in range(len(times) - 1):
         span = max(times[k + 1] - times[k], 1e-9)
-        out += (levels[k + 1] - levels[k]) * min_jerk((t - times[k]) / span)
+        out += (levels[k + 1] - levels[k]) * _min_jerk((t - times[k]) / span)
     return out

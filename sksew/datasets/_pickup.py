@@ -4,7 +4,7 @@ import numpy as np
 from sklearn.utils import check_random_state
 
 from sksew.datasets._calibration import _OPERATORS, _check_operator
-from sksew.datasets._common import check_int, check_real, keypoint_profile
+from sksew.datasets._common import _check_int, _check_real, _keypoint_profile
 from sksew.io import from_trials
 
 __all__ = ["PICKUP_FINGERS", "make_pickup_trials"]
@@ -86,8 +86,8 @@ def _pinch(t, several, amp, tempo, rng):
             levels = [0.0, peak, hold, 0.0]
         rub = np.zeros_like(t)
         rub_freq = 0.0
-    fz = keypoint_profile(t, times, levels)
-    lift = keypoint_profile(
+    fz = _keypoint_profile(t, times, levels)
+    lift = _keypoint_profile(
         t, [t_rise, t_rise + 0.3 * window, t_fall, release_end], [0.0, 1.0, 1.0, 0.0]
     )
     return fz, rub, rub_freq, lift
@@ -211,9 +211,9 @@ def make_pickup_trials(
     >>> force.attrs["units"]
     'raw'
     """
-    n_per_class = check_int("n_per_class", n_per_class, low=1)
+    n_per_class = _check_int("n_per_class", n_per_class, low=1)
     fingers = _check_fingers(fingers)
-    fs = check_real("fs", fs, low=10.0)
+    fs = _check_real("fs", fs, low=10.0)
     operator = _check_operator(operator)
     rng = check_random_state(random_state)
     a, b, _ = _OPERATORS[operator]

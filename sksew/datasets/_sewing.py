@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 from sklearn.utils import check_random_state
 
-from sksew.datasets._common import bend, check_int, check_real, min_jerk
+from sksew.datasets._common import _bend, _check_int, _check_real, _min_jerk
 from sksew.io import from_trials
 
 __all__ = ["SEWING_MARKERS", "make_sewing_session"]
@@ -61,7 +61,15 @@ def _rotation(angles):
 
 
 class _Hand:
-    """Pose of one hand as a sum of minimum-jerk moves (no loop over frames)."""
+    """Pose of one hand as a sum of minimum-jerk moves (no loop over frames).
+
+    Parameters
+    ----------
+    t : ndarray of shape (n_frames,)
+        Frame times in s.
+    position : array-like of shape (3,)
+        Back-of-hand position in m at the start.
+    """
 
     def __init__(self, t, position):
         self.t = t
@@ -71,16 +79,31 @@ class _Hand:
         self.end_ang = np.zeros(3)
 
     def move(self, start, duration, target, *, via=None, angles=None):
-        """Reach from the current end pose to ``target`` over [start, start+dur]."""
+        """Add a reach from the current end pose to ``target``.
+
+        Parameters
+        ----------
+        start : float
+            Start time of the move in s.
+        duration : float
+            Duration of the move in s.
+        target : array-like of shape (3,)
+            Back-of-hand position in m at the end of the move.
+        via : array-like of shape (3,), default=None
+            Offset in m of the path at mid-move from the straight line.
+        angles : array-like of shape (3,), default=None
+            Yaw, pitch and roll in radians at the end of the move; ``None``
+            keeps the hand's orientation.
+        """
         tau = ((self.t - start) / duration)[:, None]
         delta = np.asarray(target, dtype=np.float64) - self.end
-        self.pos += delta * min_jerk(tau)
+        self.pos += delta * _min_jerk(tau)
         if via is not None:
-            self.pos += np.asarray(via, dtype=np.float64) * bend(tau)
+            self.pos += np.asarray(via, dtype=np.float64) * _bend(tau)
         self.end = self.end + delta
         if angles is not None:
             d_ang = np.asarray(angles, dtype=np.float64) - self.end_ang
-            self.ang += d_ang * min_jerk(tau)
+            self.ang += d_ang * _min_jerk(tau)
             self.end_ang = self.end_ang + d_ang
 
 
@@ -309,10 +332,10 @@ def make_sewing_session(
     >>> segments["motion"].tolist()
     [1, 2, 3, 1, 2, 3]
     """
-    n_tasks = check_int("n_tasks", n_tasks, low=1)
-    fs = check_real("fs", fs, low=10.0)
-    noise = check_real("noise", noise, low=0.0)
-    occlusion_rate = check_real("occlusion_rate", occlusion_rate, low=0.0, high=0.1)
+    n_tasks = _check_int("n_tasks", n_tasks, low=1)
+    fs = _check_real("fs", fs, low=10.0)
+    noise = _check_real("noise", noise, low=0.0)
+    occlusion_rate = _check_real("occlusion_rate", occlusion_rate, low=0.0, high=0.1)
     rng = check_random_state(random_state)
 
     trials, rows = [], []

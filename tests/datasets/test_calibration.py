@@ -86,7 +86,7 @@ def test_before_calibration_error_is_papers_size():
     sweep = make_calibration_sweep(operator=0, random_state=0)
     force, raw = sweep["force"].to_numpy(), sweep["raw"].to_numpy()
     for high, paper in ((10.0, 1.33), (15.0, 2.70)):
-        sel = force <= high
+        sel = (force >= 0) & (force <= high)
         rmse = np.sqrt(np.mean((NOMINAL_GAIN * raw[sel] - force[sel]) ** 2))
         assert_allclose(rmse, paper, rtol=0.1)
 
@@ -129,9 +129,9 @@ def test_calibration_parameters_returns_a_copy():
         ({"duration": 0.5}, ValueError, r"duration must be a finite number in \[1"),
         ({"noise": -1.0}, ValueError, r"noise must be a finite number in \[0, inf\)"),
         (
-            {"max_force": 60.0},
+            {"max_force": 40.0},
             ValueError,
-            r"max_force must be below operator 0's saturation force a=50.3 N",
+            r"max_force must be below operator 0's saturation force a=36 N",
         ),
         ({"max_force": 0.0}, ValueError, r"max_force must be a finite number in \(0"),
         (
