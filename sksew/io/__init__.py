@@ -3,15 +3,23 @@
 from sksew.exceptions import FormatError
 from sksew.io._motive import read_motive, write_motive
 from sksew.io._shokac import read_shokac, write_shokac
+from sksew.io._shokac_serial import (
+    ShokacSerialReader,
+    read_shokac_serial,
+    stream_shokac,
+)
 from sksew.io._split import split_trials
 from sksew.io._tidy import from_trials, to_trials
 
 __all__ = [
     "FormatError",
+    "ShokacSerialReader",
     "from_trials",
     "read_motive",
     "read_shokac",
+    "read_shokac_serial",
     "split_trials",
+    "stream_shokac",
     "to_trials",
     "write_motive",
     "write_shokac",
