@@ -17,6 +17,20 @@ __all__ = ["FingerWidthCalibrator", "calibration_rmse"]
 # run off to infinity, the curve degenerates to a line) or are a step.
 _SCALED_BOUNDS = (1e-4, 1e4)
 _DEFAULT_POINT_FRACTIONS = (0.3, 0.9)
+# Half-width of the force window around each point of "two_point", as a
+# fraction of the span of the forces used.
+_POINT_WINDOW = 0.025
+
+
+def _local_point(x, force, target, half_width):
+    """Median (raw, force) of the samples within ``half_width`` N of ``target``.
+
+    Falls back to the single sample nearest in force when none is that close.
+    """
+    near = np.abs(force - target) <= half_width
+    if not near.any():
+        near = np.abs(force - target) == np.abs(force - target).min()
+    return float(np.median(x[near])), float(np.median(force[near]))
 
 
 def _model(x, a, b):
@@ -124,7 +138,9 @@ def _solve_two_point(x1, f1, x2, f2, channel):
     return float(a), float(b)
 
 
-class FingerWidthCalibrator(TransformerMixin, BaseEstimator):
+class FingerWidthCalibrator(
+    TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
+):
     """Convert the finger-width sensor's raw output to fingertip force in newtons.
 
     The sensor measures the widening of the finger pressed against an object.
@@ -336,10 +352,11 @@ class FingerWidthCalibrator(TransformerMixin, BaseEstimator):
             if self.method == "least_squares":
                 a[c], b[c] = _fit_least_squares(x, force, c)
             else:
-                f1, f2 = self._point_forces(force)
-                i1 = int(np.argmin(np.abs(force - f1)))
-                i2 = int(np.argmin(np.abs(force - f2)))
-                a[c], b[c] = _solve_two_point(x[i1], force[i1], x[i2], force[i2], c)
+                (x1, f1), (x2, f2) = (
+                    _local_point(x, force, target, _POINT_WINDOW * np.ptp(force))
+                    for target in self._point_forces(force)
+                )
+                a[c], b[c] = _solve_two_point(x1, f1, x2, f2, c)
         self.a_ = a
         self.b_ = b
         self.rmse_ = np.sqrt(np.mean((_model(raw, a, b) - force[:, None]) ** 2, axis=0))
@@ -416,12 +433,16 @@ class FingerWidthCalibrator(TransformerMixin, BaseEstimator):
         return restore_form(out, form)
 
 
-def calibration_rmse(calibrator, X, y, *, ranges=((0.0, 10.0), (0.0, 15.0))):
+def calibration_rmse(
+    calibrator, X, y, *, ranges=((0.0, 10.0), (0.0, 15.0)), nominal_gain=1.0
+):
     """Root-mean-square force error before and after calibration, per range.
 
-    "Before" compares the raw output, read as newtons, with the desk force, as
-    the paper does; "after" compares the calibrated force. Each range keeps
-    the samples whose desk force lies in ``[low, high]``.
+    "Before" compares the raw output read with a fixed gain,
+    ``nominal_gain * raw`` in newtons (what a sensor without finger-width
+    compensation would report), with the desk force; "after" compares the
+    calibrated force, as the paper does in section VI-A. Each range keeps the
+    samples whose desk force lies in ``[low, high]``.
 
     Parameters
     ----------
@@ -434,6 +455,11 @@ def calibration_rmse(calibrator, X, y, *, ranges=((0.0, 10.0), (0.0, 15.0))):
         :meth:`FingerWidthCalibrator.fit`).
     ranges : sequence of (float, float), default=((0.0, 10.0), (0.0, 15.0))
         Desk-force ranges in newtons; the paper reports 0-10 N and 0-15 N.
+    nominal_gain : float, default=1.0
+        Newtons per raw unit of the uncalibrated reading. ``1.0`` reads the raw
+        output as newtons; the simulated sweeps of
+        :func:`sksew.datasets.make_calibration_sweep` give theirs in
+        ``sweep.attrs["nominal_gain"]``.
 
     Returns
     -------
@@ -484,7 +510,9 @@ def calibration_rmse(calibrator, X, y, *, ranges=((0.0, 10.0), (0.0, 15.0))):
                 f"No sample has a desk force in [{low:g}, {high:g}] N; the sweep "
                 f"spans [{force.min():g}, {force.max():g}] N."
             )
-        before = np.sqrt(np.mean((raw[mask] - force[mask, None]) ** 2, axis=0))
+        before = np.sqrt(
+            np.mean((nominal_gain * raw[mask] - force[mask, None]) ** 2, axis=0)
+        )
         after = np.sqrt(np.mean((calibrated[mask] - force[mask, None]) ** 2, axis=0))
         for c in range(raw.shape[1]):
             rows.append(

@@ -13,7 +13,7 @@ from sksew.utils._trials import check_trials, restore_form
 __all__ = ["LowPassFilter"]
 
 
-class LowPassFilter(TransformerMixin, BaseEstimator):
+class LowPassFilter(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
     """Zero-phase Butterworth low-pass filter applied to every channel of a trial.
 
     Each trial is filtered forward and backward along its frames (axis 0) with

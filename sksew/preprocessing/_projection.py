@@ -48,7 +48,7 @@ def _fit_plane(points):
     return np.array(basis), normal, mean, singular
 
 
-class PlanarProjector(TransformerMixin, BaseEstimator):
+class PlanarProjector(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
     """Project 3-D marker positions onto the horizontal plane of the table.
 
     Every marker's ``(x, y, z)`` position becomes 2-D coordinates on the
