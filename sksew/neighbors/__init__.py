@@ -1,0 +1,5 @@
+"""Classification of trials by their nearest templates."""
+
+from sksew.neighbors._dtw_template import DTWNearestTemplate
+
+__all__ = ["DTWNearestTemplate"]

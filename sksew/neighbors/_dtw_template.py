@@ -1,0 +1,314 @@
+"""Nearest-template classification of trials under dynamic time warping."""
+
+from numbers import Integral
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted
+
+from sksew.metrics import _dtw_kernels as _k
+from sksew.metrics._dtw import _run_blocks, _window_args
+from sksew.utils._sklearn_compat import Interval, RealNotInt, StrOptions, _fit_context
+from sksew.utils._trials import check_trials, pack_trials
+
+__all__ = ["DTWNearestTemplate"]
+
+
+class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
+    """Classify trials by their nearest training templates under DTW.
+
+    Every training trial is kept as a template; a query gets the label of the
+    template at the smallest dynamic time warping (DTW) distance [1]_, or the
+    (weighted) majority label of the `n_neighbors` nearest ones. Trials may
+    differ in length and have any number of channels; distances are those of
+    :func:`sksew.metrics.cdist_dtw` (square root of the accumulated squared
+    Euclidean cost, as tslearn).
+
+    Parameters
+    ----------
+    n_neighbors : int, default=1
+        Number of nearest templates that vote.
+    weights : {"uniform", "distance"}, default="uniform"
+        ``"uniform"``: every neighbour votes with weight 1. ``"distance"``:
+        weight ``1 / distance``; when some neighbours are at distance 0, they
+        alone vote, with equal weights (as scikit-learn's
+        :class:`~sklearn.neighbors.KNeighborsClassifier`).
+    window : int, float or None, default=None
+        Sakoe-Chiba band: an int is the radius in frames, a float in (0, 1]
+        the radius as a fraction of the longer trial of each pair, ``None``
+        no band (see :func:`sksew.metrics.dtw`). An int larger than the
+        longest trial is an error.
+    multivariate : {"dependent", "independent"}, default="dependent"
+        One warping path for all channels, or one per channel with the
+        accumulated costs summed.
+    n_jobs : int, default=None
+        Number of threads sharing the queries (the DTW kernels release the
+        GIL). ``None`` means 1 unless in a :obj:`joblib.parallel_backend`
+        context; ``-1`` means all processors.
+
+    Attributes
+    ----------
+    classes_ : ndarray of shape (n_classes,)
+        Class labels seen during :term:`fit`.
+    templates_ : list of ndarray of shape (n_frames_i, n_channels_in_)
+        Training trials as float64 arrays, in training order.
+    template_labels_ : ndarray of shape (n_templates,)
+        Index into `classes_` of each template.
+    n_channels_in_ : int
+        Number of channels per frame seen during :term:`fit`.
+    n_features_in_ : int
+        Number of frames of the training trials; only defined when `X` was a
+        2-D array ``(n_trials, n_frames)`` of univariate trials.
+
+    See Also
+    --------
+    sksew.metrics.cdist_dtw : Pairwise DTW distances between trials.
+    sksew.metrics.lb_keogh : The lower bound used for pruning.
+    tslearn.neighbors.KNeighborsTimeSeriesClassifier : The same 1-NN answer,
+        from the full distance matrix.
+
+    Notes
+    -----
+    **Exact pruning for one neighbour.** With ``n_neighbors=1``, `predict`,
+    `predict_proba` and `kneighbors` do not compute the full distance matrix.
+    For each query, the cheapest diagonal warping path over all templates
+    gives an upper bound of the nearest distance; templates are then visited
+    in increasing order of their lower bound (the larger of LB_Kim, the cost
+    of the first and last frame pairs, and LB_Keogh [2]_); the search stops
+    when the bound exceeds the best cost so far, and each DTW recursion drops
+    the cells whose cost plus the LB_Keogh of the rows still to come exceeds
+    it, and is abandoned when none is left. Kept cells hold exactly the
+    values of the full recursion, so the neighbour and its distance are
+    those of the full matrix.
+
+    **Ties.** Among templates at equal distance, the one fitted first (lowest
+    index in `templates_`) is nearer, for any `n_neighbors`. Among classes
+    with equal votes, the first in `classes_` wins.
+
+    A query in the 2-D form ``(n_trials, n_frames)`` must have the training
+    number of frames when the training trials were also 2-D (scikit-learn's
+    feature check); give trials of other lengths as a list.
+
+    References
+    ----------
+    .. [1] H. Sakoe and S. Chiba, "Dynamic programming algorithm optimization
+       for spoken word recognition", IEEE Trans. ASSP, 26(1), 43-49, 1978.
+    .. [2] T. Rakthanmanon et al., "Searching and mining trillions of time
+       series subsequences under dynamic time warping", KDD 2012.
+
+    Examples
+    --------
+    >>> from sksew.neighbors import DTWNearestTemplate
+    >>> X = [[0, 1, 2, 3], [3, 2, 1, 0], [0, 0, 1, 3]]
+    >>> clf = DTWNearestTemplate(window=1).fit(X, ["up", "down", "up"])
+    >>> clf.predict([[0, 1, 1, 3]])
+    array(['up'], dtype='<U4')
+    >>> dist, idx = clf.kneighbors([[0, 1, 1, 3]], n_neighbors=2)
+    >>> dist, idx
+    (array([[0., 1.]]), array([[2, 0]]))
+    """
+
+    _parameter_constraints: dict = {
+        "n_neighbors": [Interval(Integral, 1, None, closed="left")],
+        "weights": [StrOptions({"uniform", "distance"})],
+        "window": [
+            Interval(Integral, 0, None, closed="left"),
+            Interval(RealNotInt, 0, 1, closed="right"),
+            None,
+        ],
+        "multivariate": [StrOptions({"dependent", "independent"})],
+        "n_jobs": [Integral, None],
+    }
+
+    def __init__(
+        self,
+        n_neighbors=1,
+        *,
+        weights="uniform",
+        window=None,
+        multivariate="dependent",
+        n_jobs=None,
+    ):
+        self.n_neighbors = n_neighbors
+        self.weights = weights
+        self.window = window
+        self.multivariate = multivariate
+        self.n_jobs = n_jobs
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y):
+        """Store the training trials as templates.
+
+        Parameters
+        ----------
+        X : trial collection
+            List of ``(n_frames_i, n_channels)`` arrays (lengths may differ),
+            NaN-padded ``(n_trials, n_frames, n_channels)`` array, or
+            ``(n_trials, n_frames)`` array of univariate trials.
+        y : array-like of shape (n_trials,)
+            Class label of each trial.
+
+        Returns
+        -------
+        self : object
+            Fitted estimator.
+        """
+        if y is None:
+            raise ValueError(
+                f"{type(self).__name__} requires y to be passed, but the target y "
+                "is None."
+            )
+        trials, y = check_trials(self, X, y, reset=True)
+        check_classification_targets(y)
+        _window_args(self.window, max(t.shape[0] for t in trials))
+        self.classes_, self.template_labels_ = np.unique(y, return_inverse=True)
+        self.templates_ = trials
+        return self
+
+    def _check_queries(self, X):
+        queries = check_trials(self, X, reset=False)
+        max_len = max(t.shape[0] for t in queries + self.templates_)
+        return queries, _window_args(self.window, max_len)
+
+    def _search(self, queries, window_args, n_neighbors, exclude_self):
+        """Distances and indices of the nearest templates of each query."""
+        radius, frac = window_args
+        independent = self.multivariate == "independent"
+        n_templates = len(self.templates_)
+        limit = n_templates - 1 if exclude_self else n_templates
+        if n_neighbors > limit:
+            raise ValueError(
+                f"Expected n_neighbors <= n_templates{' - 1' if exclude_self else ''}"
+                f" = {limit}, but n_neighbors = {n_neighbors} (the estimator was "
+                f"fitted with {n_templates} templates)."
+            )
+        qv, qo = pack_trials(queries)
+        tv, to = pack_trials(self.templates_)
+        n_queries = len(queries)
+        exclude = (
+            np.arange(n_queries, dtype=np.int64)
+            if exclude_self
+            else np.full(n_queries, -1, dtype=np.int64)
+        )
+        if n_neighbors == 1:
+
+            def block(lo, hi):
+                return _k.nearest_template(
+                    qv, qo, tv, to, radius, frac, independent, exclude, lo, hi
+                )
+
+            parts = _run_blocks(block, n_queries, self.n_jobs)
+            idx = np.concatenate([p[0] for p in parts])[:, np.newaxis]
+            cost = np.concatenate([p[1] for p in parts])[:, np.newaxis]
+            return np.sqrt(cost), idx
+
+        def block(lo, hi):
+            return _k.cdist_block(
+                qv, qo, tv, to, radius, frac, independent, lo, hi, False
+            )
+
+        cost = np.concatenate(_run_blocks(block, n_queries, self.n_jobs), axis=0)
+        if exclude_self:
+            cost[np.arange(n_queries), np.arange(n_queries)] = np.inf
+        idx = np.argsort(cost, axis=1, kind="stable")[:, :n_neighbors]
+        return np.sqrt(np.take_along_axis(cost, idx, axis=1)), idx
+
+    def kneighbors(self, X=None, n_neighbors=None, return_distance=True):
+        """Find the nearest templates of each trial.
+
+        Parameters
+        ----------
+        X : trial collection, default=None
+            Query trials, in any form accepted by :meth:`fit`. ``None`` takes
+            the templates themselves as queries, each excluding itself.
+        n_neighbors : int, default=None
+            Number of neighbours; ``None`` uses the `n_neighbors` parameter.
+        return_distance : bool, default=True
+            Whether to return the distances too.
+
+        Returns
+        -------
+        neigh_dist : ndarray of shape (n_queries, n_neighbors)
+            DTW distances to the neighbours, nearest first; only when
+            `return_distance` is true.
+        neigh_ind : ndarray of shape (n_queries, n_neighbors)
+            Indices of the neighbours in `templates_`; ties go to the lower
+            index.
+        """
+        check_is_fitted(self)
+        if n_neighbors is None:
+            n_neighbors = self.n_neighbors
+        if (
+            isinstance(n_neighbors, bool | np.bool_)
+            or not isinstance(n_neighbors, Integral)
+            or n_neighbors < 1
+        ):
+            raise ValueError(
+                f"n_neighbors must be a positive int; got {n_neighbors!r}."
+            )
+        if X is None:
+            queries = self.templates_
+            max_len = max(t.shape[0] for t in queries)
+            window_args = _window_args(self.window, max_len)
+        else:
+            queries, window_args = self._check_queries(X)
+        dist, idx = self._search(queries, window_args, int(n_neighbors), X is None)
+        return (dist, idx) if return_distance else idx
+
+    def predict_proba(self, X):
+        """Class probabilities from the votes of the nearest templates.
+
+        Parameters
+        ----------
+        X : trial collection
+            Query trials, in any form accepted by :meth:`fit`.
+
+        Returns
+        -------
+        proba : ndarray of shape (n_queries, n_classes)
+            Weighted share of the neighbours' votes of each class, columns in
+            the order of `classes_`; one-hot when ``n_neighbors=1``.
+        """
+        check_is_fitted(self)
+        queries, window_args = self._check_queries(X)
+        dist, idx = self._search(queries, window_args, self.n_neighbors, False)
+        return self._proba(dist, idx)
+
+    def _proba(self, dist, idx):
+        labels = self.template_labels_[idx]
+        if self.weights == "uniform" or self.n_neighbors == 1:
+            w = np.ones_like(dist)
+        else:
+            zero = dist == 0
+            with np.errstate(divide="ignore"):
+                w = 1.0 / dist
+            has_zero = zero.any(axis=1)
+            w[has_zero] = zero[has_zero].astype(float)
+        proba = np.zeros((len(idx), len(self.classes_)))
+        rows = np.repeat(np.arange(len(idx)), idx.shape[1])
+        np.add.at(proba, (rows, labels.ravel()), w.ravel())
+        proba /= proba.sum(axis=1, keepdims=True)
+        return proba
+
+    def predict(self, X):
+        """Predict the class of each trial.
+
+        Parameters
+        ----------
+        X : trial collection
+            Query trials, in any form accepted by :meth:`fit`, with
+            `n_channels_in_` channels; lengths may differ from the templates'.
+
+        Returns
+        -------
+        y_pred : ndarray of shape (n_queries,)
+            Label of the nearest template (``n_neighbors=1``), or the class
+            with the largest weighted vote among the nearest templates.
+        """
+        check_is_fitted(self)
+        queries, window_args = self._check_queries(X)
+        dist, idx = self._search(queries, window_args, self.n_neighbors, False)
+        if self.n_neighbors == 1:
+            return self.classes_[self.template_labels_[idx[:, 0]]]
+        return self.classes_[self._proba(dist, idx).argmax(axis=1)]
