@@ -1,0 +1,180 @@
+"""``sksew demo``: the whole pipeline on simulated recordings, with a report.
+
+Each section simulates what the paper records, runs the estimators a user would
+chain, and prints what they found next to the simulator's ground truth.
+"""
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["run_demo"]
+
+
+def _print(*lines, file=None):
+    for line in lines:
+        print(line, file=file or sys.stdout)
+
+
+def _calibration_section(seed, out):
+    from sksew.datasets import make_calibration_sweep
+    from sksew.preprocessing import FingerWidthCalibrator, calibration_rmse
+
+    _print(
+        "Fingertip force calibration, F = a(1 - exp(-x/b)) (paper section VI-A)",
+        "  operator   a (N)   b (raw)   RMSE 0-10 N before -> after   "
+        "RMSE 0-15 N before -> after",
+        file=out,
+    )
+    calibrators = {}
+    for operator in range(4):
+        sweep = make_calibration_sweep(operator, random_state=seed + operator)
+        X, y = [sweep[["raw"]].to_numpy()], [sweep["force"].to_numpy()]
+        calibrator = FingerWidthCalibrator().fit(X, y)
+        table = calibration_rmse(
+            calibrator, X, y, nominal_gain=sweep.attrs["nominal_gain"]
+        )
+        r10, r15 = table.iloc[0], table.iloc[1]
+        _print(
+            f"  {operator:>8}   {calibrator.a_[0]:5.1f}   {calibrator.b_[0]:7.1f}   "
+            f"{r10.rmse_before:10.2f} -> {r10.rmse_after:4.2f} N"
+            f"{r15.rmse_before:21.2f} -> {r15.rmse_after:4.2f} N",
+            file=out,
+        )
+        calibrators[operator] = (calibrator, sweep)
+    _print(
+        "  (the paper: 1.33 -> 0.59 N over 0-10 N, 2.70 -> 1.35 N over 0-15 N)",
+        file=out,
+    )
+    return calibrators
+
+
+def _pickup_section(seed, calibrators, out):
+    from sklearn.frozen import FrozenEstimator
+    from sklearn.pipeline import make_pipeline
+
+    from sksew.datasets import make_pickup_trials
+    from sksew.io import to_trials
+    from sksew.neighbors import DTWNearestTemplate
+    from sksew.preprocessing import FingerWidthCalibrator, LowPassFilter
+
+    force, labels = make_pickup_trials(n_per_class=6, random_state=seed)
+    fs = force.attrs["fs"]
+    operator = force.attrs["operator"]
+    _, sweep = calibrators[operator]
+    counts = ", ".join(
+        f"{(labels == c).sum()} {c!r}" for c in np.unique(labels).tolist()
+    )
+    _print(
+        "",
+        "Pick-up force trials: one piece vs several (paper section VI-B, Table I)",
+        f"  {len(labels)} trials ({counts}), {fs:g} Hz, raw ShokacChip units, "
+        f"operator {operator}",
+        "  pipeline: FrozenEstimator(FingerWidthCalibrator) -> LowPassFilter(4 Hz) "
+        "-> DTWNearestTemplate",
+        "  one template per class (the first trial of each), the rest are tests:",
+        file=out,
+    )
+    # One template per class, as in the paper: the first trial of each class.
+    template_idx = np.array([np.flatnonzero(labels == c)[0] for c in np.unique(labels)])
+    test_mask = np.ones(len(labels), dtype=bool)
+    test_mask[template_idx] = False
+    for title, fingers in (
+        ("thumb", ["thumb"]),
+        ("index finger", ["index"]),
+        ("both fingers", ["thumb", "index"]),
+    ):
+        trials = to_trials(force, names=fingers, channels=["fz"])
+        raw = sweep[["raw"]].to_numpy()
+        calibrator = FingerWidthCalibrator().fit(
+            [np.repeat(raw, len(fingers), axis=1)], [sweep["force"].to_numpy()]
+        )
+        model = make_pipeline(
+            FrozenEstimator(calibrator), LowPassFilter(4.0, fs=fs), DTWNearestTemplate()
+        )
+        model.fit([trials[i] for i in template_idx], labels[template_idx])
+        test = [trials[i] for i in np.flatnonzero(test_mask)]
+        predicted = model.predict(test)
+        n_right = int((predicted == labels[test_mask]).sum())
+        _print(
+            f"    {title:<13} accuracy {n_right / len(test):4.0%} "
+            f"({n_right}/{len(test)})",
+            file=out,
+        )
+
+
+def _session_section(seed, n_tasks, out):
+    from sksew.datasets import make_sewing_session
+    from sksew.io import read_motive, to_trials, write_motive
+    from sksew.preprocessing import PlanarProjector
+
+    markers, segments = make_sewing_session(n_tasks, random_state=seed)
+    fs = markers.attrs["fs"]
+    n_frames = markers.groupby("trial")["frame"].nunique()
+    occluded = markers["x"].isna().mean()
+    _print(
+        "",
+        "Simulated sewing session (OptiTrack V120:Trio, paper section VI-D)",
+        f"  {n_tasks} task repetitions, {markers['marker'].nunique()} markers, "
+        f"{int(n_frames.sum())} frames ({n_frames.sum() / fs:.1f} s at {fs:g} Hz), "
+        f"{occluded:.2%} of marker frames occluded",
+        file=out,
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        paths = []
+        for trial in range(n_tasks):
+            path = Path(folder) / f"task_{trial}.csv"
+            write_motive(markers[markers["trial"] == trial], path)
+            paths.append(path)
+        read_back = read_motive(paths)
+    hands = ["left_hand", "right_hand"]
+    original = to_trials(markers, names=hands)
+    recovered = to_trials(read_back, names=hands)
+    max_error = max(
+        float(np.nanmax(np.abs(a - b)))
+        for a, b in zip(original, recovered, strict=True)
+    )
+    _print(
+        f"  written as {n_tasks} Motive 1.23 CSV exports and read back with "
+        f"read_motive: max difference {max_error * 1000:.3f} mm",
+        file=out,
+    )
+    planar = PlanarProjector(vertical_axis="y").fit_transform(recovered)
+    _print(
+        f"  back-of-hand markers projected to the horizontal plane: "
+        f"{recovered[0].shape[1]} -> {planar[0].shape[1]} channels per frame",
+        file=out,
+    )
+    return planar, segments, fs
+
+
+def run_demo(seed=0, n_tasks=5, file=None):
+    """Run the demo and print its report.
+
+    Parameters
+    ----------
+    seed : int, default=0
+        Seed of every simulator and estimator in the demo.
+    n_tasks : int, default=5
+        Task repetitions of the simulated sewing session.
+    file : file-like, default=None
+        Where to print; ``None`` prints to standard output.
+
+    Returns
+    -------
+    status : int
+        0 once the report is printed.
+    """
+    import sksew
+
+    out = file or sys.stdout
+    start = time.perf_counter()
+    _print(f"sksew {sksew.__version__} demo (seed {seed})", "", file=out)
+    calibrators = _calibration_section(seed, out)
+    _pickup_section(seed, calibrators, out)
+    _session_section(seed, n_tasks, out)
+    _print("", f"done in {time.perf_counter() - start:.1f} s", file=out)
+    return 0
