@@ -89,7 +89,7 @@ def _read_bytes(path_or_buffer):
 
 def _check_raw(raw, source):
     """Reject empty, BOM-prefixed and binary input before any parsing."""
-    if not raw.strip():
+    if not raw[:65536].strip() and not raw.strip():
         _fail(
             source,
             1,
@@ -572,134 +572,145 @@ def _disambiguate(assets, notes, source):
         )
 
 
-def _data_block(raw, header, source):
-    """Parse the data rows with one vectorised call; check every row."""
-    start = header["data_start"]
-    n_fields = header["n_fields"]
-    first_line = header["frame_line"] + 1
+def _data_extent(raw, start):
+    """End offset of the data rows, without trailing blank or empty-cell lines."""
     end = len(raw)
-    # Drop trailing blank lines and Excel's trailing rows of empty cells.
-    while True:
-        while end > start and raw[end - 1 : end] in (b"\n", b"\r", b" ", b"\t"):
+    while end > start:
+        while end > start and raw[end - 1] in b"\r\n \t":
             end -= 1
-        line_start = raw.rfind(b"\n", start, end) + 1
-        line_start = max(line_start, start)
-        last = raw[line_start:end]
-        if end > start and not last.strip(b", \t\r"):
+        line_start = max(raw.rfind(b"\n", start, end) + 1, start)
+        if end > start and not raw[line_start:end].strip(b", \t\r"):
             end = line_start
             continue
         break
-    data = raw[start:end]
-    if not data:
-        return np.empty((0, n_fields)), None
-    arr = np.frombuffer(data, dtype=np.uint8)
+    return end
+
+
+def _data_block(raw, header, source):
+    """Parse the data rows with one vectorised call and check every row.
+
+    Returns the parsed frame (columns 0 .. n_fields - 1) and the row count.
+    """
+    start, n_fields = header["data_start"], header["n_fields"]
+    end = _data_extent(raw, start)
+    if end <= start:
+        return None, 0
+    arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
+    n_rows = int(np.count_nonzero(arr == 10)) + 1
+    n_commas = int(np.count_nonzero(arr == 44))
+    failure = None
+    parsed = None
+    try:
+        parsed = pd.read_csv(
+            io.BytesIO(raw),
+            skiprows=header["frame_line"],
+            nrows=n_rows,
+            header=None,
+            na_values=_NA_VALUES,
+            keep_default_na=False,
+            skip_blank_lines=False,
+            engine="c",
+            low_memory=False,
+        )
+    except (ValueError, pd.errors.ParserError) as exc:
+        failure = exc
+    if (
+        failure is not None
+        or n_commas != n_rows * (n_fields - 1)
+        or parsed.shape != (n_rows, n_fields)
+    ):
+        _check_row_lengths(arr, header, source)
+        _fail(
+            source,
+            header["frame_line"] + 1,
+            f"expected {n_rows} rows of {n_fields} cells; the parser failed: "
+            f"{failure or 'row count differs'}.",
+        )
+    skip = 2 if header["n_lead"] == 3 else -1
+    for j, dtype in enumerate(parsed.dtypes):
+        if j != skip and dtype.kind not in "iuf":
+            _locate_bad_cell(arr, header, source, j)
+    return parsed, n_rows
+
+
+def _check_row_lengths(arr, header, source):
+    """Error path: name the first row whose cell count is wrong."""
+    n_fields = header["n_fields"]
+    first_line = header["frame_line"] + 1
     newlines = np.flatnonzero(arr == 10)
     starts = np.concatenate([[0], newlines + 1])
     ends = np.concatenate([newlines, [len(arr)]])
     commas = np.flatnonzero(arr == 44)
     counts = np.searchsorted(commas, ends) - np.searchsorted(commas, starts) + 1
     bad = np.flatnonzero(counts != n_fields)
-    if len(bad):
-        i = int(bad[0])
-        text = data[starts[i] : ends[i]].decode("utf-8", "replace").rstrip("\r")
-        line = first_line + i
-        if not text.strip():
-            _fail(
-                source,
-                line,
-                "expected a data row (frame, time, values); got a blank line.",
-            )
-        hint = ""
-        if counts[i] > n_fields:
-            hint = " A decimal comma ('1,5') or a stray comma would do this."
-        elif i == len(counts) - 1:
-            hint = " The file looks cut short."
-        if counts[i] == 1 and (";" in text or "\t" in text):
-            hint = " The cells seem separated by ';' or tabs, not commas."
+    if not len(bad):
+        return
+    i = int(bad[0])
+    text = arr[starts[i] : ends[i]].tobytes().decode("utf-8", "replace").rstrip("\r")
+    line = first_line + i
+    if not text.strip():
         _fail(
-            source,
-            line,
-            f"expected {n_fields} comma-separated cells, as in the Frame row on "
-            f"line {header['frame_line']}; got {int(counts[i])}.{hint}",
+            source, line, "expected a data row (frame, time, values); got a blank line."
         )
-    high = np.flatnonzero(arr >= 128)
-    if len(high):
-        line = first_line + int(np.searchsorted(newlines, high[0]))
-        _fail(source, line, "expected numbers; got a non-ASCII byte.")
-    n_lead = header["n_lead"]
-    dtype = {j: np.float64 for j in range(n_fields)}
-    if n_lead == 3:
-        dtype[2] = object
-    try:
-        parsed = pd.read_csv(
-            io.BytesIO(data),
-            header=None,
-            names=list(range(n_fields)),
-            dtype=dtype,
-            na_values=_NA_VALUES,
-            keep_default_na=False,
-            quoting=csv.QUOTE_NONE,
-            skip_blank_lines=False,
-            engine="c",
-            low_memory=False,
-        )
-    except (ValueError, pd.errors.ParserError) as exc:
-        _locate_bad_cell(data, header, source, exc)
-    if len(parsed) != len(counts):
-        _fail(
-            source,
-            first_line,
-            f"expected {len(counts)} data rows; the parser found {len(parsed)}.",
-        )
-    timecode = None
-    if n_lead == 3:
-        timecode = parsed[2].to_numpy(dtype=object)
-        parsed = parsed.drop(columns=2)
-        block = np.full((len(parsed), n_fields), np.nan)
-        block[:, [0, 1] + list(range(3, n_fields))] = parsed.to_numpy(np.float64)
-    else:
-        block = parsed.to_numpy(dtype=np.float64)
-    return block, timecode
+    hint = ""
+    if counts[i] > n_fields:
+        hint = " A decimal comma ('1,5') or a stray comma would do this."
+    elif i == len(counts) - 1:
+        hint = " The file looks cut short."
+    if counts[i] == 1 and (";" in text or "\t" in text):
+        hint = " The cells seem separated by ';' or tabs, not commas."
+    _fail(
+        source,
+        line,
+        f"expected {n_fields} comma-separated cells, as in the Frame row on "
+        f"line {header['frame_line']}; got {int(counts[i])}.{hint}",
+    )
 
 
-def _locate_bad_cell(data, header, source, exc):
-    """Slow path, only after the fast parser failed: name the bad cell."""
+def _locate_bad_cell(arr, header, source, column):
+    """Error path: name the first cell of `column` that is not a number."""
     na = set(_NA_VALUES)
-    skip = {2} if header["n_lead"] == 3 else set()
-    for i, line in enumerate(data.decode("ascii", "replace").split("\n")):
-        for j, cell in enumerate(line.rstrip("\r").split(",")):
-            if j in skip or cell in na:
-                continue
-            try:
-                float(cell)
-            except ValueError:
-                pass
-            else:
-                if cell.strip() == cell:
-                    continue
-            what = "frame number" if j == 0 else "time" if j == 1 else "number"
+    lines = arr.tobytes().decode("utf-8", "replace").split("\n")
+    what = "frame number" if column == 0 else "time" if column == 1 else "number"
+    for i, line in enumerate(lines):
+        cells = line.rstrip("\r").split(",")
+        cell = cells[column] if column < len(cells) else ""
+        if cell in na:
+            continue
+        try:
+            float(cell)
+        except ValueError:
             _fail(
                 source,
                 header["frame_line"] + 1 + i,
-                f"expected a {what} or an empty cell in column {j + 1}; got {cell!r}.",
+                f"expected a {what} or an empty cell in column {column + 1}; got "
+                f"{cell!r}.",
             )
-    _fail(source, header["frame_line"] + 1, f"expected numeric data rows; {exc}")
+    _fail(
+        source,
+        header["frame_line"] + 1,
+        f"expected a {what} or an empty cell in every row of column {column + 1}.",
+    )
 
 
-def _frames_and_time(block, header, source, notes):
+def _frames_and_time(parsed, header, source, notes):
     first_line = header["frame_line"] + 1
-    frame = block[:, 0]
-    time = block[:, 1]
-    for values, what in ((frame, "a frame number"), (time, "a time in seconds")):
-        bad = np.flatnonzero(np.isnan(values))
+    if parsed is None:
+        return np.empty(0, dtype=np.int64), np.empty(0)
+    frame = parsed[0].to_numpy(dtype=np.float64)
+    time = parsed[1].to_numpy(dtype=np.float64)
+    for column, (values, what) in enumerate(
+        ((frame, "a frame number"), (time, "a time in seconds"))
+    ):
+        bad = np.flatnonzero(~np.isfinite(values))
         if len(bad):
             _fail(
                 source,
                 first_line + int(bad[0]),
-                f"expected {what} in column {1 if what[2] == 'f' else 2}; got an "
-                "empty cell.",
+                f"expected {what} in column {column + 1}; got "
+                f"{'an empty cell' if np.isnan(values[bad[0]]) else values[bad[0]]}.",
             )
-    bad = np.flatnonzero((frame != np.round(frame)) | ~np.isfinite(frame))
+    bad = np.flatnonzero(frame != np.round(frame))
     if len(bad):
         _fail(
             source,
@@ -726,7 +737,7 @@ def _frames_and_time(block, header, source, notes):
             f"frame {frame[i]} on line {first_line + i}); the frames are kept as "
             "numbered."
         )
-    return frame, time.copy()
+    return frame, time
 
 
 def _select(assets, kind, names, source):
@@ -762,57 +773,68 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
     _check_raw(raw, source)
     header = _parse_header(raw, source, length_units)
     notes = header["notes"]
-    block, timecode = _data_block(raw, header, source)
-    frame, time = _frames_and_time(block, header, source, notes)
+    parsed, n_frames = _data_block(raw, header, source)
+    frame, time = _frames_and_time(parsed, header, source, notes)
     assets = _select(header["assets"], kind, names, source)
     if not header["assets"]:
         notes.append(
             f"{source}: the export holds no assets (only Frame and Time "
-            f"columns); its {len(frame)} frames give an empty frame."
+            f"columns); its {n_frames} frames give an empty frame."
         )
     present = {c for a in assets for _, c in a.columns}
     columns = [c for c in _COLUMN_ORDER if c in present or c in ("x", "y", "z")]
     columns += sorted(present - set(columns))
-    n_frames, n_assets = len(frame), len(assets)
-    values = np.full((n_frames, n_assets, len(columns)), np.nan)
-    if n_assets:
-        col_index = {c: k for k, c in enumerate(columns)}
-        a_idx, c_idx, src, scale = [], [], [], []
-        for a, asset in enumerate(assets):
-            for j, column in asset.columns:
-                a_idx.append(a)
-                c_idx.append(col_index[column])
-                src.append(j)
-                scale.append(header["divisor"] if column in _LENGTH_COLUMNS else 1.0)
-        src = np.asarray(src)
-        scale = np.asarray(scale)
-        chunk = block[:, src]
-        scaled = scale != 1.0
-        if scaled.any():
-            chunk[:, scaled] /= scale[scaled]
-        values[:, np.asarray(a_idx), np.asarray(c_idx)] = chunk
-    values = values.reshape(n_frames * n_assets, len(columns))
+    n_assets, n_cols = len(assets), len(columns)
+    # Gather the file columns into one (n_frames, n_assets * n_cols) block in
+    # a single fancy-indexing copy, then view it as the tidy rows.
+    if parsed is None:
+        block = np.empty((0, header["n_fields"]))
+    elif header["n_lead"] == 3:
+        block = np.full((n_frames, header["n_fields"]), np.nan)
+        keep = [j for j in parsed.columns if j != 2]
+        block[:, keep] = parsed[keep].to_numpy(dtype=np.float64)
+    else:
+        block = parsed.to_numpy(dtype=np.float64)
+    index = np.zeros(n_assets * n_cols, dtype=np.intp)
+    filled = np.zeros(n_assets * n_cols, dtype=bool)
+    col_index = {c: k for k, c in enumerate(columns)}
+    for a, asset in enumerate(assets):
+        for j, column in asset.columns:
+            k = a * n_cols + col_index[column]
+            index[k] = j
+            filled[k] = True
+    values = block[:, index]
+    if not filled.all():
+        values[:, ~filled] = np.nan
+    if header["divisor"] != 1.0:
+        cube = values.reshape(n_frames, n_assets, n_cols)
+        for k, column in enumerate(columns):
+            if column in _LENGTH_COLUMNS:
+                cube[:, :, k] /= header["divisor"]
+    values_df = pd.DataFrame(
+        values.reshape(n_frames * n_assets, n_cols), columns=columns, copy=False
+    )
     codes = np.tile(np.arange(n_assets), n_frames)
-    data = {
+    front = {
         "trial": _constant(trial, n_frames * n_assets, int_trial),
         "frame": np.repeat(frame, n_assets),
         "time": np.repeat(time, n_assets),
     }
-    if timecode is not None:
-        data["timecode"] = np.repeat(timecode, n_assets)
+    if header["n_lead"] == 3:
+        timecode = parsed[2].astype(object).to_numpy() if n_frames else []
+        front["timecode"] = np.repeat(np.asarray(timecode, dtype=object), n_assets)
     for column, attr in (("marker", "key"), ("type", "type"), ("id", "id")):
         categories = pd.Index(
             list(dict.fromkeys(getattr(a, attr) for a in assets)), dtype=object
         )
         per_asset = categories.get_indexer([getattr(a, attr) for a in assets])
-        data[column] = pd.Categorical.from_codes(
+        front[column] = pd.Categorical.from_codes(
             per_asset[codes] if n_assets else codes, categories=categories
         )
-    df = pd.DataFrame(data)
-    values_df = pd.DataFrame(values, columns=columns, copy=False)
-    df = pd.concat([df, values_df], axis=1)
-    df.attrs = _attrs(header, source, path_or_buffer, n_frames, assets)
-    return df, notes
+    for position, (column, value) in enumerate(front.items()):
+        values_df.insert(position, column, value)
+    values_df.attrs = _attrs(header, source, path_or_buffer, n_frames, assets)
+    return values_df, notes
 
 
 def _is_int(value):
