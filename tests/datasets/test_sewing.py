@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.datasets import SEWING_MARKERS, make_sewing_session
-from sksew.io import to_trials
+from sksew.io import from_trials, to_trials
 
 FS = 120.0
 
@@ -234,3 +234,10 @@ def test_fs_changes_frame_count_not_duration():
 def test_invalid_arguments_raise(kwargs, error, match):
     with pytest.raises(error, match=match):
         make_sewing_session(**kwargs)
+
+
+def test_markers_round_trip_through_trial_collection(session):
+    markers, _ = session
+    trials = to_trials(markers)
+    assert len(trials) == 5 and trials[0].shape[1] == 24
+    pd.testing.assert_frame_equal(from_trials(trials, like=markers), markers)
