@@ -3,6 +3,8 @@
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.datasets import SEWING_MARKERS, make_sewing_session
@@ -241,3 +243,24 @@ def test_markers_round_trip_through_trial_collection(session):
     trials = to_trials(markers)
     assert len(trials) == 5 and trials[0].shape[1] == 24
     pd.testing.assert_frame_equal(from_trials(trials, like=markers), markers)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 2),
+    n_tasks=st.integers(1, 3),
+    fs=st.floats(30.0, 240.0),
+)
+def test_ground_truth_holds_for_any_seed_and_rate(seed, n_tasks, fs):
+    markers, segments = make_sewing_session(
+        n_tasks, fs=fs, noise=0.0, occlusion_rate=0.0, random_state=seed
+    )
+    trials = to_trials(markers)
+    assert len(trials) == n_tasks
+    for trial, seg in segments.groupby("trial"):
+        assert seg["motion"].tolist() == [1, 2, 3]
+        assert seg["start"].iloc[0] == 0 and seg["stop"].iloc[-1] == len(trials[trial])
+        assert_array_equal(seg["start"].iloc[1:], seg["stop"].iloc[:-1])
+        speed = np.abs(np.diff(trials[trial], axis=0)).max(axis=1) * fs
+        for b in seg["start"].iloc[1:]:
+            assert speed[b - 1 : b + 1].max() < 1e-3
