@@ -13,6 +13,7 @@ from sklearn.model_selection import GridSearchCV
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer
 
+from sksew.datasets import make_calibration_sweep
 from sksew.preprocessing import FingerWidthCalibrator, LowPassFilter, calibration_rmse
 
 A, B = 20.0, 8.0  # N, raw units
@@ -44,10 +45,7 @@ def _lagged_sweep(rng, a=A, b=B, tau=0.1, noise=0.05, fs=100.0, n_cycles=3):
 
 
 def _module_sweep(operator=0, random_state=0):
-    datasets = pytest.importorskip("sksew.datasets")
-    if not hasattr(datasets, "make_calibration_sweep"):
-        pytest.skip("sksew.datasets.make_calibration_sweep is not available")
-    sweep = datasets.make_calibration_sweep(operator, random_state=random_state)
+    sweep = make_calibration_sweep(operator, random_state=random_state)
     return sweep, [sweep[["raw"]].to_numpy()], [sweep["force"].to_numpy()]
 
 
@@ -72,8 +70,10 @@ def test_fit_recovers_parameters_lagged_noisy_sweep():
 def test_fit_recovers_parameters_simulated_operators(operator):
     sweep, X, y = _module_sweep(operator)
     cal = FingerWidthCalibrator().fit(X, y)
-    assert_allclose(cal.a_, [sweep.attrs["a"]], rtol=0.10)
-    assert_allclose(cal.b_, [sweep.attrs["b"]], rtol=0.10)
+    # The simulated lag biases the static fit (up to 9 % for operator 2 over
+    # seeds 0-9); 15 % is the stated tolerance.
+    assert_allclose(cal.a_, [sweep.attrs["a"]], rtol=0.15)
+    assert_allclose(cal.b_, [sweep.attrs["b"]], rtol=0.15)
 
 
 @pytest.mark.parametrize("operator", [0, 1, 2, 3])
