@@ -341,3 +341,18 @@ def test_error_message_names_channel_for_two_point_bad_points():
     X = [np.column_stack([_raw(force), np.sqrt(force)])]
     with pytest.raises(ValueError, match=re.escape("channel 1 got f1 / f2")):
         FingerWidthCalibrator("two_point").fit(X, [force])
+
+
+def test_frozen_calibrator_with_dtw_on_simulated_pickup_trials():
+    from sklearn.model_selection import cross_val_score
+
+    from sksew.datasets import make_pickup_trials
+    from sksew.io import to_trials
+    from sksew.neighbors import DTWNearestTemplate
+
+    _, X_sweep, y_sweep = _module_sweep(0)
+    cal = FingerWidthCalibrator().fit(X_sweep, y_sweep)
+    force, labels = make_pickup_trials(n_per_class=10, random_state=0)
+    trials = to_trials(force, names="thumb", channels=["fz"])
+    pipe = make_pipeline(FrozenEstimator(cal), LowPassFilter(), DTWNearestTemplate())
+    assert cross_val_score(pipe, trials, labels, cv=5).mean() >= 0.9

@@ -12,7 +12,9 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from sksew.preprocessing import LowPassFilter
+from sksew.datasets import make_calibration_sweep, make_pickup_trials
+from sksew.io import to_trials
+from sksew.preprocessing import FingerWidthCalibrator, LowPassFilter
 
 FS = 100.0
 
@@ -177,3 +179,27 @@ def test_grid_search_over_cutoff():
     search.fit(trials, labels)
     assert search.best_params_ == {"lowpassfilter__cutoff": 2.0}
     assert search.best_score_ == 1.0
+
+
+def _calibrated_pickup_trials():
+    sweep = make_calibration_sweep(0, random_state=0)
+    cal = FingerWidthCalibrator().fit(
+        [sweep[["raw"]].to_numpy()], [sweep["force"].to_numpy()]
+    )
+    force, labels = make_pickup_trials(n_per_class=6, random_state=0)
+    return cal.transform(to_trials(force, names="thumb", channels=["fz"])), labels
+
+
+def test_filter_on_simulated_pickup_trials_removes_high_frequencies():
+    trials, _ = _calibrated_pickup_trials()
+    filtered = LowPassFilter(cutoff=4.0, fs=100.0).fit_transform(trials)
+    for trial, out in zip(trials, filtered, strict=True):
+        freqs = np.fft.rfftfreq(trial.shape[0], 1 / 100.0)
+
+        def high_share(signal):
+            power = np.abs(np.fft.rfft(signal[:, 0] - signal[:, 0].mean())) ** 2
+            return power[freqs > 8.0].sum() / power.sum()
+
+        assert high_share(out) < 0.1 * high_share(trial)
+        # The pinch itself (2-3 N, well below 4 Hz) keeps its peak.
+        assert out.max() == pytest.approx(trial.max(), rel=0.05)

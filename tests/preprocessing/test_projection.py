@@ -275,3 +275,22 @@ def test_pipeline_with_filter():
     out = pipe.fit_transform([noisy])[0]
     assert out.shape == (240, 2)
     assert_allclose(out[30:-30], trial[30:-30][:, [0, 2]], atol=0.01)
+
+
+def test_on_simulated_session_occlusion_and_plane():
+    from sksew.datasets import make_sewing_session
+
+    markers, _ = make_sewing_session(n_tasks=2, random_state=0)
+    trials = to_trials(markers)
+    out = PlanarProjector(vertical_axis="y").fit_transform(trials)
+    for trial, plane in zip(trials, out, strict=True):
+        kept = trial.reshape(len(trial), -1, 3)[:, :, [0, 2]]
+        assert_array_equal(plane, kept.reshape(len(trial), -1))
+    # Occlusion hides whole markers: 2 of every 3 NaN coordinates remain.
+    n_nan_in = sum(int(np.isnan(t).sum()) for t in trials)
+    assert n_nan_in > 0
+    assert sum(int(np.isnan(p).sum()) for p in out) == 2 * n_nan_in // 3
+    # The hands move mostly parallel to the table (Y up): the least-variance
+    # plane of the motion is within 15 degrees of level.
+    fitted = PlanarProjector(vertical_axis="fit").fit(trials)
+    assert np.degrees(np.arccos(fitted.normal_[1])) < 15.0
