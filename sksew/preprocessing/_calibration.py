@@ -167,8 +167,11 @@ class FingerWidthCalibrator(
         in `fit_range` (:func:`scipy.optimize.least_squares`, with ``a`` and
         ``b`` kept positive, started from a quadratic fit through the origin).
         ``"two_point"`` is the paper's procedure: the curve is solved exactly
-        through two samples of the sweep, the ones whose desk force is nearest
-        each of `points`.
+        through two points of the sweep, one per force of `points`, each the
+        median (raw, force) of the samples whose desk force lies within 2.5 %
+        of the force span of that force (the nearest sample if none does).
+        It raises when no such curve exists (the force must grow more slowly
+        than the raw output between the points).
     fit_range : tuple of (float, float), default=None
         ``(low, high)`` desk forces in newtons; only samples whose force lies
         in ``[low, high]`` are used for the fit and for `rmse_`. ``None`` uses
@@ -209,10 +212,16 @@ class FingerWidthCalibrator(
     :class:`sklearn.frozen.FrozenEstimator`, which keeps it fitted when the
     pipeline is fitted on labels.
 
+    Through a first-order sensor lag the sweep traces a hysteresis loop; the
+    static curve fits its middle, and ``"least_squares"`` is much less biased
+    by it than ``"two_point"`` (see the documentation's calibration table).
+
     :meth:`inverse_transform` raises for forces at or above `a_`, which no
     raw output can produce. Raw output above `raw_max_` is converted, with a
     :class:`UserWarning` counting the samples: the model saturates towards
     ``a`` there, so such forces are extrapolations and likely too low.
+
+    Outputs are trial collections, so ``set_output`` is not offered.
 
     References
     ----------

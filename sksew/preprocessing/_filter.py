@@ -63,7 +63,8 @@ class LowPassFilter(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None)
     -----
     The second-order sections are recomputed from the parameters on every
     call to :meth:`transform` (they cost microseconds), so a fitted filter
-    holds no arrays and unpickles safely as a read-only memory map.
+    holds no arrays and unpickles safely as a read-only memory map. Outputs
+    are trial collections, so ``set_output`` is not offered.
 
     References
     ----------

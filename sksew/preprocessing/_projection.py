@@ -99,9 +99,16 @@ class PlanarProjector(TransformerMixin, BaseEstimator, auto_wrap_output_keys=Non
     the projections of the positions, not centred, so they stay in the
     device's metres.
 
+    ``"fit"`` learns the plane the markers move in most. That is the table
+    plane when the motion is mostly parallel to it (on the simulated sewing
+    session it is within about 11 degrees of level, because reaches lift the
+    hands); for the table itself, fit on frames recorded with the markers
+    resting on the table.
+
     Occlusion is passed through frame by frame: a marker with NaN in any of
     its coordinates in a frame gets NaN in both of its outputs there, and the
-    other markers are unaffected. ``"fit"`` ignores such positions.
+    other markers are unaffected. ``"fit"`` ignores such positions. Outputs
+    are trial collections, so ``set_output`` is not offered.
 
     References
     ----------
@@ -205,7 +212,7 @@ class PlanarProjector(TransformerMixin, BaseEstimator, auto_wrap_output_keys=Non
         return restore_form(out, form)
 
     def get_feature_names_out(self, input_features=None):
-        """Names of the output channels.
+        """Get the names of the output channels.
 
         Parameters
         ----------
