@@ -55,6 +55,7 @@ _COLUMN_ORDER = [
 ]
 _HEADER_LABELS = ("type", "name", "id", "parent")
 _MAX_HEADER_LINES = 64
+_NUMBER = re.compile(r"^[-+]?\d")
 _NA_VALUES = ["", "NA", "NaN", "nan"]
 _AM = {"am", "a.m.", "a.m", "de.", "de", "上午", "午前", "오전", "vorm."}
 _PM = {"pm", "p.m.", "p.m", "du.", "du", "下午", "午後", "오후", "nachm."}
@@ -149,8 +150,16 @@ def _header_lines(raw, source):
         except csv.Error as exc:
             _fail(source, number, f"expected comma-separated cells; {exc}.")
         lines.append((number, cells))
-        if cells and cells[0].strip() == "Frame":
+        first = cells[0].strip() if cells else ""
+        if first == "Frame":
             return lines, pos
+        if number > 1 and _NUMBER.match(first):
+            _fail(
+                source,
+                number,
+                "expected the 'Frame,Time (Seconds)' row above the first data "
+                f"row; got the data row {text[:40]!r} first.",
+            )
     if len(lines) >= _MAX_HEADER_LINES:
         where = f"within the first {_MAX_HEADER_LINES} lines"
     else:
