@@ -12,8 +12,9 @@ from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
 
-from sksew.segmentation._gp import gp_predictive, index_kernel
+from sksew.segmentation._gp import gp_log_evidence, gp_predictive, index_kernel
 from sksew.segmentation._gphsmm_kernels import (
     backward_sample,
     forward_filter,
@@ -60,6 +61,37 @@ def _emission_tables(counts, sums, kernel, beta, variance_as_std):
     return means, inv_var, log_norm, var
 
 
+def _dirichlet_multinomial(counts):
+    """Log marginal probability of counts under a symmetric Dirichlet(eps)."""
+    n = counts.shape[-1]
+    return np.sum(
+        gammaln(n * _EPS)
+        - gammaln(counts.sum(axis=-1) + n * _EPS)
+        + np.sum(gammaln(counts + _EPS) - gammaln(_EPS), axis=-1)
+    )
+
+
+def _count_log_prob(trans, start, end):
+    return (
+        _dirichlet_multinomial(trans)
+        + _dirichlet_multinomial(start)
+        + _dirichlet_multinomial(end)
+    )
+
+
+def _relabel_counts(trans, start, end, src, dst):
+    """Count tables after class ``src`` is renamed ``dst``."""
+    trans, start, end = trans.copy(), start.copy(), end.copy()
+    trans[dst] += trans[src]
+    trans[src] = 0.0
+    trans[:, dst] += trans[:, src]
+    trans[:, src] = 0.0
+    for vec in (start, end):
+        vec[dst] += vec[src]
+        vec[src] = 0.0
+    return trans, start, end
+
+
 class _Chain:
     """State and bookkeeping of one blocked-Gibbs chain (not user-facing)."""
 
@@ -73,20 +105,24 @@ class _Chain:
         self.kernel = index_kernel(n_index, config["theta"])
         self.counts = np.zeros((n_classes, n_index))
         self.sums = np.zeros((n_classes, n_index, n_features))
+        self.sumsq = np.zeros((n_classes, n_index))
         self.trans = np.zeros((n_classes, n_classes))
         self.start = np.zeros(n_classes)
         self.end = np.zeros(n_classes)
 
     # -- statistics -----------------------------------------------------------
-    def _update(self, trial, a, b, seg, c_prev, c_next, sign):
+    def _update(self, trial, seg, c_prev, c_next, sign):
         starts, lengths, classes = seg
         Y = self.features[trial]
-        counts, sums = segment_statistics(
+        counts, sums, sumsq = segment_statistics(
             Y, starts, lengths, classes, self.cfg["n_classes"], self.cfg["max_length"]
         )
         self.counts += sign * counts
         self.sums += sign * sums
-        self.sums[self.counts <= 0.5] = 0.0  # no drift where a class is empty
+        self.sumsq += sign * sumsq
+        empty = self.counts <= 0.5  # no drift where a class is empty
+        self.sums[empty] = 0.0
+        self.sumsq[empty] = 0.0
         seq = classes
         if len(seq) > 1:
             np.add.at(self.trans, (seq[:-1], seq[1:]), sign)
@@ -105,6 +141,124 @@ class _Chain:
             self.counts, self.sums, self.kernel, cfg["beta"], cfg["variance_as_std"]
         )
         return means, inv_var, log_norm
+
+    def log_joint(self):
+        """``log p(X, segmentation)``: GP evidence, lengths and class counts."""
+        stats = (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end)
+        return self._log_joint_of(self.segs, stats)[0]
+
+    def _statistics_of(self, segs):
+        """Class statistics and count tables of a whole segmentation."""
+        cfg = self.cfg
+        n_classes = cfg["n_classes"]
+        counts = np.zeros_like(self.counts)
+        sums = np.zeros_like(self.sums)
+        sumsq = np.zeros_like(self.sumsq)
+        trans = np.zeros((n_classes, n_classes))
+        start = np.zeros(n_classes)
+        end = np.zeros(n_classes)
+        for Y, (starts, lengths, classes) in zip(self.features, segs):
+            cnt, sm, sq = segment_statistics(
+                Y, starts, lengths, classes, n_classes, cfg["max_length"]
+            )
+            counts += cnt
+            sums += sm
+            sumsq += sq
+            np.add.at(trans, (classes[:-1], classes[1:]), 1.0)
+            start[classes[0]] += 1.0
+            end[classes[-1]] += 1.0
+        return counts, sums, sumsq, trans, start, end
+
+    def _log_joint_of(self, segs, stats, reference=None):
+        """Joint log probability; ``reference = (stats, evidence)`` skips the
+        GP evidence of every class whose statistics equal the reference's."""
+        counts, sums, sumsq, trans, start, end = stats
+        beta = self.cfg["beta"]
+        evidence = np.empty(counts.shape[0])
+        for c in range(counts.shape[0]):
+            if (
+                reference is not None
+                and np.array_equal(counts[c], reference[0][0][c])
+                and np.array_equal(sums[c], reference[0][1][c])
+            ):
+                evidence[c] = reference[1][c]
+            else:
+                evidence[c] = gp_log_evidence(
+                    counts[c], sums[c], sumsq[c], self.kernel, beta
+                )
+        total = evidence.sum() + _count_log_prob(trans, start, end)
+        for trial, seg in enumerate(segs):
+            total += self.bounds[trial][2][seg[1]].sum()
+        return float(total), evidence
+
+    def _moved(self, src, dst, delta):
+        """Segmentation with class ``src`` renamed ``dst`` and its starts moved.
+
+        Every segment of class ``src`` (except a trial's first) starts
+        ``delta`` frames later; a shift that would break the length bounds of
+        the segment or of its predecessor is left out.
+        """
+        out = []
+        for trial, (starts, lengths, classes) in enumerate(self.segs):
+            kmin, kmax, _ = self.bounds[trial]
+            n_frames = self.features[trial].shape[0]
+            move = classes == src
+            move[0] = False
+            new_starts = starts.copy()
+            for _ in range(4):
+                new_starts = np.where(move, starts + delta, starts)
+                new_lengths = np.diff(np.r_[new_starts, n_frames])
+                bad = (new_lengths < kmin) | (new_lengths > kmax)
+                if not bad.any():
+                    break
+                # Undo the shift of the bad segments and of their successors'.
+                move &= ~(bad | np.r_[False, bad[:-1]])
+            else:
+                return None
+            out.append(
+                (
+                    new_starts,
+                    new_lengths,
+                    np.where(move | (classes == src), dst, classes),
+                )
+            )
+        return out
+
+    def merge_classes(self):
+        """Greedy class-merge and boundary-shift moves that raise the joint.
+
+        A candidate renames class ``b`` to ``a`` (or keeps ``a = b``) and moves
+        the starts of its segments by ``delta`` frames in ``-2..2``; the best
+        candidate is taken while it raises ``log p(X, segmentation)``.
+        """
+        n_moves = 0
+        stats = self._statistics_of(self.segs)
+        current, evidence = self._log_joint_of(self.segs, stats)
+        for _ in range(self.cfg["n_classes"] * 2):
+            reference = (stats, evidence)
+            active = np.flatnonzero(self.counts.sum(axis=1) > 0)
+            best, chosen = current + 1e-9 * max(1.0, abs(current)), None
+            for a in active:
+                for b in active:
+                    for delta in range(-2, 3):
+                        if a == b and delta == 0:
+                            continue
+                        segs = self._moved(b, a, delta)
+                        if segs is None:
+                            continue
+                        cand = self._statistics_of(segs)
+                        value, cand_ev = self._log_joint_of(segs, cand, reference)
+                        if value > best:
+                            best, chosen = value, (segs, cand, cand_ev)
+            if chosen is None:
+                break
+            self.segs, stats, evidence = chosen
+            (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end) = (
+                chosen[1]
+            )
+            current = best
+            n_moves += 1
+        return n_moves
 
     # -- initialisation -------------------------------------------------------
     def initialise(self):
@@ -145,7 +299,7 @@ class _Chain:
                 self.rng,
             )
             self.segs.append(seg)
-            self._update(trial, 0, Y.shape[0], seg, -1, -1, 1.0)
+            self._update(trial, seg, -1, -1, 1.0)
 
     # -- one sweep ------------------------------------------------------------
     def _blocks(self, trial, block_length):
@@ -176,16 +330,14 @@ class _Chain:
             ]
             blocks.extend((trial, b) for b in range(len(parts)))
         order = self.rng.permutation(len(blocks))
-        total_ll = 0.0
         for idx in order:
             trial, b = blocks[idx]
-            total_ll += self._resample_block(trial, b)
+            self._resample_block(trial, b)
         for trial in range(len(self.features)):
             pieces = self.segs[trial]
             self.segs[trial] = tuple(
                 np.concatenate([p[m] for p in pieces]) for m in range(3)
             )
-        return total_ll
 
     def _resample_block(self, trial, b):
         pieces = self.segs[trial]
@@ -195,7 +347,7 @@ class _Chain:
         stop = int(seg[0][-1] + seg[1][-1])
         c_prev = int(pieces[b - 1][2][-1]) if b > 0 else -1
         c_next = int(pieces[b + 1][2][0]) if b + 1 < len(pieces) else -1
-        self._update(trial, a, stop, seg, c_prev, c_next, -1.0)
+        self._update(trial, seg, c_prev, c_next, -1.0)
         means, inv_var, log_norm = self._tables()
         log_trans = _log_probs(self.trans)
         log_start = (
@@ -210,7 +362,7 @@ class _Chain:
         )
         kmin, kmax, log_len = self.bounds[trial]
         Y = Y_trial[a:stop]
-        _, msg, log_marginal = forward_filter(
+        _, msg, _ = forward_filter(
             Y,
             means,
             inv_var,
@@ -237,8 +389,7 @@ class _Chain:
         )
         new = (starts + a, lengths, classes)
         pieces[b] = new
-        self._update(trial, a, stop, new, c_prev, c_next, 1.0)
-        return log_marginal
+        self._update(trial, new, c_prev, c_next, 1.0)
 
     def labels(self):
         return [np.repeat(seg[2], seg[1]) for seg in self.segs]
@@ -246,6 +397,14 @@ class _Chain:
 
 def _run_chain(features, bounds, config, seed, chain_id, verbose):
     """Initialise and run one chain; return its segmentation and history."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        # The GP solves are small; BLAS threads only contend for the cores.
+        return _run_chain_single_thread(
+            features, bounds, config, seed, chain_id, verbose
+        )
+
+
+def _run_chain_single_thread(features, bounds, config, seed, chain_id, verbose):
     chain = _Chain(features, bounds, config, seed)
     chain.initialise()
     labels = chain.labels()
@@ -254,7 +413,12 @@ def _run_chain(features, bounds, config, seed, chain_id, verbose):
     converged = False
     for sweep in range(config["max_iter"]):
         tic = time.perf_counter()
-        ll = chain.sweep()
+        chain.sweep()
+        # Moves after sweeps 1, 2, 4, 8, ... and the last: their cost is
+        # amortised over the sweeps.
+        scheduled = ((sweep + 1) & sweep) == 0 or sweep + 1 == config["max_iter"]
+        n_merged = chain.merge_classes() if config["merge_classes"] and scheduled else 0
+        ll = chain.log_joint()
         new_labels = chain.labels()
         changed = sum(int(np.count_nonzero(o != n)) for o, n in zip(labels, new_labels))
         labels = new_labels
@@ -264,10 +428,10 @@ def _run_chain(features, bounds, config, seed, chain_id, verbose):
             print(
                 f"[GPHSMMSegmenter] init {chain_id} sweep {sweep + 1}: "
                 f"log-likelihood {ll:.3f}, {n_segments} segments, "
-                f"{changed / n_frames:.2%} frames changed, "
+                f"{changed / n_frames:.2%} frames changed, {n_merged} merge(s), "
                 f"{time.perf_counter() - tic:.3f} s"
             )
-        if changed <= config["tol"] * n_frames:
+        if changed <= config["tol"] * n_frames and not n_merged:
             converged = True
             break
     return chain.segs, np.asarray(history), converged
@@ -335,6 +499,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         class GPs while one of its blocks is resampled. ``None`` means a
         quarter of all training frames; values below ``2 * max_length`` are
         raised to it.
+    merge_classes : bool, default=True
+        Whether each sweep ends with greedy class-merge moves: two classes
+        are merged whenever that raises the joint probability
+        ``log p(X, segmentation)`` (GP evidence of the class data, length
+        prior, Dirichlet-multinomial start, transition and end counts). Gibbs
+        sampling alone rarely merges two classes that model the same motion,
+        since the fixed GP noise gives no reward for fewer classes; the GP
+        evidence does.
     merge_adjacent : bool, default=True
         Whether `segments_` merges neighbouring segments of the same class
         (the paper's post-processing, section VI-D). Labels are unaffected.
@@ -355,13 +527,15 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     Attributes
     ----------
     labels_ : list of ndarray of shape (n_frames_i,)
-        Class of every frame of every training trial (the last Gibbs sample of
-        the best restart).
+        Class of every frame of every training trial: the most probable
+        (Viterbi) segmentation of the training trials under the final model,
+        i.e. the class GPs and tables learnt from the last Gibbs sample of the
+        best restart. Equal to ``predict(X)`` on the training trials.
     segments_ : pandas.DataFrame
         One row per segment with columns ``trial, start, stop, class,
         log_likelihood``: trial index, first frame, frame after the last,
         class, and the emission log-likelihood of the segment under the final
-        model.
+        model; the segments of `labels_`.
     transition_matrix_ : ndarray of shape (n_classes, n_classes)
         ``p(c | c')`` at ``[c', c]``, from smoothed transition counts.
     start_probability_ : ndarray of shape (n_classes,)
@@ -377,8 +551,11 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     class_counts_ : ndarray of shape (n_classes, max_length)
         Number of training frames of each class at each index.
     log_likelihood_ : ndarray of shape (n_iter_,)
-        Per sweep of the best restart, the sum over the resampled blocks of
-        ``log p(block | rest)`` from forward filtering.
+        Per sweep of the best restart, the joint log probability
+        ``log p(X, segmentation)`` of the standardised features and the
+        sampled segmentation: GP evidence of every class's frames, length
+        prior of every segment, and Dirichlet-multinomial probability of the
+        start, transition and end counts.
     n_iter_ : int
         Number of sweeps run by the best restart.
     n_channels_in_ : int
@@ -474,6 +651,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         "tol": [Interval(Real, 0, 1, closed="both")],
         "n_init": [Interval(Integral, 1, None, closed="left")],
         "block_length": [Interval(Integral, 1, None, closed="left"), None],
+        "merge_classes": ["boolean"],
         "merge_adjacent": ["boolean"],
         "interpolate_gaps": ["boolean"],
         "n_jobs": [Integral, None],
@@ -497,6 +675,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         tol=1e-3,
         n_init=3,
         block_length=None,
+        merge_classes=True,
         merge_adjacent=True,
         interpolate_gaps=False,
         n_jobs=None,
@@ -516,6 +695,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.tol = tol
         self.n_init = n_init
         self.block_length = block_length
+        self.merge_classes = merge_classes
         self.merge_adjacent = merge_adjacent
         self.interpolate_gaps = interpolate_gaps
         self.n_jobs = n_jobs
@@ -711,6 +891,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             max_iter=self.max_iter,
             tol=float(self.tol),
             block_length=block_length,
+            merge_classes=bool(self.merge_classes),
         )
         rng = check_random_state(self.random_state)
         seeds = rng.randint(np.iinfo(np.int32).max, size=self.n_init)
@@ -731,8 +912,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self._set_model(features, segs, config)
         self.log_likelihood_ = history
         self.n_iter_ = len(history)
-        self.labels_ = [np.repeat(seg[2], seg[1]).astype(np.int64) for seg in segs]
-        self.segments_ = self._segment_table(features, segs)
+        map_segs = [self._viterbi(Y, b) for Y, b in zip(features, bounds)]
+        self.labels_ = [np.repeat(seg[2], seg[1]) for seg in map_segs]
+        self.segments_ = self._segment_table(features, map_segs)
         return self
 
     def _set_model(self, features, segs, config):
@@ -744,7 +926,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         start = np.zeros(n_classes)
         end = np.zeros(n_classes)
         for Y, (starts, lengths, classes) in zip(features, segs):
-            cnt, sm = segment_statistics(
+            cnt, sm, _ = segment_statistics(
                 Y, starts, lengths, classes, n_classes, n_index
             )
             counts += cnt
@@ -837,23 +1019,24 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         trials, _ = self._check_input(X, reset=False)
         features = self._features(trials)
         bounds = self._bounds(trials)
+        return [self._viterbi(Y, b) for Y, b in zip(features, bounds)], features
+
+    def _viterbi(self, Y, bounds):
+        kmin, kmax, log_len = bounds
         means, inv_var, log_norm, log_start, log_end, log_trans = self._model_tables()
-        segs = []
-        for Y, (kmin, kmax, log_len) in zip(features, bounds):
-            starts, lengths, classes, _ = viterbi(
-                Y,
-                means,
-                inv_var,
-                log_norm,
-                log_len,
-                kmin,
-                kmax,
-                log_start,
-                log_end,
-                log_trans,
-            )
-            segs.append((starts, lengths, classes))
-        return segs, features
+        starts, lengths, classes, _ = viterbi(
+            Y,
+            means,
+            inv_var,
+            log_norm,
+            log_len,
+            kmin,
+            kmax,
+            log_start,
+            log_end,
+            log_trans,
+        )
+        return starts, lengths, classes
 
     def predict_segments(self, X):
         """Segment trials and return the segments as a table.

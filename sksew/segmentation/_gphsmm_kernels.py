@@ -356,18 +356,23 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
         Number of frames at within-segment index ``i`` of class ``c``.
     sums : ndarray of shape (C, K, D)
         Sum of those frames.
+    sumsq : ndarray of shape (C, K)
+        Sum of their squared values over frames and features.
     """
     D = Y.shape[1]
     counts = np.zeros((n_classes, n_index))
     sums = np.zeros((n_classes, n_index, D))
+    sumsq = np.zeros((n_classes, n_index))
     for j in range(starts.shape[0]):
         c = classes[j]
         s = starts[j]
         for i in range(lengths[j]):
             counts[c, i] += 1.0
             for d in range(D):
-                sums[c, i, d] += Y[s + i, d]
-    return counts, sums
+                v = Y[s + i, d]
+                sums[c, i, d] += v
+                sumsq[c, i] += v * v
+    return counts, sums, sumsq
 
 
 @njit(cache=True, nogil=True)
