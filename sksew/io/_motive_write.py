@@ -71,7 +71,7 @@ def _trial_layout(sub, source):
         raise ValueError(
             f"{source}: a Motive export needs exactly one row per frame and marker "
             f"(occluded frames are rows of NaN); marker {markers[bad % n_assets]!r} "
-            f"has {what} at frame {frames[bad // n_assets]!r}."
+            f"has {what} at frame {frames[bad // n_assets]}."
         )
     frames = np.asarray(frames)
     if frames.dtype.kind not in "iu":

@@ -1,0 +1,144 @@
+"""to_trials / from_trials on tidy frames, including every frame read_motive makes."""
+
+import importlib.util
+import io
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from sksew.io import from_trials, read_motive, to_trials
+
+_spec = importlib.util.spec_from_file_location(
+    "_motive_text", Path(__file__).with_name("_motive_text.py")
+)
+_mt = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_mt)
+MARKER, RIGID_BODY, motive_text = _mt.MARKER, _mt.RIGID_BODY, _mt.motive_text
+
+LOCAL = Path(__file__).parents[1] / "data" / "motive"
+QUAT = ["x", "y", "z", "qx", "qy", "qz", "qw"]
+
+
+def _tidy(n_frames=4, names=("a", "b"), n_trials=2):
+    rng = np.random.default_rng(0)
+    parts = []
+    for t in range(n_trials):
+        n = n_frames * len(names)
+        parts.append(
+            pd.DataFrame(
+                {
+                    "trial": t,
+                    "frame": np.repeat(np.arange(n_frames), len(names)),
+                    "time": np.repeat(np.arange(n_frames) / 120, len(names)),
+                    "marker": np.tile(list(names), n_frames),
+                    "x": rng.normal(size=n),
+                    "y": rng.normal(size=n),
+                    "z": rng.normal(size=n),
+                }
+            )
+        )
+    return pd.concat(parts, ignore_index=True)
+
+
+def _rigid_frame():
+    rows = [
+        [str(f), f"{f / 120:.6f}"]
+        + [f"{0.1 * f:.1f}", "0.2", "0.3", "0.9", "10", "20", str(30 + f), "0.25"]
+        + (["", "", ""] if f == 1 else ["1", "2", str(f)])
+        for f in range(3)
+    ]
+    return read_motive(io.StringIO(motive_text(RIGID_BODY + MARKER, rows)))
+
+
+def test_to_trials_layout_and_ids():
+    df = _tidy()
+    trials, ids = to_trials(df, return_ids=True)
+    assert_array_equal(ids, [0, 1])
+    assert trials[0].shape == (4, 6)
+    first = df[(df["trial"] == 0) & (df["frame"] == 0)]
+    assert_allclose(trials[0][0], first[["x", "y", "z"]].to_numpy().ravel())
+
+
+def test_from_trials_like_roundtrip_exact():
+    df = _tidy()
+    df.loc[2, "y"] = np.nan
+    back = from_trials(to_trials(df), like=df)
+    pd.testing.assert_frame_equal(back, df)
+
+
+def test_from_trials_without_like_builds_frame():
+    out = from_trials([np.ones((2, 3))], names=["a"], fs=100.0)
+    assert_allclose(out["time"], [0.0, 0.01])
+    assert out.columns.tolist() == ["trial", "frame", "time", "marker", "x", "y", "z"]
+
+
+def test_to_trials_rigid_body_rotation_channels_exact():
+    df = _rigid_frame()
+    (trial,) = to_trials(df, names=["hand"], channels=QUAT + ["mean_marker_error"])
+    assert_allclose(trial[:, 3], [0.0, 0.1, 0.2])  # qx from the file
+    assert_allclose(trial[:, 2], [0.03, 0.031, 0.032])  # z, mm -> m
+    assert_allclose(trial[:, 6], 0.9)  # qw
+    assert_allclose(trial[:, 7], 0.00025)
+
+
+def test_to_trials_mixed_assets_keep_nan_and_order():
+    df = _rigid_frame()
+    (trial,) = to_trials(df)  # both assets, x, y, z each
+    assert trial.shape == (3, 6)
+    assert np.isnan(trial[1, 3:]).all()  # the marker is occluded in frame 1
+    assert_allclose(trial[2, 3:], [0.001, 0.002, 0.002])
+
+
+def test_from_trials_like_roundtrip_rigid_body_frame():
+    df = _rigid_frame()
+    channels = QUAT + ["mean_marker_error"]
+    back = from_trials(to_trials(df, channels=channels), like=df, channels=channels)
+    pd.testing.assert_frame_equal(back, df)
+
+
+def test_to_trials_on_duplicate_display_names():
+    columns = [("Rigid Body Marker", "Box:M1", "5", "Position", a) for a in "XYZ"] + [
+        ("Marker", "Box:M1", "9", "Position", a) for a in "XYZ"
+    ]
+    text = motive_text(columns, [["0", "0", "1", "2", "3", "4", "5", "6"]])
+    with pytest.warns(UserWarning):
+        df = read_motive(io.StringIO(text))
+    (trial,) = to_trials(df, names=["Box:M1 [Marker]"])
+    assert_allclose(trial, [[0.004, 0.005, 0.006]])
+
+
+def test_to_trials_on_several_files_with_jumps(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    rows = [[str(f), "0", "1", "2", "3"] for f in (0, 1, 4)]
+    a.write_text(motive_text(MARKER, rows), newline="")
+    b.write_text(motive_text(MARKER, rows[:2]), newline="")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        df = read_motive([a, b], trial=["x", "y"])
+    trials, ids = to_trials(df, return_ids=True)
+    assert ids.tolist() == ["x", "y"]
+    assert [t.shape[0] for t in trials] == [3, 2]  # no frame dropped or invented
+    back = from_trials(trials, like=df)
+    pd.testing.assert_frame_equal(back, df)
+
+
+def test_to_trials_on_real_euler_file():
+    df = read_motive(LOCAL / "rbm_v1.22_euler_240to60hz_resaved.csv", length_units="cm")
+    trials = to_trials(df, names=["RigidBody 01"], channels=["rx", "ry", "rz"])
+    # line 8 of the file: 0,0,-5.911591,29.923708,2.317891
+    assert_allclose(trials[0][0], [-5.911591, 29.923708, 2.317891])
+    assert trials[0].shape == (227, 3)
+    every = to_trials(df)
+    assert every[0].shape == (227, 13 * 3)
+    back = from_trials(every, like=df)
+    pd.testing.assert_frame_equal(back, df)
+
+
+def test_to_trials_rejects_missing_channel():
+    df = _rigid_frame()
+    with pytest.raises(ValueError, match=r"Channel column\(s\) \['rw'\]"):
+        to_trials(df, channels=["rw"])
