@@ -1,6 +1,7 @@
 """Device readers and writers, and the bridge to trial collections."""
 
 from sksew.exceptions import FormatError
+from sksew.io._c3d import read_c3d, write_c3d
 from sksew.io._motive import read_motive, write_motive
 from sksew.io._shokac import read_shokac, write_shokac
 from sksew.io._shokac_serial import (
@@ -15,12 +16,14 @@ __all__ = [
     "FormatError",
     "ShokacSerialReader",
     "from_trials",
+    "read_c3d",
     "read_motive",
     "read_shokac",
     "read_shokac_serial",
     "split_trials",
     "stream_shokac",
     "to_trials",
+    "write_c3d",
     "write_motive",
     "write_shokac",
 ]
