@@ -25,6 +25,12 @@ _PROJECTOR_TRIPLES = (
     "behaviours on 3-D marker trials"
 )
 EXPECTED_FAILED_CHECKS = {
+    "GPHSMMSegmenter": {
+        "check_clustering": (
+            "labels are per frame of each trial (labels_ is a list of 1-D arrays, "
+            "one per row of X), not one label per row"
+        ),
+    },
     "FingerWidthCalibrator": dict.fromkeys(
         [
             "check_estimators_dtypes",

@@ -23,7 +23,7 @@ from sksew.segmentation._gphsmm_kernels import (
     viterbi,
 )
 from sksew.utils._sklearn_compat import Interval, _fit_context
-from sksew.utils._trials import check_trials
+from sksew.utils._trials import check_trials, pack_trials
 
 __all__ = ["GPHSMMSegmenter"]
 
@@ -103,6 +103,10 @@ class _Chain:
         n_classes, n_index = config["n_classes"], config["max_length"]
         n_features = features[0].shape[1]
         self.kernel = index_kernel(n_index, config["theta"])
+        self.log_len = _length_log_prior(
+            config["min_length"], n_index, config["mean_length"]
+        )
+        self.packed, self.offsets = pack_trials(features)
         self.counts = np.zeros((n_classes, n_index))
         self.sums = np.zeros((n_classes, n_index, n_features))
         self.sumsq = np.zeros((n_classes, n_index))
@@ -142,34 +146,72 @@ class _Chain:
         )
         return means, inv_var, log_norm
 
-    def log_joint(self):
-        """``log p(X, segmentation)``: GP evidence, lengths and class counts."""
-        stats = (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end)
-        return self._log_joint_of(self.segs, stats)[0]
+    # -- class-merge and boundary-shift moves ----------------------------------
+    def _packed_segments(self):
+        """All segments as flat arrays with starts into the packed features."""
+        starts = np.concatenate(
+            [seg[0] + off for seg, off in zip(self.segs, self.offsets[:-1])]
+        )
+        classes = np.concatenate([seg[2] for seg in self.segs])
+        n_per_trial = np.array([len(seg[0]) for seg in self.segs])
+        trial = np.repeat(np.arange(len(self.segs)), n_per_trial)
+        last = np.cumsum(n_per_trial) - 1
+        first = np.zeros(len(starts), dtype=bool)
+        first[last - n_per_trial + 1] = True
+        is_last = np.zeros(len(starts), dtype=bool)
+        is_last[last] = True
+        kmin = np.array([b[0] for b in self.bounds])[trial]
+        kmax = np.array([b[1] for b in self.bounds])[trial]
+        # Single-segment (short) trials never move and have length prior 0.
+        free = kmin == self.cfg["min_length"]
+        return dict(
+            starts=starts,
+            classes=classes,
+            first=first,
+            last=is_last,
+            trial_end=self.offsets[1:][trial],
+            kmin=kmin,
+            kmax=kmax,
+            free=free,
+            n_per_trial=n_per_trial,
+        )
 
-    def _statistics_of(self, segs):
-        """Class statistics and count tables of a whole segmentation."""
+    def _lengths(self, pk, starts):
+        following = np.r_[starts[1:], 0]
+        return np.where(pk["last"], pk["trial_end"], following) - starts
+
+    def _moved(self, pk, src, dst, delta):
+        """Starts and classes with class ``src`` renamed ``dst`` and moved.
+
+        Every segment of class ``src`` (except a trial's first) starts
+        ``delta`` frames later; a shift that would break the length bounds of
+        the segment or of its predecessor is left out.
+        """
+        is_src = pk["classes"] == src
+        move = is_src & ~pk["first"]
+        for _ in range(4):
+            starts = np.where(move, pk["starts"] + delta, pk["starts"])
+            lengths = self._lengths(pk, starts)
+            bad = (lengths < pk["kmin"]) | (lengths > pk["kmax"])
+            if not bad.any():
+                return starts, lengths, np.where(is_src, dst, pk["classes"])
+            move &= ~(bad | np.r_[bad[1:], False])
+        return None
+
+    def _packed_stats(self, pk, starts, lengths, classes):
         cfg = self.cfg
         n_classes = cfg["n_classes"]
-        counts = np.zeros_like(self.counts)
-        sums = np.zeros_like(self.sums)
-        sumsq = np.zeros_like(self.sumsq)
+        counts, sums, sumsq = segment_statistics(
+            self.packed, starts, lengths, classes, n_classes, cfg["max_length"]
+        )
+        inner = ~pk["last"]
         trans = np.zeros((n_classes, n_classes))
-        start = np.zeros(n_classes)
-        end = np.zeros(n_classes)
-        for Y, (starts, lengths, classes) in zip(self.features, segs):
-            cnt, sm, sq = segment_statistics(
-                Y, starts, lengths, classes, n_classes, cfg["max_length"]
-            )
-            counts += cnt
-            sums += sm
-            sumsq += sq
-            np.add.at(trans, (classes[:-1], classes[1:]), 1.0)
-            start[classes[0]] += 1.0
-            end[classes[-1]] += 1.0
+        np.add.at(trans, (classes[inner], classes[np.r_[False, inner[:-1]]]), 1.0)
+        start = np.bincount(classes[pk["first"]], minlength=n_classes).astype(float)
+        end = np.bincount(classes[pk["last"]], minlength=n_classes).astype(float)
         return counts, sums, sumsq, trans, start, end
 
-    def _log_joint_of(self, segs, stats, reference=None):
+    def _log_joint_of(self, pk, lengths, stats, reference=None):
         """Joint log probability; ``reference = (stats, evidence)`` skips the
         GP evidence of every class whose statistics equal the reference's."""
         counts, sums, sumsq, trans, start, end = stats
@@ -187,42 +229,15 @@ class _Chain:
                     counts[c], sums[c], sumsq[c], self.kernel, beta
                 )
         total = evidence.sum() + _count_log_prob(trans, start, end)
-        for trial, seg in enumerate(segs):
-            total += self.bounds[trial][2][seg[1]].sum()
+        total += self.log_len[lengths[pk["free"]]].sum()
         return float(total), evidence
 
-    def _moved(self, src, dst, delta):
-        """Segmentation with class ``src`` renamed ``dst`` and its starts moved.
-
-        Every segment of class ``src`` (except a trial's first) starts
-        ``delta`` frames later; a shift that would break the length bounds of
-        the segment or of its predecessor is left out.
-        """
-        out = []
-        for trial, (starts, lengths, classes) in enumerate(self.segs):
-            kmin, kmax, _ = self.bounds[trial]
-            n_frames = self.features[trial].shape[0]
-            move = classes == src
-            move[0] = False
-            new_starts = starts.copy()
-            for _ in range(4):
-                new_starts = np.where(move, starts + delta, starts)
-                new_lengths = np.diff(np.r_[new_starts, n_frames])
-                bad = (new_lengths < kmin) | (new_lengths > kmax)
-                if not bad.any():
-                    break
-                # Undo the shift of the bad segments and of their successors'.
-                move &= ~(bad | np.r_[False, bad[:-1]])
-            else:
-                return None
-            out.append(
-                (
-                    new_starts,
-                    new_lengths,
-                    np.where(move | (classes == src), dst, classes),
-                )
-            )
-        return out
+    def log_joint(self):
+        """``log p(X, segmentation)``: GP evidence, lengths and class counts."""
+        pk = self._packed_segments()
+        lengths = self._lengths(pk, pk["starts"])
+        stats = (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end)
+        return self._log_joint_of(pk, lengths, stats)[0]
 
     def merge_classes(self):
         """Greedy class-merge and boundary-shift moves that raise the joint.
@@ -231,33 +246,49 @@ class _Chain:
         the starts of its segments by ``delta`` frames in ``-2..2``; the best
         candidate is taken while it raises ``log p(X, segmentation)``.
         """
+        pk = self._packed_segments()
+        lengths = self._lengths(pk, pk["starts"])
+        stats = self._packed_stats(pk, pk["starts"], lengths, pk["classes"])
+        current, evidence = self._log_joint_of(pk, lengths, stats)
         n_moves = 0
-        stats = self._statistics_of(self.segs)
-        current, evidence = self._log_joint_of(self.segs, stats)
         for _ in range(self.cfg["n_classes"] * 2):
             reference = (stats, evidence)
-            active = np.flatnonzero(self.counts.sum(axis=1) > 0)
+            active = np.flatnonzero(stats[0].sum(axis=1) > 0)
             best, chosen = current + 1e-9 * max(1.0, abs(current)), None
             for a in active:
                 for b in active:
                     for delta in range(-2, 3):
                         if a == b and delta == 0:
                             continue
-                        segs = self._moved(b, a, delta)
-                        if segs is None:
+                        moved = self._moved(pk, b, a, delta)
+                        if moved is None:
                             continue
-                        cand = self._statistics_of(segs)
-                        value, cand_ev = self._log_joint_of(segs, cand, reference)
+                        cand = self._packed_stats(pk, *moved)
+                        value, cand_ev = self._log_joint_of(
+                            pk, moved[1], cand, reference
+                        )
                         if value > best:
-                            best, chosen = value, (segs, cand, cand_ev)
+                            best, chosen = value, (moved, cand, cand_ev)
             if chosen is None:
                 break
-            self.segs, stats, evidence = chosen
-            (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end) = (
-                chosen[1]
-            )
+            (starts, lengths, classes), stats, evidence = chosen
+            pk["starts"], pk["classes"] = starts, classes
             current = best
             n_moves += 1
+        if n_moves:
+            (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end) = (
+                stats
+            )
+            split = np.cumsum(pk["n_per_trial"])[:-1]
+            self.segs = [
+                (st - off, ln, cl)
+                for st, ln, cl, off in zip(
+                    np.split(pk["starts"], split),
+                    np.split(lengths, split),
+                    np.split(pk["classes"], split),
+                    self.offsets[:-1],
+                )
+            ]
         return n_moves
 
     # -- initialisation -------------------------------------------------------
@@ -319,77 +350,72 @@ class _Chain:
         return [(cuts[i], cuts[i + 1]) for i in range(len(cuts) - 1)]
 
     def sweep(self):
+        """One blocked-Gibbs sweep: every frame is resampled once.
+
+        A block is a stretch of a long trial (cut at current boundaries) or a
+        group of whole short trials with about `block_length` frames in all;
+        the class GPs and tables are refitted once per block, without it.
+        """
         cfg = self.cfg
-        blocks = []
-        for trial in range(len(self.features)):
+        groups, pending, pending_frames = [], [], 0
+        for trial in self.rng.permutation(len(self.features)):
             parts = self._blocks(trial, cfg["block_length"])
-            # Blocks of one trial are resampled in place; keep them as lists.
             starts, lengths, classes = self.segs[trial]
+            # Pieces of one trial are resampled in place; keep them as lists.
             self.segs[trial] = [
                 (starts[i:j], lengths[i:j], classes[i:j]) for i, j in parts
             ]
-            blocks.extend((trial, b) for b in range(len(parts)))
-        order = self.rng.permutation(len(blocks))
-        for idx in order:
-            trial, b = blocks[idx]
-            self._resample_block(trial, b)
+            if len(parts) > 1:
+                groups.extend([(trial, b)] for b in range(len(parts)))
+                continue
+            pending.append((trial, 0))
+            pending_frames += self.features[trial].shape[0]
+            if pending_frames >= cfg["block_length"]:
+                groups.append(pending)
+                pending, pending_frames = [], 0
+        if pending:
+            groups.append(pending)
+        for g in self.rng.permutation(len(groups)):
+            self._resample_group(groups[g])
         for trial in range(len(self.features)):
             pieces = self.segs[trial]
             self.segs[trial] = tuple(
                 np.concatenate([p[m] for p in pieces]) for m in range(3)
             )
 
-    def _resample_block(self, trial, b):
+    def _neighbours(self, trial, b):
         pieces = self.segs[trial]
-        seg = pieces[b]
-        Y_trial = self.features[trial]
-        a = int(seg[0][0])
-        stop = int(seg[0][-1] + seg[1][-1])
         c_prev = int(pieces[b - 1][2][-1]) if b > 0 else -1
         c_next = int(pieces[b + 1][2][0]) if b + 1 < len(pieces) else -1
-        self._update(trial, seg, c_prev, c_next, -1.0)
+        return c_prev, c_next
+
+    def _resample_group(self, group):
+        for trial, b in group:
+            self._update(trial, self.segs[trial][b], *self._neighbours(trial, b), -1.0)
         means, inv_var, log_norm = self._tables()
         log_trans = _log_probs(self.trans)
-        log_start = (
-            _log_probs(self.start)
-            if c_prev < 0
-            else np.ascontiguousarray(log_trans[c_prev])
-        )
-        log_end = (
-            _log_probs(self.end)
-            if c_next < 0
-            else np.ascontiguousarray(log_trans[:, c_next])
-        )
-        kmin, kmax, log_len = self.bounds[trial]
-        Y = Y_trial[a:stop]
-        _, msg, _ = forward_filter(
-            Y,
-            means,
-            inv_var,
-            log_norm,
-            log_len,
-            kmin,
-            kmax,
-            log_start,
-            log_end,
-            log_trans,
-        )
-        starts, lengths, classes = backward_sample(
-            Y,
-            means,
-            inv_var,
-            log_norm,
-            log_len,
-            kmin,
-            kmax,
-            msg,
-            log_end,
-            log_trans,
-            self.rng,
-        )
-        new = (starts + a, lengths, classes)
-        pieces[b] = new
-        self._update(trial, new, c_prev, c_next, 1.0)
+        trial_start, trial_end = _log_probs(self.start), _log_probs(self.end)
+        for trial, b in group:
+            c_prev, c_next = self._neighbours(trial, b)
+            seg = self.segs[trial][b]
+            a = int(seg[0][0])
+            stop = int(seg[0][-1] + seg[1][-1])
+            log_start = (
+                trial_start if c_prev < 0 else np.ascontiguousarray(log_trans[c_prev])
+            )
+            log_end = (
+                trial_end if c_next < 0 else np.ascontiguousarray(log_trans[:, c_next])
+            )
+            kmin, kmax, log_len = self.bounds[trial]
+            Y = self.features[trial][a:stop]
+            tables = (means, inv_var, log_norm, log_len, kmin, kmax)
+            _, msg, _ = forward_filter(Y, *tables, log_start, log_end, log_trans)
+            starts, lengths, classes = backward_sample(
+                Y, *tables, msg, log_end, log_trans, self.rng
+            )
+            self.segs[trial][b] = (starts + a, lengths, classes)
+        for trial, b in group:
+            self._update(trial, self.segs[trial][b], *self._neighbours(trial, b), 1.0)
 
     def labels(self):
         return [np.repeat(seg[2], seg[1]) for seg in self.segs]
@@ -884,7 +910,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             block_length = max(self.block_length, 2 * self.max_length)
         config = dict(
             n_classes=self.n_classes,
+            min_length=self.min_length,
             max_length=self.max_length,
+            mean_length=self._mean_length(),
             theta=theta,
             beta=float(self.beta),
             variance_as_std=bool(self.variance_as_std),
