@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
 
@@ -173,7 +173,7 @@ def _fit_estimator(trials, **params):
         min_length=3,
         max_length=8,
         mean_length=5,
-        max_iter=3,
+        max_iter=2,
         n_init=1,
         merge_adjacent=False,
         random_state=0,
@@ -184,14 +184,13 @@ def _fit_estimator(trials, **params):
         return GPHSMMSegmenter(**defaults).fit(trials)
 
 
-def _reference_for(est, trials):
-    segs = [
-        (g["stop"].to_numpy() - g["start"].to_numpy(), g["class"].to_numpy())
-        for _, g in est.segments_.groupby("trial")
-    ]
-    feats = ref.features(
-        trials, use_velocity=est.use_velocity, velocity_scale=est.velocity_scale
-    )
+def _fixed_segmentation(est, trials, seed=0):
+    """Give the fitted estimator the model of a chosen segmentation.
+
+    Uses the estimator's private ``_features`` and ``_set_model`` (the
+    model of the last Gibbs sample is not public), so the reference and the
+    estimator score the same segmentation.
+    """
     model = ref.ReferenceGPHSMM(
         est.n_classes,
         min_length=est.min_length,
@@ -200,8 +199,35 @@ def _reference_for(est, trials):
         theta=est.theta,
         beta=est.beta,
         variance_as_std=est.variance_as_std,
+        random_state=seed,
     )
+    feats = ref.features(
+        trials, use_velocity=est.use_velocity, velocity_scale=est.velocity_scale
+    )
+    segs = model.init_segmentations(feats)
+    packed = [
+        (
+            np.r_[0, np.cumsum(lengths)[:-1]].astype(np.int64),
+            lengths.astype(np.int64),
+            classes.astype(np.int64),
+        )
+        for lengths, classes in segs
+    ]
+    config = dict(
+        theta=np.asarray(est.theta, dtype=np.float64),
+        beta=float(est.beta),
+        variance_as_std=bool(est.variance_as_std),
+    )
+    est._set_model(est._features(trials), packed, config)
     return model, feats, segs
+
+
+def test_estimator_features_equal_reference():
+    trials = _random_walk_trials()
+    est = _fit_estimator(trials, velocity_scale=2.0)
+    feats = ref.features(trials, use_velocity=True, velocity_scale=2.0)
+    for ours, theirs in zip(feats, est._features(trials), strict=True):
+        assert_allclose(theirs, ours, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("use_velocity", [True, False])
@@ -214,14 +240,14 @@ def test_estimator_score_equals_reference(use_velocity, variance_as_std):
         velocity_scale=2.0,
         variance_as_std=variance_as_std,
     )
-    model, feats, segs = _reference_for(est, trials)
+    model, feats, segs = _fixed_segmentation(est, trials)
     assert_allclose(est.score(trials), model.score(feats, segs), rtol=1e-10)
 
 
 def test_estimator_gp_tables_equal_textbook_gp():
     trials = _random_walk_trials()
     est = _fit_estimator(trials)
-    model, feats, segs = _reference_for(est, trials)
+    model, feats, segs = _fixed_segmentation(est, trials)
     means, stds = model.class_models(feats, segs)
     assert_allclose(est._gp_means, means, atol=1e-8)
     assert_allclose(est._gp_inv_var, 1.0 / stds**2, rtol=1e-8)
@@ -229,6 +255,24 @@ def test_estimator_gp_tables_equal_textbook_gp():
     assert_allclose(
         est.class_stds_[:, :, 0], stds * np.std(np.concatenate(trials)[:, 0]), rtol=1e-8
     )
+
+
+def test_estimator_predict_is_reference_map_on_tiny_trial():
+    """Viterbi labels of a fitted model equal the best enumerated path."""
+    trials = _random_walk_trials(lengths=(12, 10))
+    est = _fit_estimator(trials, n_classes=2, min_length=2, max_length=4)
+    model, feats, segs = _fixed_segmentation(est, trials)
+    means, stds = model.class_models(feats, segs)
+    log_start, log_trans, log_end = ref.count_tables(segs, 2)
+    log_len = ref.length_log_prior(2, 4, est.mean_length)
+    ll = ref.segment_log_likelihoods(feats[1], means, stds, 2, 4)
+    paths = {
+        (k, c): _path_log_prob(k, c, ll, log_len, log_start, log_trans, log_end, 2)
+        for k in _compositions(10, 2, 4)
+        for c in itertools.product(range(2), repeat=len(k))
+    }
+    lengths, classes = max(paths, key=paths.get)
+    assert_array_equal(est.predict([trials[1]])[0], np.repeat(classes, lengths))
 
 
 def _kernel_tables(means, stds):
