@@ -110,7 +110,8 @@ def _check_text(data, name, expected):
             "(binary file?).",
         )
     try:
-        data.decode("utf-8")
+        if not data.isascii():
+            data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise _fail(
             name,
@@ -226,7 +227,7 @@ def _parse_metadata(data, name):
     return meta, lines, line, end + 1
 
 
-def _metadata_to_attrs(meta, lines, name):
+def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     def need(key):
         if key not in meta:
             raise _fail(
@@ -294,7 +295,7 @@ def _metadata_to_attrs(meta, lines, name):
         else:
             extra[key] = value
     attrs = {
-        "format": meta["format"],
+        "format_version": meta["format"],
         "device": meta.get("device"),
         "fs": fs,
         "units": units,
@@ -304,12 +305,35 @@ def _metadata_to_attrs(meta, lines, name):
         "calibrated": False,
         "n_samples": n_samples,
         "metadata": extra,
-        "file": name,
+        "path": name if isinstance(path_or_buffer, str | os.PathLike) else None,
     }
     trial = meta.get("trial")
     if trial is not None and _INT_RE.fullmatch(trial):
         trial = int(trial)
     return attrs, trial
+
+
+def _check_fields(block, name, first_line):
+    """Return the error for the first line without 7 fields (None if none)."""
+    arr, starts, ends = _line_bounds(block)
+    commas = np.flatnonzero(arr == 44)
+    n_fields = np.searchsorted(commas, ends) - np.searchsorted(commas, starts) + 1
+    bad = np.flatnonzero(n_fields != len(_COLUMNS))
+    if not len(bad):
+        return None
+    row = int(bad[0])
+    text = block[starts[row] : ends[row]]
+    got = "an empty line" if not text else f"{n_fields[row]} fields {_excerpt(text)}"
+    hint = (
+        " Numbers must use '.' as decimal point, not ','."
+        if n_fields[row] > len(_COLUMNS)
+        else ""
+    )
+    return _fail(
+        name,
+        first_line + row,
+        f"expected {len(_COLUMNS)} comma-separated fields ({HEADER}); got {got}.{hint}",
+    )
 
 
 def _diagnose(block, name, first_line):
@@ -353,7 +377,7 @@ def _read_one(path_or_buffer, trial, calibrated):
     data, name = _load_bytes(path_or_buffer)
     data = _check_text(data, name, f"a ShokacChip log starting '# format: {FORMAT}'")
     meta, lines, header_line, start = _parse_metadata(data, name)
-    attrs, file_trial = _metadata_to_attrs(meta, lines, name)
+    attrs, file_trial = _metadata_to_attrs(meta, lines, name, path_or_buffer)
     first_line = header_line + 1
     block = data[start:]
     if block and not block.endswith(b"\n"):
@@ -365,29 +389,11 @@ def _read_one(path_or_buffer, trial, calibrated):
             "expected a data line ended by a newline; the file ends inside the "
             f"line {tail} (truncated?).",
         )
-    arr, starts, ends = _line_bounds(block)
-    commas = np.zeros(len(arr) + 1, dtype=np.int64)
-    np.cumsum(arr == 44, out=commas[1:])
-    n_fields = commas[ends] - commas[starts] + 1
-    bad = np.flatnonzero(n_fields != len(_COLUMNS))
-    if len(bad):
-        row = int(bad[0])
-        text = block[starts[row] : ends[row]]
-        got = (
-            "an empty line" if not text else f"{n_fields[row]} fields {_excerpt(text)}"
-        )
-        hint = (
-            " Numbers must use '.' as decimal point, not ','."
-            if n_fields[row] > len(_COLUMNS)
-            else ""
-        )
-        raise _fail(
-            name,
-            first_line + row,
-            f"expected {len(_COLUMNS)} comma-separated fields ({HEADER}); got "
-            f"{got}.{hint}",
-        )
-    n = len(ends)
+    # Fast check: 6 commas per line in total. A short line then has a long
+    # partner, which pandas rejects; either way _check_fields finds the line.
+    n = block.count(b"\n")
+    if block.count(b",") != (len(_COLUMNS) - 1) * n:
+        raise _check_fields(block, name, first_line)
     if attrs["n_samples"] is not None and attrs["n_samples"] != n:
         raise _fail(
             name,
@@ -408,13 +414,19 @@ def _read_one(path_or_buffer, trial, calibrated):
                 **_CSV_PRECISION,
             )
         except (ValueError, OverflowError) as exc:
-            error = _diagnose(block, name, first_line)
+            error = _check_fields(block, name, first_line) or _diagnose(
+                block, name, first_line
+            )
             if error is None:  # pragma: no cover - pandas found something we did not
                 error = _fail(name, first_line, f"could not parse the data: {exc}")
             raise error from None
+        if len(raw) != n:
+            raise _check_fields(block, name, first_line) or _fail(
+                name, first_line, f"expected {n} data rows; pandas read {len(raw)}."
+            )
     else:
         raw = pd.DataFrame({c: pd.Series([], dtype=d) for c, d in _DTYPES.items()})
-    _check_samples(raw, name, first_line)
+    codes = _check_samples(raw, name, first_line)
     if calibrated:
         fx, fy, fz = _apply_calibration(raw, attrs, name)
         attrs["units"] = "N"
@@ -424,11 +436,10 @@ def _read_one(path_or_buffer, trial, calibrated):
     if trial is None:
         trial = 0 if file_trial is None else file_trial
     sensor = raw["sensor"]
-    codes = pd.factorize(sensor)[0]
-    frame = pd.Series(codes).groupby(codes).cumcount().to_numpy(dtype=np.int64)
+    frame = _cumcount(codes)
     df = pd.DataFrame(
         {
-            "trial": pd.Series([trial] * n) if n else pd.Series([], dtype=np.int64),
+            "trial": _constant(trial, n),
             "frame": frame,
             "time": raw["time_s"].to_numpy(),
             "sensor": sensor,
@@ -444,9 +455,12 @@ def _read_one(path_or_buffer, trial, calibrated):
 
 
 def _check_samples(raw, name, first_line):
-    """Validate sensor names, times and per-sensor counters of parsed rows."""
+    """Validate sensor names, times and per-sensor counters of parsed rows.
+
+    Returns the sensor code of each row (order of first appearance).
+    """
     if not len(raw):
-        return
+        return np.zeros(0, dtype=np.int64)
     sensor = raw["sensor"]
     missing = sensor.isna().to_numpy()
     if missing.any():
@@ -511,6 +525,28 @@ def _check_samples(raw, name, first_line):
             UserWarning,
             stacklevel=4,
         )
+    return codes
+
+
+def _constant(value, n):
+    """Column of ``n`` copies of ``value`` (int64 for ints, else pandas' choice)."""
+    if isinstance(value, int | np.integer) and not isinstance(value, bool):
+        return np.full(n, value, dtype=np.int64)
+    return pd.Series([value]).iloc[np.zeros(n, dtype=np.intp)].reset_index(drop=True)
+
+
+def _cumcount(codes):
+    """Index of each row among the earlier rows with the same code."""
+    if not len(codes):
+        return np.zeros(0, dtype=np.int64)
+    order = np.argsort(codes, kind="stable")
+    sorted_codes = codes[order]
+    first = np.flatnonzero(np.r_[True, sorted_codes[1:] != sorted_codes[:-1]])
+    rank = np.arange(len(codes), dtype=np.int64)
+    rank -= np.repeat(first, np.diff(np.r_[first, len(codes)]))
+    out = np.empty(len(codes), dtype=np.int64)
+    out[order] = rank
+    return out
 
 
 def _apply_calibration(raw, attrs, name):
@@ -576,10 +612,10 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
         counter) and ``temp`` (raw temperature reading). Empty cells are NaN.
         ``df.attrs`` holds ``fs`` (Hz), ``units``, ``temp_units``, ``device``,
         ``serials`` (sensor to serial number), ``calibration`` (sensor to axis
-        to coefficients), ``calibrated``, ``n_samples``, ``format``,
-        ``metadata`` (other keys, as text) and ``file``; for a list of files,
-        those of the first file plus ``files`` and ``trial_attrs`` (one dict
-        per file).
+        to coefficients), ``calibrated``, ``n_samples``,
+        ``metadata`` (other keys, as text), ``format_version`` and ``path``
+        (``None`` for a buffer); for a list of files, a key that differs
+        between files holds the list of the files' values.
 
     Raises
     ------
@@ -648,13 +684,14 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
             raise ValueError(
                 f"All files must hold values in the same units; got {sorted(units)}."
             )
-        trial_attrs = [f.attrs for f in frames]
+        attrs_list = [f.attrs for f in frames]
         df = pd.concat(frames, ignore_index=True)
-        df.attrs = {
-            **trial_attrs[0],
-            "files": [a["file"] for a in trial_attrs],
-            "trial_attrs": trial_attrs,
-        }
+        attrs = {}
+        for key in dict.fromkeys(k for a in attrs_list for k in a):
+            values = [a.get(key) for a in attrs_list]
+            same = all(v == values[0] for v in values)
+            attrs[key] = values[0] if same else values
+        df.attrs = attrs
         return df
     return _read_one(path_or_buffer, trial, calibrated)
 
@@ -810,7 +847,7 @@ def write_shokac(
     elif "frame" in df.columns:
         seq = df["frame"].to_numpy()
     else:
-        seq = pd.Series(codes).groupby(codes).cumcount().to_numpy()
+        seq = _cumcount(codes)
     if len(seq) and (
         not np.all(np.isfinite(seq.astype(np.float64)))
         or np.any(seq.astype(np.float64) != np.round(seq.astype(np.float64)))

@@ -18,7 +18,7 @@ from sksew.io._shokac import _check_text, _excerpt, _fail, _load_bytes
 
 __all__ = ["ShokacSerialReader", "read_shokac_serial", "stream_shokac"]
 
-_HEX = np.full(256, -1, dtype=np.int64)
+_HEX = np.full(256, -1, dtype=np.int8)
 for _i, _c in enumerate(b"0123456789ABCDEF"):
     _HEX[_c] = _i
 for _i, _c in enumerate(b"abcdef"):
@@ -55,49 +55,56 @@ def _sensor_names(sensors, id_digits):
 def _decode_lines(block, id_digits, counter_digits):
     """Decode every line of ``block`` (bytes ending with a newline).
 
-    Returns ``(line_index, fields, bad_index, bad_reason)``: the 0-based index
-    of each well-formed line and its decoded fields ``(n, 6)`` int64 (id,
-    counter, x, y, z, temp); the index of each malformed line and why.
-    Blank lines are neither.
+    Returns ``(line_index, fields, bad_index, reason, n_lines)``: the 0-based
+    index of each well-formed line and its decoded fields ``(n, 6)`` int64
+    (id, counter, x, y, z, temp); the index of each malformed line, the reason
+    code of every line (0 for good or blank lines) and the number of lines.
+    Blank lines are neither good nor malformed.
     """
-    arr = np.frombuffer(block, dtype=np.uint8)
+    # Separators may sit between fields: drop them (newlines stay, so line
+    # numbers do not change).
+    clean = block.translate(None, _SEPARATORS)
+    arr = np.frombuffer(clean, dtype=np.uint8)
     ends = np.flatnonzero(arr == 10)
     starts = np.empty_like(ends)
     starts[:1] = 0
     starts[1:] = ends[:-1] + 1
-    # Separators may sit between fields; count the significant characters.
-    keep = np.ones(len(arr), dtype=bool)
-    for sep in _SEPARATORS:
-        keep &= arr != sep
-    keep &= arr != 10
-    cum = np.zeros(len(arr) + 1, dtype=np.int64)
-    np.cumsum(keep, out=cum[1:])
-    length = cum[ends] - cum[starts]
+    length = ends - starts
     width = id_digits + counter_digits + 16
     blank = length == 0
     right_len = length == width
-    packed = arr[keep]  # significant bytes of all lines, back to back
-    line_start = cum[starts]
     rows = np.flatnonzero(right_len)
-    digits = _HEX[packed[line_start[rows, None] + np.arange(width)]]
-    is_hex = (digits >= 0).all(axis=1)
-    fields = np.zeros((len(rows), 6), dtype=np.int64)
-    offset = 0
+    if len(rows) == len(ends) and len(arr) == len(ends) * (width + 1):
+        chars = arr.reshape(-1, width + 1)[:, :width]  # every line well cut: a view
+    else:
+        chars = arr[starts[rows, None] + np.arange(width)]
+    digits = _HEX[chars]
+    is_hex = digits.min(axis=1, initial=0) >= 0
+    by_column = np.ascontiguousarray(digits.T)
+    fields_t = np.zeros((6, len(rows)), dtype=np.int64)
+    column = 0
     for j, w in enumerate((id_digits, counter_digits, 4, 4, 4, 4)):
-        weights = 16 ** np.arange(w - 1, -1, -1, dtype=np.int64)
-        fields[:, j] = (
-            np.where(is_hex[:, None], digits[:, offset : offset + w], 0) @ weights
-        )
-        offset += w
-    in_range = (fields[:, 2:] <= _MAX_10BIT).all(axis=1)
-    good = np.zeros(len(ends), dtype=bool)
-    good[rows] = is_hex & in_range
+        value = fields_t[j]
+        for _ in range(w):  # a loop over the digits of a field, not over lines
+            value *= 16
+            value += by_column[column]
+            column += 1
+    fields = fields_t.T
+    in_range = (fields_t[2:] <= _MAX_10BIT).all(axis=0)
+    good = is_hex & in_range
     reason = np.zeros(len(ends), dtype=np.int8)  # 0 ok/blank, 1 length, 2 hex, 3 range
     reason[~right_len & ~blank] = 1
     reason[rows[~is_hex]] = 2
     reason[rows[is_hex & ~in_range]] = 3
-    ok = good[rows]
-    return rows[ok], fields[ok], np.flatnonzero(reason > 0), reason, starts, ends
+    return rows[good], fields[good], np.flatnonzero(reason > 0), reason, len(ends)
+
+
+def _line_text(block, k):
+    """Line ``k`` (0-based) of ``block``, for an error message."""
+    pos = 0
+    for _ in range(k):
+        pos = block.index(b"\n", pos) + 1
+    return block[pos : block.index(b"\n", pos)]
 
 
 class _StreamState:
@@ -185,17 +192,17 @@ class _Parser:
 
     def parse(self, block, stacklevel=3):
         """Parse ``block`` (complete lines, ending with a newline)."""
-        rows, fields, bad, reason, starts, ends = _decode_lines(
+        rows, fields, bad, reason, n_lines = _decode_lines(
             block, self.id_digits, self.counter_digits
         )
         first = self.lines_done + 1
-        self.lines_done += len(ends)
+        self.lines_done += n_lines
         if len(bad) and self.on_error == "raise":
             k = int(bad[0])
             raise _fail(
                 self.name,
                 first + k,
-                self._message(int(reason[k]), first + k, block[starts[k] : ends[k]]),
+                self._message(int(reason[k]), first + k, _line_text(block, k)),
             )
         ids, counters = fields[:, 0], fields[:, 1]
         seq, frame, repeated, n_lost, n_gaps = self.state.apply(ids, counters)
@@ -205,7 +212,7 @@ class _Parser:
                 raise _fail(
                     self.name,
                     first + k,
-                    self._message(4, first + k, block[starts[k] : ends[k]]),
+                    self._message(4, first + k, _line_text(block, k)),
                 )
             bad = np.union1d(bad, rows[repeated])
             reason[rows[repeated]] = 4
@@ -216,7 +223,7 @@ class _Parser:
                 f"{self.name!r}: skipped {len(bad)} malformed line(s) of the "
                 f"stream (lines {', '.join(str(first + int(b)) for b in bad[:5])}"
                 f"{', ...' if len(bad) > 5 else ''}); line {first + k}: "
-                + self._message(int(reason[k]), first + k, block[starts[k] : ends[k]]),
+                + self._message(int(reason[k]), first + k, _line_text(block, k)),
                 UserWarning,
                 stacklevel=stacklevel,
             )
@@ -232,11 +239,12 @@ class _Parser:
         fields, seq, frame = fields[keep], seq[keep], frame[keep]
         ids = fields[:, 0]
         unique_ids = pd.unique(ids)
-        labels = np.array([self.names(int(i)) for i in unique_ids], dtype=object)
-        sensor = []
+        labels = pd.Series([self.names(int(i)) for i in unique_ids], dtype=str)
+        sensor = labels.iloc[:0]
         if len(ids):
             order = np.argsort(unique_ids)
-            sensor = labels[order][np.searchsorted(unique_ids[order], ids)]
+            code = order[np.searchsorted(unique_ids[order], ids)]
+            sensor = labels.take(code).reset_index(drop=True)
         n = len(ids)
         anchor = self.state.anchor if self.state.anchor is not None else 0
         df = pd.DataFrame(
@@ -246,7 +254,7 @@ class _Parser:
                 else pd.Series([], dtype=np.int64),
                 "frame": frame,
                 "time": (seq - anchor) / self.fs,
-                "sensor": pd.Series(sensor, dtype=str),
+                "sensor": sensor,
                 "fx": fields[:, 2].astype(np.float64),
                 "fy": fields[:, 3].astype(np.float64),
                 "fz": fields[:, 4].astype(np.float64),
