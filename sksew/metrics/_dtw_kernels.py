@@ -361,29 +361,13 @@ def warping_path(acc):
 
 
 @njit(cache=True, nogil=True)
-def envelope(t, n, radius):
-    """Lower and upper envelope of template ``t`` over the band of each row.
+def _envelope_into(t, n, radius, lower, upper, qmax, qmin):
+    """Fill ``lower[:n]`` and ``upper[:n]`` with the band envelope of ``t``.
 
-    Parameters
-    ----------
-    t : ndarray of shape (m, d)
-        Template, float64.
-    n : int
-        Length of the query whose rows the envelope is for.
-    radius : int
-        Band radius, ``< 0`` for none.
-
-    Returns
-    -------
-    lower, upper : ndarray of shape (n, d)
-        ``lower[i, k]`` and ``upper[i, k]``: minimum and maximum of
-        ``t[j, k]`` over the columns ``j`` that row ``i`` may use.
+    ``qmax`` and ``qmin`` are int64 work buffers of at least ``len(t)``; a
+    monotone deque per channel gives the running extremes in O(n + m).
     """
     m, d = t.shape
-    lower = np.empty((n, d))
-    upper = np.empty((n, d))
-    qmax = np.empty(m, dtype=np.int64)
-    qmin = np.empty(m, dtype=np.int64)
     for k in range(d):
         hmax = 0
         tmax = 0
@@ -409,17 +393,70 @@ def envelope(t, n, radius):
                 hmin += 1
             upper[i, k] = t[qmax[hmax], k]
             lower[i, k] = t[qmin[hmin], k]
+
+
+@njit(cache=True, nogil=True)
+def envelope(t, n, radius):
+    """Lower and upper envelope of template ``t`` over the band of each row.
+
+    Parameters
+    ----------
+    t : ndarray of shape (m, d)
+        Template, float64.
+    n : int
+        Length of the query whose rows the envelope is for.
+    radius : int
+        Band radius, ``< 0`` for none.
+
+    Returns
+    -------
+    lower, upper : ndarray of shape (n, d)
+        ``lower[i, k]`` and ``upper[i, k]``: minimum and maximum of
+        ``t[j, k]`` over the columns ``j`` that row ``i`` may use.
+    """
+    m, d = t.shape
+    lower = np.empty((n, d))
+    upper = np.empty((n, d))
+    qmax = np.empty(m, dtype=np.int64)
+    qmin = np.empty(m, dtype=np.int64)
+    _envelope_into(t, n, radius, lower, upper, qmax, qmin)
     return lower, upper
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms(q, lower, upper, out):
-    """Per-row LB_Keogh terms of query ``q`` against an envelope, into ``out``."""
-    n, d = q.shape
+def _keogh_terms_global(q, c0, c1, gmin, gmax, out):
+    """LB_Keogh terms against a constant envelope (no band), into ``out``."""
+    n = q.shape[0]
     total = 0.0
     for i in range(n):
         s = 0.0
-        for k in range(d):
+        for k in range(c0, c1):
+            x = q[i, k]
+            if x > gmax[k]:
+                e = x - gmax[k]
+                s += e * e
+            elif x < gmin[k]:
+                e = x - gmin[k]
+                s += e * e
+        out[i] = s
+        total += s
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _keogh_terms(q, lower, upper, out, c0=0, c1=-1):
+    """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
+
+    Only the first ``len(q)`` rows of the envelope are read; ``c1 < 0`` means
+    every channel.
+    """
+    n = q.shape[0]
+    if c1 < 0:
+        c1 = q.shape[1]
+    total = 0.0
+    for i in range(n):
+        s = 0.0
+        for k in range(c0, c1):
             x = q[i, k]
             if x > upper[i, k]:
                 e = x - upper[i, k]
@@ -485,6 +522,11 @@ def _lb_kim(a, b):
     return first + _cell_cost(a, n - 1, b, m - 1, 0, d)
 
 
+# Largest envelope cache of nearest_template, in float64 values per side
+# (nt * n * d); above it envelopes are recomputed for every pair.
+_ENVELOPE_CACHE = 20_000_000
+
+
 @njit(cache=True, nogil=True)
 def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, row1):
     """Exact nearest template of each query, with pruning.
@@ -494,7 +536,9 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     DTW in increasing order of the lower bound, stopping once the bound
     exceeds the best cost so far, each DTW abandoned early (with the
     cumulative LB_Keogh of the remaining rows) once it cannot beat the best.
-    Among equal distances the template of lowest index wins.
+    Among equal distances the template of lowest index wins. Queries are
+    visited by length so that the templates' envelopes are computed once per
+    query length; each query's answer does not depend on the others.
 
     Parameters
     ----------
@@ -519,12 +563,14 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     """
     nt = len(to) - 1
     d = tv.shape[1]
+    nq = row1 - row0
     maxm = 1
     for t in range(nt):
         maxm = max(maxm, to[t + 1] - to[t])
-    maxn = 1
-    for q in range(row0, row1):
-        maxn = max(maxn, qo[q + 1] - qo[q])
+    qlen = np.empty(nq, dtype=np.int64)
+    for q in range(nq):
+        qlen[q] = qo[row0 + q + 1] - qo[row0 + q]
+    maxn = max(1, qlen.max()) if nq > 0 else 1
     prev = np.empty(maxm)
     curr = np.empty(maxm)
     cbuf = np.empty(maxm)
@@ -533,6 +579,13 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     lbch = np.zeros((nt, d + 1))
     zero_tail = np.zeros(maxn + 1)
     terms = np.empty(maxn)
+    qmax = np.empty(maxm, dtype=np.int64)
+    qmin = np.empty(maxm, dtype=np.int64)
+    cached = nt * maxn * d <= _ENVELOPE_CACHE
+    n_slots = nt if cached else 1
+    env_lo = np.empty((n_slots, maxn, d))
+    env_up = np.empty((n_slots, maxn, d))
+    env_n = -1
     # Envelopes of the full band: global extremes, shared by every row.
     gmin = np.empty((nt, d))
     gmax = np.empty((nt, d))
@@ -541,39 +594,43 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         for k in range(d):
             gmin[t, k] = b[:, k].min()
             gmax[t, k] = b[:, k].max()
-    out_idx = np.full(row1 - row0, -1, dtype=np.int64)
-    out_cost = np.full(row1 - row0, np.inf)
-    for q in range(row0, row1):
+    out_idx = np.full(nq, -1, dtype=np.int64)
+    out_cost = np.full(nq, np.inf)
+    for qq in np.argsort(qlen, kind="mergesort"):
+        q = row0 + qq
         a = qv[qo[q] : qo[q + 1]]
         n = a.shape[0]
         skip = exclude[q]
+        refresh = n != env_n
+        env_n = n
         ub0 = np.inf
         for t in range(nt):
+            b = tv[to[t] : to[t + 1]]
+            r = pair_radius(n, b.shape[0], radius, frac)
+            full_band = r < 0 or r >= max(n, b.shape[0])
+            slot = t if cached else 0
+            if not full_band and (refresh or not cached):
+                _envelope_into(b, n, r, env_lo[slot], env_up[slot], qmax, qmin)
             if t == skip:
                 lbs[t] = np.inf
                 continue
-            b = tv[to[t] : to[t + 1]]
             ub0 = min(ub0, _diagonal_cost(a, b))
-            r = pair_radius(n, b.shape[0], radius, frac)
-            if r < 0 or r >= max(n, b.shape[0]):
-                lower = np.empty((n, d))
-                upper = np.empty((n, d))
-                for i in range(n):
-                    for k in range(d):
-                        lower[i, k] = gmin[t, k]
-                        upper[i, k] = gmax[t, k]
-            else:
-                lower, upper = envelope(b, n, r)
             keogh = 0.0
             if independent:
                 for k in range(d):
-                    lk = _keogh_terms(
-                        a[:, k : k + 1], lower[:, k : k + 1], upper[:, k : k + 1], terms
-                    )
+                    if full_band:
+                        lk = _keogh_terms_global(a, k, k + 1, gmin[t], gmax[t], terms)
+                    else:
+                        lk = _keogh_terms(
+                            a, env_lo[slot], env_up[slot], terms, k, k + 1
+                        )
                     lbch[t, k] = lk
                     keogh += lk
             else:
-                keogh = _keogh_terms(a, lower, upper, terms)
+                if full_band:
+                    keogh = _keogh_terms_global(a, 0, d, gmin[t], gmax[t], terms)
+                else:
+                    keogh = _keogh_terms(a, env_lo[slot], env_up[slot], terms)
                 acc = 0.0
                 tails[t, n] = 0.0
                 for i in range(n - 1, -1, -1):
@@ -625,6 +682,6 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                 best_idx = t
                 best_d = dist
                 best_cost = cost
-        out_idx[q - row0] = best_idx
-        out_cost[q - row0] = best_cost
+        out_idx[qq] = best_idx
+        out_cost[qq] = best_cost
     return out_idx, out_cost

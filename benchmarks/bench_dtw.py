@@ -1,0 +1,239 @@
+"""Benchmark 1-NN DTW classification: DTWNearestTemplate against Python peers.
+
+Fit + predict time of full-window (no band) 1-NN DTW on the UCR/UEA splits
+GunPoint, BasicMotions (multivariate) and JapaneseVowels (variable length,
+12 channels), on one thread, for:
+
+* sksew ``DTWNearestTemplate`` (pruned exact search), with ``n_jobs=1`` and
+  ``n_jobs=2``, and sksew ``cdist_dtw`` + argmin (the full matrix);
+* tslearn ``KNeighborsTimeSeriesClassifier(metric="dtw")``;
+* aeon and sktime ``KNeighborsTimeSeriesClassifier(distance="dtw")``;
+* dtaidistance ``distance_matrix_fast`` (C, ``parallel=False``) + argmin.
+
+Every method's accuracy is printed and checked equal to sksew's. Each time is
+the median of ``--repeats`` runs after one warm-up run (so JIT compilation is
+excluded). The first-call time is measured in fresh processes with a warm
+numba cache: the import of ``sksew.neighbors`` and the first fit + predict.
+
+Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
+
+    python benchmarks/bench_dtw.py --repeats 5
+
+Threads are pinned to one (``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``, ...)
+before anything is imported.
+"""
+
+import os
+
+for _var in (
+    "NUMBA_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+DATASETS = ("GunPoint", "BasicMotions", "JapaneseVowels")
+
+
+def load(name):
+    """Train/test split as lists of (n_frames, n_channels) arrays, aeon's labels."""
+    from aeon import datasets
+
+    loader = {
+        "GunPoint": datasets.load_gunpoint,
+        "BasicMotions": datasets.load_basic_motions,
+        "JapaneseVowels": datasets.load_japanese_vowels,
+    }[name]
+    out = []
+    for split in ("train", "test"):
+        X, y = loader(split=split)
+        out.append(([np.ascontiguousarray(np.asarray(x, float).T) for x in X], y))
+    return out
+
+
+# Each runner takes (train, y_train, test) as lists of (n_frames, n_channels)
+# arrays and returns predicted labels.
+def run_sksew(n_jobs):
+    def run(train, y_train, test):
+        from sksew.neighbors import DTWNearestTemplate
+
+        return DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train).predict(test)
+
+    return run
+
+
+def run_sksew_cdist(train, y_train, test):
+    from sksew.metrics import cdist_dtw
+
+    return y_train[cdist_dtw(test, train).argmin(axis=1)]
+
+
+def run_tslearn(train, y_train, test):
+    from tslearn.neighbors import KNeighborsTimeSeriesClassifier
+    from tslearn.utils import to_time_series_dataset
+
+    clf = KNeighborsTimeSeriesClassifier(n_neighbors=1, metric="dtw", n_jobs=1)
+    clf.fit(to_time_series_dataset(train), y_train)
+    return clf.predict(to_time_series_dataset(test))
+
+
+def _aeon_form(trials):
+    if len({t.shape[0] for t in trials}) == 1:
+        return np.stack([t.T for t in trials])
+    return [np.ascontiguousarray(t.T) for t in trials]
+
+
+def run_aeon(train, y_train, test):
+    from aeon.classification.distance_based import KNeighborsTimeSeriesClassifier
+
+    clf = KNeighborsTimeSeriesClassifier(n_neighbors=1, distance="dtw", n_jobs=1)
+    return clf.fit(_aeon_form(train), y_train).predict(_aeon_form(test))
+
+
+def run_sktime(train, y_train, test):
+    from sktime.classification.distance_based import KNeighborsTimeSeriesClassifier
+
+    clf = KNeighborsTimeSeriesClassifier(n_neighbors=1, distance="dtw", n_jobs=1)
+    if len({t.shape[0] for t in train + test}) != 1:
+        raise NotImplementedError("unequal lengths need sktime's nested frames")
+    return clf.fit(_aeon_form(train), y_train).predict(_aeon_form(test))
+
+
+def run_dtaidistance(train, y_train, test):
+    from dtaidistance import dtw, dtw_ndim
+
+    series = list(test) + list(train)
+    block = ((0, len(test)), (len(test), len(series)))
+    if train[0].shape[1] == 1:
+        series = [np.ascontiguousarray(s[:, 0]) for s in series]
+        D = dtw.distance_matrix_fast(series, block=block, parallel=False, compact=False)
+    else:
+        D = dtw_ndim.distance_matrix_fast(
+            series, block=block, parallel=False, compact=False
+        )
+    D = np.asarray(D)[: len(test), len(test) :]
+    return y_train[D.argmin(axis=1)]
+
+
+RUNNERS = {
+    "sksew DTWNearestTemplate": run_sksew(1),
+    "sksew DTWNearestTemplate n_jobs=2": run_sksew(2),
+    "sksew cdist_dtw + argmin": run_sksew_cdist,
+    "tslearn": run_tslearn,
+    "aeon": run_aeon,
+    "sktime": run_sktime,
+    "dtaidistance": run_dtaidistance,
+}
+OURS = {"sksew DTWNearestTemplate", "sksew DTWNearestTemplate n_jobs=2"}
+
+
+def time_runner(run, data, repeats):
+    (train, y_train), (test, y_test) = data
+    pred = run(train, y_train, test)  # warm-up (JIT compilation)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        pred = run(train, y_train, test)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), float(np.mean(np.asarray(pred) == y_test))
+
+
+_FIRST_CALL = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from sksew.neighbors import DTWNearestTemplate
+t1 = time.perf_counter()
+rng = np.random.default_rng(0)
+X = [rng.normal(size=(int(n), 2)) for n in rng.integers(20, 40, 10)]
+DTWNearestTemplate().fit(X, [0, 1] * 5).predict(X)
+DTWNearestTemplate(n_neighbors=3).fit(X, [0, 1] * 5).predict(X)
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+
+
+def first_call(repeats):
+    """Import and first fit+predict times in fresh processes (cache warmed)."""
+    subprocess.run([sys.executable, "-c", _FIRST_CALL], check=True, capture_output=True)
+    runs = []
+    for _ in range(repeats):
+        out = subprocess.run(
+            [sys.executable, "-c", _FIRST_CALL],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        runs.append([float(v) for v in out.stdout.split()])
+    runs = np.array(runs)
+    return float(np.median(runs[:, 0])), float(np.median(runs[:, 1]))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--datasets", nargs="+", default=list(DATASETS))
+    parser.add_argument("--methods", nargs="+", default=list(RUNNERS))
+    args = parser.parse_args(argv)
+    warnings.filterwarnings("ignore")
+
+    rows = []
+    for name in args.datasets:
+        data = load(name)
+        results = {}
+        for method in args.methods:
+            try:
+                results[method] = time_runner(RUNNERS[method], data, args.repeats)
+            except Exception as exc:  # a peer missing or unable: say so
+                results[method] = (np.nan, f"n/a ({type(exc).__name__}: {exc})"[:70])
+        ours = results.get("sksew DTWNearestTemplate", (np.nan, np.nan))
+        peers = [
+            t
+            for m, (t, acc) in results.items()
+            if m not in OURS and not m.startswith("sksew") and np.isfinite(t)
+        ]
+        fastest = min(peers) if peers else np.nan
+        for method, (t, acc) in results.items():
+            same = ""
+            if isinstance(acc, float) and isinstance(ours[1], float):
+                same = "yes" if acc == ours[1] else "NO"
+            rows.append((name, method, t, acc, same, fastest / t if t else np.nan))
+        print(
+            f"# {name}: fastest peer {fastest:.3f} s, sksew {ours[0]:.3f} s "
+            f"-> {fastest / ours[0]:.1f}x",
+            flush=True,
+        )
+
+    print()
+    print(
+        f"{'dataset':<15} {'method':<36} {'time (s)':>9} {'accuracy':>9} "
+        f"{'same acc':>8} {'fastest peer / time':>19}"
+    )
+    for name, method, t, acc, same, ratio in rows:
+        acc_s = f"{acc:.4f}" if isinstance(acc, float) else acc
+        print(f"{name:<15} {method:<36} {t:>9.3f} {acc_s:>9} {same:>8} {ratio:>19.1f}")
+    imp, first = first_call(args.repeats)
+    print()
+    print(
+        f"fresh process, warm cache: import sksew.neighbors {imp:.3f} s, "
+        f"first fit+predict (1-NN and 3-NN) {first:.3f} s"
+    )
+    bad = [r for r in rows if r[4] == "NO"]
+    if bad:
+        print("ACCURACY DIFFERS:", bad)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
