@@ -6,9 +6,10 @@ at most 1,100 frames (a sewing task at 120 Hz is about 9 s), except for the
 single 72,000-frame "10-minute recording" case, which is one trial.
 
 Per-sweep time of GPHSMMSegmenter: fits with ``max_iter=1`` and
-``max_iter=1 + m`` (``n_init=1``, ``tol=0`` so it never stops early) are timed
-and ``(t_{1+m} - t_1) / m`` is reported, which leaves out validation, set-up,
-initialisation and numba compilation. The baseline
+``max_iter=1 + m`` (``n_init=1``, ``tol=0``) are timed and
+``(t_{1+m} - t_1) / (n_iter_{1+m} - n_iter_1)`` is reported, which leaves out
+validation, set-up, initialisation, the final Viterbi pass and numba
+compilation. The baseline
 (``_gphsmm_reference.ReferenceGPHSMM``, textbook ``N x N`` GPs and Python
 loops over frames) times its sweeps directly. Both report the median over
 ``--repeats`` runs. Peak memory: each case runs in a fresh subprocess and
@@ -29,9 +30,11 @@ import statistics
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
+from sklearn.exceptions import ConvergenceWarning
 
 HERE = Path(__file__).resolve().parent
 
@@ -97,16 +100,18 @@ def run_case(impl, n_frames, max_length, n_classes, sweeps, repeats):
                 n_init=1,
                 random_state=0,
             )
-            tic = time.perf_counter()
-            model.fit(trials)
-            return time.perf_counter() - tic
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                tic = time.perf_counter()
+                model.fit(trials)
+                return time.perf_counter() - tic, model.n_iter_
 
         fit(1)  # compile the kernels (cached on disk afterwards)
         tracemalloc.reset_peak()
         for _ in range(repeats):
-            t1 = fit(1)
-            tm = fit(1 + sweeps)
-            times.append((tm - t1) / sweeps)
+            t1, n1 = fit(1)
+            tm, nm = fit(1 + sweeps)
+            times.append((tm - t1) / max(1, nm - n1))
     else:
         sys.path.insert(0, str(HERE))
         import _gphsmm_reference as ref
