@@ -229,6 +229,7 @@ def _parse_metadata(data, name):
 
 def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     def need(key):
+        """Return the value of a required key, or raise naming it."""
         if key not in meta:
             raise _fail(
                 name,

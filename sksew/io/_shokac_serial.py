@@ -108,7 +108,13 @@ def _line_text(block, k):
 
 
 class _StreamState:
-    """Counter unwrapping and per-sensor frame numbering across chunks."""
+    """Counter unwrapping and per-sensor frame numbering across chunks.
+
+    Parameters
+    ----------
+    counter_digits : int
+        Hex digits of the counter, which wraps at ``16 ** counter_digits``.
+    """
 
     def __init__(self, counter_digits):
         self.modulus = 16**counter_digits
@@ -116,7 +122,28 @@ class _StreamState:
         self.last = {}  # sensor id -> (raw counter, unwrapped seq, n frames)
 
     def apply(self, ids, counters):
-        """Return ``(seq, frame, repeated, n_lost, n_gaps)`` for one chunk."""
+        """Unwrap the counters of one chunk and number its frames.
+
+        Parameters
+        ----------
+        ids : ndarray of shape (n,)
+            Sensor id of each sample, in stream order.
+        counters : ndarray of shape (n,)
+            Raw counter of each sample.
+
+        Returns
+        -------
+        seq : ndarray of shape (n,)
+            Unwrapped counters.
+        frame : ndarray of shape (n,)
+            Per-sensor sample index (repeated samples excluded).
+        repeated : ndarray of shape (n,)
+            Whether a sample repeats its sensor's previous counter.
+        n_lost : int
+            Samples missing in counter gaps.
+        n_gaps : int
+            Number of gaps.
+        """
         m = self.modulus
         n = len(ids)
         seq = np.empty(n, dtype=np.int64)
@@ -165,7 +192,15 @@ _REASONS = {
 
 
 class _Parser:
-    """Turn blocks of stream bytes into force frames, keeping state across blocks."""
+    """Turn blocks of stream bytes into force frames, keeping state across blocks.
+
+    Parameters
+    ----------
+    fs, sensors, id_digits, counter_digits, on_error, trial : see read_shokac_serial
+        As in :func:`read_shokac_serial`.
+    name : str
+        Name of the stream in messages.
+    """
 
     def __init__(
         self, *, fs, sensors, id_digits, counter_digits, on_error, trial, name
@@ -191,7 +226,20 @@ class _Parser:
         return f"{what}; got {_excerpt(text)}."
 
     def parse(self, block, stacklevel=3):
-        """Parse ``block`` (complete lines, ending with a newline)."""
+        """Parse ``block`` (complete lines, ending with a newline).
+
+        Parameters
+        ----------
+        block : bytes
+            Complete lines of the stream.
+        stacklevel : int, default=3
+            Stack level of the warnings.
+
+        Returns
+        -------
+        df : pandas.DataFrame
+            Force frame of the block's samples.
+        """
         rows, fields, bad, reason, n_lines = _decode_lines(
             block, self.id_digits, self.counter_digits
         )
@@ -266,6 +314,7 @@ class _Parser:
         return df
 
     def attrs(self):
+        """Return the stream's metadata and running counters as a dict."""
         return {
             "fs": self.fs,
             "units": "raw",
@@ -500,7 +549,7 @@ class ShokacSerialReader:
 
     @property
     def attrs(self):
-        """Running stream counters: lines read, lines skipped, samples lost."""
+        """Stream metadata and running counters (lines, skipped, lost), a dict."""
         return self._parser.attrs()
 
     def read_chunk(self):
@@ -552,9 +601,11 @@ class ShokacSerialReader:
             self._port.close()
 
     def __enter__(self):
+        """Return the reader itself, for ``with``."""
         return self
 
     def __exit__(self, *exc_info):
+        """Close the port if this reader opened it."""
         self.close()
 
 
