@@ -136,7 +136,8 @@ def test_read_shokac_list_of_files_numbers_trials(tmp_path):
         write_shokac(make_force_frame(n=4 + i, seed=i), paths[-1])
     df = read_shokac(paths)
     assert df.groupby("trial").size().tolist() == [8, 10, 12]
-    assert df.attrs["files"] == [str(p) for p in paths]
+    assert df.attrs["path"] == [str(p) for p in paths]
+    assert df.attrs["fs"] == 1000.0
     assert len(to_trials(df)) == 3
 
 
