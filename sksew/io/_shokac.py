@@ -701,6 +701,23 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
 # Writing
 
 
+def _is_calibration(calibration):
+    """Whether ``calibration`` is ``{sensor: {axis: finite coefficients}}``."""
+    if not isinstance(calibration, dict):
+        return False
+    for axes in calibration.values():
+        if not isinstance(axes, dict) or not set(axes) <= set(_AXES):
+            return False
+        for coef in axes.values():
+            try:
+                values = np.asarray(coef, dtype=np.float64)
+            except (TypeError, ValueError):
+                return False
+            if values.ndim != 1 or not len(values) or not np.isfinite(values).all():
+                return False
+    return True
+
+
 def _check_meta_value(key, value):
     text = str(value)
     if "\n" in text or "\r" in text:
@@ -814,7 +831,22 @@ def write_shokac(
         raise ValueError(f"units must be one of {list(_UNITS)}; got {units!r}.")
     device = attrs.get("device") if device is None else device
     serials = attrs.get("serials") or {} if serials is None else serials
-    calibration = attrs.get("calibration") or {} if calibration is None else calibration
+    if calibration is None:
+        calibration = attrs.get("calibration") or {}
+        if not _is_calibration(calibration):
+            warnings.warn(
+                "df.attrs['calibration'] is not {sensor: {axis: coefficients}} with "
+                f"axes in {list(_AXES)}; it is not written to the log (got "
+                f"{calibration!r}). Pass calibration= to write one.",
+                UserWarning,
+                stacklevel=2,
+            )
+            calibration = {}
+    elif not _is_calibration(calibration):
+        raise ValueError(
+            "calibration must be {sensor: {axis: coefficients}} with axes in "
+            f"{list(_AXES)} and finite coefficients; got {calibration!r}."
+        )
     temp_units = attrs.get("temp_units", "raw") if temp_units is None else temp_units
     metadata = attrs.get("metadata") or {} if metadata is None else metadata
 

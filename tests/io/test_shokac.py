@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_array_equal
 
-from sksew.io import FormatError, read_shokac, to_trials, write_shokac
+from sksew.datasets import make_pickup_trials
+from sksew.io import FormatError, from_trials, read_shokac, to_trials, write_shokac
 
 GOOD = (
     "# format: sksew-shokac/1\n"
@@ -393,3 +394,35 @@ def test_read_shokac_bad_calibration_raises(tmp_path):
 def test_read_shokac_lone_carriage_return_raises(tmp_path):
     message = _bad(GOOD.replace("515,509", "515\r509"), tmp_path)
     assert "line 10: expected lines ending in" in message
+
+
+def test_write_shokac_foreign_calibration_attrs_warns(tmp_path):
+    df = make_force_frame(n=3)
+    df.attrs["calibration"] = {"thumb": (36.0, 467.0)}
+    with pytest.warns(UserWarning, match="it is not written to the log"):
+        write_shokac(df, tmp_path / "log.csv")
+    assert read_shokac(tmp_path / "log.csv").attrs["calibration"] == {}
+
+
+def test_write_shokac_bad_calibration_argument_raises():
+    with pytest.raises(ValueError, match="calibration must be"):
+        _text(make_force_frame(n=3), calibration={"thumb": {"w": [1.0]}})
+
+
+def test_write_read_shokac_simulated_pickup_trials(tmp_path):
+    forces, _ = make_pickup_trials(n_per_class=1, random_state=0)
+    paths = []
+    for trial, part in forces.groupby("trial"):
+        paths.append(tmp_path / f"pickup_{trial}.csv")
+        write_shokac(part, paths[-1], calibration={})
+    back = read_shokac(paths, trial=list(pd.unique(forces["trial"])))
+    pd.testing.assert_frame_equal(
+        back[list(forces.columns)], forces.reset_index(drop=True)
+    )
+
+
+def test_to_trials_from_trials_exact_on_shokac_frame():
+    df = make_force_frame(n=20)
+    trials = to_trials(df)
+    assert trials[0].shape == (20, 6)
+    pd.testing.assert_frame_equal(from_trials(trials, like=df), df)
