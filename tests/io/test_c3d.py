@@ -10,7 +10,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.datasets import make_sewing_session
-from sksew.io import FormatError, read_c3d, to_trials, write_c3d
+from sksew.io import FormatError, from_trials, read_c3d, to_trials, write_c3d
 
 requires_ezc3d = pytest.mark.skipif(
     importlib.util.find_spec("ezc3d") is None,
@@ -213,3 +213,9 @@ def test_read_c3d_without_ezc3d_raises(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "ezc3d", None)
     with pytest.raises(ImportError, match=r"pip install sksew\[c3d\]"):
         read_c3d(tmp_path / "any.c3d")
+
+
+@requires_ezc3d
+def test_to_trials_from_trials_exact_on_c3d_frame(session_file):
+    df = read_c3d(session_file, residuals=True)
+    pd.testing.assert_frame_equal(from_trials(to_trials(df), like=df), df)

@@ -7,11 +7,14 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_array_equal
 
 from sksew.io import (
     FormatError,
     ShokacSerialReader,
+    from_trials,
     read_shokac_serial,
     stream_shokac,
     to_trials,
@@ -239,3 +242,70 @@ def test_shokac_serial_reader_without_pyserial_raises(monkeypatch):
     monkeypatch.setitem(__import__("sys").modules, "serial", None)
     with pytest.raises(ImportError, match=r"pip install sksew\[serial\]"):
         ShokacSerialReader("loop://", fs=100.0)
+
+
+def _reference_parse(data, fs, modulus=0x10000):
+    """Slow per-line reference of read_shokac_serial (well-formed lines only)."""
+    rows, last, anchor = [], {}, None
+    for line in data.decode().splitlines():
+        line = line.replace(" ", "")
+        if not line:
+            continue
+        ident, counter = int(line[:2], 16), int(line[2:6], 16)
+        values = [int(line[6 + 4 * i : 10 + 4 * i], 16) for i in range(4)]
+        if anchor is None:
+            anchor = counter
+        if ident in last:
+            prev_counter, prev_seq, n = last[ident]
+            seq = prev_seq + (counter - prev_counter) % modulus
+        else:
+            seq = anchor + (counter - anchor + modulus // 2) % modulus - modulus // 2
+            n = 0
+        last[ident] = (counter, seq, n + 1)
+        rows.append(
+            [n, (seq - anchor) / fs, f"{ident:02X}", *values[:3], seq, values[3]]
+        )
+    return rows
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 3), st.integers(1, 3), st.integers(0, 0x3FF)),
+        min_size=1,
+        max_size=40,
+    ),
+    st.integers(0, 0xFFFF),
+)
+def test_read_shokac_serial_matches_per_line_reference(steps, start):
+    counters = {}
+    lines = []
+    for ident, step, value in steps:
+        counters[ident] = (counters.get(ident, start) + step) % 0x10000
+        lines.append(f"{ident:02X} {counters[ident]:04X} {value:04X} 0000 0001 0002")
+    data = ("\n".join(lines) + "\n").encode()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # counter gaps
+        df = read_shokac_serial(io.BytesIO(data), fs=50.0)
+    expected = _reference_parse(data, 50.0)
+    got = df[["frame", "time", "sensor", "fx", "fy", "fz", "seq", "temp"]]
+    assert got.to_numpy().tolist() == expected
+
+
+@requires_serial
+def test_shokac_serial_reader_binary_garbage_warns_and_continues():
+    data, values = make_stream(n=3)
+    port = _loop()
+    port.write(b"\xff\x00\xfe garbage\r\n" + data)
+    with pytest.warns(UserWarning, match=r"skipped 1 malformed line\(s\).*lines 1\b"):
+        chunks = list(ShokacSerialReader(port, fs=100.0))
+    df = pd.concat(chunks, ignore_index=True)
+    assert_array_equal(df["fx"], values[:, 0])
+
+
+def test_to_trials_from_trials_exact_on_serial_frame():
+    data, _ = make_stream(n=12)
+    df = read_shokac_serial(io.BytesIO(data), fs=100.0)
+    trials = to_trials(df)
+    assert trials[0].shape == (12, 6)
+    pd.testing.assert_frame_equal(from_trials(trials, like=df), df)
