@@ -130,7 +130,7 @@ def test_unmutated_log_reads_fully():
 
 
 @settings(
-    max_examples=300,
+    max_examples=1000,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
@@ -145,7 +145,7 @@ def test_read_shokac_mutated_log_error_or_no_sample_lost(data):
         assert len(df) == N_SAMPLES, (mutate.__name__, mutated)
 
 
-@settings(max_examples=150, deadline=None, derandomize=True)
+@settings(max_examples=400, deadline=None, derandomize=True)
 @given(st.data())
 def test_read_shokac_several_mutations_error_or_valid_frame(data):
     mutated = LOG
