@@ -67,24 +67,30 @@ def main():
                 header_lines += 1
                 if line.startswith("Frame,"):
                     break
-        ours, plain = [], []
+        ours, plain, ours_cpu, plain_cpu = [], [], [], []
         for _ in range(args.repeats):
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             tidy = read_motive(path)
             ours.append(time.perf_counter() - start)
-            start = time.perf_counter()
+            ours_cpu.append(time.process_time() - cpu)
+            del tidy
+            start, cpu = time.perf_counter(), time.process_time()
             block = pd.read_csv(path, skiprows=header_lines, header=None)
             plain.append(time.perf_counter() - start)
+            plain_cpu.append(time.process_time() - cpu)
+        tidy = read_motive(path)
         assert len(tidy) == n_frames * args.markers
         assert block.shape == (n_frames, 2 + 3 * args.markers)
-    m_ours, m_plain = statistics.median(ours), statistics.median(plain)
     print(
         f"file: {n_frames} rows x {block.shape[1]} columns, {size:.1f} MB, "
         f"{args.length_units}, 6 decimals; write_motive {t_write:.2f} s"
     )
-    print(f"read_motive      median of {args.repeats}: {m_ours:.3f} s")
-    print(f"pandas.read_csv  median of {args.repeats}: {m_plain:.3f} s")
-    print(f"ratio read_motive / read_csv: {m_ours / m_plain:.2f}")
+    for label, a, b in (("wall", ours, plain), ("cpu", ours_cpu, plain_cpu)):
+        m_ours, m_plain = statistics.median(a), statistics.median(b)
+        print(
+            f"{label:4s} median of {args.repeats}: read_motive {m_ours:.3f} s, "
+            f"pandas.read_csv {m_plain:.3f} s, ratio {m_ours / m_plain:.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 import csv
 import io
+import mmap
 import os
 import re
 import warnings
@@ -55,6 +56,7 @@ _COLUMN_ORDER = [
 ]
 _HEADER_LABELS = ("type", "name", "id", "parent")
 _MAX_HEADER_LINES = 64
+_BLOCK = 4096  # frames per block when interleaving asset columns
 _NUMBER = re.compile(r"^[-+]?\d")
 _NA_VALUES = ["", "NA", "NaN", "nan"]
 _AM = {"am", "a.m.", "a.m", "de.", "de", "上午", "午前", "오전", "vorm."}
@@ -71,10 +73,16 @@ def _fail(source, line, message):
 
 
 def _read_bytes(path_or_buffer):
-    """Return the raw bytes and a display name for messages."""
+    """Return the content (bytes, or a read-only mmap of a file) and a name."""
     if isinstance(path_or_buffer, str | os.PathLike):
         with open(path_or_buffer, "rb") as f:
-            return f.read(), os.fspath(path_or_buffer)
+            size = os.fstat(f.fileno()).st_size
+            if size == 0:
+                return b"", os.fspath(path_or_buffer)
+            # A map, not a copy: the data block is parsed by pandas from the path.
+            return mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ), os.fspath(
+                path_or_buffer
+            )
     read = getattr(path_or_buffer, "read", None)
     if read is None:
         raise TypeError(
@@ -88,16 +96,29 @@ def _read_bytes(path_or_buffer):
     return bytes(content), name
 
 
+def _count_bytes(raw, start, end, values, chunk=1 << 20):
+    """Count each byte value of `values` in ``raw[start:end]``, chunk by chunk."""
+    counts = [0] * len(values)
+    arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
+    for lo in range(0, len(arr), chunk):
+        part = arr[lo : lo + chunk]
+        for i, v in enumerate(values):
+            counts[i] += int(np.count_nonzero(part == v))
+        del part
+    del arr  # release the buffer so a map can be closed
+    return counts
+
+
 def _check_raw(raw, source):
     """Reject empty, BOM-prefixed and binary input before any parsing."""
-    if not raw[:65536].strip() and not raw.strip():
+    if not raw[:65536].strip() and not bytes(raw).strip():
         _fail(
             source,
             1,
             "expected a Motive CSV export starting with 'Format Version,'; "
             "the file is empty.",
         )
-    if raw.startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")):
+    if raw[:3].startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")):
         _fail(
             source,
             1,
@@ -109,7 +130,7 @@ def _check_raw(raw, source):
     if nul >= 0:
         _fail(
             source,
-            raw.count(b"\n", 0, nul) + 1,
+            raw[:nul].count(b"\n") + 1,
             "expected text (a Motive CSV export); got a NUL byte, so this is a "
             "binary file (a .tak take, a C3D file, or a corrupted export?).",
         )
@@ -294,6 +315,8 @@ def _resolve_unit(meta, length_units, source):
 
 
 class _Asset:
+    """One asset (marker, rigid body, ...) and its file columns."""
+
     __slots__ = ("type", "name", "id", "parent", "columns", "key")
 
     def __init__(self, type_, name, id_, parent):
@@ -595,7 +618,7 @@ def _data_extent(raw, start):
     return end
 
 
-def _data_block(raw, header, source):
+def _data_block(raw, header, source, path):
     """Parse the data rows with one vectorised call and check every row.
 
     Returns the parsed frame (columns 0 .. n_fields - 1) and the row count.
@@ -604,22 +627,19 @@ def _data_block(raw, header, source):
     end = _data_extent(raw, start)
     if end <= start:
         return None, 0
-    arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
-    n_rows = int(np.count_nonzero(arr == 10)) + 1
-    n_commas = int(np.count_nonzero(arr == 44))
+    newlines, n_commas = _count_bytes(raw, start, end, (10, 44))
+    n_rows = newlines + 1
     failure = None
     parsed = None
     try:
         parsed = pd.read_csv(
-            io.BytesIO(raw),
+            io.BytesIO(raw) if path is None else path,
             skiprows=header["frame_line"],
             nrows=n_rows,
             header=None,
             na_values=_NA_VALUES,
             keep_default_na=False,
-            skip_blank_lines=False,
             engine="c",
-            low_memory=False,
         )
     except (ValueError, pd.errors.ParserError) as exc:
         failure = exc
@@ -628,7 +648,14 @@ def _data_block(raw, header, source):
         or n_commas != n_rows * (n_fields - 1)
         or parsed.shape != (n_rows, n_fields)
     ):
+        arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
         _check_row_lengths(arr, header, source)
+        high = np.flatnonzero(arr >= 128)
+        if len(high):
+            line = (
+                header["frame_line"] + 1 + int(np.count_nonzero(arr[: high[0]] == 10))
+            )
+            _fail(source, line, "expected numbers; got a non-ASCII byte.")
         _fail(
             source,
             header["frame_line"] + 1,
@@ -638,6 +665,7 @@ def _data_block(raw, header, source):
     skip = 2 if header["n_lead"] == 3 else -1
     for j, dtype in enumerate(parsed.dtypes):
         if j != skip and dtype.kind not in "iuf":
+            arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
             _locate_bad_cell(arr, header, source, j)
     return parsed, n_rows
 
@@ -779,10 +807,22 @@ def _select(assets, kind, names, source):
 
 def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
     raw, source = _read_bytes(path_or_buffer)
-    _check_raw(raw, source)
-    header = _parse_header(raw, source, length_units)
+    path = (
+        os.fspath(path_or_buffer)
+        if isinstance(path_or_buffer, str | os.PathLike)
+        else None
+    )
+    try:
+        _check_raw(raw, source)
+        header = _parse_header(raw, source, length_units)
+        parsed, n_frames = _data_block(raw, header, source, path)
+    finally:
+        if isinstance(raw, mmap.mmap):
+            try:
+                raw.close()
+            except BufferError:  # a view is still alive; the GC closes it
+                pass
     notes = header["notes"]
-    parsed, n_frames = _data_block(raw, header, source)
     frame, time = _frames_and_time(parsed, header, source, notes)
     assets = _select(header["assets"], kind, names, source)
     if not header["assets"]:
@@ -794,40 +834,36 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
     columns = [c for c in _COLUMN_ORDER if c in present or c in ("x", "y", "z")]
     columns += sorted(present - set(columns))
     n_assets, n_cols = len(assets), len(columns)
-    # Gather the file columns into one (n_frames, n_assets * n_cols) block in
-    # a single fancy-indexing copy, then view it as the tidy rows.
-    if parsed is None:
-        block = np.empty((0, header["n_fields"]))
-    elif header["n_lead"] == 3:
-        block = np.full((n_frames, header["n_fields"]), np.nan)
-        keep = [j for j in parsed.columns if j != 2]
-        block[:, keep] = parsed[keep].to_numpy(dtype=np.float64)
-    else:
-        block = parsed.to_numpy(dtype=np.float64)
-    index = np.zeros(n_assets * n_cols, dtype=np.intp)
-    filled = np.zeros(n_assets * n_cols, dtype=bool)
+    # Fill each tidy column (n_frames * n_assets values, frame-major) from the
+    # file columns that hold it: one vectorised copy per file column, no loop
+    # over rows. ``out`` is laid out as pandas stores a float block, so the
+    # DataFrame below wraps it without another copy.
+    file_columns = {}
+    source_column = np.full((n_cols, n_assets), -1, dtype=np.intp)
     col_index = {c: k for k, c in enumerate(columns)}
     for a, asset in enumerate(assets):
         for j, column in asset.columns:
-            k = a * n_cols + col_index[column]
-            index[k] = j
-            filled[k] = True
-    values = block[:, index]
-    if not filled.all():
-        values[:, ~filled] = np.nan
-    if header["divisor"] != 1.0:
-        cube = values.reshape(n_frames, n_assets, n_cols)
-        for k, column in enumerate(columns):
-            if column in _LENGTH_COLUMNS:
-                cube[:, :, k] /= header["divisor"]
-    values_df = pd.DataFrame(
-        values.reshape(n_frames * n_assets, n_cols), columns=columns, copy=False
-    )
-    codes = np.tile(np.arange(n_assets), n_frames)
+            source_column[col_index[column], a] = j
+            file_columns[j] = parsed[j].to_numpy()
+    out = np.empty((n_cols, n_frames * n_assets))
+    for k, column in enumerate(columns):
+        target = out[k].reshape(n_frames, n_assets)
+        # Copy in blocks of frames that stay in cache while the columns of all
+        # assets are interleaved (twice as fast as whole-column copies).
+        for lo in range(0, n_frames, _BLOCK):
+            part = target[lo : lo + _BLOCK]
+            for a in range(n_assets):  # loops over blocks and columns, not rows
+                j = source_column[k, a]
+                part[:, a] = file_columns[j][lo : lo + _BLOCK] if j >= 0 else np.nan
+        if column in _LENGTH_COLUMNS and header["divisor"] != 1.0:
+            out[k] /= header["divisor"]
+    values_df = pd.DataFrame(out.T, columns=columns, copy=False)
+    code_type = np.int8 if n_assets < 127 else np.int32
+    codes = np.tile(np.arange(n_assets, dtype=code_type), n_frames)
     front = {
         "trial": _constant(trial, n_frames * n_assets, int_trial),
-        "frame": np.repeat(frame, n_assets),
-        "time": np.repeat(time, n_assets),
+        "frame": _repeat(frame, n_assets),
+        "time": _repeat(time, n_assets),
     }
     if header["n_lead"] == 3:
         timecode = parsed[2].astype(object).to_numpy() if n_frames else []
@@ -837,13 +873,21 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
             list(dict.fromkeys(getattr(a, attr) for a in assets)), dtype=object
         )
         per_asset = categories.get_indexer([getattr(a, attr) for a in assets])
+        per_asset = per_asset.astype(code_type)
         front[column] = pd.Categorical.from_codes(
             per_asset[codes] if n_assets else codes, categories=categories
         )
-    for position, (column, value) in enumerate(front.items()):
-        values_df.insert(position, column, value)
-    values_df.attrs = _attrs(header, source, path_or_buffer, n_frames, assets)
-    return values_df, notes
+    # Neither the dict constructor (copy=False) nor concat copies the columns.
+    df = pd.concat([pd.DataFrame(front, copy=False), values_df], axis=1)
+    df.attrs = _attrs(header, source, path_or_buffer, n_frames, assets)
+    return df, notes
+
+
+def _repeat(values, n):
+    """``np.repeat(values, n)`` for 1-D `values`, by one broadcast copy."""
+    out = np.empty((len(values), n), dtype=values.dtype)
+    out[...] = values[:, None]
+    return out.reshape(-1)
 
 
 def _is_int(value):
@@ -852,7 +896,7 @@ def _is_int(value):
 
 def _constant(value, n, as_int):
     if as_int:
-        return np.full(n, value, dtype=np.int64)
+        return np.zeros(n, dtype=np.int64) + value if value else np.zeros(n, np.int64)
     return pd.Categorical.from_codes(
         np.zeros(n, dtype=np.int64), categories=pd.Index([value], dtype=object)
     )
