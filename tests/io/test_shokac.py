@@ -426,3 +426,11 @@ def test_to_trials_from_trials_exact_on_shokac_frame():
     trials = to_trials(df)
     assert trials[0].shape == (20, 6)
     pd.testing.assert_frame_equal(from_trials(trials, like=df), df)
+
+
+def test_write_read_shokac_non_ascii_names(tmp_path):
+    df = make_force_frame(n=3, sensors=("親指", "人差し指"))
+    write_shokac(df, tmp_path / "log.csv", metadata={"operator": "山田"})
+    back = read_shokac(tmp_path / "log.csv")
+    pd.testing.assert_frame_equal(back, df)
+    assert back.attrs["metadata"] == {"operator": "山田"}
