@@ -1,0 +1,292 @@
+"""GPHSMMSegmenter: API, input handling and evidence on known segmentations."""
+
+import pickle
+import re
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+from scipy.optimize import linear_sum_assignment
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.model_selection import GridSearchCV
+
+from sksew.segmentation import GPHSMMSegmenter
+
+UNITS = np.array(
+    [
+        [0, 0, 0, 0, 0, 0, 0],
+        [0, 1, 1, 1, 1, 1, 0],
+        [0, 0.33, 0.66, 1, 0.66, 0.33, 0],
+    ]
+)
+
+
+def units_task(seed, n_sequences=5, n_units=20, noise=0.05):
+    """The original work's task: concatenated 7-frame units of three shapes."""
+    rng = np.random.default_rng(seed)
+    X, y = [], []
+    for _ in range(n_sequences):
+        lab = rng.integers(0, 3, n_units)
+        X.append(UNITS[lab].ravel() + noise * rng.normal(size=7 * n_units))
+        y.append(np.repeat(lab, 7))
+    return X, y
+
+
+def frame_accuracy(y_true, y_pred):
+    """Fraction of frames right after the best one-to-one class matching."""
+    t, p = np.concatenate(y_true), np.concatenate(y_pred)
+    table = np.zeros((p.max() + 1, t.max() + 1))
+    np.add.at(table, (p, t), 1)
+    rows, cols = linear_sum_assignment(-table)
+    return table[rows, cols].sum() / len(t)
+
+
+def _small(**params):
+    base = dict(min_length=4, max_length=10, mean_length=7, max_iter=10, n_init=1)
+    base.update(params)
+    return GPHSMMSegmenter(3, random_state=0, **base)
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    X, y = units_task(0, n_sequences=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = _small(use_velocity=False).fit(X)
+    return model, X, y
+
+
+def test_fit_sets_documented_attributes(fitted):
+    model, X, _ = fitted
+    assert [lab.shape for lab in model.labels_] == [(140,)] * 3
+    assert model.class_means_.shape == (3, 10, 1)
+    assert model.class_stds_.shape == (3, 10, 1)
+    assert model.class_counts_.shape == (3, 10)
+    assert_allclose(model.transition_matrix_.sum(axis=1), 1.0)
+    assert_allclose(model.start_probability_.sum(), 1.0)
+    assert_allclose(model.end_probability_.sum(), 1.0)
+    assert model.log_likelihood_.shape == (model.n_iter_,)
+    assert model.n_channels_in_ == 1
+
+
+def test_segments_table_covers_every_frame_once(fitted):
+    model, X, _ = fitted
+    seg = model.segments_
+    assert list(seg.columns) == ["trial", "start", "stop", "class", "log_likelihood"]
+    for trial, group in seg.groupby("trial"):
+        assert group["start"].iloc[0] == 0
+        assert group["stop"].iloc[-1] == len(X[trial])
+        assert_array_equal(group["start"].to_numpy()[1:], group["stop"].to_numpy()[:-1])
+        labels = np.repeat(group["class"].to_numpy(), group["stop"] - group["start"])
+        assert_array_equal(labels, model.labels_[trial])
+
+
+def test_segments_merge_adjacent_same_class(fitted):
+    model, X, _ = fitted
+    merged = model.segments_
+    assert (merged.groupby("trial")["class"].diff().fillna(1) != 0).all()
+    unmerged = model.set_params(merge_adjacent=False).predict_segments(X)
+    model.set_params(merge_adjacent=True)
+    assert len(unmerged) >= len(merged)
+    assert_allclose(
+        unmerged.groupby("trial")["log_likelihood"].sum(),
+        merged.groupby("trial")["log_likelihood"].sum(),
+    )
+
+
+def test_labels_equal_predict_on_training_trials(fitted):
+    model, X, _ = fitted
+    for a, b in zip(model.labels_, model.predict(X)):
+        assert_array_equal(a, b)
+
+
+def test_fit_predict_returns_labels(fitted):
+    model, X, _ = fitted
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        labels = pd.Series(list(_small(use_velocity=False).fit_predict(X)))
+    for a, b in zip(labels, model.labels_):
+        assert_array_equal(a, b)
+
+
+def test_predict_on_2d_array_returns_2d_array(fitted):
+    model, X, _ = fitted
+    out = model.predict(np.vstack(X[:2]))
+    assert out.shape == (2, 140)
+    assert out.dtype.kind == "i"
+
+
+def test_score_is_finite_and_prefers_matching_data(fitted):
+    model, X, _ = fitted
+    same = model.score(X)
+    rng = np.random.default_rng(1)
+    other = model.score([rng.normal(size=140) for _ in X])
+    assert np.isfinite(same)
+    assert same > other
+
+
+def test_same_random_state_same_result():
+    X, _ = units_task(1, n_sequences=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        a = _small(n_init=2).fit(X)
+        b = _small(n_init=2).fit(X)
+    for la, lb in zip(a.labels_, b.labels_):
+        assert_array_equal(la, lb)
+    assert_array_equal(a.log_likelihood_, b.log_likelihood_)
+
+
+def test_parallel_restarts_match_sequential():
+    X, _ = units_task(2, n_sequences=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        a = _small(n_init=2, n_jobs=1).fit(X)
+        b = _small(n_init=2, n_jobs=2).fit(X)
+    for la, lb in zip(a.labels_, b.labels_):
+        assert_array_equal(la, lb)
+
+
+def test_pickle_round_trip_gives_identical_predictions(fitted):
+    model, X, _ = fitted
+    loaded = pickle.loads(pickle.dumps(model))
+    for a, b in zip(model.predict(X), loaded.predict(X)):
+        assert_array_equal(a, b)
+    assert model.score(X) == loaded.score(X)
+
+
+def test_class_means_are_in_input_units():
+    X, _ = units_task(3, n_sequences=3)
+    X = [100.0 + 5.0 * x for x in X]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = _small(use_velocity=False).fit(X)
+    used = model.class_counts_[:, 0] > 0
+    means = model.class_means_[used, :6, 0]
+    # Units span 100 (zeros) to 105 (top of pulse and triangle) in input units.
+    assert abs(means.min() - 100.0) < 0.5
+    assert abs(means.max() - 105.0) < 0.5
+    assert model.class_stds_[used].min() > 0.0
+
+
+def test_multichannel_trials_of_different_lengths():
+    rng = np.random.default_rng(0)
+    X = [rng.normal(size=(n, 3)) for n in (30, 41, 25)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = _small(max_iter=3).fit(X)
+    assert [len(lab) for lab in model.labels_] == [30, 41, 25]
+    assert model.class_means_.shape == (3, 10, 3)
+
+
+def test_verbose_prints_one_line_per_sweep(capsys):
+    X, _ = units_task(0, n_sequences=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = _small(max_iter=3, tol=0.0, verbose=1).fit(X)
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln]
+    assert len(lines) == model.n_iter_
+    assert re.search(r"sweep 1: log-likelihood -?\d+\.\d+, \d+ segments", lines[0])
+
+
+def test_convergence_warning_when_max_iter_reached():
+    X, _ = units_task(0, n_sequences=2)
+    with pytest.warns(ConvergenceWarning, match="raise max_iter"):
+        _small(max_iter=1, tol=0.0).fit(X)
+
+
+def test_max_length_below_min_length_raises():
+    with pytest.raises(ValueError, match=r"max_length must be at least min_length=5"):
+        GPHSMMSegmenter(min_length=5, max_length=4).fit([np.zeros(20)])
+
+
+def test_infeasible_trial_length_raises_naming_trial():
+    X = [np.zeros(12), np.zeros(5)]
+    with pytest.raises(ValueError, match=r"Trial 1 has 5 frames, which cannot be"):
+        GPHSMMSegmenter(min_length=3, max_length=4).fit(X)
+
+
+def test_short_trial_warns_and_is_one_segment():
+    rng = np.random.default_rng(0)
+    X = [rng.normal(size=30), rng.normal(size=2)]
+    with pytest.warns(UserWarning, match=r"1 trial\(s\) are shorter than min_length=3"):
+        model = GPHSMMSegmenter(2, max_iter=2, random_state=0).fit(X)
+    assert len(set(model.labels_[1])) == 1
+
+
+def test_too_few_frames_for_classes_warns():
+    with pytest.warns(UserWarning, match=r"fewer than n_classes=8"):
+        GPHSMMSegmenter(8, min_length=5, max_length=10, max_iter=1).fit(
+            [np.arange(20.0)]
+        )
+
+
+def test_nan_frame_raises_naming_trial_and_frame():
+    X = [np.zeros(20), np.r_[np.zeros(7), np.nan, np.zeros(12)]]
+    with pytest.raises(
+        ValueError, match=r"Trial 1 contains NaN at frame 7.*interpolate_gaps=True"
+    ):
+        GPHSMMSegmenter().fit(X)
+
+
+def test_interpolate_gaps_fills_and_warns():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(40, 2))
+    x[10:13, 0] = np.nan
+    x[20, 1] = np.nan
+    with pytest.warns(
+        UserWarning, match=r"Filled 4 frame\(s\) with missing values in 1"
+    ):
+        model = GPHSMMSegmenter(2, interpolate_gaps=True, max_iter=2).fit([x])
+    assert len(model.labels_[0]) == 40
+
+
+def test_invalid_theta_raises():
+    with pytest.raises(ValueError, match=r"theta must hold 4 finite non-negative"):
+        GPHSMMSegmenter(theta=(1.0, 1.0)).fit([np.zeros(20)])
+
+
+def test_univariate_1d_trials_work():
+    rng = np.random.default_rng(0)
+    X = [rng.normal(size=25), rng.normal(size=31)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = GPHSMMSegmenter(2, max_iter=2, random_state=0).fit(X)
+    assert [len(lab) for lab in model.predict(X)] == [25, 31]
+
+
+def test_grid_search_chooses_n_classes_without_labels():
+    X, _ = units_task(4, n_sequences=4)
+    grid = GridSearchCV(
+        _small(max_iter=5, use_velocity=False),
+        {"n_classes": [1, 3]},
+        cv=2,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        grid.fit(X)
+    assert grid.best_params_ == {"n_classes": 3}
+
+
+@pytest.mark.slow
+def test_units_task_accuracy_over_seeds():
+    """5 sequences of 20 units, C = 5, 20 sweeps: median >= 0.95, none < 0.90."""
+    accuracies = []
+    for seed in range(5):
+        X, y = units_task(seed)
+        model = GPHSMMSegmenter(
+            5,
+            min_length=4,
+            max_length=10,
+            mean_length=7,
+            use_velocity=False,
+            max_iter=20,
+            random_state=seed,
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            model.fit(X)
+        accuracies.append(frame_accuracy(y, model.labels_))
+    assert np.median(accuracies) >= 0.95, accuracies
+    assert min(accuracies) >= 0.90, accuracies
