@@ -65,7 +65,10 @@ def _check_c3d_bytes(data, name):
         )
     endian = ">" if processor == 86 else "<"
     n_points, n_analog, first, last = struct.unpack(endian + "4H", data[2:10])
-    scale = struct.unpack(endian + "f", data[12:16])[0] if processor != 85 else -1.0
+    if processor == 85:  # DEC F-float: the sign is the top bit of the first word
+        float_format = bool(data[13] & 0x80)
+    else:
+        float_format = struct.unpack(endian + "f", data[12:16])[0] < 0
     data_block = struct.unpack(endian + "H", data[16:18])[0]
     param_end = start + n_param_blocks * _BLOCK
     if len(data) < param_end:
@@ -77,7 +80,7 @@ def _check_c3d_bytes(data, name):
         )
     _check_parameters(data, name, start + 4, param_end, endian)
     n_frames = max(last - first + 1, 0)
-    word = 4 if scale < 0 else 2
+    word = 4 if float_format else 2
     data_end = (data_block - 1) * _BLOCK + n_frames * (4 * n_points + n_analog) * word
     if data_block >= 1 and len(data) < data_end:
         raise _fail(
