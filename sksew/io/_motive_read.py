@@ -96,7 +96,7 @@ def _read_bytes(path_or_buffer):
     return bytes(content), name
 
 
-def _count_bytes(raw, start, end, values, chunk=1 << 20):
+def _count_bytes(raw, start, end, values, chunk=1 << 18):
     """Count each byte value of `values` in ``raw[start:end]``, chunk by chunk."""
     counts = [0] * len(values)
     arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
@@ -126,7 +126,9 @@ def _check_raw(raw, source):
             "byte-order mark (Motive writes none; Excel's 'CSV UTF-8' adds one). "
             "Save the file as plain 'CSV (Comma delimited)', or remove the mark.",
         )
-    nul = raw.find(b"\x00")
+    # NUL bytes later in the file make a data cell non-numeric, which the data
+    # checks report with its line and column.
+    nul = raw.find(b"\x00", 0, min(len(raw), 1 << 16))
     if nul >= 0:
         _fail(
             source,

@@ -53,6 +53,14 @@ def test_bad_binary_file(tmp_path):
     _fails(tmp_path, b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", 3, "binary file")
 
 
+def test_bad_nul_byte_deep_in_data(tmp_path):
+    rows = [[str(i), f"{i / 120:.6f}", "1.5", "2.5", "3.5"] for i in range(4000)]
+    text = motive_text(MARKER, rows).replace(
+        "3999,33.325000,1.5", "3999,33.325000,1\x005"
+    )
+    _fails(tmp_path, text, 4007, "expected a number or an empty cell in column 3")
+
+
 def test_bad_not_a_motive_file(tmp_path):
     _fails(tmp_path, "time,x,y\n0,1,2\n", 1, "starts with 'Format Version,'")
 
