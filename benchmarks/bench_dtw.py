@@ -105,7 +105,8 @@ def run_sktime(train, y_train, test):
 
     clf = KNeighborsTimeSeriesClassifier(n_neighbors=1, distance="dtw", n_jobs=1)
     if len({t.shape[0] for t in train + test}) != 1:
-        raise NotImplementedError("unequal lengths need sktime's nested frames")
+        # sktime 1.2's estimator tags say capability:unequal_length=False
+        raise NotImplementedError("sktime's KNN rejects unequal lengths")
     return clf.fit(_aeon_form(train), y_train).predict(_aeon_form(test))
 
 

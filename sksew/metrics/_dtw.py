@@ -297,12 +297,12 @@ def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
     xv, xo = pack_trials(xs)
     yv, yo = (xv, xo) if symmetric else pack_trials(ys)
 
-    def block(lo, hi):
+    def _block(lo, hi):
         return _k.cdist_block(
             xv, xo, yv, yo, radius, frac, independent, lo, hi, symmetric
         )
 
-    cost = np.concatenate(_run_blocks(block, len(xs), n_jobs), axis=0)
+    cost = np.concatenate(_run_blocks(_block, len(xs), n_jobs), axis=0)
     if symmetric:
         cost = cost + cost.T
     return np.sqrt(cost)

@@ -3,8 +3,10 @@
 Pure functions on float64 C-contiguous arrays; the callers in
 :mod:`sksew.metrics._dtw` and :mod:`sksew.neighbors._dtw_template` validate.
 
-Conventions shared by every kernel
-----------------------------------
+Notes
+-----
+Conventions shared by every kernel:
+
 * A series is an array ``(n_frames, n_channels)``. Ragged collections come as
   ``(values, offsets)`` from :func:`sksew.utils._trials.pack_trials`.
 * The local cost of frames ``a[i]`` and ``b[j]`` is the squared Euclidean
@@ -41,7 +43,22 @@ _SLACK = 1e-9
 
 @njit(cache=True, nogil=True)
 def pair_radius(n, m, radius, frac):
-    """Band radius of an ``n`` by ``m`` pair (``-1`` for no band)."""
+    """Band radius of an ``n`` by ``m`` pair.
+
+    Parameters
+    ----------
+    n, m : int
+        Lengths of the two series.
+    radius : int
+        Radius in frames, ``< 0`` for no band; used when ``frac <= 0``.
+    frac : float
+        When ``> 0``, the radius is ``floor(frac * max(n, m))``.
+
+    Returns
+    -------
+    radius : int
+        Radius of this pair (``< 0`` for no band).
+    """
     if frac > 0.0:
         return int(np.floor(frac * max(n, m) + 1e-9))
     return radius
@@ -235,8 +252,12 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
         Packed values ``(n_frames_total, d)`` and offsets of X.
     yv, yo : ndarray
         Packed values and offsets of Y.
-    radius, frac, independent
-        As in :func:`dtw_pair`.
+    radius : int
+        Sakoe-Chiba radius in frames, ``< 0`` for no band.
+    frac : float
+        When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
+    independent : bool
+        Sum of per-channel costs (``True``) or one warping (``False``).
     row0, row1 : int
         Rows of X to compute.
     upper : bool
@@ -546,8 +567,12 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         Packed queries ``(n_frames_total, d)`` and offsets.
     tv, to : ndarray
         Packed templates and offsets.
-    radius, frac, independent
-        As in :func:`dtw_pair`.
+    radius : int
+        Sakoe-Chiba radius in frames, ``< 0`` for no band.
+    frac : float
+        When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
+    independent : bool
+        Sum of per-channel costs (``True``) or one warping (``False``).
     exclude : ndarray of shape (n_queries,)
         Int64 template index each query must skip (``-1`` for none).
     row0, row1 : int

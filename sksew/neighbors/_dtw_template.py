@@ -193,22 +193,22 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         )
         if n_neighbors == 1:
 
-            def block(lo, hi):
+            def _nearest(lo, hi):
                 return _k.nearest_template(
                     qv, qo, tv, to, radius, frac, independent, exclude, lo, hi
                 )
 
-            parts = _run_blocks(block, n_queries, self.n_jobs)
+            parts = _run_blocks(_nearest, n_queries, self.n_jobs)
             idx = np.concatenate([p[0] for p in parts])[:, np.newaxis]
             cost = np.concatenate([p[1] for p in parts])[:, np.newaxis]
             return np.sqrt(cost), idx
 
-        def block(lo, hi):
+        def _block(lo, hi):
             return _k.cdist_block(
                 qv, qo, tv, to, radius, frac, independent, lo, hi, False
             )
 
-        cost = np.concatenate(_run_blocks(block, n_queries, self.n_jobs), axis=0)
+        cost = np.concatenate(_run_blocks(_block, n_queries, self.n_jobs), axis=0)
         if exclude_self:
             cost[np.arange(n_queries), np.arange(n_queries)] = np.inf
         idx = np.argsort(cost, axis=1, kind="stable")[:, :n_neighbors]
