@@ -317,7 +317,13 @@ def _resolve_unit(meta, length_units, source):
 
 
 class _Asset:
-    """One asset (marker, rigid body, ...) and its file columns."""
+    """One asset (marker, rigid body, ...) and its file columns.
+
+    Parameters
+    ----------
+    type_, name, id_, parent : str
+        The asset's cells of the Type, Name, ID and Parent rows.
+    """
 
     __slots__ = ("type", "name", "id", "parent", "columns", "key")
 
@@ -446,9 +452,22 @@ def _parse_header(raw, source, length_units):
     rows = _assign_header_rows(
         lines[1:-1], n_fields, n_fields - n_lead, frame_line, source
     )
+    # Excel pads every row to its widest one (often the metadata row): such
+    # trailing columns are empty in every header row and hold no asset.
+    n_used = n_fields
+    while (
+        n_used > n_lead
+        and not any(
+            rows[key][1][n_used - 1].strip()
+            for key in ("type", "name", "category")
+            if key in rows
+        )
+        and not frame_cells[n_used - 1]
+    ):
+        n_used -= 1
     assets = {}
     rotation_axes = {}
-    for j in range(n_lead, n_fields):
+    for j in range(n_lead, n_used):
         type_ = rows["type"][1][j].strip()
         name = rows["name"][1][j].strip()
         id_ = rows["id"][1][j].strip() if "id" in rows else ""
@@ -574,6 +593,7 @@ def _parse_header(raw, source, length_units):
         "assets": list(assets.values()),
         "n_fields": n_fields,
         "n_lead": n_lead,
+        "n_used": n_used,
         "frame_line": frame_line,
         "data_start": data_start,
         "unit": found_unit,
@@ -669,6 +689,15 @@ def _data_block(raw, header, source, path):
         if j != skip and dtype.kind not in "iuf":
             arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
             _locate_bad_cell(arr, header, source, j)
+    for j in range(header["n_used"], n_fields):
+        filled = np.flatnonzero(parsed[j].notna().to_numpy())
+        if len(filled):
+            _fail(
+                source,
+                header["frame_line"] + 1 + int(filled[0]),
+                f"expected an empty cell in column {j + 1}, which no header row "
+                f"names; got {parsed[j].iloc[filled[0]]!r}.",
+            )
     return parsed, n_rows
 
 

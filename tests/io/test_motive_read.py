@@ -245,6 +245,28 @@ def test_read_resaved_file_trailing_cells_and_rows():
     assert df.attrs["capture_frame_rate"] == 120.0
 
 
+def test_read_excel_padded_columns_are_ignored():
+    text = motive_text(MARKER, ROWS)
+    lines = text.split("\r\n")
+    padded = [line + ",,," if i >= 2 and line else line for i, line in enumerate(lines)]
+    df = _read("\r\n".join(padded))
+    assert df.columns.tolist() == [
+        "trial",
+        "frame",
+        "time",
+        "marker",
+        "type",
+        "id",
+        "x",
+        "y",
+        "z",
+    ]
+    assert_allclose(df["x"], [0.001, np.nan, 0.0045])
+    padded[8] += "7"
+    with pytest.raises(FormatError, match="line 9: expected an empty cell in column 8"):
+        _read("\r\n".join(padded))
+
+
 def test_read_na_cells_count_as_empty():
     rows = [["0", "0", "NA", "NaN", "1"]]
     df = _read(motive_text(MARKER, rows))
