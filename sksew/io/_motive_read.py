@@ -534,30 +534,22 @@ def _parse_header(raw, source, length_units):
         axes = rotation_axes.get(id(asset))
         if axes is None:
             continue
-        if axes == {"X", "Y", "Z", "W"}:
-            prefix = "q"
-            if rotation_type is not None and rotation_type.lower() != "quaternion":
-                _fail(
-                    source,
-                    frame_line,
-                    f"expected Euler angles (X, Y, Z) for {asset.name!r}, as "
-                    f"'Rotation Type,{rotation_type}' says; got a W column too.",
-                )
-        elif axes == {"X", "Y", "Z"}:
-            prefix = "r"
-            if rotation_type is not None and rotation_type.lower() == "quaternion":
-                _fail(
-                    source,
-                    frame_line,
-                    f"expected quaternion columns X, Y, Z, W for {asset.name!r}, "
-                    "as 'Rotation Type,Quaternion' says; got no W column.",
-                )
-        else:
+        if axes not in ({"X", "Y", "Z", "W"}, {"X", "Y", "Z"}):
             _fail(
                 source,
                 frame_line,
                 "expected Rotation columns X, Y, Z, W (quaternion) or X, Y, Z "
                 f"(Euler) for {asset.name!r}; got {sorted(axes)}.",
+            )
+        prefix = "q" if "W" in axes else "r"
+        key_says_quaternion = (rotation_type or "").lower() == "quaternion"
+        if rotation_type is not None and key_says_quaternion != (prefix == "q"):
+            # The columns describe themselves; trust them over the key.
+            notes.append(
+                f"{source}, line {frame_line}: 'Rotation Type,{rotation_type}' "
+                f"disagrees with the Rotation columns {sorted(axes)} of "
+                f"{asset.name!r}; read them as "
+                f"{'a quaternion' if prefix == 'q' else 'Euler angles'}."
             )
         asset.columns = [
             (j, prefix + c.split(":")[1] if c.startswith("rotation:") else c)

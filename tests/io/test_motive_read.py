@@ -145,10 +145,19 @@ def test_read_euler_rotation_columns_in_degrees(order):
     assert df.attrs["rotation_type"] == order
 
 
-def test_read_rotation_type_must_match_columns():
+def test_read_rotation_columns_win_over_rotation_type_key():
     columns = [("Rigid Body", "rb", "1", "Rotation", a) for a in "XYZ"]
-    with pytest.raises(FormatError, match="line 7: expected quaternion columns"):
-        _read(motive_text(columns, [["0", "0", "1", "2", "3"]]))
+    with pytest.warns(UserWarning, match="disagrees with the Rotation columns"):
+        df = _read(motive_text(columns, [["0", "0", "1", "2", "3"]]))
+    assert_allclose(df.loc[0, ["rx", "ry", "rz"]].astype(float), [1, 2, 3])
+
+
+def test_read_rotation_needs_xyz_or_xyzw():
+    columns = [("Rigid Body", "rb", "1", "Rotation", a) for a in "XY"]
+    with pytest.raises(
+        FormatError, match=r"line 7: expected Rotation columns X, Y, Z, W"
+    ):
+        _read(motive_text(columns, [["0", "0", "1", "2"]]))
 
 
 def test_read_duplicate_display_names_across_types_stay_distinct():
