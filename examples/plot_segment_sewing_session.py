@@ -1,0 +1,87 @@
+"""
+Segment a simulated sewing session into motions
+===============================================
+
+The sewing paper records both hands of an operator with motion capture while
+the sewing task is repeated five times, projects the back-of-hand markers onto
+the horizontal plane and segments the five 4-D trajectories with a Gaussian
+process hidden semi-Markov model (GP-HSMM) into recurring motions
+(section V-A). This example does the same on the simulated session of
+:func:`sksew.datasets.make_sewing_session` and compares the segmentation with
+the simulator's Motions 1-3.
+
+Segment lengths are set from durations in seconds times the frame rate: a
+motion lasts between 0.5 s and 3.5 s, about 2 s on average.
+"""
+
+import time
+import warnings
+
+import matplotlib.pyplot as plt
+import numpy as np
+from sklearn.exceptions import ConvergenceWarning
+
+from sksew.datasets import make_sewing_session
+from sksew.io import to_trials
+from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
+from sksew.preprocessing import PlanarProjector
+from sksew.segmentation import GPHSMMSegmenter
+
+markers, truth = make_sewing_session(n_tasks=5, random_state=0)
+fs = markers.attrs["fs"]
+trials = to_trials(markers, names=["left_hand", "right_hand"])
+X = PlanarProjector(vertical_axis="y").fit_transform(trials)  # (x, z) per hand
+
+model = GPHSMMSegmenter(
+    n_classes=5,
+    min_length=int(0.5 * fs),
+    max_length=int(3.5 * fs),
+    mean_length=2.0 * fs,
+    interpolate_gaps=True,  # occluded frames are NaN
+    n_init=1,
+    max_iter=10,
+    random_state=0,
+)
+tic = time.perf_counter()
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", (UserWarning, ConvergenceWarning))
+    labels = model.fit_predict(X)
+elapsed = time.perf_counter() - tic
+
+y_true = [
+    np.repeat(g["motion"].to_numpy(), (g["stop"] - g["start"]).to_numpy())
+    for _, g in truth.groupby("trial")
+]
+accuracy = frame_accuracy_score(y_true, labels)
+_, _, f1 = boundary_precision_recall_f1(
+    y_true, labels, tolerance=int(0.25 * fs), zero_division=0.0
+)
+print(f"fit: {elapsed:.1f} s, {model.n_iter_} sweeps")
+print(f"frame accuracy {accuracy:.3f}, boundary F1 within 0.25 s {f1:.3f}")
+
+# %%
+# Each row is one trial: the simulator's motions above, the segmentation
+# below, over the right hand's sideways position.
+fig, axes = plt.subplots(len(X), 1, figsize=(8, 1.6 * len(X)), sharex=True)
+cmap = plt.get_cmap("tab10")
+for i, ax in enumerate(axes):
+    t = np.arange(len(labels[i])) / fs
+    ax.plot(t, X[i][:, 2], color="k", lw=1)
+    lo, hi = np.nanmin(X[i][:, 2]), np.nanmax(X[i][:, 2])
+    mid = 0.5 * (lo + hi)
+    for lab, y0, y1 in ((y_true[i], mid, hi), (labels[i], lo, mid)):
+        ax.pcolormesh(
+            t,
+            [y0, y1],
+            lab[None, :-1],
+            cmap=cmap,
+            vmin=0,
+            vmax=9,
+            alpha=0.35,
+            shading="flat",
+        )
+    ax.set_ylabel(f"trial {i}\nx (m)")
+axes[-1].set_xlabel("time (s)")
+axes[0].set_title("top: simulated motions 1-3, bottom: GP-HSMM classes")
+fig.tight_layout()
+plt.show()
