@@ -290,3 +290,48 @@ def test_units_task_accuracy_over_seeds():
         accuracies.append(frame_accuracy(y, model.labels_))
     assert np.median(accuracies) >= 0.95, accuracies
     assert min(accuracies) >= 0.90, accuracies
+
+
+def _sewing_features(random_state):
+    from sksew.datasets import make_sewing_session
+    from sksew.io import to_trials
+    from sksew.preprocessing import PlanarProjector
+
+    markers, truth = make_sewing_session(n_tasks=5, random_state=random_state)
+    trials = to_trials(markers, names=["left_hand", "right_hand"])
+    X = PlanarProjector(vertical_axis="y").fit_transform(trials)
+    y = [
+        np.repeat(g["motion"].to_numpy(), (g["stop"] - g["start"]).to_numpy())
+        for _, g in truth.groupby("trial")
+    ]
+    return X, y, truth, markers.attrs["fs"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="target not met yet: frame accuracy about 0.8 and boundaries up to "
+    "about 1 s off on the simulated session (see docs/segmentation.rst)",
+)
+def test_sewing_session_motions_recovered():
+    """Paper's setting: both back-of-hand markers on the plane, 5 trials."""
+    from sksew.metrics import frame_accuracy_score
+
+    X, y, truth, fs = _sewing_features(0)
+    model = GPHSMMSegmenter(
+        5,
+        min_length=int(0.5 * fs),
+        max_length=int(3.5 * fs),
+        mean_length=2.0 * fs,
+        interpolate_gaps=True,
+        random_state=0,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", (UserWarning, ConvergenceWarning))
+        labels = model.fit_predict(X)
+    assert frame_accuracy_score(y, labels) >= 0.95
+    for trial, lab in enumerate(labels):
+        found = np.flatnonzero(np.diff(lab)) + 1
+        true = truth.loc[truth["trial"] == trial, "start"].to_numpy()[1:]
+        assert len(found) == len(true)
+        assert np.abs(found - true).max() <= 0.25 * fs
