@@ -11,15 +11,20 @@ true segment classes of the series. The published figures closest to this are
 TSSB's "known" file, where the methods are given the true number of change
 points; both are printed.
 
-Hyper-parameters, identical rule for every series (``w`` is the series'
-``window_size`` from ``desc.txt``, ``f`` the downsampling factor):
+Hyper-parameters, one rule for every series:
 
+* ``P``, the series' period, is the lag of the highest autocorrelation after
+  the autocorrelation first turns negative (lags below ``min(500, n / 4)``);
+  for TSSB series it is close to the length of one concatenated UCR instance
+  (GunPoint: 37 = 150 / 4, Ham: 108 = 431 / 4);
 * the series is downsampled by block means of ``f`` points, ``f`` chosen so
-  that at most ``--max-frames`` frames remain (``f = 1`` for most series);
-* segment lengths, in downsampled frames: ``mean_length = max(2, round(2 w /
-  f))``, ``min_length = max(2, mean_length // 2)``, ``max_length = 2 *
-  mean_length``; everything else is GPHSMMSegmenter's default except
-  ``max_iter``, ``n_init`` and ``random_state`` (command line).
+  that at most ``--max-frames`` frames remain (default 25,000: ``f = 1`` for
+  all 20 series, i.e. no downsampling); ``P`` is divided by ``f``;
+* segment lengths: ``mean_length = P``, ``min_length = max(2, P // 2)``,
+  ``max_length = 2 P``; ``use_velocity=False`` (see the docs page for the
+  development runs that chose this rule on 10 *other* TSSB series);
+  everything else is GPHSMMSegmenter's default except ``max_iter``,
+  ``n_init`` and ``random_state`` (command line).
 
 Predicted labels are upsampled by repetition, change points are the frames
 where the label changes, Covering follows TCPDBench (``covering_score``) and NHD
@@ -34,10 +39,12 @@ Usage::
 import argparse
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from sklearn.exceptions import ConvergenceWarning
 
 from sksew.metrics import (
     boundaries_from_labels,
@@ -136,15 +143,30 @@ def downsample(values, factor):
     return np.nanmean(padded.reshape(n_blocks, factor), axis=1)
 
 
-def hyper_parameters(window_size, n_frames, n_classes, max_frames):
+def period(values, max_lag=500):
+    """Dominant period: highest autocorrelation after its first negative lag."""
+    v = values - values.mean()
+    n = v.size
+    spec = np.fft.rfft(v, 2 * n)
+    acf = np.fft.irfft(spec * np.conj(spec))[:n]
+    acf = acf[: max(4, min(max_lag, n // 4))] / acf[0]
+    negative = np.flatnonzero(acf < 0)
+    if negative.size == 0:
+        return max(2, acf.size // 2)
+    first = int(negative[0])
+    return max(2, first + int(np.argmax(acf[first:])))
+
+
+def hyper_parameters(values, n_classes, max_frames):
     """The fixed rule mapping a series to the segmenter's parameters."""
-    factor = max(1, math.ceil(n_frames / max_frames))
-    mean_length = max(2, round(2 * window_size / factor))
+    factor = max(1, math.ceil(values.size / max_frames))
+    p = max(2, round(period(values) / factor))
     return factor, {
         "n_classes": n_classes,
-        "min_length": max(2, mean_length // 2),
-        "max_length": 2 * mean_length,
-        "mean_length": float(mean_length),
+        "min_length": max(2, p // 2),
+        "max_length": 2 * p,
+        "mean_length": float(p),
+        "use_velocity": False,
     }
 
 
@@ -154,15 +176,15 @@ def evaluate(name, item, *, max_frames, max_iter, n_init, random_state):
 
     values, labels = item["values"], item["labels"]
     n_classes = int(np.unique(labels).size)
-    factor, params = hyper_parameters(
-        item["window_size"], values.size, n_classes, max_frames
-    )
+    factor, params = hyper_parameters(values, n_classes, max_frames)
     x = downsample(values, factor)[:, np.newaxis]
     model = GPHSMMSegmenter(
         **params, max_iter=max_iter, n_init=n_init, random_state=random_state
     )
     tic = time.perf_counter()
-    model.fit([x])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit([x])
     seconds = time.perf_counter() - tic
     pred = np.repeat(model.labels_[0], factor)[: values.size]
     pred_cps = boundaries_from_labels(pred)[0]
@@ -174,6 +196,9 @@ def evaluate(name, item, *, max_frames, max_iter, n_init, random_state):
         "K": params["max_length"],
         "covering": covering_score(item["change_points"], pred_cps, values.size),
         "nhd": normalized_hamming_distance(labels, pred),
+        # trivial reference: one segment, one class
+        "covering_none": covering_score(item["change_points"], [], values.size),
+        "nhd_none": normalized_hamming_distance(labels, np.zeros_like(labels)),
         "n_cps_true": item["change_points"].size,
         "n_cps_pred": pred_cps.size,
         "seconds": seconds,
@@ -200,9 +225,9 @@ def main(argv=None):
     parser.add_argument(
         "--data", default="/work/shared/data/segmentation/tssb", help="tssb folder"
     )
-    parser.add_argument("--max-frames", type=int, default=6000)
-    parser.add_argument("--max-iter", type=int, default=30)
-    parser.add_argument("--n-init", type=int, default=2)
+    parser.add_argument("--max-frames", type=int, default=25_000)
+    parser.add_argument("--max-iter", type=int, default=50)
+    parser.add_argument("--n-init", type=int, default=4)
     parser.add_argument("--random-state", type=int, default=0)
     parser.add_argument("--series", nargs="*", default=None)
     parser.add_argument("--csv", default=None, help="also write the results here")
@@ -244,17 +269,20 @@ def main(argv=None):
     total = time.perf_counter() - tic
     columns = [
         "series", "n", "f", "C", "K", "n_cps_pred", "covering", "nhd",
+        "covering_none", "nhd_none",
         "ClaSP_known", "BinSeg_known", "ClaSP_unknown", "BinSeg_unknown",
     ]  # fmt: skip
     headers = [
         "series", "n", "f", "C", "K", "CPs", "Covering", "NHD",
+        "Cov. 1-seg", "NHD 1-seg",
         "ClaSP (k)", "BinSeg (k)", "ClaSP (u)", "BinSeg (u)",
     ]  # fmt: skip
     means = []
     for group in ("recurring", "motion"):
         sub = df[df.group == group]
         mean = {c: sub[c].mean() for c in columns[6:]}
-        mean.update(series=f"mean ({group})", n="", f="", C="", K="", n_cps_pred="")
+        mean.update(series=f"mean ({group})", n="", f="", C="", K="")
+        mean["n_cps_pred"] = ""
         means.append(mean)
     table = pd.concat([df, pd.DataFrame(means)], ignore_index=True)
     print()
