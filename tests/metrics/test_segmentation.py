@@ -311,3 +311,17 @@ def test_covering_rejects_mismatched_trial_counts():
 def test_covering_rejects_bad_length():
     with pytest.raises(ValueError, match=r"n_frames of trial 0 must be a positive int"):
         covering_score([], [], 0)
+
+
+@pytest.mark.parametrize(
+    "n_frames, change_points, published",
+    [
+        (1875, [900], 0.501),  # GunPoint
+        (5870, [1400, 2935, 4335], 0.251),  # Ham
+        (5155, [1406, 2812, 4218], 0.256),  # EOGHorizontalSignal
+    ],
+)
+def test_covering_reproduces_published_tssb_scores(n_frames, change_points, published):
+    # TSSB's published Covering of BinSeg, number of change points unknown, on
+    # series where it predicted none: the score of a single segment.
+    assert round(covering_score(change_points, [], n_frames), 3) == published
