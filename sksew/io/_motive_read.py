@@ -31,11 +31,11 @@ _UNIT_ALIASES = {
     "millimeters": "millimeters",
     "millimetres": "millimeters",
 }
-# Per-asset columns with one value and an empty axis cell: output name, is a length.
+# Per-asset columns with one value and an empty axis cell -> output column.
 _SCALAR_CATEGORIES = {
-    "mean marker error": ("mean_marker_error", True),
-    "error per marker": ("error_per_marker", True),
-    "marker quality": ("marker_quality", False),
+    "mean marker error": "mean_marker_error",
+    "error per marker": "error_per_marker",
+    "marker quality": "marker_quality",
 }
 _LENGTH_COLUMNS = {"x", "y", "z", "mean_marker_error", "error_per_marker"}
 # Order of value columns in the output frame.
@@ -518,7 +518,7 @@ def _parse_header(raw, source, length_units):
                     f"expected an empty cell under {category!r} in column "
                     f"{j + 1}; got {axis!r}.",
                 )
-            column = _SCALAR_CATEGORIES[cat][0]
+            column = _SCALAR_CATEGORIES[cat]
         else:
             column = re.sub(r"\W+", "_", cat).strip("_") or "value"
             if axis:
@@ -641,8 +641,22 @@ def _data_block(raw, header, source, path):
     end = _data_extent(raw, start)
     if end <= start:
         return None, 0
-    newlines, n_commas = _count_bytes(raw, start, end, (10, 44))
+    newlines, n_commas, n_cr = _count_bytes(raw, start, end, (10, 44, 13))
     n_rows = newlines + 1
+    if n_cr not in (0, newlines):  # pandas would split rows at a lone CR
+        lone = re.search(rb"\r(?!\n)", bytes(raw[start:end]))
+        if lone is not None:
+            line = (
+                header["frame_line"]
+                + 1
+                + bytes(raw[start : start + lone.start()]).count(b"\n")
+            )
+            _fail(
+                source,
+                line,
+                "expected rows ending in LF or CRLF; got a carriage return (CR) "
+                "inside the row.",
+            )
     failure = None
     parsed = None
     try:

@@ -95,6 +95,10 @@ def test_bad_non_numeric_cell(tmp_path):
     )
 
 
+def test_bad_lone_carriage_return(tmp_path):
+    _fails(tmp_path, GOOD.replace("2,0.016667,1.5", "2,0.016667,1\r5"), 10, "(CR)")
+
+
 def test_bad_non_numeric_frame(tmp_path):
     _fails(tmp_path, GOOD.replace("\r\n1,", "\r\none,"), 9, "frame number .* got 'one'")
 
@@ -222,7 +226,9 @@ def _mutated(draw):
             raw = bytearray(b"\n".join(lines))
         elif kind == "corrupt" and raw:
             i = rnd.randrange(len(raw))
-            raw[i] = draw(st.sampled_from([0, 10, 44, 46, 45, 48, 57, 65, 0xFF, 0xE9]))
+            raw[i] = draw(
+                st.sampled_from([0, 10, 13, 34, 44, 46, 45, 48, 57, 65, 0xFF, 0xE9])
+            )
         elif kind == "drop_cell":
             i = rnd.randrange(len(lines))
             cells = lines[i].split(b",")
