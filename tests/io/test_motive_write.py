@@ -2,6 +2,7 @@
 
 import io
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -223,3 +224,23 @@ def test_write_infers_fs_from_time():
     buf = io.StringIO()
     write_motive(df, buf)
     assert read_motive(io.StringIO(buf.getvalue())).attrs["fs"] == pytest.approx(120.0)
+
+
+LOCAL = Path(__file__).parents[1] / "data" / "motive"
+
+
+@pytest.mark.parametrize("unit", ["m", "cm"])
+def test_write_real_export_reads_back(unit):
+    path = LOCAL / "rbm_v1.22_euler_240to60hz_resaved.csv"
+    df = read_motive(path, length_units="cm")
+    buf = io.StringIO()
+    write_motive(df, buf, length_units=unit)
+    back = read_motive(io.StringIO(buf.getvalue()))
+    assert back.attrs["fs"] == 60.0 and back.attrs["n_frames"] == 227
+    value_columns = ["x", "y", "z", "rx", "ry", "rz"]
+    pd.testing.assert_frame_equal(
+        back.drop(columns=value_columns), df.drop(columns=value_columns)
+    )
+    if unit == "m":
+        pd.testing.assert_frame_equal(back, df)
+    assert_allclose(back[value_columns], df[value_columns], rtol=1e-15)
