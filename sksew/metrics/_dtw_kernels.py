@@ -511,27 +511,6 @@ def lb_keogh_pair(q, lower, upper):
 
 
 @njit(cache=True, nogil=True)
-def _diagonal_cost(a, b):
-    """Cost of the path down the diagonal, then along the last row/column.
-
-    The path stays inside every band of the convention above, so its cost
-    bounds the DTW cost from above.
-    """
-    n = a.shape[0]
-    m = b.shape[0]
-    d = a.shape[1]
-    s = 0.0
-    k = min(n, m)
-    for i in range(k):
-        s += _cell_cost(a, i, b, i, 0, d)
-    for i in range(k, n):
-        s += _cell_cost(a, i, b, m - 1, 0, d)
-    for j in range(k, m):
-        s += _cell_cost(a, n - 1, b, j, 0, d)
-    return s
-
-
-@njit(cache=True, nogil=True)
 def _lb_kim(a, b):
     """First and last frame costs: both cells lie on every warping path."""
     n = a.shape[0]
@@ -552,14 +531,15 @@ _ENVELOPE_CACHE = 20_000_000
 def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, row1):
     """Exact nearest template of each query, with pruning.
 
-    For each query: an upper bound from the cheapest diagonal path over all
-    templates; the lower bounds LB_Kim and LB_Keogh of every template; then
-    DTW in increasing order of the lower bound, stopping once the bound
-    exceeds the best cost so far, each DTW abandoned early (with the
-    cumulative LB_Keogh of the remaining rows) once it cannot beat the best.
-    Among equal distances the template of lowest index wins. Queries are
-    visited by length so that the templates' envelopes are computed once per
-    query length; each query's answer does not depend on the others.
+    For each query, templates are visited in increasing order of LB_Kim (the
+    costs of the first and last frame pairs, on every warping path), the
+    search stopping once LB_Kim exceeds the best cost so far; a template
+    whose LB_Keogh exceeds it is skipped; otherwise its DTW recursion runs
+    with the best cost as threshold, dropping cells that cannot beat it given
+    the cumulative LB_Keogh of the rows still to come, and is abandoned when
+    no cell is left. Among equal distances the template of lowest index wins.
+    Queries are visited by length so that band envelopes are computed once
+    per query length; each query's answer does not depend on the others.
 
     Parameters
     ----------
@@ -600,8 +580,8 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     curr = np.empty(maxm)
     cbuf = np.empty(maxm)
     lbs = np.empty(nt)
-    tails = np.zeros((nt, maxn + 1))
-    lbch = np.zeros((nt, d + 1))
+    tail = np.zeros(maxn + 1)
+    lbch = np.zeros(d)
     zero_tail = np.zeros(maxn + 1)
     terms = np.empty(maxn)
     qmax = np.empty(maxm, dtype=np.int64)
@@ -626,45 +606,22 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         a = qv[qo[q] : qo[q + 1]]
         n = a.shape[0]
         skip = exclude[q]
-        refresh = n != env_n
-        env_n = n
-        ub0 = np.inf
+        if cached and n != env_n:
+            for t in range(nt):
+                b = tv[to[t] : to[t + 1]]
+                r = pair_radius(n, b.shape[0], radius, frac)
+                if not (r < 0 or r >= max(n, b.shape[0])):
+                    _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
+            env_n = n
+        # Cheap pass over every template: LB_Kim orders the search.
         for t in range(nt):
-            b = tv[to[t] : to[t + 1]]
-            r = pair_radius(n, b.shape[0], radius, frac)
-            full_band = r < 0 or r >= max(n, b.shape[0])
-            slot = t if cached else 0
-            if not full_band and (refresh or not cached):
-                _envelope_into(b, n, r, env_lo[slot], env_up[slot], qmax, qmin)
             if t == skip:
                 lbs[t] = np.inf
                 continue
-            ub0 = min(ub0, _diagonal_cost(a, b))
-            keogh = 0.0
-            if independent:
-                for k in range(d):
-                    if full_band:
-                        lk = _keogh_terms_global(a, k, k + 1, gmin[t], gmax[t], terms)
-                    else:
-                        lk = _keogh_terms(
-                            a, env_lo[slot], env_up[slot], terms, k, k + 1
-                        )
-                    lbch[t, k] = lk
-                    keogh += lk
-            else:
-                if full_band:
-                    keogh = _keogh_terms_global(a, 0, d, gmin[t], gmax[t], terms)
-                else:
-                    keogh = _keogh_terms(a, env_lo[slot], env_up[slot], terms)
-                acc = 0.0
-                tails[t, n] = 0.0
-                for i in range(n - 1, -1, -1):
-                    acc += terms[i]
-                    tails[t, i] = acc
-            lbs[t] = max(_lb_kim(a, b), keogh)
+            lbs[t] = _lb_kim(a, tv[to[t] : to[t + 1]])
         order = np.argsort(lbs, kind="mergesort")
-        best_cost = ub0
-        best_d = np.sqrt(ub0)
+        best_cost = np.inf
+        best_d = np.inf
         best_idx = -1
         for oi in range(nt):
             t = order[oi]
@@ -675,13 +632,39 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                 break
             b = tv[to[t] : to[t + 1]]
             r = pair_radius(n, b.shape[0], radius, frac)
+            full_band = r < 0 or r >= max(n, b.shape[0])
+            slot = t if cached else 0
+            if not full_band and not cached:
+                _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
+            # LB_Keogh, per row (for early abandoning) or per channel.
             if independent:
-                rest = 0.0
+                keogh = 0.0
                 for k in range(d):
-                    rest += lbch[t, k]
+                    if full_band:
+                        lk = _keogh_terms_global(a, k, k + 1, gmin[t], gmax[t], terms)
+                    else:
+                        lk = _keogh_terms(
+                            a, env_lo[slot], env_up[slot], terms, k, k + 1
+                        )
+                    lbch[k] = lk
+                    keogh += lk
+            else:
+                if full_band:
+                    keogh = _keogh_terms_global(a, 0, d, gmin[t], gmax[t], terms)
+                else:
+                    keogh = _keogh_terms(a, env_lo[slot], env_up[slot], terms)
+                acc = 0.0
+                tail[n] = 0.0
+                for i in range(n - 1, -1, -1):
+                    acc += terms[i]
+                    tail[i] = acc
+            if keogh > thr:
+                continue
+            if independent:
+                rest = keogh
                 cost = 0.0
                 for k in range(d):
-                    rest -= lbch[t, k]
+                    rest -= lbch[k]
                     ck = _dtw_rows(
                         a,
                         b,
@@ -699,7 +682,7 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                         cost = np.inf
                         break
             else:
-                cost = _dtw_rows(a, b, 0, d, r, thr, tails[t], prev, curr, cbuf)
+                cost = _dtw_rows(a, b, 0, d, r, thr, tail, prev, curr, cbuf)
             if cost == np.inf:
                 continue
             dist = np.sqrt(cost)

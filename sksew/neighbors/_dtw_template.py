@@ -72,15 +72,14 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
     -----
     **Exact pruning for one neighbour.** With ``n_neighbors=1``, `predict`,
     `predict_proba` and `kneighbors` do not compute the full distance matrix.
-    For each query, the cheapest diagonal warping path over all templates
-    gives an upper bound of the nearest distance; templates are then visited
-    in increasing order of their lower bound (the larger of LB_Kim, the cost
-    of the first and last frame pairs, and LB_Keogh [2]_); the search stops
-    when the bound exceeds the best cost so far, and each DTW recursion drops
-    the cells whose cost plus the LB_Keogh of the rows still to come exceeds
-    it, and is abandoned when none is left. Kept cells hold exactly the
-    values of the full recursion, so the neighbour and its distance are
-    those of the full matrix.
+    For each query, templates are visited in increasing order of LB_Kim (the
+    cost of the first and last frame pairs, which every warping path
+    contains), stopping once it exceeds the best cost so far; a template
+    whose LB_Keogh [2]_ exceeds the best is skipped; otherwise its DTW
+    recursion drops the cells whose cost plus the LB_Keogh of the rows still
+    to come exceeds the best, and is abandoned when none is left. Kept cells
+    hold exactly the values of the full recursion, so the neighbour and its
+    distance are those of the full matrix.
 
     **Ties.** Among templates at equal distance, the one fitted first (lowest
     index in `templates_`) is nearer, for any `n_neighbors`. Among classes

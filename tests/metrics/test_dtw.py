@@ -399,6 +399,10 @@ def test_kernels_without_jit_match_reference():
                 ex = np.full(3, -1, dtype=np.int64)
                 idx, cost = K.nearest_template(qv, qo, tv, to, r, 0.0, ind, ex, 0, 3)
                 assert (idx == full.argmin(1)).all() and (cost == full.min(1)).all()
+        K._ENVELOPE_CACHE = 0  # the path recomputing envelopes per pair
+        full = K.cdist_block(qv, qo, tv, to, 1, 0.0, False, 0, 3, False)
+        idx, cost = K.nearest_template(qv, qo, tv, to, 1, 0.0, False, ex, 0, 3)
+        assert (idx == full.argmin(1)).all() and (cost == full.min(1)).all()
         acc = K.dtw_accumulated_matrix(Q[0], T[0], 1)
         path = K.warping_path(acc)
         assert tuple(path[0]) == (0, 0)
