@@ -12,8 +12,10 @@ GunPoint, BasicMotions (multivariate) and JapaneseVowels (variable length,
 
 Every method's accuracy is printed and checked equal to sksew's. Each time is
 the median of ``--repeats`` runs after one warm-up run (so JIT compilation is
-excluded). The first-call time is measured in fresh processes with a warm
-numba cache: the import of ``sksew.neighbors`` and the first fit + predict.
+excluded); the methods take turns in each round, so the ratios measured in
+one run share the machine's load. The first-call time is measured in fresh
+processes with a warm numba cache: the import of ``sksew.neighbors`` and the
+first fit + predict.
 
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
@@ -138,15 +140,30 @@ RUNNERS = {
 OURS = {"sksew DTWNearestTemplate", "sksew DTWNearestTemplate n_jobs=2"}
 
 
-def time_runner(run, data, repeats):
+def time_methods(methods, data, repeats):
+    """Median fit+predict time and accuracy of each method.
+
+    Every method runs once untimed (JIT compilation), then the methods take
+    turns, ``repeats`` rounds, so a change of machine load hits them alike.
+    """
     (train, y_train), (test, y_test) = data
-    pred = run(train, y_train, test)  # warm-up (JIT compilation)
-    times = []
+    results, times = {}, {}
+    for method in methods:
+        try:
+            pred = RUNNERS[method](train, y_train, test)
+        except Exception as exc:  # a peer missing or unable: say so
+            results[method] = (np.nan, f"n/a ({type(exc).__name__}: {exc})"[:70])
+            continue
+        results[method] = (np.nan, float(np.mean(np.asarray(pred) == y_test)))
+        times[method] = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        pred = run(train, y_train, test)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), float(np.mean(np.asarray(pred) == y_test))
+        for method in times:
+            t0 = time.perf_counter()
+            RUNNERS[method](train, y_train, test)
+            times[method].append(time.perf_counter() - t0)
+    for method, ts in times.items():
+        results[method] = (statistics.median(ts), results[method][1])
+    return results
 
 
 _FIRST_CALL = """
@@ -190,13 +207,7 @@ def main(argv=None):
 
     rows = []
     for name in args.datasets:
-        data = load(name)
-        results = {}
-        for method in args.methods:
-            try:
-                results[method] = time_runner(RUNNERS[method], data, args.repeats)
-            except Exception as exc:  # a peer missing or unable: say so
-                results[method] = (np.nan, f"n/a ({type(exc).__name__}: {exc})"[:70])
+        results = time_methods(args.methods, load(name), args.repeats)
         ours = results.get("sksew DTWNearestTemplate", (np.nan, np.nan))
         peers = [
             t
