@@ -93,7 +93,19 @@ def _relabel_counts(trans, start, end, src, dst):
 
 
 class _Chain:
-    """State and bookkeeping of one blocked-Gibbs chain (not user-facing)."""
+    """State and bookkeeping of one blocked-Gibbs chain (not user-facing).
+
+    Parameters
+    ----------
+    features : list of ndarray of shape (n_frames_i, n_features)
+        Standardised features of the training trials.
+    bounds : list of tuple
+        Per trial ``(kmin, kmax, log_len)``.
+    config : dict
+        Model and inference settings from :meth:`GPHSMMSegmenter.fit`.
+    seed : int
+        Seed of the chain's :class:`numpy.random.Generator`.
+    """
 
     def __init__(self, features, bounds, config, seed):
         self.features = features
@@ -233,7 +245,13 @@ class _Chain:
         return float(total), evidence
 
     def log_joint(self):
-        """``log p(X, segmentation)``: GP evidence, lengths and class counts."""
+        """``log p(X, segmentation)``: GP evidence, lengths and class counts.
+
+        Returns
+        -------
+        log_joint : float
+            Joint log probability of the features and the current segmentation.
+        """
         pk = self._packed_segments()
         lengths = self._lengths(pk, pk["starts"])
         stats = (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end)
@@ -245,6 +263,11 @@ class _Chain:
         A candidate renames class ``b`` to ``a`` (or keeps ``a = b``) and moves
         the starts of its segments by ``delta`` frames in ``-2..2``; the best
         candidate is taken while it raises ``log p(X, segmentation)``.
+
+        Returns
+        -------
+        n_moves : int
+            Number of moves made.
         """
         pk = self._packed_segments()
         lengths = self._lengths(pk, pk["starts"])
@@ -418,6 +441,13 @@ class _Chain:
             self._update(trial, self.segs[trial][b], *self._neighbours(trial, b), 1.0)
 
     def labels(self):
+        """Class of every frame of every trial, from the current segments.
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_frames_i,)
+            Int64 class of every frame.
+        """
         return [np.repeat(seg[2], seg[1]) for seg in self.segs]
 
 
@@ -491,7 +521,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     mean_length : float, default=None
         Mean of the Poisson prior on segment lengths, in frames (the typical
         motion duration times ``fs``). ``None`` means the midpoint of
-        `min_length` and `max_length`.
+        `min_length` and `max_length`. The prior's standard deviation is
+        ``sqrt(mean_length)`` frames, a narrow preference at high frame rates
+        (about 0.13 s for a 2 s mean at 120 Hz).
     use_velocity : bool, default=True
         Whether every frame also carries its velocity ``a_i = s_{i+1} - s_i``
         as extra GP outputs (the sewing paper's Eq. 2, see Notes).
@@ -514,17 +546,18 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         Most Gibbs sweeps (each resamples every trial once) per restart.
     tol : float, default=1e-3
         Stop a restart when at most this fraction of the frames changed class
-        during a sweep.
+        during a sweep (and no class-merge move was made).
     n_init : int, default=3
         Number of restarts from different random segmentations; the one with
-        the highest final log-likelihood is kept.
+        the highest final joint log probability (`log_likelihood_`) is kept.
     block_length : int, default=None
-        Longest stretch of frames resampled in one Gibbs step. Trials longer
-        than this are resampled in blocks that begin and end at current
-        segment boundaries, so that a single long recording still informs the
-        class GPs while one of its blocks is resampled. ``None`` means a
-        quarter of all training frames; values below ``2 * max_length`` are
-        raised to it.
+        About how many frames one Gibbs step resamples. Trials longer than
+        this are resampled in stretches that begin and end at current segment
+        boundaries, so that a single long recording still informs the class
+        GPs while one of its stretches is resampled; shorter trials are
+        resampled in groups of about this many frames, with the GPs refitted
+        once per group. ``None`` means a quarter of all training frames;
+        values below ``2 * max_length`` are raised to it.
     merge_classes : bool, default=True
         Whether each sweep ends with greedy class-merge moves: two classes
         are merged whenever that raises the joint probability
@@ -625,19 +658,25 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
 
     **Inference.** Each restart starts from a random segmentation drawn from
     the length prior with uniform random classes. A sweep visits the blocks
-    (whole trials, or stretches of long trials, see `block_length`) in random
-    order: it removes the block's segments from the class statistics and the
-    transition counts, refits the class GPs and tables, forward-filters the
-    block in log space (log-sum-exp over lengths, then over classes) and
-    samples its segments back from the last frame. ``score`` runs the same
-    forward filter with the final model, ``predict`` its max-product
-    (Viterbi) version.
+    (groups of whole trials, or stretches of long trials, see
+    `block_length`) in random order: it removes the block's segments from the
+    class statistics and the transition counts, refits the class GPs and
+    tables, forward-filters the block in log space (log-sum-exp over lengths,
+    then over classes) and samples its segments back from the last frame.
+    With `merge_classes`, sweeps 1, 2, 4, 8, ... and the last end with greedy
+    moves that rename one class to another and/or move the starts of its
+    segments by up to 2 frames while that raises the joint probability. The
+    kept restart's last sample defines the final model (GPs and tables);
+    `labels_` is its Viterbi segmentation of the training trials. ``score``
+    runs the forward filter with the final model, ``predict`` its
+    max-product (Viterbi) version.
 
     **Complexity.** One sweep costs ``O(T K C D)`` for the forward pass and
     ``O(S K^2 C D)`` for backward sampling (T frames, S segments, D
     features), about twice the forward pass when segments last about K/2
-    frames, plus ``O(C K^3)`` per block for the GPs. Memory is ``O(T C)``:
-    no ``(T, K, C)`` table is stored.
+    frames, plus ``O(C K^3)`` per block for the GPs. Memory is
+    ``O(T C + K^2 C)``: no ``(T, K, C)`` table is stored. Measured timings
+    are in the user guide (``docs/segmentation.rst``).
 
     References
     ----------
@@ -656,7 +695,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     >>> X = [units[rng.integers(0, 2, 12)].ravel() + 0.02 * rng.normal(size=84)
     ...      for _ in range(3)]
     >>> seg = GPHSMMSegmenter(3, min_length=5, max_length=9, mean_length=7,
-    ...                       random_state=0).fit(X)
+    ...                       use_velocity=False, random_state=0).fit(X)
     >>> [lab.shape for lab in seg.labels_]
     [(84,), (84,), (84,)]
     >>> list(seg.segments_.columns)
@@ -1127,6 +1166,13 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         return float(total)
 
     def __sklearn_tags__(self):
+        """Estimator tags: NaN is accepted only with `interpolate_gaps`.
+
+        Returns
+        -------
+        tags : sklearn.utils.Tags
+            The tags of a clusterer, with ``input_tags.allow_nan`` set.
+        """
         tags = super().__sklearn_tags__()
         tags.input_tags.allow_nan = bool(self.interpolate_gaps)
         return tags

@@ -67,14 +67,22 @@ def forward_filter(
     ----------
     Y : ndarray of shape (T, D)
         Features of the trial, float64.
-    means, inv_var, log_norm : ndarray
-        Emission tables of shapes (C, K, D), (C, K), (C, K).
+    means : ndarray of shape (C, K, D)
+        GP predictive mean of each class at each within-segment index.
+    inv_var : ndarray of shape (C, K)
+        Inverse of the variance the emission density uses.
+    log_norm : ndarray of shape (C, K)
+        ``-D/2 log(2 pi var)``, the log normaliser of a frame's density.
     log_len : ndarray of shape (K + 1,)
         Log prior of each segment length.
-    kmin, kmax : int
-        Shortest and longest segment in frames (``1 <= kmin <= kmax <= K``).
-    log_start, log_end : ndarray of shape (C,)
-        Log probability of the first and of the last segment's class.
+    kmin : int
+        Shortest segment in frames (``1 <= kmin``).
+    kmax : int
+        Longest segment in frames (``kmin <= kmax <= K``).
+    log_start : ndarray of shape (C,)
+        Log probability of the first segment's class.
+    log_end : ndarray of shape (C,)
+        Log probability of the last segment's class.
     log_trans : ndarray of shape (C, C)
         Log transition probabilities ``log p(c | c')`` at ``[c', c]``.
 
@@ -181,10 +189,26 @@ def backward_sample(
 
     Parameters
     ----------
-    Y, means, inv_var, log_norm, log_len, kmin, kmax, log_end, log_trans
-        As in :func:`forward_filter`.
+    Y : ndarray of shape (T, D)
+        Features of the trial, float64.
+    means : ndarray of shape (C, K, D)
+        GP predictive mean of each class at each within-segment index.
+    inv_var : ndarray of shape (C, K)
+        Inverse of the variance the emission density uses.
+    log_norm : ndarray of shape (C, K)
+        ``-D/2 log(2 pi var)``, the log normaliser of a frame's density.
+    log_len : ndarray of shape (K + 1,)
+        Log prior of each segment length.
+    kmin : int
+        Shortest segment in frames (``1 <= kmin``).
+    kmax : int
+        Longest segment in frames (``kmin <= kmax <= K``).
     start_msg : ndarray of shape (T, C)
         Second output of :func:`forward_filter` on the same inputs.
+    log_end : ndarray of shape (C,)
+        Log probability of the last segment's class.
+    log_trans : ndarray of shape (C, C)
+        Log transition probabilities ``log p(c | c')`` at ``[c', c]``.
     rng : numpy.random.Generator
         Source of the uniform draws.
 
@@ -259,8 +283,26 @@ def viterbi(
 
     Parameters
     ----------
-    Y, means, inv_var, log_norm, log_len, kmin, kmax, log_start, log_end, log_trans
-        As in :func:`forward_filter`.
+    Y : ndarray of shape (T, D)
+        Features of the trial, float64.
+    means : ndarray of shape (C, K, D)
+        GP predictive mean of each class at each within-segment index.
+    inv_var : ndarray of shape (C, K)
+        Inverse of the variance the emission density uses.
+    log_norm : ndarray of shape (C, K)
+        ``-D/2 log(2 pi var)``, the log normaliser of a frame's density.
+    log_len : ndarray of shape (K + 1,)
+        Log prior of each segment length.
+    kmin : int
+        Shortest segment in frames (``1 <= kmin``).
+    kmax : int
+        Longest segment in frames (``kmin <= kmax <= K``).
+    log_start : ndarray of shape (C,)
+        Log probability of the first segment's class.
+    log_end : ndarray of shape (C,)
+        Log probability of the last segment's class.
+    log_trans : ndarray of shape (C, C)
+        Log transition probabilities ``log p(c | c')`` at ``[c', c]``.
 
     Returns
     -------
@@ -381,8 +423,14 @@ def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classe
 
     Parameters
     ----------
-    Y, means, inv_var, log_norm
-        As in :func:`forward_filter`.
+    Y : ndarray of shape (T, D)
+        Features of the trial, float64.
+    means : ndarray of shape (C, K, D)
+        GP predictive mean of each class at each within-segment index.
+    inv_var : ndarray of shape (C, K)
+        Inverse of the variance the emission density uses.
+    log_norm : ndarray of shape (C, K)
+        ``-D/2 log(2 pi var)``, the log normaliser of a frame's density.
     starts, lengths, classes : ndarray of shape (n_segments,)
         Int64 segments of ``Y``.
 
