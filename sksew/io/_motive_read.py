@@ -16,7 +16,13 @@ __all__ = ["read_motive"]
 
 _KNOWN_VERSIONS = ("1.21", "1.22", "1.23", "1.24")
 # Length unit -> divisor that turns a file value into metres.
-_UNITS = {"meters": 1.0, "centimeters": 100.0, "millimeters": 1000.0}
+_UNITS = {
+    "meters": 1.0,
+    "centimeters": 100.0,
+    "millimeters": 1000.0,
+    "inches": 1 / 0.0254,
+    "feet": 1 / 0.3048,
+}
 _UNIT_ALIASES = {
     "m": "meters",
     "meter": "meters",
@@ -30,6 +36,12 @@ _UNIT_ALIASES = {
     "millimeter": "millimeters",
     "millimeters": "millimeters",
     "millimetres": "millimeters",
+    "in": "inches",
+    "inch": "inches",
+    "inches": "inches",
+    "ft": "feet",
+    "foot": "feet",
+    "feet": "feet",
 }
 # Per-asset columns with one value and an empty axis cell -> output column.
 _SCALAR_CATEGORIES = {
@@ -290,8 +302,8 @@ def _resolve_unit(meta, length_units, source):
             length_units.strip().lower() not in _UNIT_ALIASES
         ):
             raise ValueError(
-                "length_units must be one of 'm', 'cm', 'mm' (or 'Meters', "
-                f"'Centimeters', 'Millimeters'); got {length_units!r}."
+                "length_units must be one of 'm', 'cm', 'mm', 'in', 'ft' (or "
+                f"'Meters', 'Centimeters', ...); got {length_units!r}."
             )
         wanted = _UNIT_ALIASES[length_units.strip().lower()]
         if found is not None:
@@ -310,7 +322,8 @@ def _resolve_unit(meta, length_units, source):
         _fail(
             source,
             1,
-            "expected 'Length Units' to be Meters, Centimeters or Millimeters; "
+            "expected 'Length Units' to be Meters, Centimeters, Millimeters, "
+            "Inches or Feet; "
             f"got {found!r}.",
         )
     return found, _UNITS[unit]
@@ -333,7 +346,7 @@ class _Asset:
         self.key = name
 
 
-def _assign_header_rows(rows, n_fields, n_assets_cols, frame_line, source):
+def _assign_header_rows(rows, n_fields, n_assets_cols, frame_line, source, notes):
     """Find the Type/Name/ID/Parent rows and the category row by content."""
     found = {}
     # The blank separator after the metadata row (``,,,,`` once re-saved).
@@ -370,11 +383,9 @@ def _assign_header_rows(rows, n_fields, n_assets_cols, frame_line, source):
                 )
             found[label] = (number, cells)
         elif label:
-            _fail(
-                source,
-                number,
-                "expected a header row labelled Type, Name, ID or Parent; got "
-                f"the label {cells[1]!r}.",
+            notes.append(
+                f"{source}, line {number}: header row {cells[1].strip()!r} is not "
+                "one sksew knows (Type, Name, ID, Parent); ignored."
             )
         else:
             unlabelled.append((number, cells))
@@ -450,7 +461,7 @@ def _parse_header(raw, source, length_units):
         )
     n_lead = 3 if n_fields > 2 and frame_cells[2].lower() == "timecode" else 2
     rows = _assign_header_rows(
-        lines[1:-1], n_fields, n_fields - n_lead, frame_line, source
+        lines[1:-1], n_fields, n_fields - n_lead, frame_line, source, notes
     )
     # Excel pads every row to its widest one (often the metadata row): such
     # trailing columns are empty in every header row and hold no asset.
@@ -1008,7 +1019,7 @@ def read_motive(
     names : str or list of str, default=None
         Assets to keep, by their ``marker`` value or display name. ``None``
         keeps all.
-    length_units : {"m", "cm", "mm"}, default=None
+    length_units : {"m", "cm", "mm", "in", "ft"}, default=None
         Unit of the file's lengths, needed only for files without a
         ``Length Units`` key (Motive 1.x exports edited by hand or re-saved).
         It must agree with the key where the key exists.

@@ -186,7 +186,10 @@ def write_motive(
             f"df must have columns frame, time, marker, x, y, z; {missing} are "
             f"missing from {list(df.columns)}."
         )
-    if not isinstance(length_units, str) or length_units.lower() not in _UNIT_ALIASES:
+    if (
+        not isinstance(length_units, str)
+        or _UNIT_ALIASES.get(length_units.lower()) not in _UNIT_NAMES
+    ):
         raise ValueError(
             f"length_units must be one of 'm', 'cm', 'mm'; got {length_units!r}."
         )

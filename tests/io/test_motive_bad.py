@@ -142,13 +142,20 @@ def test_bad_non_ascii_in_data(tmp_path):
 
 
 def test_bad_unknown_length_unit(tmp_path):
-    text = motive_text(MARKER, ROWS, meta={"Length Units": "Inches"})
-    _fails(tmp_path, text, 1, "Meters, Centimeters or Millimeters; got 'Inches'")
+    text = motive_text(MARKER, ROWS, meta={"Length Units": "Furlongs"})
+    _fails(tmp_path, text, 1, "Millimeters, Inches or Feet; got 'Furlongs'")
 
 
 def test_bad_frame_rate_not_a_number(tmp_path):
     text = motive_text(MARKER, ROWS, meta={"Export Frame Rate": "fast"})
     _fails(tmp_path, text, 1, "a number for 'Export Frame Rate'")
+
+
+def test_bad_unknown_header_row_is_ignored_with_warning(tmp_path):
+    text = motive_text(MARKER, ROWS).replace(",ID,", ",Asset Set,x,x,x\r\n,ID,")
+    with pytest.warns(UserWarning, match="line 5: header row 'Asset Set' .* ignored"):
+        df = read_motive(_write(tmp_path, text))
+    assert len(df) == 4
 
 
 def test_bad_missing_type_row(tmp_path):

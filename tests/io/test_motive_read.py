@@ -42,7 +42,14 @@ def test_read_marker_converts_mm_to_metres_and_keeps_occlusion():
 
 
 @pytest.mark.parametrize(
-    "unit, factor", [("Meters", 1.0), ("Centimeters", 0.01), ("Millimeters", 0.001)]
+    "unit, factor",
+    [
+        ("Meters", 1.0),
+        ("Centimeters", 0.01),
+        ("Millimeters", 0.001),
+        ("Inches", 0.0254),
+        ("Feet", 0.3048),
+    ],
 )
 def test_read_length_units_each_unit(unit, factor):
     df = _read(motive_text(MARKER, ROWS, meta={"Length Units": unit}))
@@ -61,7 +68,7 @@ def test_read_length_units_argument_must_agree_with_file():
     with pytest.raises(ValueError, match="says 'Length Units,Millimeters'"):
         _read(motive_text(MARKER, ROWS), length_units="m")
     with pytest.raises(ValueError, match="length_units must be one of"):
-        _read(motive_text(MARKER, ROWS), length_units="inch")
+        _read(motive_text(MARKER, ROWS), length_units="yard")
 
 
 def test_read_version_121_unlabelled_rows_and_frame_time():
