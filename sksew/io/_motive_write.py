@@ -127,7 +127,9 @@ def write_motive(
         Value of the ``trial`` column to write, if `df` holds several trials.
     fs : float, default=None
         Frame rate in Hz for the ``Capture/Export Frame Rate`` keys. ``None``
-        takes ``df.attrs["fs"]``, else the median time step.
+        takes ``df.attrs["fs"]`` (and, for a frame read by
+        :func:`read_motive`, its capture rate and take length), else the
+        median time step.
     length_units : {"m", "cm", "mm"}, default="m"
         Unit of the file's lengths. Metres give a file that reads back
         exactly; other units multiply by 100 or 1000, which rounds in the last
@@ -242,8 +244,14 @@ def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation)
     n_frames, n_assets = len(frames), len(markers)
     rows = sub.iloc[order]  # frame-major, markers in order of first appearance
     time = rows["time"].to_numpy(dtype=np.float64)[::n_assets] if n_assets else []
+    capture_rate, total_frames = None, n_frames
     if fs is None:
         fs = sub.attrs.get("fs")
+        # A frame read by read_motive keeps its capture rate and take length.
+        if fs is not None and isinstance(sub.attrs.get("capture_frame_rate"), float):
+            capture_rate = sub.attrs["capture_frame_rate"]
+            if isinstance(sub.attrs.get("total_frames_in_take"), int):
+                total_frames = sub.attrs["total_frames_in_take"]
         if fs is None and n_frames > 1:
             fs = float(1.0 / np.median(np.diff(time)))
         if fs is None:
@@ -303,12 +311,13 @@ def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\r\n")
     rate = f"{float(fs):.6f}"
+    capture = rate if capture_rate is None else f"{float(capture_rate):.6f}"
     writer.writerow(
         [
             "Format Version", "1.23", "Take Name", take_name, "Take Notes", "",
-            "Capture Frame Rate", rate, "Export Frame Rate", rate,
+            "Capture Frame Rate", capture, "Export Frame Rate", rate,
             "Capture Start Time", _format_start_time(start_time),
-            "Total Frames in Take", n_frames, "Total Exported Frames", n_frames,
+            "Total Frames in Take", total_frames, "Total Exported Frames", n_frames,
             "Rotation Type", _rotation_type(rotation, sub.attrs),
             "Length Units", _UNIT_NAMES[unit], "Coordinate Space", "Global",
         ]

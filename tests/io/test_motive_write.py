@@ -237,6 +237,8 @@ def test_write_real_export_reads_back(unit):
     write_motive(df, buf, length_units=unit)
     back = read_motive(io.StringIO(buf.getvalue()))
     assert back.attrs["fs"] == 60.0 and back.attrs["n_frames"] == 227
+    assert back.attrs["capture_frame_rate"] == 240.0
+    assert back.attrs["total_frames_in_take"] == 904
     value_columns = ["x", "y", "z", "rx", "ry", "rz"]
     pd.testing.assert_frame_equal(
         back.drop(columns=value_columns), df.drop(columns=value_columns)
