@@ -1,9 +1,11 @@
 """Dynamic time warping (DTW) distances and lower bounds between trials."""
 
+from concurrent.futures import ThreadPoolExecutor
 from numbers import Integral, Real
 
 import numpy as np
 from joblib import Parallel, delayed, effective_n_jobs
+from joblib.parallel import get_active_backend
 
 from sksew.metrics import _dtw_kernels as _k
 from sksew.utils._trials import check_trials, pack_trials
@@ -107,15 +109,20 @@ def _split_rows(n_rows, n_jobs):
 def _run_blocks(func, n_rows, n_jobs):
     """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
 
-    The kernels release the GIL, so threads run them in parallel; under a
-    joblib backend context (e.g. dask) the blocks go to that backend.
+    The kernels release the GIL, so threads run them in parallel. Under
+    joblib's own backends a plain thread pool runs the blocks (a joblib
+    ``Parallel`` call costs milliseconds, as much as a whole small search);
+    under another backend context (e.g. dask's or ray's) the blocks go
+    through joblib to that backend.
     """
     n_workers, blocks = _split_rows(n_rows, n_jobs)
     if n_workers == 1 or len(blocks) == 1:
         return [func(lo, hi) for lo, hi in blocks]
-    return Parallel(n_jobs=n_workers, prefer="threads")(
-        delayed(func)(lo, hi) for lo, hi in blocks
-    )
+    backend, _ = get_active_backend()
+    if type(backend).__module__ == "joblib._parallel_backends":
+        with ThreadPoolExecutor(max_workers=n_workers) as pool:
+            return list(pool.map(lambda block: func(*block), blocks))
+    return Parallel(n_jobs=n_workers)(delayed(func)(lo, hi) for lo, hi in blocks)
 
 
 def dtw(a, b, *, window=None, multivariate="dependent"):
@@ -264,7 +271,8 @@ def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
     n_jobs : int, default=None
         Number of threads computing blocks of rows (the kernels release the
         GIL). ``None`` means 1 unless in a :obj:`joblib.parallel_backend`
-        context; ``-1`` means all processors.
+        context; ``-1`` means all processors. Under a backend other than
+        joblib's own (e.g. dask's), the blocks go to that backend.
 
     Returns
     -------

@@ -482,3 +482,23 @@ def test_dtw_bad_multivariate_raises():
 def test_lb_envelope_bad_n_frames_raises():
     with pytest.raises(ValueError, match=r"n_frames must be a positive int; got 0"):
         lb_envelope(np.zeros(5), n_frames=0)
+
+
+def test_cdist_dtw_blocks_go_to_a_foreign_joblib_backend():
+    import joblib
+    from joblib._parallel_backends import ThreadingBackend
+
+    calls = []
+
+    class RecordingBackend(ThreadingBackend):  # stands for dask's or ray's
+        def configure(self, *args, **kwargs):
+            calls.append("configure")
+            return super().configure(*args, **kwargs)
+
+    joblib.register_parallel_backend("sksew-recording", RecordingBackend)
+    rng = np.random.default_rng(28)
+    X = rng.normal(size=(8, 20))
+    with joblib.parallel_backend("sksew-recording", n_jobs=2):
+        got = cdist_dtw(X, n_jobs=2)
+    assert calls
+    assert_array_equal(got, cdist_dtw(X))
