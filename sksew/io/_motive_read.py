@@ -892,7 +892,7 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
     for a, asset in enumerate(assets):
         for j, column in asset.columns:
             source_column[col_index[column], a] = j
-            file_columns[j] = parsed[j].to_numpy()
+            file_columns[j] = parsed[j].to_numpy() if n_frames else np.empty(0)
     out = np.empty((n_cols, n_frames * n_assets))
     for k, column in enumerate(columns):
         target = out[k].reshape(n_frames, n_assets)

@@ -283,6 +283,12 @@ def test_read_excel_padded_columns_are_ignored():
         _read("\r\n".join(padded))
 
 
+def test_read_header_without_data_rows():
+    df = _read(motive_text(RIGID_BODY + MARKER, []))
+    assert len(df) == 0 and df.attrs["n_frames"] == 0
+    assert {"qx", "mean_marker_error", "x"} <= set(df.columns)
+
+
 def test_read_na_cells_count_as_empty():
     rows = [["0", "0", "NA", "NaN", "1"]]
     df = _read(motive_text(MARKER, rows))
