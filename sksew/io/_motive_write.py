@@ -328,22 +328,37 @@ def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation)
     writer.writerow(["", "ID", *pad, *header["id"]])
     writer.writerow(["", "", *pad, *header["cat"]])
     writer.writerow([*lead, *header["axis"]])
-    data = pd.DataFrame({"frame": frames, "time": time})
-    if timecode:
-        data["timecode"] = rows["timecode"].astype(object).to_numpy()[::n_assets]
-    if block_cols:
-        block = pd.DataFrame(np.column_stack(block_cols))
-        data = pd.concat([data, block], axis=1)
-    text = data.to_csv(
-        header=False,
-        index=False,
-        na_rep="",
-        lineterminator="\r\n",
-        float_format=None if decimals is None else f"%.{decimals}f",
+    values = np.column_stack([time, *block_cols]) if n_frames else np.empty((0, 1))
+    codes = rows["timecode"].astype(object).to_numpy()[::n_assets] if timecode else None
+    number = "%r" if decimals is None else f"%.{decimals}f"
+    row_format = ",".join(
+        ["%d", number] + (["%s"] if timecode else []) + [number] * len(block_cols)
     )
-    payload = out.getvalue() + text
     if isinstance(target, str | os.PathLike):
         with open(target, "w", encoding="utf-8", newline="") as f:
-            f.write(payload)
+            f.write(out.getvalue())
+            _write_rows(f, frames, values, codes, row_format)
     else:
-        target.write(payload)
+        target.write(out.getvalue())
+        _write_rows(target, frames, values, codes, row_format)
+
+
+def _write_rows(f, frames, values, codes, row_format, chunk=4096):
+    """Write the data rows, `chunk` frames at a time; NaN becomes an empty cell.
+
+    ``%`` formatting of whole rows is about three times faster than
+    ``DataFrame.to_csv``; ``%r`` gives the shortest text that reads back to the
+    same float64. Only NaN formats as ``nan``, so removing that text empties
+    exactly the NaN cells.
+    """
+    for lo in range(0, len(frames), chunk):
+        part = values[lo : lo + chunk].tolist()
+        frame = frames[lo : lo + chunk].tolist()
+        if codes is None:
+            lines = [row_format % (f_, *r) for f_, r in zip(frame, part, strict=True)]
+        else:
+            lines = [
+                row_format % (f_, r[0], c, *r[1:])
+                for f_, r, c in zip(frame, part, codes[lo : lo + chunk], strict=True)
+            ]
+        f.write(("\r\n".join(lines) + "\r\n").replace("nan", ""))
