@@ -195,6 +195,18 @@ def test_pickle_round_trip_same_predictions():
     assert_array_equal(clone.kneighbors(test)[0], clf.kneighbors(test)[0])
 
 
+def test_skops_round_trip_trusts_only_the_estimator():
+    sio = pytest.importorskip("skops.io")
+    rng = np.random.default_rng(16)
+    train, test = random_trials(rng, 8), random_trials(rng, 4)
+    clf = DTWNearestTemplate(n_neighbors=3).fit(train, rng.integers(0, 2, 8))
+    data = sio.dumps(clf)
+    untrusted = sio.get_untrusted_types(data=data)
+    assert untrusted == ["sksew.neighbors._dtw_template.DTWNearestTemplate"]
+    loaded = sio.loads(data, trusted=untrusted)
+    assert_array_equal(loaded.predict_proba(test), clf.predict_proba(test))
+
+
 def test_read_only_templates_work():
     rng = np.random.default_rng(12)
     train = random_trials(rng, 6)
