@@ -445,8 +445,12 @@ def envelope(t, n, radius):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms_global(q, c0, c1, gmin, gmax, out):
-    """LB_Keogh terms against a constant envelope (no band), into ``out``."""
+def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop=np.inf):
+    """LB_Keogh terms against a constant envelope (no band), into ``out``.
+
+    Stops (returning the partial sum, already above ``stop``) once the sum
+    exceeds ``stop``; ``out`` is then incomplete.
+    """
     n = q.shape[0]
     total = 0.0
     for i in range(n):
@@ -461,15 +465,18 @@ def _keogh_terms_global(q, c0, c1, gmin, gmax, out):
                 s += e * e
         out[i] = s
         total += s
+        if total > stop:
+            return total
     return total
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms(q, lower, upper, out, c0=0, c1=-1):
+def _keogh_terms(q, lower, upper, out, c0=0, c1=-1, stop=np.inf):
     """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
 
     Only the first ``len(q)`` rows of the envelope are read; ``c1 < 0`` means
-    every channel.
+    every channel. Stops (returning the partial sum, already above ``stop``)
+    once the sum exceeds ``stop``; ``out`` is then incomplete.
     """
     n = q.shape[0]
     if c1 < 0:
@@ -487,6 +494,8 @@ def _keogh_terms(q, lower, upper, out, c0=0, c1=-1):
                 s += e * e
         out[i] = s
         total += s
+        if total > stop:
+            return total
     return total
 
 
@@ -650,9 +659,13 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                     keogh += lk
             else:
                 if full_band:
-                    keogh = _keogh_terms_global(a, 0, d, gmin[t], gmax[t], terms)
+                    keogh = _keogh_terms_global(a, 0, d, gmin[t], gmax[t], terms, thr)
                 else:
-                    keogh = _keogh_terms(a, env_lo[slot], env_up[slot], terms)
+                    keogh = _keogh_terms(
+                        a, env_lo[slot], env_up[slot], terms, 0, d, thr
+                    )
+                if keogh > thr:
+                    continue
                 acc = 0.0
                 tail[n] = 0.0
                 for i in range(n - 1, -1, -1):
