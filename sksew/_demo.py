@@ -54,15 +54,24 @@ def _calibration_section(seed, out):
 
 def _pickup_section(seed, calibrators, out):
     from sklearn.frozen import FrozenEstimator
+    from sklearn.model_selection import StratifiedKFold, cross_val_score
     from sklearn.pipeline import make_pipeline
 
     from sksew.datasets import make_pickup_trials
-    from sksew.io import to_trials
+    from sksew.io import read_shokac, to_trials, write_shokac
     from sksew.neighbors import DTWNearestTemplate
     from sksew.preprocessing import FingerWidthCalibrator, LowPassFilter
 
-    force, labels = make_pickup_trials(n_per_class=6, random_state=seed)
-    fs = force.attrs["fs"]
+    simulated, labels = make_pickup_trials(n_per_class=6, random_state=seed)
+    fs = simulated.attrs["fs"]
+    # Through the ShokacChip log format and back, as a lab's recordings arrive.
+    with tempfile.TemporaryDirectory() as folder:
+        paths = []
+        for trial, part in simulated.groupby("trial", sort=False):
+            paths.append(Path(folder) / f"pickup_{trial}.csv")
+            write_shokac(part, paths[-1], fs=fs, calibration={})
+        force = read_shokac(paths)
+    force.attrs["operator"] = simulated.attrs["operator"]
     operator = force.attrs["operator"]
     _, sweep = calibrators[operator]
     counts = ", ".join(
@@ -71,8 +80,8 @@ def _pickup_section(seed, calibrators, out):
     _print(
         "",
         "Pick-up force trials: one piece vs several (paper section VI-B, Table I)",
-        f"  {len(labels)} trials ({counts}), {fs:g} Hz, raw ShokacChip units, "
-        f"operator {operator}",
+        f"  {len(labels)} trials ({counts}), {fs:g} Hz, operator {operator}, "
+        f"written as ShokacChip logs and read back in {force.attrs['units']!r} units",
         "  pipeline: FrozenEstimator(FingerWidthCalibrator) -> LowPassFilter(4 Hz) "
         "-> DTWNearestTemplate",
         "  one template per class (the first trial of each), the rest are tests:",
@@ -99,9 +108,12 @@ def _pickup_section(seed, calibrators, out):
         test = [trials[i] for i in np.flatnonzero(test_mask)]
         predicted = model.predict(test)
         n_right = int((predicted == labels[test_mask]).sum())
+        cv = StratifiedKFold(n_splits=3, shuffle=True, random_state=seed)
+        cv_scores = cross_val_score(model, trials, labels, cv=cv)
         _print(
             f"    {title:<13} accuracy {n_right / len(test):4.0%} "
-            f"({n_right}/{len(test)})",
+            f"({n_right}/{len(test)});  3-fold cross-validated, every training "
+            f"trial a template: {cv_scores.mean():.0%}",
             file=out,
         )
 
@@ -124,11 +136,7 @@ def _session_section(seed, n_tasks, out):
         file=out,
     )
     with tempfile.TemporaryDirectory() as folder:
-        paths = []
-        for trial in range(n_tasks):
-            path = Path(folder) / f"task_{trial}.csv"
-            write_motive(markers[markers["trial"] == trial], path)
-            paths.append(path)
+        paths = write_motive(markers, Path(folder) / "task_{trial}.csv")
         read_back = read_motive(paths)
     hands = ["left_hand", "right_hand"]
     original = to_trials(markers, names=hands)
