@@ -223,6 +223,38 @@ class _Chain:
         end = np.bincount(classes[pk["last"]], minlength=n_classes).astype(float)
         return counts, sums, sumsq, trans, start, end
 
+    def _candidate_stats(self, pk, lengths, stats, moved, src, dst):
+        """Statistics after a move, updated from the segments it changes."""
+        starts, new_lengths, classes = moved
+        counts, sums, sumsq = (arr.copy() for arr in stats[:3])
+        changed = (
+            (starts != pk["starts"])
+            | (new_lengths != lengths)
+            | (classes != pk["classes"])
+        )
+        if changed.any():
+            cfg = self.cfg
+            for seg, sign in (
+                ((pk["starts"], lengths, pk["classes"]), -1.0),
+                ((starts, new_lengths, classes), 1.0),
+            ):
+                part = segment_statistics(
+                    self.packed,
+                    *(np.ascontiguousarray(arr[changed]) for arr in seg),
+                    cfg["n_classes"],
+                    cfg["max_length"],
+                )
+                counts += sign * part[0]
+                sums += sign * part[1]
+                sumsq += sign * part[2]
+            empty = counts <= 0.5
+            sums[empty] = 0.0
+            sumsq[empty] = 0.0
+        trans, start, end = (
+            _relabel_counts(*stats[3:], src, dst) if src != dst else stats[3:]
+        )
+        return counts, sums, sumsq, trans, start, end
+
     def _log_joint_of(self, pk, lengths, stats, reference=None):
         """Joint log probability; ``reference = (stats, evidence)`` skips the
         GP evidence of every class whose statistics equal the reference's."""
@@ -286,7 +318,7 @@ class _Chain:
                         moved = self._moved(pk, b, a, delta)
                         if moved is None:
                             continue
-                        cand = self._packed_stats(pk, *moved)
+                        cand = self._candidate_stats(pk, lengths, stats, moved, b, a)
                         value, cand_ev = self._log_joint_of(
                             pk, moved[1], cand, reference
                         )

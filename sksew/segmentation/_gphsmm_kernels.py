@@ -34,6 +34,11 @@ __all__ = [
 ]
 
 
+# Log-sum-exp terms this far below the largest are skipped: each adds less
+# than 2e-22 relative, far below float64 resolution even summed over K terms.
+_NEGLIGIBLE = -50.0
+
+
 @njit(cache=True, nogil=True)
 def _frame_log_density(Y, t, means, inv_var, log_norm, c, i):
     sq = 0.0
@@ -44,15 +49,28 @@ def _frame_log_density(Y, t, means, inv_var, log_norm, c, i):
 
 
 @njit(cache=True, nogil=True)
-def _fill_ring(ring, slot, Y, s, g, c, means, inv_var, log_norm, log_len, kmax):
-    """Write ``W(s, k, c)`` for ``k = 1..min(kmax, T - s)`` into ``ring``."""
+def _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax):
+    """Write ``W(s, k, c)`` for ``k = 1..min(kmax, T - s)`` into ``ring``.
+
+    The ring is indexed by the segment's end: ``W(s, k, c)`` goes to
+    ``ring[(s + k) % (kmax + 1), c, k]``, so that all segments ending at ``t``
+    are read contiguously.
+    """
     n_k = min(kmax, Y.shape[0] - s)
+    n_slots = kmax + 1
+    slot = s % n_slots
     if g == -np.inf:
         for k in range(1, n_k + 1):
+            slot += 1
+            if slot == n_slots:
+                slot = 0
             ring[slot, c, k] = -np.inf
         return
     cum = 0.0
     for k in range(1, n_k + 1):
+        slot += 1
+        if slot == n_slots:
+            slot = 0
         cum += _frame_log_density(Y, s + k - 1, means, inv_var, log_norm, c, k - 1)
         ring[slot, c, k] = cum + log_len[k] + g
 
@@ -106,24 +124,22 @@ def forward_filter(
     ring = np.empty((n_slots, C, kmax + 1))
     alpha_sum = np.full((T + 1, C), -np.inf)
     start_msg = np.full((T, C), -np.inf)
-    tmp = np.empty(kmax + 1)
     for s in range(T + 1):
         if s > 0:
             k_hi = min(kmax, s)
+            row = ring[s % n_slots]
             for c in range(C):
                 m = -np.inf
-                n = 0
                 for k in range(kmin, k_hi + 1):
-                    v = ring[(s - k) % n_slots, c, k]
-                    tmp[n] = v
-                    n += 1
-                    if v > m:
-                        m = v
+                    if row[c, k] > m:
+                        m = row[c, k]
                 if m == -np.inf:
                     continue
                 acc = 0.0
-                for j in range(n):
-                    acc += np.exp(tmp[j] - m)
+                for k in range(kmin, k_hi + 1):
+                    d = row[c, k] - m
+                    if d > _NEGLIGIBLE:  # exp(-50) < 2e-22: below float64 eps
+                        acc += np.exp(d)
                 alpha_sum[s, c] = m + np.log(acc)
         if s == T:
             break
@@ -143,11 +159,9 @@ def forward_filter(
                 for cp in range(C):
                     acc += np.exp(alpha_sum[s, cp] + log_trans[cp, c] - m)
                 start_msg[s, c] = m + np.log(acc)
-        slot = s % n_slots
         for c in range(C):
             _fill_ring(
                 ring,
-                slot,
                 Y,
                 s,
                 start_msg[s, c],
@@ -323,11 +337,12 @@ def viterbi(
     for s in range(T + 1):
         if s > 0:
             k_hi = min(kmax, s)
+            row = ring[s % n_slots]
             for c in range(C):
                 m = -np.inf
                 arg = 0
                 for k in range(kmin, k_hi + 1):
-                    v = ring[(s - k) % n_slots, c, k]
+                    v = row[c, k]
                     if v > m:
                         m = v
                         arg = k
@@ -335,7 +350,6 @@ def viterbi(
                 best_k[s, c] = arg
         if s == T:
             break
-        slot = s % n_slots
         for c in range(C):
             if s == 0:
                 g = log_start[c]
@@ -346,7 +360,7 @@ def viterbi(
                     if v > g:
                         g = v
                         best_prev[s, c] = cp
-            _fill_ring(ring, slot, Y, s, g, c, means, inv_var, log_norm, log_len, kmax)
+            _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax)
     log_prob = -np.inf
     c = 0
     for cc in range(C):
