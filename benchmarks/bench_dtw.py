@@ -2,10 +2,10 @@
 
 Fit + predict time of full-window (no band) 1-NN DTW on the UCR/UEA splits
 GunPoint, BasicMotions (multivariate) and JapaneseVowels (variable length,
-12 channels), on one thread, for:
+12 channels), on one thread (and two, for sksew's ``n_jobs=2`` rows), for:
 
-* sksew ``DTWNearestTemplate`` (pruned exact search), with ``n_jobs=1`` and
-  ``n_jobs=2``, and sksew ``cdist_dtw`` + argmin (the full matrix);
+* sksew ``DTWNearestTemplate`` (pruned exact search) and sksew ``cdist_dtw``
+  + argmin (the full matrix), each with ``n_jobs=1`` and ``n_jobs=2``;
 * tslearn ``KNeighborsTimeSeriesClassifier(metric="dtw")``;
 * aeon and sktime ``KNeighborsTimeSeriesClassifier(distance="dtw")``;
 * dtaidistance ``distance_matrix_fast`` (C, ``parallel=False``) + argmin.
@@ -74,10 +74,13 @@ def run_sksew(n_jobs):
     return run
 
 
-def run_sksew_cdist(train, y_train, test):
-    from sksew.metrics import cdist_dtw
+def run_sksew_cdist(n_jobs):
+    def run(train, y_train, test):
+        from sksew.metrics import cdist_dtw
 
-    return y_train[cdist_dtw(test, train).argmin(axis=1)]
+        return y_train[cdist_dtw(test, train, n_jobs=n_jobs).argmin(axis=1)]
+
+    return run
 
 
 def run_tslearn(train, y_train, test):
@@ -131,7 +134,8 @@ def run_dtaidistance(train, y_train, test):
 RUNNERS = {
     "sksew DTWNearestTemplate": run_sksew(1),
     "sksew DTWNearestTemplate n_jobs=2": run_sksew(2),
-    "sksew cdist_dtw + argmin": run_sksew_cdist,
+    "sksew cdist_dtw + argmin": run_sksew_cdist(1),
+    "sksew cdist_dtw + argmin n_jobs=2": run_sksew_cdist(2),
     "tslearn": run_tslearn,
     "aeon": run_aeon,
     "sktime": run_sktime,
