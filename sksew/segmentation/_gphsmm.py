@@ -820,7 +820,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             return 0.5 * (self.min_length + self.max_length)
         return float(self.mean_length)
 
-    def _check_input(self, X, reset):
+    def _check_input(self, X, reset, stacklevel):
         trials, form = check_trials(
             self, X, reset=reset, allow_nan=True, return_form=True
         )
@@ -860,7 +860,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             f"{sum(1 for n in n_bad if n)} trial(s) by linear interpolation "
             f"(first: trial {first}).",
             UserWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
         return filled, form
 
@@ -890,7 +890,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             vstd = vels.std(axis=0) if len(vels) else np.ones(allx.shape[1])
             self._velocity_factor = self.velocity_scale / np.where(vstd > 0, vstd, 1.0)
 
-    def _bounds(self, trials):
+    def _bounds(self, trials, stacklevel):
         """Per-trial ``(kmin, kmax, log_len)``; warns/raises on odd lengths."""
         log_len = _length_log_prior(
             self.min_length, self.max_length, self._mean_length()
@@ -921,7 +921,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 "frames); each is treated as a single segment. Lower min_length "
                 "or drop these trials.",
                 UserWarning,
-                stacklevel=3,
+                stacklevel=stacklevel,
             )
         return bounds
 
@@ -960,10 +960,11 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             Fitted estimator.
         """
         theta = self._check_params()
-        trials, _ = self._check_input(X, reset=True)
+        # Warnings point at the caller: helper -> fit -> _fit_context -> user.
+        trials, _ = self._check_input(X, reset=True, stacklevel=4)
         self._fit_scaling(trials)
         features = self._features(trials)
-        bounds = self._bounds(trials)
+        bounds = self._bounds(trials, stacklevel=4)
         n_total = sum(t.shape[0] for t in trials)
         max_segments = sum(t.shape[0] // b[0] for t, b in zip(trials, bounds))
         if max_segments < self.n_classes:
@@ -973,7 +974,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 f"n_classes={self.n_classes}; some classes must stay empty. Lower "
                 "n_classes or min_length, or give more data.",
                 UserWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
         if self.block_length is None:
             block_length = max(n_total // 4, 2 * self.max_length)
@@ -1006,7 +1007,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 f"the frames after max_iter={self.max_iter} sweeps; raise max_iter "
                 "for a more settled segmentation.",
                 ConvergenceWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
         self._set_model(features, segs, config)
         self.log_likelihood_ = history
@@ -1115,9 +1116,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         return self._labels_in_form(labels, form)
 
     def _segment(self, X):
-        trials, _ = self._check_input(X, reset=False)
+        trials, _ = self._check_input(X, reset=False, stacklevel=4)
         features = self._features(trials)
-        bounds = self._bounds(trials)
+        bounds = self._bounds(trials, stacklevel=4)
         return [self._viterbi(Y, b) for Y, b in zip(features, bounds)], features
 
     def _viterbi(self, Y, bounds):
@@ -1177,9 +1178,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             ``sum_i log p(X_i)``.
         """
         check_is_fitted(self)
-        trials, _ = self._check_input(X, reset=False)
+        trials, _ = self._check_input(X, reset=False, stacklevel=3)
         features = self._features(trials)
-        bounds = self._bounds(trials)
+        bounds = self._bounds(trials, stacklevel=3)
         means, inv_var, log_norm, log_start, log_end, log_trans = self._model_tables()
         total = 0.0
         for Y, (kmin, kmax, log_len) in zip(features, bounds):
