@@ -269,6 +269,23 @@ def test_grid_search_chooses_n_classes_without_labels():
     assert grid.best_params_ == {"n_classes": 3}
 
 
+def test_single_long_trial_is_resampled_in_blocks():
+    """One 700-frame recording: blocks keep the class GPs informed."""
+    X, y = units_task(1)
+    model = GPHSMMSegmenter(
+        5,
+        min_length=4,
+        max_length=10,
+        mean_length=7,
+        use_velocity=False,
+        random_state=1,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit([np.concatenate(X)])
+    assert frame_accuracy([np.concatenate(y)], model.labels_) >= 0.9
+
+
 @pytest.mark.slow
 def test_units_task_accuracy_over_seeds():
     """5 sequences of 20 units, C = 5, 20 sweeps: median >= 0.95, none < 0.90."""
