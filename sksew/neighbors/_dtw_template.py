@@ -208,10 +208,13 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             )
 
         cost = np.concatenate(_run_blocks(_block, n_queries, self.n_jobs), axis=0)
+        dist = np.sqrt(cost)
         if exclude_self:
-            cost[np.arange(n_queries), np.arange(n_queries)] = np.inf
-        idx = np.argsort(cost, axis=1, kind="stable")[:, :n_neighbors]
-        return np.sqrt(np.take_along_axis(cost, idx, axis=1)), idx
+            dist[np.arange(n_queries), np.arange(n_queries)] = np.inf
+        # Stable sort of the distances: ties go to the lower template index,
+        # as in the pruned search.
+        idx = np.argsort(dist, axis=1, kind="stable")[:, :n_neighbors]
+        return np.take_along_axis(dist, idx, axis=1), idx
 
     def kneighbors(self, X=None, n_neighbors=None, return_distance=True):
         """Find the nearest templates of each trial.
