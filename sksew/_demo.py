@@ -159,6 +159,52 @@ def _session_section(seed, n_tasks, out):
     return planar, segments, fs
 
 
+def _segmentation_section(planar, segments, fs, seed, out):
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+
+    from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
+    from sksew.segmentation import GPHSMMSegmenter
+
+    # Lengths from physical durations: a motion lasts 0.5-3.5 s, about 2 s.
+    model = GPHSMMSegmenter(
+        n_classes=5,
+        min_length=int(0.5 * fs),
+        max_length=int(3.5 * fs),
+        mean_length=2.0 * fs,
+        interpolate_gaps=True,
+        n_init=1,
+        max_iter=10,
+        random_state=seed,
+    )
+    tic = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        labels = model.fit_predict(planar)
+    elapsed = time.perf_counter() - tic
+    truth = [
+        np.repeat(g["motion"].to_numpy(), (g["stop"] - g["start"]).to_numpy())
+        for _, g in segments.groupby("trial", sort=False)
+    ]
+    accuracy = frame_accuracy_score(truth, labels)
+    precision, recall, f1 = boundary_precision_recall_f1(
+        truth, labels, tolerance=int(round(0.25 * fs)), zero_division=0.0
+    )
+    n_found = sum(len(np.flatnonzero(np.diff(lab))) for lab in labels)
+    _print(
+        f"  GP-HSMM segmentation ({model.n_classes} classes, {model.n_iter_} sweeps, "
+        f"{elapsed:.1f} s): frame accuracy {accuracy:.3f} against Motions 1-3",
+        f"  boundaries: {n_found} found, {len(segments) - segments['trial'].nunique()}"
+        f" true; within 0.25 s: precision {precision:.2f}, recall {recall:.2f}, "
+        f"F1 {f1:.2f}",
+        file=out,
+    )
+    for warning in caught:
+        _print(f"  note: {warning.message}", file=out)
+
+
 def run_demo(seed=0, n_tasks=5, file=None):
     """Run the demo and print its report.
 
@@ -183,6 +229,7 @@ def run_demo(seed=0, n_tasks=5, file=None):
     _print(f"sksew {sksew.__version__} demo (seed {seed})", "", file=out)
     calibrators = _calibration_section(seed, out)
     _pickup_section(seed, calibrators, out)
-    _session_section(seed, n_tasks, out)
+    planar, segments, fs = _session_section(seed, n_tasks, out)
+    _segmentation_section(planar, segments, fs, seed, out)
     _print("", f"done in {time.perf_counter() - start:.1f} s", file=out)
     return 0
