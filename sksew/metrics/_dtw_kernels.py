@@ -532,8 +532,8 @@ def _lb_kim(a, b):
 
 
 # Largest envelope cache of nearest_template, in float64 values per side
-# (nt * n * d); above it envelopes are recomputed for every pair.
-_ENVELOPE_CACHE = 20_000_000
+# (nt * n * d, 32 MB); above it envelopes are recomputed for every pair.
+_ENVELOPE_CACHE = 4_000_000
 
 
 @njit(cache=True, nogil=True)
@@ -595,10 +595,11 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     terms = np.empty(maxn)
     qmax = np.empty(maxm, dtype=np.int64)
     qmin = np.empty(maxm, dtype=np.int64)
+    banded = radius >= 0 or frac > 0.0
     cached = nt * maxn * d <= _ENVELOPE_CACHE
-    n_slots = nt if cached else 1
-    env_lo = np.empty((n_slots, maxn, d))
-    env_up = np.empty((n_slots, maxn, d))
+    n_slots = nt if cached and banded else 1
+    env_lo = np.empty((n_slots, maxn if banded else 1, d))
+    env_up = np.empty((n_slots, maxn if banded else 1, d))
     env_n = -1
     # Envelopes of the full band: global extremes, shared by every row.
     gmin = np.empty((nt, d))
@@ -615,7 +616,7 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         a = qv[qo[q] : qo[q + 1]]
         n = a.shape[0]
         skip = exclude[q]
-        if cached and n != env_n:
+        if banded and cached and n != env_n:
             for t in range(nt):
                 b = tv[to[t] : to[t + 1]]
                 r = pair_radius(n, b.shape[0], radius, frac)
@@ -642,8 +643,8 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
             b = tv[to[t] : to[t + 1]]
             r = pair_radius(n, b.shape[0], radius, frac)
             full_band = r < 0 or r >= max(n, b.shape[0])
-            slot = t if cached else 0
-            if not full_band and not cached:
+            slot = t if n_slots > 1 else 0
+            if not full_band and n_slots == 1:
                 _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
             # LB_Keogh, per row (for early abandoning) or per channel.
             if independent:
