@@ -126,4 +126,4 @@ def test_all_estimators_found():
         "GPHSMMSegmenter",
         "DTWNearestTemplate",
     }
-    assert names == expected & names  # only sksew's own classes
+    assert names == expected
