@@ -170,7 +170,9 @@ def hyper_parameters(values, n_classes, max_frames):
     }
 
 
-def evaluate(name, item, *, max_frames, max_iter, n_init, random_state):
+def evaluate(
+    name, item, *, max_frames, max_iter, n_init, random_state, variance_as_std=False
+):
     """Fit one series and score it; return a dict of results."""
     from sksew.segmentation import GPHSMMSegmenter
 
@@ -179,7 +181,11 @@ def evaluate(name, item, *, max_frames, max_iter, n_init, random_state):
     factor, params = hyper_parameters(values, n_classes, max_frames)
     x = downsample(values, factor)[:, np.newaxis]
     model = GPHSMMSegmenter(
-        **params, max_iter=max_iter, n_init=n_init, random_state=random_state
+        **params,
+        variance_as_std=variance_as_std,
+        max_iter=max_iter,
+        n_init=n_init,
+        random_state=random_state,
     )
     tic = time.perf_counter()
     with warnings.catch_warnings():
@@ -230,6 +236,11 @@ def main(argv=None):
     parser.add_argument("--n-init", type=int, default=4)
     parser.add_argument("--random-state", type=int, default=0)
     parser.add_argument("--series", nargs="*", default=None)
+    parser.add_argument(
+        "--variance-as-std",
+        action="store_true",
+        help="GPHSMMSegmenter(variance_as_std=True): the sharper likelihood variant",
+    )
     parser.add_argument("--csv", default=None, help="also write the results here")
     args = parser.parse_args(argv)
 
@@ -251,6 +262,7 @@ def main(argv=None):
             max_iter=args.max_iter,
             n_init=args.n_init,
             random_state=args.random_state,
+            variance_as_std=args.variance_as_std,
         )
         for kind in ("known", "unknown"):
             res[f"ClaSP_{kind}"] = float(published[kind].loc[name, "ClaSP"])
