@@ -7,6 +7,7 @@ from numbers import Integral, Real
 import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed
+from scipy.signal import butter, sosfiltfilt
 from scipy.special import gammaln
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.exceptions import ConvergenceWarning
@@ -90,6 +91,61 @@ def _relabel_counts(trans, start, end, src, dst):
         vec[dst] += vec[src]
         vec[src] = 0.0
     return trans, start, end
+
+
+def _low_pass(trial, cutoff):
+    """Zero-phase 4th-order Butterworth low-pass along the frames.
+
+    ``cutoff`` is in cycles per frame (the cut-off in Hz over the frame rate).
+    """
+    if trial.shape[0] < 2:
+        return trial
+    sos = butter(4, 2.0 * cutoff, output="sos")
+    padlen = min(3 * (2 * len(sos) + 1), trial.shape[0] - 1)
+    return sosfiltfilt(sos, trial, axis=0, padlen=padlen)
+
+
+def _stillness(positions, half):
+    """Displacement between the mean positions of the frames before and after.
+
+    ``d[t] = || mean(x[t:t+h]) - mean(x[t-h:t]) ||`` (windows clipped at the
+    trial's ends): about zero in the middle of a stretch of at least ``2 h``
+    frames in which the hands stand still, and large during a motion.
+    """
+    n = positions.shape[0]
+    csum = np.vstack([np.zeros((1, positions.shape[1])), np.cumsum(positions, 0)])
+    t = np.arange(n)
+    lo = np.maximum(t - half, 0)
+    hi = np.minimum(t + half, n)
+    before = (csum[t] - csum[lo]) / np.maximum(t - lo, 1)[:, None]
+    after = (csum[hi] - csum[t]) / np.maximum(hi - t, 1)[:, None]
+    return np.linalg.norm(after - before, axis=1)
+
+
+def _refine(segs, positions, bounds, window):
+    """Move every class change to the stillest frame within ``window`` frames.
+
+    Boundaries between segments of different classes are visited from the
+    first; each stays where the two segments it separates keep at most
+    ``kmax`` frames and at least ``kmin`` (or one frame for a segment that
+    has a neighbour of its own class on its other side, as it is merged with
+    it). Boundaries inside a run of one class and all classes are unchanged.
+    """
+    starts, lengths, classes = segs
+    kmin, kmax, _ = bounds
+    if len(starts) < 2 or window == 0:
+        return segs
+    score = _stillness(positions, max(1, window // 3))
+    edges = np.r_[starts, starts[-1] + lengths[-1]]
+    same = np.r_[False, classes[1:] == classes[:-1], False]
+    for j in np.flatnonzero(~same[1:-1]) + 1:
+        left_min = 1 if same[j - 1] else kmin
+        right_min = 1 if same[j + 1] else kmin
+        lo = max(edges[j] - window, edges[j - 1] + left_min, edges[j + 1] - kmax)
+        hi = min(edges[j] + window, edges[j + 1] - right_min, edges[j - 1] + kmax)
+        if lo <= hi:
+            edges[j] = lo + int(np.argmin(score[lo : hi + 1]))
+    return edges[:-1].copy(), np.diff(edges), classes
 
 
 class _Chain:
@@ -601,6 +657,24 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     merge_adjacent : bool, default=True
         Whether `segments_` merges neighbouring segments of the same class
         (the paper's post-processing, section VI-D). Labels are unaffected.
+    smoothing : float, default=None
+        Cut-off of a zero-phase low-pass filter (4th-order Butterworth, run
+        forward and backward) applied to every channel before the features
+        are built, in cycles per frame: the cut-off in Hz divided by the
+        frame rate, e.g. ``6.0 / fs`` for the usual 6 Hz of human-motion
+        marker data. At 120 Hz the frame-to-frame differences of raw marker
+        positions are mostly measurement noise (1 mm of noise gives about
+        0.17 m/s of apparent speed); after the filter the velocity outputs
+        are small where the hands stop and large where they move, as Eq. 2
+        intends. ``None`` uses the trials as given (after gap filling).
+    boundary_window : int, default=0
+        Half-width in frames of the window in which every boundary of
+        `labels_`, `segments_`, :meth:`predict` and :meth:`predict_segments`
+        is moved, after the Viterbi segmentation, to the frame where the
+        hands stand stillest (see Notes); ``0`` keeps the Viterbi
+        boundaries. Choose it from how far the model's boundaries may miss
+        the stop between two motions, e.g. ``int(0.75 * fs)``. Lengths stay
+        within ``[min_length, max_length]``; classes are unchanged.
     interpolate_gaps : bool, default=False
         Whether NaN frames (occluded markers) are filled by linear
         interpolation along each channel, with a warning counting them.
@@ -682,6 +756,18 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     times `velocity_scale`; the last frame of a trial repeats the velocity of
     the frame before it.
 
+    **Boundary refinement.** Eq. 2 makes segment points fall where the
+    velocity ``s_{i+1} - s_i`` vanishes: a motion ends where the hands stop.
+    The GP templates are aligned at the start of their segments and
+    durations vary between repetitions, so the most probable segmentation
+    may cut a motion during its slow end. With `boundary_window` ``w``
+    each boundary is moved to the frame ``t`` within ``w`` frames that
+    minimises ``|| mean(x[t:t+h]) - mean(x[t-h:t]) ||`` over the
+    (smoothed) positions ``x`` in input units, ``h = max(1, w // 3)``:
+    the middle of the longest nearby stretch in which the hands stand
+    still. Boundaries are visited in order; each keeps both its segments
+    within the length bounds.
+
     **Data scaling.** Every input channel is standardised (zero mean, unit
     variance over all training frames) inside the estimator, so the
     original work's `theta` and `beta`, chosen for data of about unit range,
@@ -750,6 +836,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         "block_length": [Interval(Integral, 1, None, closed="left"), None],
         "merge_classes": ["boolean"],
         "merge_adjacent": ["boolean"],
+        "smoothing": [Interval(Real, 0, 0.5, closed="neither"), None],
+        "boundary_window": [Interval(Integral, 0, None, closed="left")],
         "interpolate_gaps": ["boolean"],
         "n_jobs": [Integral, None],
         "random_state": ["random_state"],
@@ -774,6 +862,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         block_length=None,
         merge_classes=True,
         merge_adjacent=True,
+        smoothing=None,
+        boundary_window=0,
         interpolate_gaps=False,
         n_jobs=None,
         random_state=None,
@@ -794,6 +884,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.block_length = block_length
         self.merge_classes = merge_classes
         self.merge_adjacent = merge_adjacent
+        self.smoothing = smoothing
+        self.boundary_window = boundary_window
         self.interpolate_gaps = interpolate_gaps
         self.n_jobs = n_jobs
         self.random_state = random_state
@@ -863,6 +955,23 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             stacklevel=stacklevel,
         )
         return filled, form
+
+    def _prepare(self, trials):
+        """Input trials after the optional low-pass `smoothing`."""
+        if self.smoothing is None:
+            return trials
+        return [_low_pass(trial, float(self.smoothing)) for trial in trials]
+
+    def _map_segments(self, features, bounds):
+        """Viterbi segments of every trial, boundaries refined if asked."""
+        segs = [self._viterbi(Y, b) for Y, b in zip(features, bounds)]
+        if self.boundary_window:
+            n_ch = self.n_channels_in_
+            segs = [
+                _refine(seg, Y[:, :n_ch] * self._scale, b, self.boundary_window)
+                for seg, Y, b in zip(segs, features, bounds)
+            ]
+        return segs
 
     def _features(self, trials):
         """Standardised positions, plus scaled velocities."""
@@ -962,6 +1071,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         theta = self._check_params()
         # Warnings point at the caller: helper -> fit -> _fit_context -> user.
         trials, _ = self._check_input(X, reset=True, stacklevel=4)
+        trials = self._prepare(trials)
         self._fit_scaling(trials)
         features = self._features(trials)
         bounds = self._bounds(trials, stacklevel=4)
@@ -1012,7 +1122,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self._set_model(features, segs, config)
         self.log_likelihood_ = history
         self.n_iter_ = len(history)
-        map_segs = [self._viterbi(Y, b) for Y, b in zip(features, bounds)]
+        map_segs = self._map_segments(features, bounds)
         self.labels_ = [np.repeat(seg[2], seg[1]) for seg in map_segs]
         self.segments_ = self._segment_table(features, map_segs)
         return self
@@ -1117,9 +1227,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
 
     def _segment(self, X):
         trials, _ = self._check_input(X, reset=False, stacklevel=4)
-        features = self._features(trials)
+        features = self._features(self._prepare(trials))
         bounds = self._bounds(trials, stacklevel=4)
-        return [self._viterbi(Y, b) for Y, b in zip(features, bounds)], features
+        return self._map_segments(features, bounds), features
 
     def _viterbi(self, Y, bounds):
         kmin, kmax, log_len = bounds
@@ -1179,7 +1289,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         """
         check_is_fitted(self)
         trials, _ = self._check_input(X, reset=False, stacklevel=3)
-        features = self._features(trials)
+        features = self._features(self._prepare(trials))
         bounds = self._bounds(trials, stacklevel=3)
         means, inv_var, log_norm, log_start, log_end, log_trans = self._model_tables()
         total = 0.0

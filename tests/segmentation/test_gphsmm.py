@@ -247,6 +247,60 @@ def test_invalid_theta_raises():
         GPHSMMSegmenter(theta=(1.0, 1.0)).fit([np.zeros(20)])
 
 
+def test_refine_moves_class_change_to_still_stretch():
+    from sksew.segmentation._gphsmm import _refine
+
+    t = np.arange(100.0)
+    # Moving, still over frames 40-49, moving again.
+    x = np.where(t < 40, t, np.where(t < 50, 40.0, t - 10.0))[:, None]
+    segs = (np.array([0, 30, 60]), np.array([30, 30, 40]), np.array([0, 1, 1]))
+    starts, lengths, classes = _refine(segs, x, (5, 60, None), 20)
+    assert_array_equal(starts, [0, 45, 60])
+    assert_array_equal(lengths, [45, 15, 40])
+    assert_array_equal(classes, [0, 1, 1])
+
+
+def test_refine_keeps_length_bounds():
+    from sksew.segmentation._gphsmm import _refine
+
+    t = np.arange(100.0)
+    x = np.where(t < 40, t, np.where(t < 50, 40.0, t - 10.0))[:, None]
+    segs = (np.array([0, 30, 60]), np.array([30, 30, 40]), np.array([0, 1, 0]))
+    # The stillest frame is 45, but the first segment may hold 40 frames.
+    starts, lengths, _ = _refine(segs, x, (5, 40, None), 20)
+    assert_array_equal(starts, [0, 40, 60])
+    assert lengths.min() >= 5
+    assert lengths.max() <= 40
+
+
+def test_boundary_window_labels_match_predict_and_segments():
+    X, _ = units_task(0, n_sequences=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = _small(use_velocity=False, boundary_window=3).fit(X)
+    for trial, (a, b) in enumerate(zip(model.labels_, model.predict(X))):
+        assert_array_equal(a, b)
+        group = model.segments_[model.segments_["trial"] == trial]
+        lengths = (group["stop"] - group["start"]).to_numpy()
+        assert_array_equal(np.repeat(group["class"].to_numpy(), lengths), a)
+
+
+def test_smoothing_removes_frame_noise_before_velocity():
+    rng = np.random.default_rng(0)
+    slow = np.sin(2 * np.pi * np.arange(400) / 200)[:, None]
+    x = slow + 0.01 * rng.normal(size=(400, 1))
+    # Cut-off at 0.05 cycles per frame (6 Hz at 120 Hz); the signal has 0.005.
+    smoothed = GPHSMMSegmenter(smoothing=0.05)._prepare([x])[0]
+    assert_allclose(smoothed[20:-20], slow[20:-20], atol=0.01)
+    noise_diff = np.std(np.diff(x[:, 0] - slow[:, 0]))
+    assert np.std(np.diff(smoothed[:, 0] - slow[:, 0])) < 0.1 * noise_diff
+
+
+def test_invalid_smoothing_raises():
+    with pytest.raises(ValueError, match="smoothing"):
+        GPHSMMSegmenter(smoothing=0.7).fit([np.zeros(20)])
+
+
 def test_univariate_1d_trials_work():
     rng = np.random.default_rng(0)
     X = [rng.normal(size=25), rng.normal(size=31)]
