@@ -363,12 +363,12 @@ def test_units_task_accuracy_over_seeds():
     assert min(accuracies) >= 0.90, accuracies
 
 
-def _sewing_features(random_state):
+def _sewing_features(random_state, fs=120.0):
     from sksew.datasets import make_sewing_session
     from sksew.io import to_trials
     from sksew.preprocessing import PlanarProjector
 
-    markers, truth = make_sewing_session(n_tasks=5, random_state=random_state)
+    markers, truth = make_sewing_session(n_tasks=5, fs=fs, random_state=random_state)
     trials = to_trials(markers, names=["left_hand", "right_hand"])
     X = PlanarProjector(vertical_axis="y").fit_transform(trials)
     y = [
@@ -379,21 +379,28 @@ def _sewing_features(random_state):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="target not met yet: frame accuracy about 0.8 and boundaries up to "
-    "about 1 s off on the simulated session (see docs/segmentation.rst)",
+@pytest.mark.parametrize(
+    "random_state, fs", [(0, 120.0), (1, 120.0), (2, 120.0), (0, 100.0)]
 )
-def test_sewing_session_motions_recovered():
-    """Paper's setting: both back-of-hand markers on the plane, 5 trials."""
+def test_sewing_session_motions_recovered(random_state, fs):
+    """Paper's setting: both back-of-hand markers on the plane, 5 trials.
+
+    Every setting is a duration in seconds times the frame rate (the
+    documented settings of docs/segmentation.rst); 100 Hz checks that
+    nothing depends on 120 Hz.
+    """
     from sksew.metrics import frame_accuracy_score
 
-    X, y, truth, fs = _sewing_features(0)
+    X, y, truth, fs = _sewing_features(random_state, fs)
     model = GPHSMMSegmenter(
-        5,
+        3,
         min_length=int(0.5 * fs),
         max_length=int(3.5 * fs),
         mean_length=2.0 * fs,
+        beta=1.0,
+        smoothing=6.0 / fs,
+        boundary_window=int(0.75 * fs),
+        n_init=8,
         interpolate_gaps=True,
         random_state=0,
     )
@@ -404,5 +411,5 @@ def test_sewing_session_motions_recovered():
     for trial, lab in enumerate(labels):
         found = np.flatnonzero(np.diff(lab)) + 1
         true = truth.loc[truth["trial"] == trial, "start"].to_numpy()[1:]
-        assert len(found) == len(true)
-        assert np.abs(found - true).max() <= 0.25 * fs
+        assert len(found) == len(true), (trial, found, true)
+        assert np.abs(found - true).max() <= 0.25 * fs, (trial, found, true)
