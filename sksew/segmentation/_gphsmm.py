@@ -624,7 +624,11 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         over the within-segment frame index (the original work's values).
     beta : float, default=10.0
         Noise precision of the GP (noise variance ``1 / beta`` in units of
-        the standardised data).
+        the standardised data): the scatter of a class's frames about its
+        mean, not the sensor noise. For repeated human motions of varying
+        duration recorded at 100-120 Hz, ``beta=1`` (a scatter of one
+        standard deviation) describes the data; the original ``10`` makes
+        the many correlated frames overconfident (see the user guide).
     variance_as_std : bool, default=False
         Use the predictive variance where the Gaussian density expects the
         standard deviation, as a known implementation of the original work
