@@ -167,15 +167,21 @@ def _segmentation_section(planar, segments, fs, seed, out):
     from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
     from sksew.segmentation import GPHSMMSegmenter
 
-    # Lengths from physical durations: a motion lasts 0.5-3.5 s, about 2 s.
+    # Every setting is a duration in seconds times the frame rate (see the
+    # settings guide in docs/segmentation.rst): a motion lasts 0.5-3.5 s,
+    # about 2 s; velocities are taken after a 6 Hz low-pass; boundaries move
+    # to the stillest frame within 0.75 s.
     model = GPHSMMSegmenter(
-        n_classes=5,
+        n_classes=3,
         min_length=int(0.5 * fs),
         max_length=int(3.5 * fs),
         mean_length=2.0 * fs,
+        beta=1.0,
+        smoothing=6.0 / fs,
+        boundary_window=int(0.75 * fs),
+        n_init=8,
         interpolate_gaps=True,
-        n_init=1,
-        max_iter=10,
+        n_jobs=-1,  # restarts in parallel through joblib
         random_state=seed,
     )
     tic = time.perf_counter()
