@@ -668,17 +668,19 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         frame rate, e.g. ``6.0 / fs`` for the usual 6 Hz of human-motion
         marker data. At 120 Hz the frame-to-frame differences of raw marker
         positions are mostly measurement noise (1 mm of noise gives about
-        0.17 m/s of apparent speed); after the filter the velocity outputs
-        are small where the hands stop and large where they move, as Eq. 2
-        intends. ``None`` uses the trials as given (after gap filling).
+        0.17 m/s of apparent speed per coordinate); after the filter the
+        velocity outputs are small where the hands stop and large where they
+        move, as Eq. 2 intends. ``None`` uses the trials as given (after gap filling).
     boundary_window : int, default=0
-        Half-width in frames of the window in which every boundary of
-        `labels_`, `segments_`, :meth:`predict` and :meth:`predict_segments`
-        is moved, after the Viterbi segmentation, to the frame where the
-        hands stand stillest (see Notes); ``0`` keeps the Viterbi
-        boundaries. Choose it from how far the model's boundaries may miss
-        the stop between two motions, e.g. ``int(0.75 * fs)``. Lengths stay
-        within ``[min_length, max_length]``; classes are unchanged.
+        Half-width in frames of the window in which every boundary between
+        two classes in `labels_`, `segments_`, :meth:`predict` and
+        :meth:`predict_segments` is moved, after the Viterbi segmentation,
+        to the frame where the hands stand stillest (see Notes); ``0`` keeps
+        the Viterbi boundaries. Choose it from how far the model's boundaries
+        may miss the stop between two motions, e.g. ``int(0.75 * fs)``.
+        Segments keep at most `max_length` frames and at least `min_length`
+        (except one merged with a neighbour of its own class); classes are
+        unchanged.
     interpolate_gaps : bool, default=False
         Whether NaN frames (occluded markers) are filled by linear
         interpolation along each channel, with a warning counting them.
@@ -768,9 +770,12 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     each boundary is moved to the frame ``t`` within ``w`` frames that
     minimises ``|| mean(x[t:t+h]) - mean(x[t-h:t]) ||`` over the
     (smoothed) positions ``x`` in input units, ``h = max(1, w // 3)``:
-    the middle of the longest nearby stretch in which the hands stand
-    still. Boundaries are visited in order; each keeps both its segments
-    within the length bounds.
+    the middle of the nearby stretch in which the hands stand still
+    longest. Only boundaries between two classes move, in order; each keeps
+    the two segments it separates within the length bounds (a segment
+    merged with a neighbour of its own class may become shorter than
+    `min_length`). The Gibbs sampler, :meth:`score` and the classes are
+    unaffected.
 
     **Data scaling.** Every input channel is standardised (zero mean, unit
     variance over all training frames) inside the estimator, so the
