@@ -30,6 +30,13 @@ __all__ = ["GPHSMMSegmenter"]
 
 # Smoothing of the start, transition and end counts (Nakamura et al. 2017).
 _EPS = 0.1
+_SEGMENT_COLUMNS = {
+    "trial": np.int64,
+    "start": np.int64,
+    "stop": np.int64,
+    "class": np.int64,
+    "log_likelihood": np.float64,
+}
 
 
 def _log_probs(counts):
@@ -1133,7 +1140,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.n_iter_ = len(history)
         map_segs = self._map_segments(features, bounds)
         self.labels_ = [np.repeat(seg[2], seg[1]) for seg in map_segs]
-        self.segments_ = self._segment_table(features, map_segs)
+        self._segments = self._segment_table(features, map_segs)
         return self
 
     def _set_model(self, features, segs, config):
@@ -1183,17 +1190,25 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 starts, stops, classes = starts[first], stops[last], classes[first]
                 ll = np.add.reduceat(ll, first)
             rows.append(
-                pd.DataFrame(
-                    {
-                        "trial": np.full(len(starts), trial, dtype=np.int64),
-                        "start": starts.astype(np.int64),
-                        "stop": stops.astype(np.int64),
-                        "class": classes.astype(np.int64),
-                        "log_likelihood": ll,
-                    }
+                (
+                    np.full(len(starts), trial, dtype=np.int64),
+                    starts,
+                    stops,
+                    classes,
+                    ll,
                 )
             )
-        return pd.concat(rows, ignore_index=True)
+        # Plain arrays, not a DataFrame, so the fitted model stays loadable
+        # with skops.io; segments_ builds the frame on access.
+        return {
+            name: np.concatenate([row[j] for row in rows]).astype(dtype)
+            for j, (name, dtype) in enumerate(_SEGMENT_COLUMNS.items())
+        }
+
+    @property
+    def segments_(self):
+        """Segments of `labels_` as a DataFrame (see the class docstring)."""
+        return pd.DataFrame(self._segments)
 
     def fit_predict(self, X, y=None):
         """Fit the model and return the class of every training frame.
@@ -1273,7 +1288,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         """
         check_is_fitted(self)
         segs, features = self._segment(X)
-        return self._segment_table(features, segs)
+        return pd.DataFrame(self._segment_table(features, segs))
 
     def score(self, X, y=None):
         """Log marginal likelihood of trials under the fitted model.
