@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from sksew.exceptions import FormatError
+from sksew.io._csv import EXACT_FLOATS
 
 __all__ = ["read_motive"]
 
@@ -668,6 +669,14 @@ def _data_block(raw, header, source, path):
                 "expected rows ending in LF or CRLF; got a carriage return (CR) "
                 "inside the row.",
             )
+    # pandas < 3.1 ends a cell at a NUL byte and drops the rest ("1\x005" reads
+    # as 1), so a NUL in the data block is located before parsing.
+    nul = raw.find(b"\x00", start, end)
+    if nul >= 0:
+        line_start = max(raw.rfind(b"\n", start, nul) + 1, start)
+        column = bytes(raw[line_start:nul]).count(b",")
+        arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
+        _locate_bad_cell(arr, header, source, column)
     failure = None
     parsed = None
     try:
@@ -679,6 +688,7 @@ def _data_block(raw, header, source, path):
             na_values=_NA_VALUES,
             keep_default_na=False,
             engine="c",
+            **EXACT_FLOATS,
         )
     except (ValueError, pd.errors.ParserError) as exc:
         failure = exc

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from sksew.exceptions import FormatError
+from sksew.io._csv import EXACT_FLOATS
 
 __all__ = ["read_shokac", "write_shokac"]
 
@@ -41,10 +42,6 @@ _KNOWN_KEYS = ("format", "device", "sample_rate_hz", "units", "temp_units", "tri
 _KNOWN_KEYS += ("n_samples",)
 _META_RE = re.compile(r"#\s*([A-Za-z_][A-Za-z0-9_.\-]*)\s*:\s?(.*)")
 _INT_RE = re.compile(r"[+-]?\d+")
-# pandas >= 3 parses floats exactly by default and deprecates float_precision.
-_CSV_PRECISION = (
-    {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
-)
 
 
 # ---------------------------------------------------------------------------
@@ -412,7 +409,7 @@ def _read_one(path_or_buffer, trial, calibrated):
                 na_values=[""],
                 keep_default_na=False,
                 quoting=csv.QUOTE_NONE,
-                **_CSV_PRECISION,
+                **EXACT_FLOATS,
             )
         except (ValueError, OverflowError) as exc:
             error = _check_fields(block, name, first_line) or _diagnose(
