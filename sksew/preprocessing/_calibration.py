@@ -184,14 +184,14 @@ class FingerWidthCalibrator(
 
     Attributes
     ----------
-    a_ : ndarray of shape (n_channels_in_,)
+    a_ : ndarray of shape (n_channels,)
         Saturation force of each channel in newtons.
-    b_ : ndarray of shape (n_channels_in_,)
+    b_ : ndarray of shape (n_channels,)
         Raw-output scale of each channel, in raw sensor units.
-    rmse_ : ndarray of shape (n_channels_in_,)
+    rmse_ : ndarray of shape (n_channels,)
         Root-mean-square error in newtons of the calibrated force against the
         desk force over the samples used for the fit.
-    raw_max_ : ndarray of shape (n_channels_in_,)
+    raw_max_ : ndarray of shape (n_channels,)
         Largest raw output of each channel among the samples used for the
         fit. Above it the curve is extrapolated, and :meth:`transform` warns.
     n_channels_in_ : int

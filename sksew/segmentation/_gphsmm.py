@@ -720,15 +720,15 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         Probability of each class for the first segment of a trial.
     end_probability_ : ndarray of shape (n_classes,)
         Probability of each class for the last segment of a trial.
-    class_means_ : ndarray of shape (n_classes, max_length, n_channels_in_)
+    class_means_ : ndarray of shape (n_classes, max_length, n_channels)
         GP posterior mean of each class at each within-segment index, in the
         units of the input (the motion primitives).
-    class_stds_ : ndarray of shape (n_classes, max_length, n_channels_in_)
+    class_stds_ : ndarray of shape (n_classes, max_length, n_channels)
         Predictive standard deviation of a frame of each class at each index,
         in the units of the input.
     class_counts_ : ndarray of shape (n_classes, max_length)
         Number of training frames of each class at each index.
-    log_likelihood_ : ndarray of shape (n_iter_,)
+    log_likelihood_ : ndarray of shape (n_iter,)
         Per sweep of the best restart, the joint log probability
         ``log p(X, segmentation)`` of the standardised features and the
         sampled segmentation: GP evidence of every class's frames, length
