@@ -1245,15 +1245,15 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             when `X` is a 2-D array.
         """
         check_is_fitted(self)
-        labels = [np.repeat(seg[2], seg[1]) for seg in self._segment(X)[0]]
-        _, form = check_trials(self, X, reset=False, allow_nan=True, return_form=True)
+        segs, _, form = self._segment(X)
+        labels = [np.repeat(seg[2], seg[1]) for seg in segs]
         return self._labels_in_form(labels, form)
 
     def _segment(self, X):
-        trials, _ = self._check_input(X, reset=False, stacklevel=4)
+        trials, form = self._check_input(X, reset=False, stacklevel=4)
         features = self._features(self._prepare(trials))
         bounds = self._bounds(trials, stacklevel=4)
-        return self._map_segments(features, bounds), features
+        return self._map_segments(features, bounds), features, form
 
     def _viterbi(self, Y, bounds):
         kmin, kmax, log_len = bounds
@@ -1287,7 +1287,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             `segments_` (merged when `merge_adjacent` is true).
         """
         check_is_fitted(self)
-        segs, features = self._segment(X)
+        segs, features, _ = self._segment(X)
         return pd.DataFrame(self._segment_table(features, segs))
 
     def score(self, X, y=None):
