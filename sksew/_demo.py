@@ -87,35 +87,62 @@ def _pickup_section(seed, calibrators, out):
         "  one template per class (the first trial of each), the rest are tests:",
         file=out,
     )
-    # One template per class, as in the paper: the first trial of each class.
-    template_idx = np.array([np.flatnonzero(labels == c)[0] for c in np.unique(labels)])
-    test_mask = np.ones(len(labels), dtype=bool)
-    test_mask[template_idx] = False
-    for title, fingers in (
-        ("thumb", ["thumb"]),
-        ("index finger", ["index"]),
-        ("both fingers", ["thumb", "index"]),
-    ):
-        trials = to_trials(force, names=fingers, channels=["fz"])
+    fingers_of = {
+        "thumb": ["thumb"],
+        "index finger": ["index"],
+        "both fingers": ["thumb", "index"],
+    }
+    models = {}
+    for title, fingers in fingers_of.items():
         raw = sweep[["raw"]].to_numpy()
         calibrator = FingerWidthCalibrator().fit(
             [np.repeat(raw, len(fingers), axis=1)], [sweep["force"].to_numpy()]
         )
-        model = make_pipeline(
+        models[title] = make_pipeline(
             FrozenEstimator(calibrator), LowPassFilter(4.0, fs=fs), DTWNearestTemplate()
         )
-        model.fit([trials[i] for i in template_idx], labels[template_idx])
-        test = [trials[i] for i in np.flatnonzero(test_mask)]
-        predicted = model.predict(test)
-        n_right = int((predicted == labels[test_mask]).sum())
+    for title, fingers in fingers_of.items():
+        trials = to_trials(force, names=fingers, channels=["fz"])
+        n_right, n_test = _one_template_per_class(models[title], trials, labels)
         cv = StratifiedKFold(n_splits=3, shuffle=True, random_state=seed)
-        cv_scores = cross_val_score(model, trials, labels, cv=cv)
+        cv_scores = cross_val_score(models[title], trials, labels, cv=cv)
         _print(
-            f"    {title:<13} accuracy {n_right / len(test):4.0%} "
-            f"({n_right}/{len(test)});  3-fold cross-validated, every training "
-            f"trial a template: {cv_scores.mean():.0%}",
+            f"    {title:<13} accuracy {n_right / n_test:4.0%} ({n_right}/{n_test});"
+            f"  3-fold cross-validated, every training trial a template: "
+            f"{cv_scores.mean():.0%}",
             file=out,
         )
+    # One session of 12 trials is a coarse estimate; the mean over sessions
+    # is what compares with the paper's Table I.
+    n_sessions = 20
+    totals = dict.fromkeys(fingers_of, 0)
+    n_tests = 0
+    for k in range(1, n_sessions + 1):
+        session, session_labels = make_pickup_trials(
+            n_per_class=6, operator=operator, random_state=seed + k
+        )
+        for title, fingers in fingers_of.items():
+            trials = to_trials(session, names=fingers, channels=["fz"])
+            n_right, n_test = _one_template_per_class(
+                models[title], trials, session_labels
+            )
+            totals[title] += n_right
+        n_tests += n_test
+    _print(
+        f"  over {n_sessions} more simulated sessions, one template per class: "
+        + ", ".join(f"{t} {totals[t] / n_tests:.0%}" for t in fingers_of)
+        + " (paper: 90%, 80%, 90%)",
+        file=out,
+    )
+
+
+def _one_template_per_class(model, trials, labels):
+    """Fit on the first trial of each class, as the paper does; test the rest."""
+    template = np.array([np.flatnonzero(labels == c)[0] for c in np.unique(labels)])
+    test = np.setdiff1d(np.arange(len(labels)), template)
+    model.fit([trials[i] for i in template], labels[template])
+    predicted = model.predict([trials[i] for i in test])
+    return int((predicted == labels[test]).sum()), len(test)
 
 
 def _session_section(seed, n_tasks, out):
