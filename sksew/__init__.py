@@ -1,4 +1,4 @@
-"""sksew: motion measurement, segmentation and force classification for sewing.
+"""Motion measurement, segmentation and force classification for sewing (sksew).
 
 Public estimators and functions live in the subpackages (``sksew.io``,
 ``sksew.preprocessing``, ``sksew.segmentation``, ``sksew.neighbors``,

@@ -1207,7 +1207,15 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
 
     @property
     def segments_(self):
-        """Segments of `labels_` as a DataFrame (see the class docstring)."""
+        """Return the segments of `labels_` as a table.
+
+        Returns
+        -------
+        segments : pandas.DataFrame
+            Columns ``trial, start, stop, class, log_likelihood``, one row per
+            segment, built from arrays so the fitted model stays loadable with
+            ``skops.io``.
+        """
         return pd.DataFrame(self._segments)
 
     def fit_predict(self, X, y=None):

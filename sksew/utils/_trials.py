@@ -40,7 +40,7 @@ _FORMS = ("list", "list1d", "padded", "univariate")
 class TrialForm:
     """How a trial collection was given, so outputs can be given back alike.
 
-    Parameters
+    Attributes
     ----------
     kind : {"list", "list1d", "padded", "univariate"}
         ``"list"``: list of 2-D arrays; ``"list1d"``: list of 1-D arrays of
