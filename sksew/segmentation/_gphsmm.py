@@ -7,6 +7,7 @@ from numbers import Integral, Real
 import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed
+from scipy.optimize import minimize_scalar
 from scipy.signal import butter, sosfiltfilt
 from scipy.special import gammaln
 from sklearn.base import BaseEstimator, ClusterMixin
@@ -23,13 +24,17 @@ from sksew.segmentation._gphsmm_kernels import (
     segment_statistics,
     viterbi,
 )
-from sksew.utils._sklearn_compat import Interval, _fit_context
+from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
 from sksew.utils._trials import check_trials, pack_trials
 
 __all__ = ["GPHSMMSegmenter"]
 
 # Smoothing of the start, transition and end counts (Nakamura et al. 2017).
 _EPS = 0.1
+# Search range of the learnt noise precision (beta="auto"), standardised units.
+_BETA_RANGE = (1e-2, 1e4)
+# Starting value of the learnt noise precision (the original work's beta).
+_BETA_START = 10.0
 _SEGMENT_COLUMNS = {
     "trial": np.int64,
     "start": np.int64,
@@ -175,6 +180,7 @@ class _Chain:
         self.bounds = bounds
         self.cfg = config
         self.rng = np.random.default_rng(seed)
+        self.beta = _BETA_START if config["learn_beta"] else config["beta"]
         n_classes, n_index = config["n_classes"], config["max_length"]
         n_features = features[0].shape[1]
         self.kernel = index_kernel(n_index, config["theta"])
@@ -217,9 +223,37 @@ class _Chain:
     def _tables(self):
         cfg = self.cfg
         means, inv_var, log_norm, _ = _emission_tables(
-            self.counts, self.sums, self.kernel, cfg["beta"], cfg["variance_as_std"]
+            self.counts, self.sums, self.kernel, self.beta, cfg["variance_as_std"]
         )
         return means, inv_var, log_norm
+
+    def update_beta(self):
+        """Set the noise precision to the one that maximises the GP evidence.
+
+        Type-II maximum likelihood given the current segmentation: the sum
+        over classes of :func:`gp_log_evidence` is maximised over ``log beta``
+        in `_BETA_RANGE` (bounded Brent search). Returns the new value.
+        """
+        active = np.flatnonzero(self.counts.sum(axis=1) > 0)
+
+        def negative_evidence(log_beta):
+            beta = float(np.exp(log_beta))
+            return -sum(
+                gp_log_evidence(
+                    self.counts[c], self.sums[c], self.sumsq[c], self.kernel, beta
+                )
+                for c in active
+            )
+
+        lo, hi = np.log(_BETA_RANGE)
+        result = minimize_scalar(
+            negative_evidence,
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-3},
+        )
+        self.beta = float(np.exp(result.x))
+        return self.beta
 
     # -- class-merge and boundary-shift moves ----------------------------------
     def _packed_segments(self):
@@ -322,7 +356,7 @@ class _Chain:
         """Joint log probability; ``reference = (stats, evidence)`` skips the
         GP evidence of every class whose statistics equal the reference's."""
         counts, sums, sumsq, trans, start, end = stats
-        beta = self.cfg["beta"]
+        beta = self.beta
         evidence = np.empty(counts.shape[0])
         for c in range(counts.shape[0]):
             if (
@@ -569,6 +603,8 @@ def _run_chain_single_thread(features, bounds, config, seed, chain_id, verbose):
         # amortised over the sweeps.
         scheduled = ((sweep + 1) & sweep) == 0 or sweep + 1 == config["max_iter"]
         n_merged = chain.merge_classes() if config["merge_classes"] and scheduled else 0
+        if config["learn_beta"]:
+            chain.update_beta()
         ll = chain.log_joint()
         new_labels = chain.labels()
         changed = sum(int(np.count_nonzero(o != n)) for o, n in zip(labels, new_labels))
@@ -585,7 +621,7 @@ def _run_chain_single_thread(features, bounds, config, seed, chain_id, verbose):
         if changed <= config["tol"] * n_frames and not n_merged:
             converged = True
             break
-    return chain.segs, np.asarray(history), converged
+    return chain.segs, np.asarray(history), converged, chain.beta
 
 
 class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
@@ -844,7 +880,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         "use_velocity": ["boolean"],
         "velocity_scale": [Interval(Real, 0, None, closed="left")],
         "theta": ["array-like"],
-        "beta": [Interval(Real, 0, None, closed="neither")],
+        "beta": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"})],
         "variance_as_std": ["boolean"],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, 1, closed="both")],
@@ -1112,7 +1148,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             max_length=self.max_length,
             mean_length=self._mean_length(),
             theta=theta,
-            beta=float(self.beta),
+            learn_beta=isinstance(self.beta, str),
+            beta=None if isinstance(self.beta, str) else float(self.beta),
             variance_as_std=bool(self.variance_as_std),
             max_iter=self.max_iter,
             tol=float(self.tol),
@@ -1126,7 +1163,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             for r, seed in enumerate(seeds)
         )
         best = int(np.argmax([res[1][-1] for res in results]))
-        segs, history, converged = results[best]
+        segs, history, converged, self.beta_ = results[best]
         if not converged:
             warnings.warn(
                 f"The segmentation still changed by more than tol={self.tol} of "
@@ -1135,11 +1172,13 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 ConvergenceWarning,
                 stacklevel=3,
             )
-        self._set_model(features, segs, config)
+        self._set_model(features, segs, dict(config, beta=self.beta_))
         self.log_likelihood_ = history
         self.n_iter_ = len(history)
         map_segs = self._map_segments(features, bounds)
         self.labels_ = [np.repeat(seg[2], seg[1]) for seg in map_segs]
+        # Unmerged (start, length, class) arrays per trial, for RegimeSegmenter.
+        self._train_segments = map_segs
         self._segments = self._segment_table(features, map_segs)
         return self
 

@@ -1,0 +1,424 @@
+"""Regimes over GP-HSMM units: a sticky HMM on the sequence of unit classes."""
+
+import warnings
+from numbers import Integral, Real
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, ClusterMixin, clone
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.utils import check_random_state
+from sklearn.utils.validation import check_is_fitted
+
+from sksew.segmentation._gphsmm import GPHSMMSegmenter
+from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
+from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
+
+__all__ = ["RegimeSegmenter"]
+
+# Bounds of the learnt switch probability: a switch is never impossible, and a
+# regime lasts at least about two units on average.
+_SWITCH_RANGE = (1e-6, 0.5)
+
+
+def _transition_log_probs(n_regimes, switch):
+    """Log transition matrix: stay with ``1 - switch``, else any other regime."""
+    if n_regimes == 1:
+        return np.zeros((1, 1))
+    trans = np.full((n_regimes, n_regimes), switch / (n_regimes - 1))
+    np.fill_diagonal(trans, 1.0 - switch)
+    return np.log(trans)
+
+
+def _initial_regimes(n_units, n_regimes, rng):
+    """Random contiguous blocks (``2 n_regimes`` per trial), random regimes."""
+    n_blocks = min(2 * n_regimes, n_units)
+    cuts = np.sort(rng.choice(np.arange(1, n_units), n_blocks - 1, replace=False))
+    sizes = np.diff(np.r_[0, cuts, n_units])
+    return np.repeat(rng.randint(0, n_regimes, n_blocks), sizes)
+
+
+class _RegimeEM:
+    """EM of the regime HMM on the unit-class sequences of all trials."""
+
+    def __init__(self, units, n_unit_classes, n_regimes, prior, switch):
+        self.units = units
+        self.n_unit_classes = n_unit_classes
+        self.n_regimes = n_regimes
+        self.prior = prior
+        self.learn_switch = switch == "auto"
+        self.switch = 0.05 if self.learn_switch else float(switch)
+        self.n_steps = sum(max(len(u) - 1, 0) for u in units)
+
+    def m_step(self, posteriors, expected_trans):
+        counts = np.zeros((self.n_regimes, self.n_unit_classes))
+        first = np.zeros(self.n_regimes)
+        for u, post in zip(self.units, posteriors):
+            np.add.at(counts.T, u, post)
+            first += post[0]
+        emission = counts + self.prior
+        self.log_emission = np.log(emission / emission.sum(axis=1, keepdims=True))
+        self.log_start = np.log((first + 1.0) / (first.sum() + self.n_regimes))
+        if self.learn_switch and self.n_steps and self.n_regimes > 1:
+            switches = expected_trans.sum() - np.trace(expected_trans)
+            self.switch = float(np.clip(switches / self.n_steps, *_SWITCH_RANGE))
+        self.log_trans = _transition_log_probs(self.n_regimes, self.switch)
+
+    def e_step(self):
+        posteriors, total, expected = [], 0.0, np.zeros((self.n_regimes,) * 2)
+        for u in self.units:
+            post, trans, ll = forward_backward(
+                u, self.log_emission, self.log_start, self.log_trans
+            )
+            posteriors.append(post)
+            expected += trans
+            total += ll
+        return posteriors, expected, total
+
+    def run(self, rng, max_iter, tol):
+        eye = np.eye(self.n_regimes)
+        posteriors = [
+            eye[_initial_regimes(len(u), self.n_regimes, rng)] for u in self.units
+        ]
+        expected = np.zeros((self.n_regimes,) * 2)
+        for u, post in zip(self.units, posteriors):
+            expected += post[:-1].T @ post[1:]
+        history = []
+        for _ in range(max_iter):
+            self.m_step(posteriors, expected)
+            posteriors, expected, ll = self.e_step()
+            history.append(ll)
+            if len(history) > 1 and history[-1] - history[-2] <= tol * abs(history[-1]):
+                return history, True
+        self.m_step(posteriors, expected)
+        return history, False
+
+
+class RegimeSegmenter(ClusterMixin, BaseEstimator):
+    """Segment trials into long regimes, each a mix of recurring GP-HSMM units.
+
+    A two-level model in the spirit of double articulation: a
+    :class:`GPHSMMSegmenter` cuts every trial into short *units* (motion
+    primitives) and labels each with one of its classes; above it, a hidden
+    Markov model over the sequence of units groups them into `n_regimes`
+    *regimes*. Each regime emits unit classes with its own probabilities
+    (a regime is a characteristic mix of primitives, e.g. one phase of a
+    sewing task), and the regime rarely changes from one unit to the next,
+    so a regime boundary needs the evidence of many units. The regime HMM is
+    fitted by expectation-maximisation with restarts; regimes are assigned by
+    the Viterbi algorithm, one per unit, and every frame takes the regime of
+    its unit.
+
+    Parameters
+    ----------
+    n_regimes : int, default=2
+        Number of regimes R.
+    segmenter : GPHSMMSegmenter, default=None
+        The unit model, cloned and fitted on `X`. ``None`` means
+        ``GPHSMMSegmenter()``. Its `n_classes` is the number of unit classes;
+        its `random_state`, if ``None``, is drawn from `random_state`.
+    switch_probability : float in (0, 1) or "auto", default="auto"
+        Probability that the regime changes between two consecutive units;
+        a change goes to any other regime with equal probability. ``"auto"``
+        learns it by maximum likelihood, bounded to ``[1e-6, 0.5]``. A fixed
+        small value (e.g. ``1 / units per regime``) makes regimes longer.
+    emission_prior : float, default=0.5
+        Pseudo-count added to every regime's count of every unit class before
+        normalising (additive smoothing), so no unit class is impossible in
+        a regime.
+    n_init : int, default=10
+        Number of EM restarts of the regime model, each from random
+        contiguous blocks of units; the restart with the highest
+        log-likelihood is kept.
+    max_iter : int, default=100
+        Most EM iterations per restart.
+    tol : float, default=1e-6
+        Stop a restart when the log-likelihood rises by at most this fraction
+        of its magnitude.
+    random_state : int, RandomState instance or None, default=None
+        Seeds the regime restarts and, when its own is ``None``, the unit
+        model. Pass an int for reproducible output across calls.
+
+    Attributes
+    ----------
+    segmenter_ : GPHSMMSegmenter
+        The fitted unit model; ``segmenter_.labels_`` holds the unit class
+        of every frame.
+    labels_ : list of ndarray of shape (n_frames_i,)
+        Regime of every frame of every training trial (an array of shape
+        ``(n_trials, n_frames)`` for 2-D input), equal to ``predict(X)``.
+    emission_probability_ : ndarray of shape (n_regimes, n_unit_classes)
+        Probability of each unit class in each regime.
+    switch_probability_ : float
+        Probability of a regime change between consecutive units.
+    start_probability_ : ndarray of shape (n_regimes,)
+        Probability of each regime for the first unit of a trial.
+    transition_matrix_ : ndarray of shape (n_regimes, n_regimes)
+        ``p(r | r')`` at ``[r', r]`` between consecutive units.
+    log_likelihood_ : ndarray of shape (n_iter_,)
+        Per EM iteration of the kept restart, ``log p(units)`` of the
+        training trials' unit-class sequences.
+    n_iter_ : int
+        Number of EM iterations of the kept restart.
+    n_channels_in_ : int
+        Number of channels per frame seen during :term:`fit`.
+    n_features_in_ : int
+        Number of frames per trial, only when fitted on a 2-D array.
+
+    See Also
+    --------
+    GPHSMMSegmenter : The unit model.
+    sksew.metrics.covering_score : Score regime boundaries against reference.
+
+    Notes
+    -----
+    **Model.** With the units ``u_1..u_M`` of a trial (their classes, from
+    the unit model's Viterbi segmentation), regimes ``z_1..z_M`` follow a
+    Markov chain with ``p(z_1 = r)`` = `start_probability_` and
+    ``p(z_m = z_{m-1}) = 1 - s``, ``p(z_m = r) = s / (R - 1)`` for every
+    other ``r`` (``s`` = `switch_probability_`), and ``p(u_m | z_m = r) =
+    phi[r, u_m]`` (`emission_probability_`). EM alternates forward-backward
+    posteriors of the regimes with ``phi[r, u] ∝ E[n_ru] + emission_prior``,
+    the start probabilities (add-one smoothed) and, with ``"auto"``, ``s =
+    E[switches] / (M - 1)``. Units, not frames, are the observations: a long
+    unit counts once, so the evidence for a regime grows with the number of
+    primitives seen, not with the frame rate.
+
+    **When to use it.** :class:`GPHSMMSegmenter` alone finds primitives; a
+    recording of several activities, each a long run of many primitives
+    (pinching then feeding, walking then running), has boundaries between
+    activities that no single primitive shows. On the Time Series
+    Segmentation Benchmark this two-level model finds change points far
+    better than the GP-HSMM alone (see the user guide,
+    ``docs/segmentation_benchmarks.rst``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
+    >>> rng = np.random.default_rng(0)
+    >>> zero, pulse = np.zeros(6), np.r_[0, 1, 1, 1, 1, 0.0]
+    >>> ramp = np.linspace(0, 1, 6)
+    >>> # regime 0 mixes zeros and pulses, regime 1 mixes zeros and ramps
+    >>> first = [[zero, pulse][i] for i in rng.integers(0, 2, 15)]
+    >>> second = [[zero, ramp][i] for i in rng.integers(0, 2, 15)]
+    >>> x = np.concatenate(first + second) + 0.02 * rng.normal(size=180)
+    >>> units = GPHSMMSegmenter(3, min_length=4, max_length=8, mean_length=6,
+    ...                         use_velocity=False)
+    >>> model = RegimeSegmenter(2, segmenter=units, random_state=0).fit([x])
+    >>> model.labels_[0].shape
+    (180,)
+    >>> list(model.segments_.columns)
+    ['trial', 'start', 'stop', 'regime', 'n_units']
+    """
+
+    _parameter_constraints: dict = {
+        "n_regimes": [Interval(Integral, 1, None, closed="left")],
+        "segmenter": [GPHSMMSegmenter, None],
+        "switch_probability": [
+            Interval(Real, 0, 1, closed="neither"),
+            StrOptions({"auto"}),
+        ],
+        "emission_prior": [Interval(Real, 0, None, closed="neither")],
+        "n_init": [Interval(Integral, 1, None, closed="left")],
+        "max_iter": [Interval(Integral, 1, None, closed="left")],
+        "tol": [Interval(Real, 0, None, closed="left")],
+        "random_state": ["random_state"],
+    }
+
+    def __init__(
+        self,
+        n_regimes=2,
+        *,
+        segmenter=None,
+        switch_probability="auto",
+        emission_prior=0.5,
+        n_init=10,
+        max_iter=100,
+        tol=1e-6,
+        random_state=None,
+    ):
+        self.n_regimes = n_regimes
+        self.segmenter = segmenter
+        self.switch_probability = switch_probability
+        self.emission_prior = emission_prior
+        self.n_init = n_init
+        self.max_iter = max_iter
+        self.tol = tol
+        self.random_state = random_state
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y=None):
+        """Fit the unit model, then the regime model on its units.
+
+        Parameters
+        ----------
+        X : trial collection
+            As accepted by :meth:`GPHSMMSegmenter.fit`.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : object
+            Fitted estimator.
+        """
+        rng = check_random_state(self.random_state)
+        segmenter = clone(self.segmenter) if self.segmenter is not None else None
+        if segmenter is None:
+            segmenter = GPHSMMSegmenter()
+        if segmenter.random_state is None:
+            segmenter.set_params(random_state=rng.randint(np.iinfo(np.int32).max))
+        self.segmenter_ = segmenter.fit(X)
+        for name in ("n_channels_in_", "n_features_in_"):
+            if hasattr(segmenter, name):
+                setattr(self, name, getattr(segmenter, name))
+        segs = segmenter._train_segments
+        units = [np.ascontiguousarray(seg[2], dtype=np.int64) for seg in segs]
+        n_unit_classes = segmenter.n_classes
+        best = None
+        for _ in range(self.n_init):
+            em = _RegimeEM(
+                units,
+                n_unit_classes,
+                self.n_regimes,
+                float(self.emission_prior),
+                self.switch_probability,
+            )
+            history, converged = em.run(rng, self.max_iter, float(self.tol))
+            if best is None or history[-1] > best[1][-1]:
+                best = (em, history, converged)
+        em, history, converged = best
+        if not converged:
+            warnings.warn(
+                f"The regime model's log-likelihood still rose by more than "
+                f"tol={self.tol} of its value after max_iter={self.max_iter} EM "
+                "iterations; raise max_iter.",
+                ConvergenceWarning,
+                stacklevel=2,
+            )
+        self.emission_probability_ = np.exp(em.log_emission)
+        self.start_probability_ = np.exp(em.log_start)
+        self.switch_probability_ = em.switch
+        self.transition_matrix_ = np.exp(em.log_trans)
+        self.log_likelihood_ = np.asarray(history)
+        self.n_iter_ = len(history)
+        self._unit_segs = segs
+        self._regimes = [self._viterbi(u) for u in units]
+        stacked = isinstance(segmenter.labels_, np.ndarray)
+        self.labels_ = self._frame_labels(segs, self._regimes, stacked)
+        return self
+
+    def _viterbi(self, units):
+        return viterbi_path(
+            units,
+            np.log(self.emission_probability_),
+            np.log(self.start_probability_),
+            np.log(self.transition_matrix_),
+        )[0]
+
+    @staticmethod
+    def _frame_labels(segs, regimes, stacked):
+        labels = [np.repeat(reg, seg[1]) for seg, reg in zip(segs, regimes)]
+        return np.stack(labels) if stacked else labels
+
+    def _units(self, X):
+        segs, _, form = self.segmenter_._segment(X)
+        units = [np.ascontiguousarray(seg[2], dtype=np.int64) for seg in segs]
+        labels = [np.repeat(seg[2], seg[1]) for seg in segs]
+        stacked = isinstance(self.segmenter_._labels_in_form(labels, form), np.ndarray)
+        return segs, units, stacked
+
+    def predict(self, X):
+        """Regime of every frame of new trials.
+
+        Parameters
+        ----------
+        X : trial collection
+            Trials with the channels seen in :meth:`fit`.
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_frames_i,)
+            Regime of every frame (an array of shape ``(n_trials, n_frames)``
+            when `X` is a 2-D array).
+        """
+        check_is_fitted(self)
+        segs, units, stacked = self._units(X)
+        return self._frame_labels(segs, [self._viterbi(u) for u in units], stacked)
+
+    def score(self, X, y=None):
+        """Log-likelihood of the trials' unit-class sequences.
+
+        ``sum_i log p(u_i)`` under the regime model, with the units ``u_i``
+        found by the fitted unit model. It compares regime models that share
+        one unit model (e.g. values of `n_regimes`), not unit models.
+
+        Parameters
+        ----------
+        X : trial collection
+            Trials with the channels seen in :meth:`fit`.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        score : float
+            Log-likelihood, higher is better.
+        """
+        check_is_fitted(self)
+        _, units, _ = self._units(X)
+        log_emission = np.log(self.emission_probability_)
+        log_start = np.log(self.start_probability_)
+        log_trans = np.log(self.transition_matrix_)
+        return float(
+            sum(
+                forward_backward(u, log_emission, log_start, log_trans)[2]
+                for u in units
+            )
+        )
+
+    @property
+    def segments_(self):
+        """Return the regimes of `labels_` as a table.
+
+        Returns
+        -------
+        segments : pandas.DataFrame
+            One row per run of one regime, with columns ``trial, start, stop,
+            regime, n_units``: trial index, first frame, frame after the
+            last, regime, and number of units in the run.
+        """
+        check_is_fitted(self)
+        rows = []
+        for trial, ((starts, lengths, _), regimes) in enumerate(
+            zip(self._unit_segs, self._regimes)
+        ):
+            first = np.flatnonzero(np.r_[True, regimes[1:] != regimes[:-1]])
+            last = np.r_[first[1:], len(regimes)] - 1
+            rows.append(
+                pd.DataFrame(
+                    {
+                        "trial": np.full(first.size, trial, dtype=np.int64),
+                        "start": starts[first].astype(np.int64),
+                        "stop": (starts[last] + lengths[last]).astype(np.int64),
+                        "regime": regimes[first].astype(np.int64),
+                        "n_units": np.diff(np.r_[first, len(regimes)]).astype(np.int64),
+                    }
+                )
+            )
+        return pd.concat(rows, ignore_index=True)
+
+    def __sklearn_tags__(self):
+        """Estimator tags: those of the unit model's input.
+
+        Returns
+        -------
+        tags : sklearn.utils.Tags
+            The tags of a clusterer; NaN is accepted when the unit model
+            interpolates gaps.
+        """
+        tags = super().__sklearn_tags__()
+        segmenter = self.segmenter if self.segmenter is not None else GPHSMMSegmenter()
+        tags.input_tags.allow_nan = bool(segmenter.interpolate_gaps)
+        return tags
