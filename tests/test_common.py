@@ -24,13 +24,13 @@ _PROJECTOR_TRIPLES = (
     "z triples and raises; tests/preprocessing/test_projection.py covers these "
     "behaviours on 3-D marker trials"
 )
+_PER_FRAME_LABELS = (
+    "labels are per frame of each trial (labels_ is a list of 1-D arrays, "
+    "one per row of X), not one label per row"
+)
 EXPECTED_FAILED_CHECKS = {
-    "GPHSMMSegmenter": {
-        "check_clustering": (
-            "labels are per frame of each trial (labels_ is a list of 1-D arrays, "
-            "one per row of X), not one label per row"
-        ),
-    },
+    "GPHSMMSegmenter": {"check_clustering": _PER_FRAME_LABELS},
+    "RegimeSegmenter": {"check_clustering": _PER_FRAME_LABELS},
     "FingerWidthCalibrator": dict.fromkeys(
         [
             "check_estimators_dtypes",
@@ -124,6 +124,7 @@ def test_all_estimators_found():
         "LowPassFilter",
         "PlanarProjector",
         "GPHSMMSegmenter",
+        "RegimeSegmenter",
         "DTWNearestTemplate",
     }
     assert names == expected

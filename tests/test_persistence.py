@@ -9,7 +9,7 @@ from numpy.testing import assert_array_equal
 from sksew.datasets import make_calibration_sweep
 from sksew.neighbors import DTWNearestTemplate
 from sksew.preprocessing import FingerWidthCalibrator, LowPassFilter, PlanarProjector
-from sksew.segmentation import GPHSMMSegmenter
+from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 
 
 def _trials(n_channels, seed=0):
@@ -30,6 +30,17 @@ def _fitted_cases():
         (
             GPHSMMSegmenter(
                 2, min_length=5, max_length=15, max_iter=3, n_init=1, random_state=0
+            ).fit(_trials(2)),
+            "predict",
+            _trials(2, 1),
+        ),
+        (
+            RegimeSegmenter(
+                2,
+                segmenter=GPHSMMSegmenter(
+                    3, min_length=4, max_length=12, max_iter=3, n_init=1
+                ),
+                random_state=0,
             ).fit(_trials(2)),
             "predict",
             _trials(2, 1),

@@ -672,6 +672,11 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         duration recorded at 100-120 Hz, ``beta=1`` (a scatter of one
         standard deviation) describes the data; the original ``10`` makes
         the many correlated frames overconfident (see the user guide).
+        ``"auto"`` learns it: after every sweep, beta is set to the value in
+        ``[1e-2, 1e4]`` that maximises the summed GP evidence of the classes'
+        frames under the current segmentation (type-II maximum likelihood,
+        starting from 10), so it follows the scatter of the data about the
+        class means; the learnt value is `beta_`.
     variance_as_std : bool, default=False
         Use the predictive variance where the Gaussian density expects the
         standard deviation, as a known implementation of the original work
@@ -764,6 +769,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         in the units of the input.
     class_counts_ : ndarray of shape (n_classes, max_length)
         Number of training frames of each class at each index.
+    beta_ : float
+        Noise precision of the final model: `beta`, or the learnt value when
+        ``beta="auto"``.
     log_likelihood_ : ndarray of shape (n_iter,)
         Per sweep of the best restart, the joint log probability
         ``log p(X, segmentation)`` of the standardised features and the

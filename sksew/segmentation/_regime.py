@@ -73,7 +73,11 @@ class _RegimeEM:
             posteriors.append(post)
             expected += trans
             total += ll
-        return posteriors, expected, total
+        # The smoothed M-step maximises the posterior under Dirichlet priors
+        # (emission_prior + 1 on every emission row, 2 on the start vector);
+        # EM raises this objective at every iteration.
+        log_prior = self.prior * self.log_emission.sum() + self.log_start.sum()
+        return posteriors, expected, total + log_prior
 
     def run(self, rng, max_iter, tol):
         eye = np.eye(self.n_regimes)
@@ -145,8 +149,9 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         The fitted unit model; ``segmenter_.labels_`` holds the unit class
         of every frame.
     labels_ : list of ndarray of shape (n_frames_i,)
-        Regime of every frame of every training trial (an array of shape
-        ``(n_trials, n_frames)`` for 2-D input), equal to ``predict(X)``.
+        Regime of every frame of every training trial, as
+        ``segmenter_.labels_`` holds their unit classes; equal to
+        ``predict(X)``.
     emission_probability_ : ndarray of shape (n_regimes, n_unit_classes)
         Probability of each unit class in each regime.
     switch_probability_ : float
@@ -156,8 +161,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     transition_matrix_ : ndarray of shape (n_regimes, n_regimes)
         ``p(r | r')`` at ``[r', r]`` between consecutive units.
     log_likelihood_ : ndarray of shape (n_iter_,)
-        Per EM iteration of the kept restart, ``log p(units)`` of the
-        training trials' unit-class sequences.
+        Per EM iteration of the kept restart, the objective EM raises:
+        ``log p(units)`` of the training trials' unit-class sequences plus
+        the log Dirichlet priors that the smoothing of the emission and
+        start probabilities amounts to (see Notes).
     n_iter_ : int
         Number of EM iterations of the kept restart.
     n_channels_in_ : int
@@ -180,7 +187,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     phi[r, u_m]`` (`emission_probability_`). EM alternates forward-backward
     posteriors of the regimes with ``phi[r, u] ∝ E[n_ru] + emission_prior``,
     the start probabilities (add-one smoothed) and, with ``"auto"``, ``s =
-    E[switches] / (M - 1)``. Units, not frames, are the observations: a long
+    E[switches] / (M - 1)``: maximum a posteriori estimates under
+    Dirichlet priors with concentrations ``emission_prior + 1`` (emission
+    rows) and 2 (start), so EM raises the log-likelihood plus these log
+    priors, which `log_likelihood_` records and the restarts compare. Units, not frames, are the observations: a long
     unit counts once, so the evidence for a regime grows with the number of
     primitives seen, not with the frame rate.
 
@@ -305,8 +315,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         self.n_iter_ = len(history)
         self._unit_segs = segs
         self._regimes = [self._viterbi(u) for u in units]
-        stacked = isinstance(segmenter.labels_, np.ndarray)
-        self.labels_ = self._frame_labels(segs, self._regimes, stacked)
+        self.labels_ = self._frame_labels(segs, self._regimes, stacked=False)
         return self
 
     def _viterbi(self, units):

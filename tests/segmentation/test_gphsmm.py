@@ -341,6 +341,34 @@ def test_single_long_trial_is_resampled_in_blocks():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("noise", [0.1, 0.2])
+def test_learnt_beta_matches_the_noise(noise):
+    X, y = units_task(0, noise=noise)
+    model = GPHSMMSegmenter(
+        3,
+        min_length=4,
+        max_length=10,
+        mean_length=7,
+        use_velocity=False,
+        beta="auto",
+        max_iter=20,
+        random_state=0,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    assert frame_accuracy(y, model.labels_) >= 0.9
+    # Noise precision of the standardised data: (std of the data / noise)^2.
+    expected = (np.concatenate(X).std() / noise) ** 2
+    assert_allclose(model.beta_, expected, rtol=0.25)
+    assert_allclose(model.class_stds_[:, :, 0].min(), noise, rtol=0.25)
+
+
+def test_fixed_beta_is_kept(fitted):
+    model, _, _ = fitted
+    assert model.beta_ == model.beta == 10.0
+
+
 def test_units_task_accuracy_over_seeds():
     """5 sequences of 20 units, C = 5, 20 sweeps: median >= 0.95, none < 0.90."""
     accuracies = []

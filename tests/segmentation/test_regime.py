@@ -1,0 +1,192 @@
+"""RegimeSegmenter: regime HMM kernels against brute force, and the estimator."""
+
+import itertools
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+from scipy.special import logsumexp
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.utils._param_validation import InvalidParameterError
+
+from sksew.metrics import boundaries_from_labels, covering_score, frame_accuracy_score
+from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
+from sksew.segmentation._regime import _transition_log_probs
+from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
+
+
+def _random_model(rng, n_regimes, n_unit_classes):
+    emission = rng.dirichlet(np.ones(n_unit_classes), size=n_regimes)
+    start = rng.dirichlet(np.ones(n_regimes))
+    trans = rng.dirichlet(np.ones(n_regimes), size=n_regimes)
+    return np.log(emission), np.log(start), np.log(trans)
+
+
+def _brute_force(units, log_emission, log_start, log_trans):
+    """Every regime path's joint log probability, enumerated."""
+    n_regimes = log_start.size
+    paths = np.array(list(itertools.product(range(n_regimes), repeat=units.size)))
+    joint = log_start[paths[:, 0]] + log_emission[paths, units].sum(axis=1)
+    joint += log_trans[paths[:, :-1], paths[:, 1:]].sum(axis=1)
+    return paths, joint
+
+
+@pytest.mark.parametrize(("n_regimes", "n_units"), [(1, 4), (2, 6), (3, 5)])
+def test_forward_backward_matches_enumeration(n_regimes, n_units):
+    rng = np.random.default_rng(n_regimes * 10 + n_units)
+    model = _random_model(rng, n_regimes, 4)
+    units = rng.integers(0, 4, n_units)
+    post, trans, ll = forward_backward(units, *model)
+    paths, joint = _brute_force(units, *model)
+    assert_allclose(ll, logsumexp(joint), rtol=1e-12)
+    weights = np.exp(joint - logsumexp(joint))
+    expected_post = np.stack(
+        [np.bincount(paths[:, m], weights, n_regimes) for m in range(n_units)]
+    )
+    assert_allclose(post, expected_post, atol=1e-12)
+    expected_trans = np.zeros((n_regimes, n_regimes))
+    for m in range(n_units - 1):
+        np.add.at(expected_trans, (paths[:, m], paths[:, m + 1]), weights)
+    assert_allclose(trans, expected_trans, atol=1e-12)
+    path, best = viterbi_path(units, *model)
+    assert_array_equal(path, paths[np.argmax(joint)])
+    assert_allclose(best, joint.max(), rtol=1e-12)
+
+
+def test_transition_matrix_is_sticky_and_uniform_off_diagonal():
+    trans = np.exp(_transition_log_probs(3, 0.1))
+    assert_allclose(np.diag(trans), 0.9)
+    assert_allclose(trans[~np.eye(3, dtype=bool)], 0.05)
+    assert_allclose(_transition_log_probs(1, 0.1), [[0.0]])
+
+
+def _regime_series(n_trials=1, seed=0, noise=0.02):
+    """Two regimes, each a random mix of two 6-frame unit shapes."""
+    rng = np.random.default_rng(seed)
+    zero, pulse, ramp = np.zeros(6), np.r_[0, 1, 1, 1, 1, 0.0], np.linspace(0, 1, 6)
+    X, y = [], []
+    for _ in range(n_trials):
+        order = rng.permutation(2)
+        parts, labels = [], []
+        for regime in order:
+            shapes = [zero, pulse] if regime == 0 else [zero, ramp]
+            picks = rng.integers(0, 2, 16)
+            parts += [shapes[i] for i in picks]
+            labels.append(np.full(16 * 6, regime))
+        x = np.concatenate(parts)
+        X.append(x + noise * rng.normal(size=x.size))
+        y.append(np.concatenate(labels))
+    return X, y
+
+
+def _units():
+    return GPHSMMSegmenter(
+        3, min_length=4, max_length=8, mean_length=6, use_velocity=False
+    )
+
+
+def test_regimes_recovered_where_units_alone_fragment():
+    X, y = _regime_series(n_trials=3)
+    model = RegimeSegmenter(2, segmenter=_units(), random_state=0).fit(X)
+    assert frame_accuracy_score(y, model.labels_) >= 0.95
+    for truth, lab, units in zip(y, model.labels_, model.segmenter_.labels_):
+        # The unit model alone switches class many times inside each regime.
+        assert boundaries_from_labels(units)[0].size > 5
+        # One regime change, within two units of the true one (zero units at
+        # the boundary fit either regime).
+        cps = boundaries_from_labels(lab)[0]
+        true_cps = boundaries_from_labels(truth)[0]
+        assert cps.size == 1
+        assert abs(int(cps[0]) - int(true_cps[0])) <= 12
+        assert covering_score(true_cps, cps, truth.size) >= 0.85
+    # Zeros occur in both regimes; pulses and ramps tell them apart.
+    assert model.emission_probability_.shape == (2, 3)
+    assert_allclose(model.emission_probability_.sum(axis=1), 1.0)
+    assert 0 < model.switch_probability_ < 0.2
+    assert_allclose(model.transition_matrix_.sum(axis=1), 1.0)
+    assert_allclose(model.start_probability_.sum(), 1.0)
+    assert model.n_iter_ == model.log_likelihood_.size
+    assert np.all(np.diff(model.log_likelihood_) >= -1e-8)  # EM never decreases
+
+
+def test_predict_equals_labels_on_training_trials_and_works_on_new_ones():
+    X, _ = _regime_series(n_trials=2)
+    model = RegimeSegmenter(2, segmenter=_units(), random_state=0).fit(X)
+    for a, b in zip(model.predict(X), model.labels_, strict=True):
+        assert_array_equal(a, b)
+    X_new, y_new = _regime_series(n_trials=2, seed=1)
+    pred = model.predict(X_new)
+    assert frame_accuracy_score(y_new, pred) >= 0.95
+    assert np.isfinite(model.score(X_new))
+    # Units that change regime every time are far less likely than the
+    # training trials' long regimes (same number of units).
+    pulse, ramp = np.r_[0, 1, 1, 1, 1, 0.0], np.linspace(0, 1, 6)
+    alternating = [np.tile(np.r_[pulse, ramp], 16) for _ in X]
+    assert model.score(X) > model.score(alternating) + 10.0
+
+
+def test_segments_table_matches_labels():
+    X, _ = _regime_series(n_trials=2)
+    model = RegimeSegmenter(2, segmenter=_units(), random_state=0).fit(X)
+    seg = model.segments_
+    assert list(seg.columns) == ["trial", "start", "stop", "regime", "n_units"]
+    assert seg["n_units"].sum() == sum(
+        len(s[0]) for s in model.segmenter_._train_segments
+    )
+    for trial, lab in enumerate(model.labels_):
+        rows = seg[seg.trial == trial]
+        rebuilt = np.repeat(rows.regime.to_numpy(), (rows.stop - rows.start).to_numpy())
+        assert_array_equal(rebuilt, lab)
+        assert (rows.regime.to_numpy()[1:] != rows.regime.to_numpy()[:-1]).all()
+
+
+def test_deterministic_given_random_state_and_unit_seed_drawn_from_it():
+    X, _ = _regime_series(n_trials=2)
+    a = RegimeSegmenter(2, segmenter=_units(), random_state=3).fit(X)
+    b = RegimeSegmenter(2, segmenter=_units(), random_state=3).fit(X)
+    for la, lb in zip(a.labels_, b.labels_, strict=True):
+        assert_array_equal(la, lb)
+    assert_array_equal(a.emission_probability_, b.emission_probability_)
+    assert a.segmenter_.random_state is not None
+    assert _units().random_state is None  # the given segmenter is left alone
+
+
+def test_fixed_switch_probability_is_kept():
+    X, _ = _regime_series()
+    model = RegimeSegmenter(
+        2, segmenter=_units(), switch_probability=1e-3, random_state=0
+    ).fit(X)
+    assert model.switch_probability_ == 1e-3
+    assert_allclose(np.diag(model.transition_matrix_), 1 - 1e-3)
+
+
+def test_one_regime_labels_every_frame_zero():
+    X, _ = _regime_series()
+    model = RegimeSegmenter(1, segmenter=_units(), random_state=0).fit(X)
+    assert_array_equal(model.labels_[0], 0)
+    assert len(model.segments_) == 1
+
+
+def test_two_dimensional_input_predicts_an_array():
+    X, _ = _regime_series(n_trials=3)
+    X = np.stack(X)
+    model = RegimeSegmenter(2, segmenter=_units(), random_state=0).fit(X)
+    assert [lab.shape for lab in model.labels_] == [X.shape[1:]] * 3
+    assert model.n_features_in_ == X.shape[1]
+    assert model.predict(X).shape == X.shape
+
+
+def test_segmenter_must_be_a_gphsmm_segmenter():
+    with pytest.raises(InvalidParameterError, match="segmenter"):
+        RegimeSegmenter(segmenter="gphsmm").fit([np.zeros(30)])
+
+
+def test_convergence_warning_names_max_iter():
+    X, _ = _regime_series()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        units = _units().fit(X)
+    model = RegimeSegmenter(2, segmenter=units, max_iter=1, tol=0.0, random_state=0)
+    with pytest.warns(ConvergenceWarning, match="max_iter=1"):
+        model.fit(X)
