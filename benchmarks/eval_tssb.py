@@ -26,6 +26,12 @@ Hyper-parameters, one rule for every series:
   everything else is GPHSMMSegmenter's default except ``max_iter``,
   ``n_init`` and ``random_state`` (command line).
 
+With ``--regimes`` the same GP-HSMM (``variance_as_std=True``) is the unit
+model of a ``RegimeSegmenter(n_regimes=n_classes)``, and the regimes are
+scored. ``--dev`` runs the 10 development series instead (Adiac, ArrowHead,
+Beef, CBF, Car, Coffee, ECG200, Plane, Trace, SyntheticControl), on which the
+settings were chosen.
+
 Predicted labels are upsampled by repetition, change points are the frames
 where the label changes, Covering follows TCPDBench (``covering_score``) and NHD
 uses Hungarian matching of classes (``normalized_hamming_distance``).
@@ -34,6 +40,7 @@ Usage::
 
     NUMBA_NUM_THREADS=1 python benchmarks/eval_tssb.py \\
         --data /work/shared/data/segmentation/tssb
+    NUMBA_NUM_THREADS=1 python benchmarks/eval_tssb.py --regimes
 """
 
 import argparse
@@ -63,6 +70,18 @@ RECURRING = [
     "MiddlePhalanxOutlineCorrect",
     "ProximalPhalanxOutlineCorrect",
     "Strawberry",
+]
+DEVELOPMENT = [
+    "Adiac",
+    "ArrowHead",
+    "Beef",
+    "CBF",
+    "Car",
+    "Coffee",
+    "ECG200",
+    "Plane",
+    "Trace",
+    "SyntheticControl",
 ]
 MOTION = [
     "GunPoint",
@@ -171,10 +190,18 @@ def hyper_parameters(values, n_classes, max_frames):
 
 
 def evaluate(
-    name, item, *, max_frames, max_iter, n_init, random_state, variance_as_std=False
+    name,
+    item,
+    *,
+    max_frames,
+    max_iter,
+    n_init,
+    random_state,
+    variance_as_std=False,
+    regimes=False,
 ):
     """Fit one series and score it; return a dict of results."""
-    from sksew.segmentation import GPHSMMSegmenter
+    from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 
     values, labels = item["values"], item["labels"]
     n_classes = int(np.unique(labels).size)
@@ -182,11 +209,13 @@ def evaluate(
     x = downsample(values, factor)[:, np.newaxis]
     model = GPHSMMSegmenter(
         **params,
-        variance_as_std=variance_as_std,
+        variance_as_std=variance_as_std or regimes,
         max_iter=max_iter,
         n_init=n_init,
         random_state=random_state,
     )
+    if regimes:
+        model = RegimeSegmenter(n_classes, segmenter=model, random_state=random_state)
     tic = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -241,10 +270,18 @@ def main(argv=None):
         action="store_true",
         help="GPHSMMSegmenter(variance_as_std=True): the sharper likelihood variant",
     )
+    parser.add_argument(
+        "--regimes",
+        action="store_true",
+        help="score RegimeSegmenter(n_classes) over the GP-HSMM (variance_as_std)",
+    )
+    parser.add_argument(
+        "--dev", action="store_true", help="run the 10 development series"
+    )
     parser.add_argument("--csv", default=None, help="also write the results here")
     args = parser.parse_args(argv)
 
-    names = args.series or RECURRING + MOTION
+    names = args.series or (DEVELOPMENT if args.dev else RECURRING + MOTION)
     data = load_tssb(args.data, names)
     published = {
         kind: pd.read_csv(
@@ -263,11 +300,18 @@ def main(argv=None):
             n_init=args.n_init,
             random_state=args.random_state,
             variance_as_std=args.variance_as_std,
+            regimes=args.regimes,
         )
         for kind in ("known", "unknown"):
             res[f"ClaSP_{kind}"] = float(published[kind].loc[name, "ClaSP"])
             res[f"BinSeg_{kind}"] = float(published[kind].loc[name, "BinSeg"])
-        res["group"] = "recurring" if name in RECURRING else "motion"
+        res["group"] = (
+            "recurring"
+            if name in RECURRING
+            else "motion"
+            if name in MOTION
+            else "development"
+        )
         rows.append(res)
         print(
             f"{name:32s} n={res['n']:6d} f={res['f']} C={res['C']} K={res['K']:3d} "
@@ -290,7 +334,10 @@ def main(argv=None):
         "ClaSP (k)", "BinSeg (k)", "ClaSP (u)", "BinSeg (u)",
     ]  # fmt: skip
     means = []
-    for group in ("recurring", "motion"):
+    groups = [
+        g for g in ("recurring", "motion", "development") if (df.group == g).any()
+    ]
+    for group in groups:
         sub = df[df.group == group]
         mean = {c: sub[c].mean() for c in columns[6:]}
         mean.update(series=f"mean ({group})", n="", f="", C="", K="")
@@ -300,7 +347,7 @@ def main(argv=None):
     print()
     print(rst_table(table, columns, headers))
     print(f"\ntotal fit+score time: {total:.0f} s")
-    for group in ("recurring", "motion"):
+    for group in groups:
         sub = df[df.group == group]
         for ref in ("BinSeg_known", "ClaSP_known", "BinSeg_unknown", "ClaSP_unknown"):
             wins = int((sub.covering > sub[ref]).sum())
