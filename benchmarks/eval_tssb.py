@@ -26,11 +26,12 @@ Hyper-parameters, one rule for every series:
   everything else is GPHSMMSegmenter's default except ``max_iter``,
   ``n_init`` and ``random_state`` (command line).
 
-With ``--regimes`` the same GP-HSMM (``variance_as_std=True``) is the unit
-model of a ``RegimeSegmenter(n_regimes=n_classes)``, and the regimes are
-scored. ``--dev`` runs the 10 development series instead (Adiac, ArrowHead,
-Beef, CBF, Car, Coffee, ECG200, Plane, Trace, SyntheticControl), on which the
-settings were chosen.
+With ``--regimes`` the same GP-HSMM, with ``variance_as_std=True`` and
+``theta=(1, 1, 0, 0)`` (no linear kernel term), is the unit model of a
+``RegimeSegmenter(n_regimes=n_classes)``, and the regimes are scored.
+``--dev`` runs the 10 development series instead (Adiac, ArrowHead, Beef, CBF,
+Car, Coffee, ECG200, Plane, Trace, SyntheticControl), on which the settings
+were chosen.
 
 Predicted labels are upsampled by repetition, change points are the frames
 where the label changes, Covering follows TCPDBench (``covering_score``) and NHD
@@ -207,6 +208,11 @@ def evaluate(
     n_classes = int(np.unique(labels).size)
     factor, params = hyper_parameters(values, n_classes, max_frames)
     x = downsample(values, factor)[:, np.newaxis]
+    if regimes:
+        # No linear kernel term: with K of tens to hundreds of indices its prior
+        # variance theta3 * i**2 leaves a class with little data no chance to
+        # win segments, so classes die in the first sweeps (see the docs page).
+        params["theta"] = (1.0, 1.0, 0.0, 0.0)
     model = GPHSMMSegmenter(
         **params,
         variance_as_std=variance_as_std or regimes,

@@ -94,7 +94,7 @@ class _RegimeEM:
             history.append(ll)
             if len(history) > 1 and history[-1] - history[-2] <= tol * abs(history[-1]):
                 return history, True
-        self.m_step(posteriors, expected)
+        # The parameters are those at which history[-1] was evaluated.
         return history, False
 
 
@@ -190,9 +190,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     E[switches] / (M - 1)``: maximum a posteriori estimates under
     Dirichlet priors with concentrations ``emission_prior + 1`` (emission
     rows) and 2 (start), so EM raises the log-likelihood plus these log
-    priors, which `log_likelihood_` records and the restarts compare. Units, not frames, are the observations: a long
-    unit counts once, so the evidence for a regime grows with the number of
-    primitives seen, not with the frame rate.
+    priors, which `log_likelihood_` records and the restarts compare.
+    Units, not frames, are the observations: a long unit counts once, so the
+    evidence for a regime grows with the number of primitives seen, not with
+    the frame rate.
 
     **When to use it.** :class:`GPHSMMSegmenter` alone finds primitives; a
     recording of several activities, each a long run of many primitives
@@ -274,15 +275,17 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             Fitted estimator.
         """
         rng = check_random_state(self.random_state)
-        segmenter = clone(self.segmenter) if self.segmenter is not None else None
-        if segmenter is None:
-            segmenter = GPHSMMSegmenter()
+        segmenter = (
+            GPHSMMSegmenter() if self.segmenter is None else clone(self.segmenter)
+        )
         if segmenter.random_state is None:
             segmenter.set_params(random_state=rng.randint(np.iinfo(np.int32).max))
         self.segmenter_ = segmenter.fit(X)
         for name in ("n_channels_in_", "n_features_in_"):
             if hasattr(segmenter, name):
                 setattr(self, name, getattr(segmenter, name))
+            elif hasattr(self, name):  # left from an earlier fit on other input
+                delattr(self, name)
         segs = segmenter._train_segments
         units = [np.ascontiguousarray(seg[2], dtype=np.int64) for seg in segs]
         n_unit_classes = segmenter.n_classes
