@@ -28,7 +28,8 @@ Hyper-parameters, one rule for every series:
 
 With ``--regimes`` the same GP-HSMM, with ``variance_as_std=True`` and
 ``theta=(1, 1, 0, 0)`` (no linear kernel term), is the unit model of a
-``RegimeSegmenter(n_regimes=n_classes)``, and the regimes are scored.
+``RegimeSegmenter(n_regimes=n_classes, n_unit_models=5)`` (the consensus of
+five unit models, ``--unit-models``), and the regimes are scored.
 ``--dev`` runs the 10 development series instead (Adiac, ArrowHead, Beef, CBF,
 Car, Coffee, ECG200, Plane, Trace, SyntheticControl), on which the settings
 were chosen.
@@ -200,6 +201,7 @@ def evaluate(
     random_state,
     variance_as_std=False,
     regimes=False,
+    unit_models=5,
 ):
     """Fit one series and score it; return a dict of results."""
     from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
@@ -221,7 +223,12 @@ def evaluate(
         random_state=random_state,
     )
     if regimes:
-        model = RegimeSegmenter(n_classes, segmenter=model, random_state=random_state)
+        model = RegimeSegmenter(
+            n_classes,
+            segmenter=model,
+            n_unit_models=unit_models,
+            random_state=random_state,
+        )
     tic = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -282,6 +289,12 @@ def main(argv=None):
         help="score RegimeSegmenter(n_classes) over the GP-HSMM (variance_as_std)",
     )
     parser.add_argument(
+        "--unit-models",
+        type=int,
+        default=5,
+        help="RegimeSegmenter(n_unit_models=...) with --regimes",
+    )
+    parser.add_argument(
         "--dev", action="store_true", help="run the 10 development series"
     )
     parser.add_argument("--csv", default=None, help="also write the results here")
@@ -307,6 +320,7 @@ def main(argv=None):
             random_state=args.random_state,
             variance_as_std=args.variance_as_std,
             regimes=args.regimes,
+            unit_models=args.unit_models,
         )
         for kind in ("known", "unknown"):
             res[f"ClaSP_{kind}"] = float(published[kind].loc[name, "ClaSP"])

@@ -10,6 +10,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
+from sksew.metrics import adjusted_rand_score
 from sksew.segmentation._gphsmm import GPHSMMSegmenter
 from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
 from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
@@ -36,6 +37,18 @@ def _initial_regimes(n_units, n_regimes, rng):
     cuts = np.sort(rng.choice(np.arange(1, n_units), n_blocks - 1, replace=False))
     sizes = np.diff(np.r_[0, cuts, n_units])
     return np.repeat(rng.randint(0, n_regimes, n_blocks), sizes)
+
+
+def _mutual_agreement(labelings):
+    """Mean adjusted Rand index of every labelling with the others (1.0 alone)."""
+    n = len(labelings)
+    if n == 1:
+        return np.ones(1)
+    ari = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            ari[i, j] = ari[j, i] = adjusted_rand_score(labelings[i], labelings[j])
+    return ari.sum(axis=1) / (n - 1)
 
 
 class _RegimeEM:
@@ -130,6 +143,13 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         Pseudo-count added to every regime's count of every unit class before
         normalising (additive smoothing), so no unit class is impossible in
         a regime.
+    n_unit_models : int, default=1
+        Number of unit models fitted, each with its own seed and its own
+        regime model. The one kept is the consensus: the regime labelling
+        with the highest mean adjusted Rand index with the others (the
+        minimum-risk choice under that agreement). Costs one GP-HSMM fit per
+        model; more than one makes the result far less dependent on the
+        seed, since a GP-HSMM fit can settle in a poor segmentation.
     n_init : int, default=10
         Number of EM restarts of the regime model, each from random
         contiguous blocks of units; the restart with the highest
@@ -141,13 +161,13 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         of its magnitude.
     random_state : int, RandomState instance or None, default=None
         Seeds the regime restarts and, when its own is ``None``, the unit
-        model. Pass an int for reproducible output across calls.
+        models. Pass an int for reproducible output across calls.
 
     Attributes
     ----------
     segmenter_ : GPHSMMSegmenter
-        The fitted unit model; ``segmenter_.labels_`` holds the unit class
-        of every frame.
+        The fitted unit model (the consensus one, see `n_unit_models`);
+        ``segmenter_.labels_`` holds the unit class of every frame.
     labels_ : list of ndarray of shape (n_frames_i,)
         Regime of every frame of every training trial, as
         ``segmenter_.labels_`` holds their unit classes; equal to
@@ -160,6 +180,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         Probability of each regime for the first unit of a trial.
     transition_matrix_ : ndarray of shape (n_regimes, n_regimes)
         ``p(r | r')`` at ``[r', r]`` between consecutive units.
+    unit_model_agreement_ : ndarray of shape (n_unit_models,)
+        Mean adjusted Rand index of each unit model's regime labelling with
+        the others' (``[1.0]`` for a single model); `segmenter_` is the one
+        with the highest.
     log_likelihood_ : ndarray of shape (n_iter_,)
         Per EM iteration of the kept restart, the objective EM raises:
         ``log p(units)`` of the training trials' unit-class sequences plus
@@ -231,6 +255,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             StrOptions({"auto"}),
         ],
         "emission_prior": [Interval(Real, 0, None, closed="neither")],
+        "n_unit_models": [Interval(Integral, 1, None, closed="left")],
         "n_init": [Interval(Integral, 1, None, closed="left")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
@@ -244,6 +269,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         segmenter=None,
         switch_probability="auto",
         emission_prior=0.5,
+        n_unit_models=1,
         n_init=10,
         max_iter=100,
         tol=1e-6,
@@ -253,6 +279,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         self.segmenter = segmenter
         self.switch_probability = switch_probability
         self.emission_prior = emission_prior
+        self.n_unit_models = n_unit_models
         self.n_init = n_init
         self.max_iter = max_iter
         self.tol = tol
@@ -275,33 +302,22 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             Fitted estimator.
         """
         rng = check_random_state(self.random_state)
-        segmenter = (
-            GPHSMMSegmenter() if self.segmenter is None else clone(self.segmenter)
-        )
-        if segmenter.random_state is None:
-            segmenter.set_params(random_state=rng.randint(np.iinfo(np.int32).max))
-        self.segmenter_ = segmenter.fit(X)
-        for name in ("n_channels_in_", "n_features_in_"):
-            if hasattr(segmenter, name):
-                setattr(self, name, getattr(segmenter, name))
-            elif hasattr(self, name):  # left from an earlier fit on other input
-                delattr(self, name)
-        segs = segmenter._train_segments
-        units = [np.ascontiguousarray(seg[2], dtype=np.int64) for seg in segs]
-        n_unit_classes = segmenter.n_classes
-        best = None
-        for _ in range(self.n_init):
-            em = _RegimeEM(
-                units,
-                n_unit_classes,
-                self.n_regimes,
-                float(self.emission_prior),
-                self.switch_probability,
+        base = GPHSMMSegmenter() if self.segmenter is None else clone(self.segmenter)
+        if base.random_state is None:
+            seeds = rng.randint(np.iinfo(np.int32).max, size=self.n_unit_models)
+        else:
+            # The first model keeps the given seed; the others draw from it.
+            extra = check_random_state(base.random_state).randint(
+                np.iinfo(np.int32).max, size=self.n_unit_models - 1
             )
-            history, converged = em.run(rng, self.max_iter, float(self.tol))
-            if best is None or history[-1] > best[1][-1]:
-                best = (em, history, converged)
-        em, history, converged = best
+            seeds = [base.random_state, *extra]
+        fits = [
+            self._fit_one(clone(base).set_params(random_state=seed), X, rng)
+            for seed in seeds
+        ]
+        agreement = _mutual_agreement([labels for _, _, labels in fits])
+        chosen = int(np.argmax(agreement))
+        segmenter, (em, history, converged), _ = fits[chosen]
         if not converged:
             warnings.warn(
                 f"The regime model's log-likelihood still rose by more than "
@@ -310,16 +326,56 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
                 ConvergenceWarning,
                 stacklevel=2,
             )
+        self.segmenter_ = segmenter
+        for name in ("n_channels_in_", "n_features_in_"):
+            if hasattr(segmenter, name):
+                setattr(self, name, getattr(segmenter, name))
+            elif hasattr(self, name):  # left from an earlier fit on other input
+                delattr(self, name)
+        self.unit_model_agreement_ = agreement
+        self._set_regime_model(em, history)
+        self._unit_segs = segmenter._train_segments
+        units = [
+            np.ascontiguousarray(seg[2], dtype=np.int64) for seg in self._unit_segs
+        ]
+        self._regimes = [self._viterbi(u) for u in units]
+        self.labels_ = self._frame_labels(self._unit_segs, self._regimes, stacked=False)
+        return self
+
+    def _fit_one(self, segmenter, X, rng):
+        """Fit one unit model and the best of `n_init` regime restarts on it."""
+        segmenter.fit(X)
+        units = [
+            np.ascontiguousarray(seg[2], dtype=np.int64)
+            for seg in segmenter._train_segments
+        ]
+        best = None
+        for _ in range(self.n_init):
+            em = _RegimeEM(
+                units,
+                segmenter.n_classes,
+                self.n_regimes,
+                float(self.emission_prior),
+                self.switch_probability,
+            )
+            history, converged = em.run(rng, self.max_iter, float(self.tol))
+            if best is None or history[-1] > best[1][-1]:
+                best = (em, history, converged)
+        em = best[0]
+        regimes = [
+            viterbi_path(u, em.log_emission, em.log_start, em.log_trans)[0]
+            for u in units
+        ]
+        labels = self._frame_labels(segmenter._train_segments, regimes, stacked=False)
+        return segmenter, best, labels
+
+    def _set_regime_model(self, em, history):
         self.emission_probability_ = np.exp(em.log_emission)
         self.start_probability_ = np.exp(em.log_start)
         self.switch_probability_ = em.switch
         self.transition_matrix_ = np.exp(em.log_trans)
         self.log_likelihood_ = np.asarray(history)
         self.n_iter_ = len(history)
-        self._unit_segs = segs
-        self._regimes = [self._viterbi(u) for u in units]
-        self.labels_ = self._frame_labels(segs, self._regimes, stacked=False)
-        return self
 
     def _viterbi(self, units):
         return viterbi_path(

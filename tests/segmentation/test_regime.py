@@ -12,7 +12,7 @@ from sklearn.utils._param_validation import InvalidParameterError
 
 from sksew.metrics import boundaries_from_labels, covering_score, frame_accuracy_score
 from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
-from sksew.segmentation._regime import _transition_log_probs
+from sksew.segmentation._regime import _mutual_agreement, _transition_log_probs
 from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
 
 
@@ -190,3 +190,39 @@ def test_convergence_warning_names_max_iter():
     model = RegimeSegmenter(2, segmenter=units, max_iter=1, tol=0.0, random_state=0)
     with pytest.warns(ConvergenceWarning, match="max_iter=1"):
         model.fit(X)
+
+
+def test_several_unit_models_keep_the_consensus():
+    X, y = _regime_series(n_trials=2)
+    model = RegimeSegmenter(2, segmenter=_units(), n_unit_models=3, random_state=0).fit(
+        X
+    )
+    agreement = model.unit_model_agreement_
+    assert agreement.shape == (3,)
+    assert np.all((agreement >= -1.0) & (agreement <= 1.0))
+    # The kept unit model is one of three fits with distinct seeds; refitting
+    # its seed alone reproduces its unit labels.
+    alone = _units().set_params(random_state=model.segmenter_.random_state).fit(X)
+    for a, b in zip(alone.labels_, model.segmenter_.labels_, strict=True):
+        assert_array_equal(a, b)
+    assert frame_accuracy_score(y, model.labels_) >= 0.95
+    single = RegimeSegmenter(2, segmenter=_units(), random_state=0).fit(X)
+    assert_array_equal(single.unit_model_agreement_, [1.0])
+
+
+def test_mutual_agreement_picks_the_labelling_closest_to_the_others():
+    a = np.repeat([0, 1], 50)
+    near = a.copy()
+    near[48:52] = near[48:52][::-1]
+    far = np.tile([0, 1], 50)
+    agreement = _mutual_agreement([[far], [a], [near]])
+    assert np.argmax(agreement) in (1, 2)
+    assert agreement[0] < agreement[1]
+    assert_allclose(_mutual_agreement([[a]]), [1.0])
+
+
+def test_given_unit_seed_is_used_by_the_first_unit_model():
+    X, _ = _regime_series()
+    units = _units().set_params(random_state=7)
+    model = RegimeSegmenter(2, segmenter=units, random_state=0).fit(X)
+    assert model.segmenter_.random_state == 7
