@@ -148,12 +148,13 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         regime model. The one kept is the consensus: the regime labelling
         with the highest mean adjusted Rand index with the others (the
         minimum-risk choice under that agreement). Costs one GP-HSMM fit per
-        model; more than one makes the result far less dependent on the
-        seed, since a GP-HSMM fit can settle in a poor segmentation.
+        model; more than one makes the result less dependent on the seed,
+        since a single GP-HSMM fit can settle in a poor segmentation (see the
+        user guide).
     n_init : int, default=10
         Number of EM restarts of the regime model, each from random
-        contiguous blocks of units; the restart with the highest
-        log-likelihood is kept.
+        contiguous blocks of units; the restart with the highest final
+        `log_likelihood_` is kept.
     max_iter : int, default=100
         Most EM iterations per restart.
     tol : float, default=1e-6
