@@ -2,6 +2,7 @@
 
 import itertools
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -226,3 +227,31 @@ def test_given_unit_seed_is_used_by_the_first_unit_model():
     units = _units().set_params(random_state=7)
     model = RegimeSegmenter(2, segmenter=units, random_state=0).fit(X)
     assert model.segmenter_.random_state == 7
+
+
+def test_real_series_regimes_where_units_over_segment():
+    """TSSB's ArrowHead (real outlines, one change point at 753 of 1506)."""
+    path = Path(__file__).parents[1] / "data" / "tssb" / "ArrowHead.txt"
+    x = np.loadtxt(path)
+    period = 63  # its autocorrelation period (a quarter of one 251-point outline)
+    units = GPHSMMSegmenter(
+        2,
+        min_length=period // 2,
+        max_length=2 * period,
+        mean_length=float(period),
+        use_velocity=False,
+        variance_as_std=True,
+        theta=(1.0, 1.0, 0.0, 0.0),
+        max_iter=50,
+        n_init=4,
+    )
+    model = RegimeSegmenter(2, segmenter=units, n_unit_models=3, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit([x])
+    cps = boundaries_from_labels(model.labels_[0])[0]
+    unit_cps = boundaries_from_labels(model.segmenter_.labels_[0])[0]
+    assert cps.size == 1
+    assert abs(int(cps[0]) - 753) <= period
+    assert covering_score([753], cps, x.size) >= 0.95
+    assert covering_score([753], unit_cps, x.size) < 0.9
