@@ -51,7 +51,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
     ----------
     classes_ : ndarray of shape (n_classes,)
         Class labels seen during :term:`fit`.
-    templates_ : list of ndarray of shape (n_frames_i, n_channels_in_)
+    templates_ : list of ndarray of shape (n_frames_i, n_channels)
         Training trials as float64 arrays, in training order.
     template_labels_ : ndarray of shape (n_templates,)
         Index into `classes_` of each template.

@@ -185,7 +185,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         Mean adjusted Rand index of each unit model's regime labelling with
         the others' (``[1.0]`` for a single model); `segmenter_` is the one
         with the highest.
-    log_likelihood_ : ndarray of shape (n_iter_,)
+    log_likelihood_ : ndarray of shape (n_iter,)
         Per EM iteration of the kept restart, the objective EM raises:
         ``log p(units)`` of the training trials' unit-class sequences plus
         the log Dirichlet priors that the smoothing of the emission and
