@@ -39,6 +39,23 @@ def _initial_regimes(n_units, n_regimes, rng):
     return np.repeat(rng.randint(0, n_regimes, n_blocks), sizes)
 
 
+def _forward_warnings(caught, stacklevel):
+    """Re-issue the unit models' warnings once each, at the user's call.
+
+    ``caught`` holds one list of recorded warnings per unit model; a warning
+    raised by several models is issued once, saying by how many.
+    """
+    counts = {}
+    for records in caught:
+        for w in records:
+            key = (w.category, str(w.message))
+            counts[key] = counts.get(key, 0) + 1
+    for (category, message), count in counts.items():
+        if len(caught) > 1:
+            message = f"{message} (in {count} of {len(caught)} unit models)"
+        warnings.warn(message, category, stacklevel=stacklevel)
+
+
 def _mutual_agreement(labelings):
     """Mean adjusted Rand index of every labelling with the others (1.0 alone)."""
     n = len(labelings)
@@ -312,10 +329,16 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
                 np.iinfo(np.int32).max, size=self.n_unit_models - 1
             )
             seeds = [base.random_state, *extra]
-        fits = [
-            self._fit_one(clone(base).set_params(random_state=seed), X, rng)
-            for seed in seeds
-        ]
+        fits, caught = [], []
+        for seed in seeds:
+            with warnings.catch_warnings(record=True) as records:
+                warnings.simplefilter("always")
+                fits.append(
+                    self._fit_one(clone(base).set_params(random_state=seed), X, rng)
+                )
+            caught.append(records)
+        # Point at the caller: fit -> _fit_context -> user.
+        _forward_warnings(caught, stacklevel=4)
         agreement = _mutual_agreement([labels for _, _, labels in fits])
         chosen = int(np.argmax(agreement))
         segmenter, (em, history, converged), _ = fits[chosen]
@@ -325,7 +348,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
                 f"tol={self.tol} of its value after max_iter={self.max_iter} EM "
                 "iterations; raise max_iter.",
                 ConvergenceWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
         self.segmenter_ = segmenter
         for name in ("n_channels_in_", "n_features_in_"):
@@ -392,7 +415,11 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         return np.stack(labels) if stacked else labels
 
     def _units(self, X):
-        segs, _, form = self.segmenter_._segment(X)
+        with warnings.catch_warnings(record=True) as records:
+            warnings.simplefilter("always")
+            segs, _, form = self.segmenter_._segment(X)
+        # Point at the caller: _units -> predict or score -> user.
+        _forward_warnings([records], stacklevel=4)
         units = [np.ascontiguousarray(seg[2], dtype=np.int64) for seg in segs]
         labels = [np.repeat(seg[2], seg[1]) for seg in segs]
         stacked = isinstance(self.segmenter_._labels_in_form(labels, form), np.ndarray)

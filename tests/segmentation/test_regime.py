@@ -255,3 +255,32 @@ def test_real_series_regimes_where_units_over_segment():
     assert abs(int(cps[0]) - 753) <= period
     assert covering_score([753], cps, x.size) >= 0.95
     assert covering_score([753], unit_cps, x.size) < 0.9
+
+
+def test_unit_model_warnings_are_reported_once_at_the_caller():
+    X, _ = _regime_series(n_trials=2)
+    X[0] = X[0].copy()
+    X[0][10:13] = np.nan
+    units = _units().set_params(interpolate_gaps=True)
+    model = RegimeSegmenter(2, segmenter=units, n_unit_models=3, random_state=0)
+    with warnings.catch_warnings(record=True) as records:
+        warnings.simplefilter("always")
+        model.fit(X)
+    gaps = [w for w in records if "Filled 3 frame(s)" in str(w.message)]
+    assert len(gaps) == 1
+    assert "(in 3 of 3 unit models)" in str(gaps[0].message)
+    assert gaps[0].filename == __file__
+    assert all(w.filename == __file__ for w in records)
+
+
+def test_predict_warnings_point_at_the_caller():
+    X, _ = _regime_series()
+    model = RegimeSegmenter(
+        2, segmenter=_units().set_params(interpolate_gaps=True), random_state=0
+    ).fit(X)
+    X_gap = [X[0].copy()]
+    X_gap[0][5] = np.nan
+    for method in (model.predict, model.score):
+        with pytest.warns(UserWarning, match="Filled 1 frame") as records:
+            method(X_gap)
+        assert [w.filename for w in records] == [__file__]
