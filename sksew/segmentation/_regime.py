@@ -339,9 +339,9 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             caught.append(records)
         # Point at the caller: fit -> _fit_context -> user.
         _forward_warnings(caught, stacklevel=4)
-        agreement = _mutual_agreement([labels for _, _, labels in fits])
+        agreement = _mutual_agreement([fit[-1] for fit in fits])
         chosen = int(np.argmax(agreement))
-        segmenter, (em, history, converged), _ = fits[chosen]
+        segmenter, (em, history, converged), regimes, labels = fits[chosen]
         if not converged:
             warnings.warn(
                 f"The regime model's log-likelihood still rose by more than "
@@ -358,12 +358,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
                 delattr(self, name)
         self.unit_model_agreement_ = agreement
         self._set_regime_model(em, history)
-        self._unit_segs = segmenter._train_segments
-        units = [
-            np.ascontiguousarray(seg[2], dtype=np.int64) for seg in self._unit_segs
-        ]
-        self._regimes = [self._viterbi(u) for u in units]
-        self.labels_ = self._frame_labels(self._unit_segs, self._regimes, stacked=False)
+        self._regimes = regimes
+        self.labels_ = labels
         return self
 
     def _fit_one(self, segmenter, X, rng):
@@ -391,7 +387,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             for u in units
         ]
         labels = self._frame_labels(segmenter._train_segments, regimes, stacked=False)
-        return segmenter, best, labels
+        return segmenter, best, regimes, labels
 
     def _set_regime_model(self, em, history):
         self.emission_probability_ = np.exp(em.log_emission)
@@ -488,7 +484,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         check_is_fitted(self)
         rows = []
         for trial, ((starts, lengths, _), regimes) in enumerate(
-            zip(self._unit_segs, self._regimes)
+            zip(self.segmenter_._train_segments, self._regimes)
         ):
             first = np.flatnonzero(np.r_[True, regimes[1:] != regimes[:-1]])
             last = np.r_[first[1:], len(regimes)] - 1
