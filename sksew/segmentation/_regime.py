@@ -386,7 +386,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             viterbi_path(u, em.log_emission, em.log_start, em.log_trans)[0]
             for u in units
         ]
-        labels = self._frame_labels(segmenter._train_segments, regimes, stacked=False)
+        labels = self._frame_labels(segmenter._train_segments, regimes)
         return segmenter, best, regimes, labels
 
     def _set_regime_model(self, em, history):
@@ -397,18 +397,16 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         self.log_likelihood_ = np.asarray(history)
         self.n_iter_ = len(history)
 
-    def _viterbi(self, units):
-        return viterbi_path(
-            units,
+    def _log_params(self):
+        return (
             np.log(self.emission_probability_),
             np.log(self.start_probability_),
             np.log(self.transition_matrix_),
-        )[0]
+        )
 
     @staticmethod
-    def _frame_labels(segs, regimes, stacked):
-        labels = [np.repeat(reg, seg[1]) for seg, reg in zip(segs, regimes)]
-        return np.stack(labels) if stacked else labels
+    def _frame_labels(segs, regimes):
+        return [np.repeat(reg, seg[1]) for seg, reg in zip(segs, regimes)]
 
     def _units(self, X):
         with warnings.catch_warnings(record=True) as records:
@@ -417,9 +415,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         # Point at the caller: _units -> predict or score -> user.
         _forward_warnings([records], stacklevel=4)
         units = [np.ascontiguousarray(seg[2], dtype=np.int64) for seg in segs]
-        labels = [np.repeat(seg[2], seg[1]) for seg in segs]
-        stacked = isinstance(self.segmenter_._labels_in_form(labels, form), np.ndarray)
-        return segs, units, stacked
+        return segs, units, form
 
     def predict(self, X):
         """Regime of every frame of new trials.
@@ -436,8 +432,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             when `X` is a 2-D array).
         """
         check_is_fitted(self)
-        segs, units, stacked = self._units(X)
-        return self._frame_labels(segs, [self._viterbi(u) for u in units], stacked)
+        segs, units, form = self._units(X)
+        params = self._log_params()
+        regimes = [viterbi_path(u, *params)[0] for u in units]
+        return self.segmenter_._labels_in_form(self._frame_labels(segs, regimes), form)
 
     def score(self, X, y=None):
         """Log-likelihood of the trials' unit-class sequences.
@@ -460,15 +458,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         """
         check_is_fitted(self)
         _, units, _ = self._units(X)
-        log_emission = np.log(self.emission_probability_)
-        log_start = np.log(self.start_probability_)
-        log_trans = np.log(self.transition_matrix_)
-        return float(
-            sum(
-                forward_backward(u, log_emission, log_start, log_trans)[2]
-                for u in units
-            )
-        )
+        params = self._log_params()
+        return float(sum(forward_backward(u, *params)[2] for u in units))
 
     @property
     def segments_(self):
