@@ -2,7 +2,8 @@
 
 from sksew.exceptions import FormatError
 from sksew.io._c3d import read_c3d, write_c3d
-from sksew.io._motive import read_motive, write_motive
+from sksew.io._motive_read import read_motive
+from sksew.io._motive_write import write_motive
 from sksew.io._shokac import read_shokac, write_shokac
 from sksew.io._shokac_serial import (
     ShokacSerialReader,

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sksew.exceptions import FormatError
+from sksew.io._common import LENGTH_UNITS, concat_trials, format_error, length_unit
 
 __all__ = ["read_c3d", "write_c3d"]
 
-_TO_METRES = {"mm": 1e-3, "cm": 1e-2, "dm": 1e-1, "m": 1.0, "in": 0.0254, "ft": 0.3048}
+_C3D_UNITS = ("mm", "cm", "dm", "m", "in", "ft")  # as POINT:UNITS writes them
 _NON_MARKER_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
 _BLOCK = 512
 
@@ -27,20 +27,18 @@ def _import_ezc3d():
     return ezc3d
 
 
-def _fail(name, where, message):
-    return FormatError(f"File {name!r}, {where}: {message}")
-
-
 def _check_c3d_bytes(data, name):
     """Check the header and sizes, so that ezc3d never reads past the end.
 
     (ezc3d 1.7 loops forever on some truncated files.)
     """
     if not data:
-        raise _fail(name, "byte 0", "expected a C3D header block; got an empty file.")
+        raise format_error(
+            name, "byte 0", "expected a C3D header block; got an empty file."
+        )
     if len(data) < _BLOCK or data[1] != 0x50:
         got = f"{len(data)} bytes" if len(data) < _BLOCK else f"0x{data[1]:02X}"
-        raise _fail(
+        raise format_error(
             name,
             "byte 1",
             "expected a C3D file (512-byte header whose second byte is 0x50); got "
@@ -49,7 +47,7 @@ def _check_c3d_bytes(data, name):
     param_block = data[0]
     start = (param_block - 1) * _BLOCK
     if param_block < 2 or len(data) < start + 4:
-        raise _fail(
+        raise format_error(
             name,
             "byte 0",
             f"expected the parameter section at block {param_block} inside the file; "
@@ -57,7 +55,7 @@ def _check_c3d_bytes(data, name):
         )
     n_param_blocks, processor = data[start + 2], data[start + 3]
     if processor not in (84, 85, 86):
-        raise _fail(
+        raise format_error(
             name,
             f"byte {start + 3}",
             "expected processor type 84 (Intel), 85 (DEC) or 86 (MIPS); got "
@@ -72,7 +70,7 @@ def _check_c3d_bytes(data, name):
     data_block = struct.unpack(endian + "H", data[16:18])[0]
     param_end = start + n_param_blocks * _BLOCK
     if len(data) < param_end:
-        raise _fail(
+        raise format_error(
             name,
             f"byte {len(data)}",
             f"expected {n_param_blocks} parameter blocks ending at byte {param_end}; "
@@ -83,7 +81,7 @@ def _check_c3d_bytes(data, name):
     word = 4 if float_format else 2
     data_end = (data_block - 1) * _BLOCK + n_frames * (4 * n_points + n_analog) * word
     if data_block >= 1 and len(data) < data_end:
-        raise _fail(
+        raise format_error(
             name,
             f"byte {len(data)}",
             f"expected {n_frames} frames of {n_points} points and {n_analog} analog "
@@ -102,7 +100,7 @@ def _check_parameters(data, name, pos, end, endian):
         ident = struct.unpack("b", data[pos + 1 : pos + 2])[0]
         off_pos = pos + 2 + abs(n_chars)
         if ident == 0 or off_pos + 2 > end:
-            raise _fail(
+            raise format_error(
                 name,
                 f"byte {pos}",
                 "expected a parameter record (name length, group id, name, offset) "
@@ -112,10 +110,12 @@ def _check_parameters(data, name, pos, end, endian):
         if ident > 0:
             params.append((pos, ident))
             if off_pos + 4 > end:
-                raise _fail(name, f"byte {pos}", "expected a parameter type and size.")
+                raise format_error(
+                    name, f"byte {pos}", "expected a parameter type and size."
+                )
             kind, n_dims = struct.unpack("bB", data[off_pos + 2 : off_pos + 4])
             if kind not in (-1, 1, 2, 4) or n_dims > 7:
-                raise _fail(
+                raise format_error(
                     name,
                     f"byte {off_pos + 2}",
                     "expected a parameter type of -1, 1, 2 or 4 and at most 7 "
@@ -126,7 +126,7 @@ def _check_parameters(data, name, pos, end, endian):
             span = abs(kind) * int(np.prod([max(d, 1) for d in dims], dtype=np.int64))
             desc_pos = off_pos + 4 + n_dims + size
             if desc_pos + 1 > end or span > end - pos:
-                raise _fail(
+                raise format_error(
                     name,
                     f"byte {pos}",
                     f"expected the parameter's {size} data bytes inside the "
@@ -140,14 +140,14 @@ def _check_parameters(data, name, pos, end, endian):
             break
         nxt = off_pos + offset
         if record_end > nxt:
-            raise _fail(
+            raise format_error(
                 name,
                 f"byte {pos}",
                 f"expected the parameter record to end by byte {nxt}, where the "
                 f"next one starts; it runs to byte {record_end}.",
             )
         if nxt <= pos or nxt > end:
-            raise _fail(
+            raise format_error(
                 name,
                 f"byte {off_pos}",
                 f"expected an offset to the next parameter record inside the "
@@ -156,7 +156,7 @@ def _check_parameters(data, name, pos, end, endian):
         pos = nxt
     orphans = [p for p, ident in params if ident not in groups]
     if orphans:
-        raise _fail(
+        raise format_error(
             name,
             f"byte {orphans[0]}",
             "expected every parameter to belong to a group of the file; this one's "
@@ -261,17 +261,7 @@ def read_c3d(
         ]
         if not frames:
             raise ValueError("path_or_buffer must name at least one file; got [].")
-        attrs_list = [f.attrs for f in frames]
-        df = pd.concat(frames, ignore_index=True)
-        df.attrs = {
-            key: (
-                attrs_list[0][key]
-                if all(a.get(key) == attrs_list[0][key] for a in attrs_list)
-                else [a.get(key) for a in attrs_list]
-            )
-            for key in attrs_list[0]
-        }
-        return df
+        return concat_trials(frames)
     if kind not in ("markers", "all"):
         raise ValueError(f"kind must be one of ['markers', 'all']; got {kind!r}.")
     ezc3d = _import_ezc3d()
@@ -300,7 +290,7 @@ def read_c3d(
                 Path(tmp_path).write_bytes(data)
                 c3d = ezc3d.c3d(tmp_path, extract_forceplat_data=False)
     except (OSError, RuntimeError, ValueError) as exc:
-        raise _fail(
+        raise format_error(
             str(name), "parameters", f"ezc3d could not read it: {exc}"
         ) from None
 
@@ -311,7 +301,7 @@ def read_c3d(
     labels = _labels(point, n_points, name)
     if len(set(labels)) != len(labels):
         dup = sorted({label for label in labels if labels.count(label) > 1})
-        raise _fail(
+        raise format_error(
             str(name), "POINT:LABELS", f"expected unique point labels; got {dup} twice."
         )
     if kind == "markers":
@@ -338,16 +328,16 @@ def read_c3d(
     if units is None or units == "":
         raise ValueError(
             f"File {name!r} has no POINT:UNITS parameter; pass length_units= (one "
-            f"of {list(_TO_METRES)})."
+            f"of {list(_C3D_UNITS)})."
         )
-    if units.lower() not in _TO_METRES:
+    if length_unit(units) is None:
         source = (
             "length_units" if length_units is not None else f"POINT:UNITS of {name!r}"
         )
         raise ValueError(
-            f"length units must be one of {list(_TO_METRES)}; got {units!r} ({source})."
+            f"length units must be one of {list(_C3D_UNITS)}; got {units!r} ({source})."
         )
-    scale = _TO_METRES[units.lower()]
+    scale = LENGTH_UNITS[length_unit(units)]["metres"]
     fs = float(c3d["header"]["points"]["frame_rate"])
     if "RATE" in point and len(point["RATE"]["value"]):
         fs = float(point["RATE"]["value"][0])
@@ -446,9 +436,9 @@ def write_c3d(df, path, *, fs=None, length_units="mm"):
     from sksew.io._tidy import to_trials
 
     ezc3d = _import_ezc3d()
-    if length_units not in _TO_METRES:
+    if length_units not in _C3D_UNITS:
         raise ValueError(
-            f"length_units must be one of {list(_TO_METRES)}; got {length_units!r}."
+            f"length_units must be one of {list(_C3D_UNITS)}; got {length_units!r}."
         )
     missing = [c for c in ("frame", "marker", "x", "y", "z") if c not in df.columns]
     if missing:
@@ -476,7 +466,9 @@ def write_c3d(df, path, *, fs=None, length_units="mm"):
     if len(frames) and frames[0] < 0:
         raise ValueError(f"frames must be non-negative; got {frames[0]}.")
     n, m = trial.shape[0], len(names)
-    xyz = trial.reshape(n, m, 3).transpose(2, 1, 0) / _TO_METRES[length_units]
+    xyz = (
+        trial.reshape(n, m, 3).transpose(2, 1, 0) / LENGTH_UNITS[length_units]["metres"]
+    )
     points = np.ones((4, m, n))
     points[:3] = np.nan_to_num(xyz, nan=0.0)
     invalid = np.isnan(xyz).any(axis=0)

@@ -1,57 +1,36 @@
-"""Reader of OptiTrack Motive CSV exports (format versions 1.21 to 1.24)."""
+"""Reader of OptiTrack Motive CSV exports (format versions 1.21 to 1.24).
 
-import csv
+The header is parsed by :mod:`sksew.io._motive_header`; this module checks
+and parses the data rows with one vectorised ``pandas.read_csv`` call and
+assembles the tidy frame.
+"""
+
 import io
 import mmap
 import os
-import re
 import warnings
 
 import numpy as np
 import pandas as pd
 
-from sksew.exceptions import FormatError
-from sksew.io._csv import EXACT_FLOATS
+from sksew.io._common import (
+    EXACT_FLOATS,
+    check_text,
+    concat_trials,
+    find_lone_cr,
+    format_error,
+    lone_cr_error,
+    read_bytes,
+)
+from sksew.io._motive_header import (
+    LENGTH_COLUMNS,
+    parse_header,
+    parse_number,
+    parse_start_time,
+)
 
 __all__ = ["read_motive"]
 
-_KNOWN_VERSIONS = ("1.21", "1.22", "1.23", "1.24")
-# Length unit -> divisor that turns a file value into metres.
-_UNITS = {
-    "meters": 1.0,
-    "centimeters": 100.0,
-    "millimeters": 1000.0,
-    "inches": 1 / 0.0254,
-    "feet": 1 / 0.3048,
-}
-_UNIT_ALIASES = {
-    "m": "meters",
-    "meter": "meters",
-    "meters": "meters",
-    "metres": "meters",
-    "cm": "centimeters",
-    "centimeter": "centimeters",
-    "centimeters": "centimeters",
-    "centimetres": "centimeters",
-    "mm": "millimeters",
-    "millimeter": "millimeters",
-    "millimeters": "millimeters",
-    "millimetres": "millimeters",
-    "in": "inches",
-    "inch": "inches",
-    "inches": "inches",
-    "ft": "feet",
-    "foot": "feet",
-    "feet": "feet",
-}
-# Per-asset columns with one value and an empty axis cell -> output column.
-_SCALAR_CATEGORIES = {
-    "mean marker error": "mean_marker_error",
-    "error per marker": "error_per_marker",
-    "marker quality": "marker_quality",
-}
-_LENGTH_COLUMNS = {"x", "y", "z", "mean_marker_error", "error_per_marker"}
-# Order of value columns in the output frame.
 _COLUMN_ORDER = [
     "x",
     "y",
@@ -67,46 +46,8 @@ _COLUMN_ORDER = [
     "error_per_marker",
     "marker_quality",
 ]
-_HEADER_LABELS = ("type", "name", "id", "parent")
-_MAX_HEADER_LINES = 64
 _BLOCK = 4096  # frames per block when interleaving asset columns
-_NUMBER = re.compile(r"^[-+]?\d")
 _NA_VALUES = ["", "NA", "NaN", "nan"]
-_AM = {"am", "a.m.", "a.m", "de.", "de", "上午", "午前", "오전", "vorm."}
-_PM = {"pm", "p.m.", "p.m", "du.", "du", "下午", "午後", "오후", "nachm."}
-_START_TIME = re.compile(
-    r"^\s*(?P<date>\d{4}-\d{1,2}-\d{1,2})[ T]+"
-    r"(?P<h>\d{1,2})[.:](?P<m>\d{2})[.:](?P<s>\d{2})(?:[.,:](?P<f>\d{1,6}))?"
-    r"\s*(?P<suffix>.*?)\s*$"
-)
-
-
-def _fail(source, line, message):
-    raise FormatError(f"{source}, line {line}: {message}")
-
-
-def _read_bytes(path_or_buffer):
-    """Return the content (bytes, or a read-only mmap of a file) and a name."""
-    if isinstance(path_or_buffer, str | os.PathLike):
-        with open(path_or_buffer, "rb") as f:
-            size = os.fstat(f.fileno()).st_size
-            if size == 0:
-                return b"", os.fspath(path_or_buffer)
-            # A map, not a copy: the data block is parsed by pandas from the path.
-            return mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ), os.fspath(
-                path_or_buffer
-            )
-    read = getattr(path_or_buffer, "read", None)
-    if read is None:
-        raise TypeError(
-            "path_or_buffer must be a path, a file object, or a list of paths; "
-            f"got {type(path_or_buffer).__name__}."
-        )
-    content = read()
-    name = str(getattr(path_or_buffer, "name", "<buffer>"))
-    if isinstance(content, str):
-        content = content.encode("utf-8")
-    return bytes(content), name
 
 
 def _count_bytes(raw, start, end, values, chunk=1 << 18):
@@ -120,514 +61,6 @@ def _count_bytes(raw, start, end, values, chunk=1 << 18):
         del part
     del arr  # release the buffer so a map can be closed
     return counts
-
-
-def _check_raw(raw, source):
-    """Reject empty, BOM-prefixed and binary input before any parsing."""
-    if not raw[:65536].strip() and not bytes(raw).strip():
-        _fail(
-            source,
-            1,
-            "expected a Motive CSV export starting with 'Format Version,'; "
-            "the file is empty.",
-        )
-    if raw[:3].startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")):
-        _fail(
-            source,
-            1,
-            "expected 'Format Version' at the very start of the file; got a "
-            "byte-order mark (Motive writes none; Excel's 'CSV UTF-8' adds one). "
-            "Save the file as plain 'CSV (Comma delimited)', or remove the mark.",
-        )
-    # NUL bytes later in the file make a data cell non-numeric, which the data
-    # checks report with its line and column.
-    nul = raw.find(b"\x00", 0, min(len(raw), 1 << 16))
-    if nul >= 0:
-        _fail(
-            source,
-            raw[:nul].count(b"\n") + 1,
-            "expected text (a Motive CSV export); got a NUL byte, so this is a "
-            "binary file (a .tak take, a C3D file, or a corrupted export?).",
-        )
-
-
-def _split_cells(text):
-    return next(csv.reader([text]))
-
-
-def _header_lines(raw, source):
-    """Decode lines up to and including the Frame row.
-
-    Returns the list of ``(line_number, cells)`` and the byte offset of the
-    first data row.
-    """
-    lines = []
-    pos = 0
-    for number in range(1, _MAX_HEADER_LINES + 1):
-        if pos >= len(raw):
-            break
-        end = raw.find(b"\n", pos)
-        end = len(raw) if end < 0 else end
-        chunk = raw[pos:end]
-        pos = end + 1
-        try:
-            text = chunk.decode("utf-8").rstrip("\r")
-        except UnicodeDecodeError as exc:
-            _fail(
-                source,
-                number,
-                f"expected UTF-8 text; got the byte 0x{chunk[exc.start]:02x} at "
-                f"character {exc.start + 1}.",
-            )
-        if number == 1:
-            _check_first_line(text, source)
-        try:
-            cells = _split_cells(text) if text else []
-        except csv.Error as exc:
-            _fail(source, number, f"expected comma-separated cells; {exc}.")
-        lines.append((number, cells))
-        first = cells[0].strip() if cells else ""
-        if first == "Frame":
-            return lines, pos
-        if number > 1 and _NUMBER.match(first):
-            _fail(
-                source,
-                number,
-                "expected the 'Frame,Time (Seconds)' row above the first data "
-                f"row; got the data row {text[:40]!r} first.",
-            )
-    if len(lines) >= _MAX_HEADER_LINES:
-        where = f"within the first {_MAX_HEADER_LINES} lines"
-    else:
-        where = "anywhere in the file (was it cut short?)"
-    _fail(
-        source,
-        len(lines) + 1,
-        f"expected the 'Frame,Time (Seconds)' row that ends the header; found "
-        f"none {where}.",
-    )
-
-
-def _check_first_line(text, source):
-    if text.startswith("Format Version,"):
-        return
-    if text.startswith("Format Version"):
-        got = text[len("Format Version") : len("Format Version") + 1]
-        _fail(
-            source,
-            1,
-            "expected comma-separated cells ('Format Version,1.23,...'); the "
-            f"delimiter here is {got!r}. Re-export from Motive or save as "
-            "comma-separated CSV.",
-        )
-    _fail(
-        source,
-        1,
-        "expected a Motive CSV export whose first line starts with "
-        f"'Format Version,'; got {text[:40]!r}.",
-    )
-
-
-def _metadata(cells, source):
-    """Key/value pairs of the first line (Excel may append empty cells)."""
-    while cells and not cells[-1].strip():
-        cells = cells[:-1]
-    meta = {}
-    for i in range(0, len(cells), 2):
-        key = cells[i].strip()
-        value = cells[i + 1].strip() if i + 1 < len(cells) else ""
-        if not key:
-            if value:
-                _fail(
-                    source,
-                    1,
-                    f"expected a key in cell {i + 1} of the metadata row; got an "
-                    f"empty cell before the value {value!r}.",
-                )
-            continue
-        meta[key] = value
-    return meta
-
-
-def _number(meta, key, source, kind=float):
-    text = meta.get(key, "")
-    if not text:
-        return None
-    try:
-        value = float(text)
-    except ValueError:
-        _fail(source, 1, f"expected a number for {key!r}; got {text!r}.")
-    if kind is int:
-        if not value.is_integer():
-            _fail(source, 1, f"expected a whole number for {key!r}; got {text!r}.")
-        return int(value)
-    return value
-
-
-def _parse_start_time(text):
-    """Parse Motive's ``Capture Start Time`` (``2020-02-20 10.36.04.679 AM``).
-
-    Returns a Timestamp, or ``None`` if the text cannot be read.
-    """
-    match = _START_TIME.match(text)
-    if match is None:
-        return None
-    hour, minute, second = (int(match[k]) for k in ("h", "m", "s"))
-    suffix = match["suffix"].strip().lower()
-    if suffix in _AM:
-        if not 1 <= hour <= 12:
-            return None
-        hour = 0 if hour == 12 else hour
-    elif suffix in _PM:
-        if not 1 <= hour <= 12:
-            return None
-        hour = 12 if hour == 12 else hour + 12
-    elif suffix:
-        return None
-    frac = match["f"] or "0"
-    micro = int(frac.ljust(6, "0")[:6])
-    try:
-        day = pd.Timestamp(match["date"])
-        return day + pd.Timedelta(
-            hours=hour, minutes=minute, seconds=second, microseconds=micro
-        )
-    except (ValueError, OverflowError):
-        return None
-
-
-def _resolve_unit(meta, length_units, source):
-    """Return (unit name as found, divisor to metres)."""
-    found = meta.get("Length Units")
-    if length_units is not None:
-        if not isinstance(length_units, str) or (
-            length_units.strip().lower() not in _UNIT_ALIASES
-        ):
-            raise ValueError(
-                "length_units must be one of 'm', 'cm', 'mm', 'in', 'ft' (or "
-                f"'Meters', 'Centimeters', ...); got {length_units!r}."
-            )
-        wanted = _UNIT_ALIASES[length_units.strip().lower()]
-        if found is not None:
-            have = _UNIT_ALIASES.get(found.lower())
-            if have != wanted:
-                raise ValueError(
-                    f"{source} says 'Length Units,{found}'; got "
-                    f"length_units={length_units!r}. Leave length_units=None for "
-                    "files that state their unit."
-                )
-        return found, _UNITS[wanted]
-    if found is None:
-        return None, None
-    unit = _UNIT_ALIASES.get(found.lower())
-    if unit is None:
-        _fail(
-            source,
-            1,
-            "expected 'Length Units' to be Meters, Centimeters, Millimeters, "
-            "Inches or Feet; "
-            f"got {found!r}.",
-        )
-    return found, _UNITS[unit]
-
-
-class _Asset:
-    """One asset (marker, rigid body, ...) and its file columns.
-
-    Parameters
-    ----------
-    type_, name, id_, parent : str
-        The asset's cells of the Type, Name, ID and Parent rows.
-    """
-
-    __slots__ = ("type", "name", "id", "parent", "columns", "key")
-
-    def __init__(self, type_, name, id_, parent):
-        self.type, self.name, self.id, self.parent = type_, name, id_, parent
-        self.columns = []  # (file column index, output column name)
-        self.key = name
-
-
-def _assign_header_rows(rows, n_fields, n_assets_cols, frame_line, source, notes):
-    """Find the Type/Name/ID/Parent rows and the category row by content."""
-    found = {}
-    # The blank separator after the metadata row (``,,,,`` once re-saved).
-    body = list(rows)
-    while body and not any(c.strip() for c in body[0][1]):
-        if n_assets_cols == 0 and len(body) <= 4:
-            break
-        body.pop(0)
-    category = None
-    if body:
-        number, cells = body[-1]
-        label = cells[1].strip().lower() if len(cells) > 1 else ""
-        first = cells[0].strip() if cells else ""
-        if label not in _HEADER_LABELS and not first:
-            category = body.pop()
-    unlabelled = []
-    for number, cells in body:
-        label = cells[1].strip().lower() if len(cells) > 1 else ""
-        first = cells[0].strip() if cells else ""
-        if first:
-            _fail(
-                source,
-                number,
-                "expected a header row (Type, Name, ID, Parent or the "
-                f"Position/Rotation row) with an empty first cell; got {first!r}.",
-            )
-        if label in _HEADER_LABELS:
-            if label in found:
-                _fail(
-                    source,
-                    number,
-                    f"expected one {label.title()} row; it repeats line "
-                    f"{found[label][0]}.",
-                )
-            found[label] = (number, cells)
-        elif label:
-            notes.append(
-                f"{source}, line {number}: header row {cells[1].strip()!r} is not "
-                "one sksew knows (Type, Name, ID, Parent); ignored."
-            )
-        else:
-            unlabelled.append((number, cells))
-    slots = [k for k in _HEADER_LABELS if k not in found]
-    if len(unlabelled) > len(slots):
-        number = unlabelled[len(slots)][0]
-        _fail(
-            source,
-            number,
-            "expected at most the Type, Name, ID and Parent rows between the "
-            "metadata row and the Position/Rotation row; got one more row.",
-        )
-    for slot, row in zip(slots, unlabelled, strict=False):
-        found[slot] = row
-    if n_assets_cols:
-        line = category[0] if category else frame_line
-        for needed in ("type", "name"):
-            if needed not in found:
-                _fail(
-                    source,
-                    line,
-                    f"expected a {needed.title()} row (',{needed.title()},...') "
-                    "above this line; found none.",
-                )
-        if category is None:
-            _fail(
-                source,
-                frame_line,
-                "expected the row of Position/Rotation labels just above the "
-                "Frame row; found none.",
-            )
-    out = {}
-    for key, (number, cells) in list(found.items()) + (
-        [("category", category)] if category else []
-    ):
-        if len(cells) > n_fields:
-            extra = [c for c in cells[n_fields:] if c.strip()]
-            if extra:
-                _fail(
-                    source,
-                    number,
-                    f"expected at most {n_fields} cells, as in the Frame row on "
-                    f"line {frame_line}; got {len(cells)} (first extra "
-                    f"{extra[0]!r}).",
-                )
-        out[key] = (number, (cells + [""] * n_fields)[:n_fields])
-    return out
-
-
-def _parse_header(raw, source, length_units):
-    lines, data_start = _header_lines(raw, source)
-    meta = _metadata(lines[0][1], source)
-    version = meta.get("Format Version", "")
-    try:
-        float(version)
-    except ValueError:
-        _fail(source, 1, f"expected a number for 'Format Version'; got {version!r}.")
-    notes = []
-    if version not in _KNOWN_VERSIONS:
-        notes.append(
-            f"{source}: Format Version {version} is not one of the tested "
-            f"versions {', '.join(_KNOWN_VERSIONS)}; read as 1.23."
-        )
-    frame_line, frame_cells = lines[-1]
-    frame_cells = [c.strip() for c in frame_cells]
-    n_fields = len(frame_cells)
-    if n_fields < 2 or not frame_cells[1].startswith("Time"):
-        _fail(
-            source,
-            frame_line,
-            "expected 'Frame,Time (Seconds)' (or 'Frame,Time'); got "
-            f"{','.join(frame_cells[:2])!r}.",
-        )
-    n_lead = 3 if n_fields > 2 and frame_cells[2].lower() == "timecode" else 2
-    rows = _assign_header_rows(
-        lines[1:-1], n_fields, n_fields - n_lead, frame_line, source, notes
-    )
-    # Excel pads every row to its widest one (often the metadata row): such
-    # trailing columns are empty in every header row and hold no asset.
-    n_used = n_fields
-    while (
-        n_used > n_lead
-        and not any(
-            rows[key][1][n_used - 1].strip()
-            for key in ("type", "name", "category")
-            if key in rows
-        )
-        and not frame_cells[n_used - 1]
-    ):
-        n_used -= 1
-    assets = {}
-    rotation_axes = {}
-    for j in range(n_lead, n_used):
-        type_ = rows["type"][1][j].strip()
-        name = rows["name"][1][j].strip()
-        id_ = rows["id"][1][j].strip() if "id" in rows else ""
-        parent = rows["parent"][1][j].strip() if "parent" in rows else ""
-        category = rows["category"][1][j].strip()
-        axis = frame_cells[j]
-        for what, value, row in (
-            ("an asset type", type_, "type"),
-            ("an asset name", name, "name"),
-            ("a column kind (Position, Rotation, ...)", category, "category"),
-        ):
-            if not value:
-                _fail(
-                    source,
-                    rows[row][0],
-                    f"expected {what} in column {j + 1} (above the "
-                    f"{axis or 'empty'!r} cell of the Frame row); got an empty "
-                    "cell.",
-                )
-        asset = assets.get((type_, name, id_))
-        if asset is None:
-            asset = assets[(type_, name, id_)] = _Asset(type_, name, id_, parent)
-        cat = category.lower()
-        if cat == "position":
-            if axis not in ("X", "Y", "Z"):
-                _fail(
-                    source,
-                    frame_line,
-                    f"expected X, Y or Z under Position in column {j + 1}; got "
-                    f"{axis!r}.",
-                )
-            column = axis.lower()
-        elif cat == "rotation":
-            if axis not in ("X", "Y", "Z", "W"):
-                _fail(
-                    source,
-                    frame_line,
-                    f"expected X, Y, Z or W under Rotation in column {j + 1}; "
-                    f"got {axis!r}.",
-                )
-            rotation_axes.setdefault(id(asset), set()).add(axis)
-            column = "rotation:" + axis.lower()
-        elif cat in _SCALAR_CATEGORIES:
-            if axis:
-                _fail(
-                    source,
-                    frame_line,
-                    f"expected an empty cell under {category!r} in column "
-                    f"{j + 1}; got {axis!r}.",
-                )
-            column = _SCALAR_CATEGORIES[cat]
-        else:
-            column = re.sub(r"\W+", "_", cat).strip("_") or "value"
-            if axis:
-                column += "_" + axis.lower()
-            notes.append(
-                f"{source}, line {rows['category'][0]}: unknown column kind "
-                f"{category!r} for {name!r}; kept as column {column!r} "
-                "without unit conversion."
-            )
-        asset.columns.append((j, column))
-    rotation_type = meta.get("Rotation Type") or None
-    for asset in assets.values():
-        axes = rotation_axes.get(id(asset))
-        if axes is None:
-            continue
-        if axes not in ({"X", "Y", "Z", "W"}, {"X", "Y", "Z"}):
-            _fail(
-                source,
-                frame_line,
-                "expected Rotation columns X, Y, Z, W (quaternion) or X, Y, Z "
-                f"(Euler) for {asset.name!r}; got {sorted(axes)}.",
-            )
-        prefix = "q" if "W" in axes else "r"
-        key_says_quaternion = (rotation_type or "").lower() == "quaternion"
-        if rotation_type is not None and key_says_quaternion != (prefix == "q"):
-            # The columns describe themselves; trust them over the key.
-            notes.append(
-                f"{source}, line {frame_line}: 'Rotation Type,{rotation_type}' "
-                f"disagrees with the Rotation columns {sorted(axes)} of "
-                f"{asset.name!r}; read them as "
-                f"{'a quaternion' if prefix == 'q' else 'Euler angles'}."
-            )
-        asset.columns = [
-            (j, prefix + c.split(":")[1] if c.startswith("rotation:") else c)
-            for j, c in asset.columns
-        ]
-    for asset in assets.values():
-        seen = set()
-        for j, column in asset.columns:
-            if column in seen:
-                _fail(
-                    source,
-                    frame_line,
-                    f"expected each column of {asset.name!r} ({asset.type}) "
-                    f"once; {column!r} repeats in column {j + 1}.",
-                )
-            seen.add(column)
-    _disambiguate(list(assets.values()), notes, source)
-    found_unit, divisor = _resolve_unit(meta, length_units, source)
-    needs_unit = any(
-        c in _LENGTH_COLUMNS for a in assets.values() for _, c in a.columns
-    )
-    if divisor is None and needs_unit:
-        _fail(
-            source,
-            1,
-            "expected a 'Length Units' key (Meters, Centimeters or Millimeters) "
-            "in the metadata row; this file has none, so its unit is unknown. "
-            "Pass length_units='m', 'cm' or 'mm' to say which unit it uses.",
-        )
-    return {
-        "meta": meta,
-        "version": version,
-        "assets": list(assets.values()),
-        "n_fields": n_fields,
-        "n_lead": n_lead,
-        "n_used": n_used,
-        "frame_line": frame_line,
-        "data_start": data_start,
-        "unit": found_unit,
-        "divisor": 1.0 if divisor is None else divisor,
-        "rotation_type": rotation_type,
-        "has_parent": "parent" in rows,
-        "notes": notes,
-    }
-
-
-def _disambiguate(assets, notes, source):
-    """Give assets sharing a display name distinct ``marker`` keys."""
-    by_name = {}
-    for asset in assets:
-        by_name.setdefault(asset.name, []).append(asset)
-    shared = [group for group in by_name.values() if len(group) > 1]
-    for group in shared:
-        types = [a.type for a in group]
-        for asset in group:
-            if types.count(asset.type) > 1:
-                asset.key = f"{asset.name} [{asset.type} {asset.id}]"
-            else:
-                asset.key = f"{asset.name} [{asset.type}]"
-    if shared:
-        example = shared[0][0].key
-        notes.append(
-            f"{source}: {len(shared)} display name(s) are shared by assets of "
-            f"different type or ID; their 'marker' values carry the type (and "
-            f"ID), e.g. {example!r}."
-        )
 
 
 def _data_extent(raw, start):
@@ -649,26 +82,17 @@ def _data_block(raw, header, source, path):
 
     Returns the parsed frame (columns 0 .. n_fields - 1) and the row count.
     """
-    start, n_fields = header["data_start"], header["n_fields"]
+    start, n_fields = header.data_start, header.n_fields
     end = _data_extent(raw, start)
     if end <= start:
         return None, 0
     newlines, n_commas, n_cr = _count_bytes(raw, start, end, (10, 44, 13))
     n_rows = newlines + 1
     if n_cr not in (0, newlines):  # pandas would split rows at a lone CR
-        lone = re.search(rb"\r(?!\n)", bytes(raw[start:end]))
-        if lone is not None:
-            line = (
-                header["frame_line"]
-                + 1
-                + bytes(raw[start : start + lone.start()]).count(b"\n")
-            )
-            _fail(
-                source,
-                line,
-                "expected rows ending in LF or CRLF; got a carriage return (CR) "
-                "inside the row.",
-            )
+        lone = find_lone_cr(raw, start, end)
+        if lone >= 0:
+            line = header.frame_line + 1 + raw[start:lone].count(b"\n")
+            raise lone_cr_error(source, line, lone)
     # pandas < 3.1 ends a cell at a NUL byte and drops the rest ("1\x005" reads
     # as 1), so a NUL in the data block is located before parsing.
     nul = raw.find(b"\x00", start, end)
@@ -682,7 +106,7 @@ def _data_block(raw, header, source, path):
     try:
         parsed = pd.read_csv(
             io.BytesIO(raw) if path is None else path,
-            skiprows=header["frame_line"],
+            skiprows=header.frame_line,
             nrows=n_rows,
             header=None,
             na_values=_NA_VALUES,
@@ -701,27 +125,25 @@ def _data_block(raw, header, source, path):
         _check_row_lengths(arr, header, source)
         high = np.flatnonzero(arr >= 128)
         if len(high):
-            line = (
-                header["frame_line"] + 1 + int(np.count_nonzero(arr[: high[0]] == 10))
-            )
-            _fail(source, line, "expected numbers; got a non-ASCII byte.")
-        _fail(
+            line = header.frame_line + 1 + int(np.count_nonzero(arr[: high[0]] == 10))
+            raise format_error(source, line, "expected numbers; got a non-ASCII byte.")
+        raise format_error(
             source,
-            header["frame_line"] + 1,
+            header.frame_line + 1,
             f"expected {n_rows} rows of {n_fields} cells; the parser failed: "
             f"{failure or 'row count differs'}.",
         )
-    skip = 2 if header["n_lead"] == 3 else -1
+    skip = 2 if header.n_lead == 3 else -1
     for j, dtype in enumerate(parsed.dtypes):
         if j != skip and dtype.kind not in "iuf":
             arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
             _locate_bad_cell(arr, header, source, j)
-    for j in range(header["n_used"], n_fields):
+    for j in range(header.n_used, n_fields):
         filled = np.flatnonzero(parsed[j].notna().to_numpy())
         if len(filled):
-            _fail(
+            raise format_error(
                 source,
-                header["frame_line"] + 1 + int(filled[0]),
+                header.frame_line + 1 + int(filled[0]),
                 f"expected an empty cell in column {j + 1}, which no header row "
                 f"names; got {parsed[j].iloc[filled[0]]!r}.",
             )
@@ -730,8 +152,8 @@ def _data_block(raw, header, source, path):
 
 def _check_row_lengths(arr, header, source):
     """Error path: name the first row whose cell count is wrong."""
-    n_fields = header["n_fields"]
-    first_line = header["frame_line"] + 1
+    n_fields = header.n_fields
+    first_line = header.frame_line + 1
     newlines = np.flatnonzero(arr == 10)
     starts = np.concatenate([[0], newlines + 1])
     ends = np.concatenate([newlines, [len(arr)]])
@@ -744,7 +166,7 @@ def _check_row_lengths(arr, header, source):
     text = arr[starts[i] : ends[i]].tobytes().decode("utf-8", "replace").rstrip("\r")
     line = first_line + i
     if not text.strip():
-        _fail(
+        raise format_error(
             source, line, "expected a data row (frame, time, values); got a blank line."
         )
     hint = ""
@@ -754,11 +176,11 @@ def _check_row_lengths(arr, header, source):
         hint = " The file looks cut short."
     if counts[i] == 1 and (";" in text or "\t" in text):
         hint = " The cells seem separated by ';' or tabs, not commas."
-    _fail(
+    raise format_error(
         source,
         line,
         f"expected {n_fields} comma-separated cells, as in the Frame row on "
-        f"line {header['frame_line']}; got {int(counts[i])}.{hint}",
+        f"line {header.frame_line}; got {int(counts[i])}.{hint}",
     )
 
 
@@ -775,21 +197,21 @@ def _locate_bad_cell(arr, header, source, column):
         try:
             float(cell)
         except ValueError:
-            _fail(
+            raise format_error(
                 source,
-                header["frame_line"] + 1 + i,
+                header.frame_line + 1 + i,
                 f"expected a {what} or an empty cell in column {column + 1}; got "
                 f"{cell!r}.",
             )
-    _fail(
+    raise format_error(
         source,
-        header["frame_line"] + 1,
+        header.frame_line + 1,
         f"expected a {what} or an empty cell in every row of column {column + 1}.",
     )
 
 
 def _frames_and_time(parsed, header, source, notes):
-    first_line = header["frame_line"] + 1
+    first_line = header.frame_line + 1
     if parsed is None:
         return np.empty(0, dtype=np.int64), np.empty(0)
     frame = parsed[0].to_numpy(dtype=np.float64)
@@ -799,7 +221,7 @@ def _frames_and_time(parsed, header, source, notes):
     ):
         bad = np.flatnonzero(~np.isfinite(values))
         if len(bad):
-            _fail(
+            raise format_error(
                 source,
                 first_line + int(bad[0]),
                 f"expected {what} in column {column + 1}; got "
@@ -807,7 +229,7 @@ def _frames_and_time(parsed, header, source, notes):
             )
     bad = np.flatnonzero(frame != np.round(frame))
     if len(bad):
-        _fail(
+        raise format_error(
             source,
             first_line + int(bad[0]),
             f"expected a whole frame number in column 1; got {frame[bad[0]]!r}.",
@@ -817,7 +239,7 @@ def _frames_and_time(parsed, header, source, notes):
     back = np.flatnonzero(steps <= 0)
     if len(back):
         i = int(back[0])
-        _fail(
+        raise format_error(
             source,
             first_line + i + 1,
             f"expected frame numbers to increase; got frame {frame[i + 1]} after "
@@ -863,16 +285,41 @@ def _select(assets, kind, names, source):
     return assets
 
 
+_EXPECTED = "a Motive CSV export starting with 'Format Version,'"
+_BINARY = "a .tak take, a C3D file, or a corrupted export?"
+
+
+def _header_end(raw):
+    """Offset after the Frame row, which ends the text checked as a whole.
+
+    The data rows after it are checked cell by cell, so that a stray byte
+    there is reported with its line and column.
+    """
+    frame = raw.find(b"\nFrame,", 0, 1 << 22)
+    if frame < 0:
+        return 1 << 16
+    end = raw.find(b"\n", frame + 1)
+    return len(raw) if end < 0 else end + 1
+
+
+def _check_head(head, source):
+    """Reject a binary pipe or device before reading it to its end.
+
+    `head` is the first chunk of the stream and may end inside a line or a
+    character, so its last byte is left to the check of the whole content.
+    """
+    limit = min(_header_end(head), len(head) - 1)
+    check_text(head, source, _EXPECTED, limit=limit, binary_hint=_BINARY)
+
+
 def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
-    raw, source = _read_bytes(path_or_buffer)
-    path = (
-        os.fspath(path_or_buffer)
-        if isinstance(path_or_buffer, str | os.PathLike)
-        else None
-    )
+    raw, source = read_bytes(path_or_buffer, use_mmap=True, head_check=_check_head)
+    # A regular file is parsed by pandas from its path; anything else (a
+    # buffer, a pipe) from the bytes read.
+    path = os.fspath(path_or_buffer) if isinstance(raw, mmap.mmap) else None
     try:
-        _check_raw(raw, source)
-        header = _parse_header(raw, source, length_units)
+        check_text(raw, source, _EXPECTED, limit=_header_end(raw), binary_hint=_BINARY)
+        header = parse_header(raw, source, length_units)
         parsed, n_frames = _data_block(raw, header, source, path)
     finally:
         if isinstance(raw, mmap.mmap):
@@ -880,10 +327,10 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
                 raw.close()
             except BufferError:  # a view is still alive; the GC closes it
                 pass
-    notes = header["notes"]
+    notes = header.notes
     frame, time = _frames_and_time(parsed, header, source, notes)
-    assets = _select(header["assets"], kind, names, source)
-    if not header["assets"]:
+    assets = _select(header.assets, kind, names, source)
+    if not header.assets:
         notes.append(
             f"{source}: the export holds no assets (only Frame and Time "
             f"columns); its {n_frames} frames give an empty frame."
@@ -913,8 +360,8 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
             for a in range(n_assets):  # loops over blocks and columns, not rows
                 j = source_column[k, a]
                 part[:, a] = file_columns[j][lo : lo + _BLOCK] if j >= 0 else np.nan
-        if column in _LENGTH_COLUMNS and header["divisor"] != 1.0:
-            out[k] /= header["divisor"]
+        if column in LENGTH_COLUMNS and header.divisor != 1.0:
+            out[k] /= header.divisor
     values_df = pd.DataFrame(out.T, columns=columns, copy=False)
     code_type = np.int8 if n_assets < 127 else np.int32
     codes = np.tile(np.arange(n_assets, dtype=code_type), n_frames)
@@ -923,7 +370,7 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
         "frame": _repeat(frame, n_assets),
         "time": _repeat(time, n_assets),
     }
-    if header["n_lead"] == 3:
+    if header.n_lead == 3:
         timecode = parsed[2].astype(object).to_numpy() if n_frames else []
         front["timecode"] = np.repeat(np.asarray(timecode, dtype=object), n_assets)
     for column, attr in (("marker", "key"), ("type", "type"), ("id", "id")):
@@ -961,17 +408,17 @@ def _constant(value, n, as_int):
 
 
 def _attrs(header, source, path_or_buffer, n_frames, assets):
-    meta = header["meta"]
+    meta = header.meta
     start_text = meta.get("Capture Start Time", "")
-    start = _parse_start_time(start_text) if start_text else None
+    start = parse_start_time(start_text) if start_text else None
     if start is None and start_text:
-        header["notes"].append(
+        header.notes.append(
             f"{source}: could not read 'Capture Start Time' {start_text!r} as a "
             "date and time; attrs['capture_start_time'] keeps the text."
         )
         start = start_text
-    capture = _number(meta, "Capture Frame Rate", source)
-    export = _number(meta, "Export Frame Rate", source)
+    capture = parse_number(meta, "Capture Frame Rate", source)
+    export = parse_number(meta, "Export Frame Rate", source)
     attrs = {
         "fs": export if export is not None else capture,
         "capture_frame_rate": capture,
@@ -980,12 +427,14 @@ def _attrs(header, source, path_or_buffer, n_frames, assets):
         "take_notes": meta.get("Take Notes"),
         "capture_start_time": start,
         "capture_start_time_text": start_text or None,
-        "capture_start_frame": _number(meta, "Capture Start Frame", source, int),
-        "total_frames_in_take": _number(meta, "Total Frames in Take", source, int),
-        "total_exported_frames": _number(meta, "Total Exported Frames", source, int),
-        "format_version": header["version"],
-        "length_units": header["unit"],
-        "rotation_type": header["rotation_type"],
+        "capture_start_frame": parse_number(meta, "Capture Start Frame", source, int),
+        "total_frames_in_take": parse_number(meta, "Total Frames in Take", source, int),
+        "total_exported_frames": parse_number(
+            meta, "Total Exported Frames", source, int
+        ),
+        "format_version": header.version,
+        "length_units": header.unit,
+        "rotation_type": header.rotation_type,
         "coordinate_space": meta.get("Coordinate Space"),
         "path": os.fspath(path_or_buffer)
         if isinstance(path_or_buffer, str | os.PathLike)
@@ -993,7 +442,7 @@ def _attrs(header, source, path_or_buffer, n_frames, assets):
         "n_frames": n_frames,
         "metadata": dict(meta),
     }
-    if header["has_parent"]:
+    if header.has_parent:
         attrs["parent"] = {a.key: a.parent for a in assets}
     return attrs
 
@@ -1138,7 +587,7 @@ def read_motive(
             for note in notes:
                 warnings.warn(note, UserWarning, stacklevel=2)
             frames.append(df)
-        return _concat(frames)
+        return concat_trials(frames)
     if isinstance(path_or_buffer, list | tuple):
         raise TypeError(
             "A list passed as path_or_buffer must hold only paths (str or path-like)."
@@ -1150,34 +599,3 @@ def read_motive(
     for note in notes:
         warnings.warn(note, UserWarning, stacklevel=2)
     return df
-
-
-def _concat(frames):
-    if not frames:
-        raise ValueError("path_or_buffer must hold at least one path; got none.")
-    cat_cols = ["marker", "type", "id"]
-    if isinstance(frames[0]["trial"].dtype, pd.CategoricalDtype):
-        cat_cols.append("trial")
-    for column in cat_cols:
-        union = pd.Index(
-            list(dict.fromkeys(c for f in frames for c in f[column].cat.categories)),
-            dtype=object,
-        )
-        for f in frames:
-            f[column] = f[column].cat.set_categories(union)
-    attrs_list = [f.attrs for f in frames]
-    out = pd.concat(frames, ignore_index=True)
-    attrs = {}
-    for key in dict.fromkeys(k for a in attrs_list for k in a):
-        values = [a.get(key) for a in attrs_list]
-        same = all(_same(values[0], v) for v in values[1:])
-        attrs[key] = values[0] if same else values
-    out.attrs = attrs
-    return out
-
-
-def _same(a, b):
-    try:
-        return bool(a == b) if not isinstance(a, dict) else a == b
-    except (TypeError, ValueError):
-        return False

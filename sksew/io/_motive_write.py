@@ -7,15 +7,12 @@ import os
 import numpy as np
 import pandas as pd
 
-from sksew.io._motive_read import _LENGTH_COLUMNS, _UNIT_ALIASES, _UNITS
+from sksew.io._common import LENGTH_UNITS, length_unit
+from sksew.io._motive_header import LENGTH_COLUMNS
 
 __all__ = ["write_motive"]
 
-_UNIT_NAMES = {
-    "meters": "Meters",
-    "centimeters": "Centimeters",
-    "millimeters": "Millimeters",
-}
+_WRITTEN_UNITS = ("m", "cm", "mm")  # units write_motive offers
 _QUAT = ["qx", "qy", "qz", "qw"]
 _EULER = ["rx", "ry", "rz"]
 _SCALARS = {
@@ -188,10 +185,7 @@ def write_motive(
             f"df must have columns frame, time, marker, x, y, z; {missing} are "
             f"missing from {list(df.columns)}."
         )
-    if (
-        not isinstance(length_units, str)
-        or _UNIT_ALIASES.get(length_units.lower()) not in _UNIT_NAMES
-    ):
+    if length_unit(length_units) not in _WRITTEN_UNITS:
         raise ValueError(
             f"length_units must be one of 'm', 'cm', 'mm'; got {length_units!r}."
         )
@@ -199,7 +193,7 @@ def write_motive(
         raise ValueError(
             f"decimals must be a non-negative int or None; got {decimals!r}."
         )
-    unit = _UNIT_ALIASES[length_units.lower()]
+    unit = length_unit(length_units)
     has_quat = [c for c in _QUAT if c in df]
     has_euler = [c for c in _EULER if c in df]
     if has_quat and has_euler:
@@ -281,8 +275,8 @@ def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation)
     for c in ["x", "y", "z", *rotation, *_SCALARS]:
         if c in sub:
             v = rows[c].to_numpy(dtype=np.float64).reshape(n_frames, n_assets)
-            if c in _LENGTH_COLUMNS:
-                v = v * _UNITS[unit]
+            if c in LENGTH_COLUMNS:
+                v = v * (1 / LENGTH_UNITS[unit]["metres"])
             values[c] = v
     for a in range(n_assets):
         kind = types[a].lower()
@@ -319,7 +313,7 @@ def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation)
             "Capture Start Time", _format_start_time(start_time),
             "Total Frames in Take", total_frames, "Total Exported Frames", n_frames,
             "Rotation Type", _rotation_type(rotation, sub.attrs),
-            "Length Units", _UNIT_NAMES[unit], "Coordinate Space", "Global",
+            "Length Units", LENGTH_UNITS[unit]["name"], "Coordinate Space", "Global",
         ]
     )  # fmt: skip
     out.write("\r\n")

@@ -6,7 +6,6 @@ file that starts with ``# key: value`` metadata lines, then the header
 ``time_s,sensor,seq,x,y,z,temp``, then one line per sample.
 """
 
-import codecs
 import csv
 import io
 import math
@@ -18,8 +17,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sksew.exceptions import FormatError
-from sksew.io._csv import EXACT_FLOATS
+from sksew.io._common import (
+    EXACT_FLOATS,
+    check_text,
+    concat_trials,
+    excerpt,
+    format_error,
+    read_bytes,
+)
 
 __all__ = ["read_shokac", "write_shokac"]
 
@@ -48,88 +53,10 @@ _INT_RE = re.compile(r"[+-]?\d+")
 # Shared low-level helpers (also used by the serial-stream reader)
 
 
-def _load_bytes(path_or_buffer):
-    """Return ``(data, name)`` for a path or a binary/text buffer."""
-    if isinstance(path_or_buffer, str | os.PathLike):
-        name = os.fspath(path_or_buffer)
-        return Path(name).read_bytes(), name
-    if hasattr(path_or_buffer, "read"):
-        data = path_or_buffer.read()
-        name = getattr(path_or_buffer, "name", None)
-        name = name if isinstance(name, str) else "<buffer>"
-        if isinstance(data, str):
-            data = data.encode("utf-8")
-        if not isinstance(data, bytes | bytearray | memoryview):
-            raise TypeError(
-                "path_or_buffer.read() must return bytes or str; got "
-                f"{type(data).__name__}."
-            )
-        return bytes(data), name
-    raise TypeError(
-        "path_or_buffer must be a path (str or os.PathLike) or a file-like object "
-        f"with read(); got {type(path_or_buffer).__name__}."
-    )
-
-
-def _fail(name, line, message):
-    return FormatError(f"File {name!r}, line {line}: {message}")
-
-
-def _excerpt(text, width=60):
-    text = text if isinstance(text, str) else text.decode("utf-8", "replace")
-    return repr(text if len(text) <= width else text[:width] + "...")
-
-
-def _check_text(data, name, expected):
-    """Reject empty, BOM-prefixed, binary and non-UTF-8 input; normalise CRLF.
-
-    Returns the bytes with ``\\r\\n`` replaced by ``\\n``.
-    """
-    if not data:
-        raise _fail(name, 1, f"expected {expected}; got an empty file.")
-    if data.startswith(codecs.BOM_UTF8):
-        raise _fail(
-            name,
-            1,
-            f"expected {expected}; got a UTF-8 byte-order mark (BOM). Save the "
-            "file as UTF-8 without BOM.",
-        )
-    if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
-        raise _fail(
-            name, 1, f"expected UTF-8 text ({expected}); got a UTF-16 byte-order mark."
-        )
-    nul = data.find(b"\x00")
-    if nul >= 0:
-        raise _fail(
-            name,
-            data.count(b"\n", 0, nul) + 1,
-            f"expected UTF-8 text ({expected}); got a NUL byte at offset {nul} "
-            "(binary file?).",
-        )
-    try:
-        if not data.isascii():
-            data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise _fail(
-            name,
-            data.count(b"\n", 0, exc.start) + 1,
-            f"expected UTF-8 text ({expected}); got byte 0x{data[exc.start]:02X} "
-            f"at offset {exc.start} (binary file?).",
-        ) from None
-    if b"\r" in data:
-        arr = np.frombuffer(data, dtype=np.uint8)
-        cr = np.flatnonzero(arr == 13)
-        stray = cr[(cr + 1 >= len(arr)) | (arr[np.minimum(cr + 1, len(arr) - 1)] != 10)]
-        if len(stray):
-            pos = int(stray[0])
-            raise _fail(
-                name,
-                data.count(b"\n", 0, pos) + 1,
-                "expected lines ending in '\\n' or '\\r\\n'; got a lone carriage "
-                f"return at offset {pos}.",
-            )
-        data = data.replace(b"\r\n", b"\n")
-    return data
+def _check_log_text(data, name, expected):
+    """The text check of every reader; returns the bytes with CRLF made LF."""
+    check_text(data, name, expected)
+    return data.replace(b"\r\n", b"\n") if b"\r" in data else data
 
 
 def _line_bounds(block):
@@ -163,49 +90,49 @@ def _parse_metadata(data, name):
         end = data.find(b"\n", pos)
         if end < 0:
             what = "a '# key: value' metadata line or" if line > 1 else ""
-            raise _fail(
+            raise format_error(
                 name,
                 line,
                 f"expected {what} the column header {HEADER!r} ended by a "
                 f"newline; the file ends here (truncated?). Got "
-                f"{_excerpt(data[pos:])}.",
+                f"{excerpt(data[pos:])}.",
             )
         text = data[pos:end].decode("utf-8")
         if line == 1 and not text.startswith("#"):
-            raise _fail(
+            raise format_error(
                 name,
                 1,
                 f"expected the first line '# format: {FORMAT}' of a ShokacChip "
-                f"log; got {_excerpt(text)}.",
+                f"log; got {excerpt(text)}.",
             )
         if not text.startswith("#"):
             break
         match = _META_RE.fullmatch(text)
         if match is None:
-            raise _fail(
+            raise format_error(
                 name,
                 line,
-                f"expected a '# key: value' metadata line; got {_excerpt(text)}.",
+                f"expected a '# key: value' metadata line; got {excerpt(text)}.",
             )
         key, value = match.group(1), match.group(2).strip()
         if key in meta:
-            raise _fail(
+            raise format_error(
                 name,
                 line,
                 f"metadata key {key!r} must appear once; it already appeared on "
                 f"line {lines[key]}.",
             )
         if line == 1 and key != "format":
-            raise _fail(
+            raise format_error(
                 name,
                 1,
-                f"expected the first line '# format: {FORMAT}'; got {_excerpt(text)}.",
+                f"expected the first line '# format: {FORMAT}'; got {excerpt(text)}.",
             )
         meta[key] = value
         lines[key] = line
         pos, line = end + 1, line + 1
     if meta["format"] != FORMAT:
-        raise _fail(
+        raise format_error(
             name,
             1,
             f"expected format {FORMAT!r}; got {meta['format']!r} (a newer or "
@@ -216,10 +143,10 @@ def _parse_metadata(data, name):
         for delimiter, word in ((";", "semicolon"), ("\t", "tab")):
             if delimiter in text:
                 hint = f" The delimiter must be a comma, not a {word}."
-        raise _fail(
+        raise format_error(
             name,
             line,
-            f"expected the column header {HEADER!r}; got {_excerpt(text)}.{hint}",
+            f"expected the column header {HEADER!r}; got {excerpt(text)}.{hint}",
         )
     return meta, lines, line, end + 1
 
@@ -228,7 +155,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     def need(key):
         """Return the value of a required key, or raise naming it."""
         if key not in meta:
-            raise _fail(
+            raise format_error(
                 name,
                 1,
                 f"the metadata must give '# {key}: ...'; the keys found are "
@@ -242,14 +169,14 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     except ValueError:
         fs = math.nan
     if not (math.isfinite(fs) and fs > 0):
-        raise _fail(
+        raise format_error(
             name,
             lines["sample_rate_hz"],
             f"sample_rate_hz must be a positive number (Hz); got {fs_text!r}.",
         )
     units = need("units")
     if units not in _UNITS:
-        raise _fail(
+        raise format_error(
             name,
             lines["units"],
             f"units must be one of {list(_UNITS)}; got {units!r}.",
@@ -257,7 +184,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     n_samples = None
     if "n_samples" in meta:
         if not re.fullmatch(r"\d+", meta["n_samples"]):
-            raise _fail(
+            raise format_error(
                 name,
                 lines["n_samples"],
                 f"n_samples must be a non-negative integer; got {meta['n_samples']!r}.",
@@ -272,7 +199,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
         elif key.startswith("calibration."):
             sensor, _, axis = key[len("calibration.") :].rpartition(".")
             if not sensor or axis not in _AXES:
-                raise _fail(
+                raise format_error(
                     name,
                     lines[key],
                     "expected a key 'calibration.<sensor>.<axis>' with axis one "
@@ -283,7 +210,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
             except ValueError:
                 coef = []
             if not coef or not all(math.isfinite(c) for c in coef):
-                raise _fail(
+                raise format_error(
                     name,
                     lines[key],
                     "expected polynomial coefficients (highest power first, raw "
@@ -321,13 +248,13 @@ def _check_fields(block, name, first_line):
         return None
     row = int(bad[0])
     text = block[starts[row] : ends[row]]
-    got = "an empty line" if not text else f"{n_fields[row]} fields {_excerpt(text)}"
+    got = "an empty line" if not text else f"{n_fields[row]} fields {excerpt(text)}"
     hint = (
         " Numbers must use '.' as decimal point, not ','."
         if n_fields[row] > len(_COLUMNS)
         else ""
     )
-    return _fail(
+    return format_error(
         name,
         first_line + row,
         f"expected {len(_COLUMNS)} comma-separated fields ({HEADER}); got {got}.{hint}",
@@ -363,7 +290,7 @@ def _diagnose(block, name, first_line):
             )
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
-            return _fail(
+            return format_error(
                 name,
                 first_line + row,
                 f"column {column!r} must hold {what}; got {text[row]!r}.",
@@ -372,16 +299,18 @@ def _diagnose(block, name, first_line):
 
 
 def _read_one(path_or_buffer, trial, calibrated):
-    data, name = _load_bytes(path_or_buffer)
-    data = _check_text(data, name, f"a ShokacChip log starting '# format: {FORMAT}'")
+    data, name = read_bytes(path_or_buffer)
+    data = _check_log_text(
+        data, name, f"a ShokacChip log starting '# format: {FORMAT}'"
+    )
     meta, lines, header_line, start = _parse_metadata(data, name)
     attrs, file_trial = _metadata_to_attrs(meta, lines, name, path_or_buffer)
     first_line = header_line + 1
     block = data[start:]
     if block and not block.endswith(b"\n"):
         n_lines = block.count(b"\n")
-        tail = _excerpt(block[block.rfind(b"\n") + 1 :])
-        raise _fail(
+        tail = excerpt(block[block.rfind(b"\n") + 1 :])
+        raise format_error(
             name,
             first_line + n_lines,
             "expected a data line ended by a newline; the file ends inside the "
@@ -393,7 +322,7 @@ def _read_one(path_or_buffer, trial, calibrated):
     if block.count(b",") != (len(_COLUMNS) - 1) * n:
         raise _check_fields(block, name, first_line)
     if attrs["n_samples"] is not None and attrs["n_samples"] != n:
-        raise _fail(
+        raise format_error(
             name,
             lines["n_samples"],
             f"the header announces n_samples={attrs['n_samples']} data lines; the "
@@ -416,10 +345,12 @@ def _read_one(path_or_buffer, trial, calibrated):
                 block, name, first_line
             )
             if error is None:  # pragma: no cover - pandas found something we did not
-                error = _fail(name, first_line, f"could not parse the data: {exc}")
+                error = format_error(
+                    name, first_line, f"could not parse the data: {exc}"
+                )
             raise error from None
         if len(raw) != n:
-            raise _check_fields(block, name, first_line) or _fail(
+            raise _check_fields(block, name, first_line) or format_error(
                 name, first_line, f"expected {n} data rows; pandas read {len(raw)}."
             )
     else:
@@ -463,7 +394,7 @@ def _check_samples(raw, name, first_line):
     missing = sensor.isna().to_numpy()
     if missing.any():
         row = int(np.flatnonzero(missing)[0])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             "column 'sensor' must name the sensor; got an empty cell.",
@@ -472,7 +403,7 @@ def _check_samples(raw, name, first_line):
     bad = ~np.isfinite(time)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             "column 'time_s' must hold a finite time in seconds; got "
@@ -481,7 +412,7 @@ def _check_samples(raw, name, first_line):
     seq = raw["seq"].to_numpy()
     if (seq < 0).any():
         row = int(np.flatnonzero(seq < 0)[0])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             f"column 'seq' must hold a non-negative sample counter; got {seq[row]}.",
@@ -494,7 +425,7 @@ def _check_samples(raw, name, first_line):
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         prev, row = int(order[k]), int(order[k + 1])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             f"seq must increase from sample to sample of sensor "
@@ -505,7 +436,7 @@ def _check_samples(raw, name, first_line):
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         prev, row = int(order[k]), int(order[k + 1])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             f"time_s must not decrease from sample to sample of sensor "
@@ -516,7 +447,7 @@ def _check_samples(raw, name, first_line):
     if gaps.any():
         lost = int((dseq[gaps] - 1).sum())
         warnings.warn(
-            f"File {name!r}: the sample counter seq skips {lost} sample(s) in "
+            f"{name}: the sample counter seq skips {lost} sample(s) in "
             f"{int(gaps.sum())} gap(s) (first after line "
             f"{first_line + int(order[int(np.flatnonzero(gaps)[0])])}); the "
             "device lost them. The rows read are all kept.",
@@ -682,15 +613,7 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
             raise ValueError(
                 f"All files must hold values in the same units; got {sorted(units)}."
             )
-        attrs_list = [f.attrs for f in frames]
-        df = pd.concat(frames, ignore_index=True)
-        attrs = {}
-        for key in dict.fromkeys(k for a in attrs_list for k in a):
-            values = [a.get(key) for a in attrs_list]
-            same = all(v == values[0] for v in values)
-            attrs[key] = values[0] if same else values
-        df.attrs = attrs
-        return df
+        return concat_trials(frames)
     return _read_one(path_or_buffer, trial, calibrated)
 
 

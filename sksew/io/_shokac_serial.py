@@ -14,7 +14,8 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from sksew.io._shokac import _check_text, _excerpt, _fail, _load_bytes
+from sksew.io._common import excerpt, format_error, read_bytes
+from sksew.io._shokac import _check_log_text
 
 __all__ = ["ShokacSerialReader", "read_shokac_serial", "stream_shokac"]
 
@@ -223,7 +224,7 @@ class _Parser:
             id_digits=self.id_digits,
             counter_digits=self.counter_digits,
         )
-        return f"{what}; got {_excerpt(text)}."
+        return f"{what}; got {excerpt(text)}."
 
     def parse(self, block, stacklevel=3):
         """Parse ``block`` (complete lines, ending with a newline).
@@ -247,7 +248,7 @@ class _Parser:
         self.lines_done += n_lines
         if len(bad) and self.on_error == "raise":
             k = int(bad[0])
-            raise _fail(
+            raise format_error(
                 self.name,
                 first + k,
                 self._message(int(reason[k]), first + k, _line_text(block, k)),
@@ -257,7 +258,7 @@ class _Parser:
         if repeated.any():
             k = int(rows[np.flatnonzero(repeated)[0]])
             if self.on_error == "raise":
-                raise _fail(
+                raise format_error(
                     self.name,
                     first + k,
                     self._message(4, first + k, _line_text(block, k)),
@@ -268,7 +269,7 @@ class _Parser:
             k = int(bad[0])
             self.n_skipped += len(bad)
             warnings.warn(
-                f"{self.name!r}: skipped {len(bad)} malformed line(s) of the "
+                f"{self.name}: skipped {len(bad)} malformed line(s) of the "
                 f"stream (lines {', '.join(str(first + int(b)) for b in bad[:5])}"
                 f"{', ...' if len(bad) > 5 else ''}); line {first + k}: "
                 + self._message(int(reason[k]), first + k, _line_text(block, k)),
@@ -278,7 +279,7 @@ class _Parser:
         if n_lost:
             self.n_lost += n_lost
             warnings.warn(
-                f"{self.name!r}: the sample counter skips {n_lost} sample(s) in "
+                f"{self.name}: the sample counter skips {n_lost} sample(s) in "
                 f"{n_gaps} gap(s); the hub lost them. The samples read are all kept.",
                 UserWarning,
                 stacklevel=stacklevel,
@@ -424,10 +425,10 @@ def read_shokac_serial(
     0      0  0.000  thumb  511.0  65535
     1      1  0.001  thumb  512.0  65536
     """
-    data, name = _load_bytes(path_or_buffer)
+    data, name = read_bytes(path_or_buffer)
     if b"\n" not in data and b"\r" in data:
         data = data.replace(b"\r", b"\n")  # a stream whose lines end in "\r" only
-    data = _check_text(data, name, "the hub's ASCII stream of hex digits")
+    data = _check_log_text(data, name, "the hub's ASCII stream of hex digits")
     if not data.endswith(b"\n"):
         data += b"\n"  # a capture may stop inside its last line: judged below
     parser = _Parser(
@@ -589,7 +590,7 @@ class ShokacSerialReader:
             self._buffer = b""
             self._parser.n_skipped += 1
             warnings.warn(
-                f"{self._parser.name!r}: the stream stopped inside a line; skipped "
+                f"{self._parser.name}: the stream stopped inside a line; skipped "
                 f"its {n} byte(s).",
                 UserWarning,
                 stacklevel=2,

@@ -169,7 +169,7 @@ def test_write_c3d_gap_in_frames_raises(tmp_path, session):
 @requires_ezc3d
 def test_read_c3d_empty_file_raises(tmp_path):
     (tmp_path / "e.c3d").write_bytes(b"")
-    with pytest.raises(FormatError, match=r"e.c3d', byte 0: .*empty file"):
+    with pytest.raises(FormatError, match=r"e.c3d, byte 0: .*empty file"):
         read_c3d(tmp_path / "e.c3d")
 
 

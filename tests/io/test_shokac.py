@@ -252,7 +252,7 @@ def _bad(text_or_bytes, tmp_path):
     with pytest.raises(FormatError) as info:
         read_shokac(path)
     message = str(info.value)
-    assert re.match(rf"File '{re.escape(str(path))}', line \d+: ", message), message
+    assert re.match(rf"{re.escape(str(path))}, line \d+: ", message), message
     return message
 
 

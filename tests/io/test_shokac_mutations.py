@@ -101,7 +101,7 @@ def _outcome(data):
         try:
             return read_shokac(io.BytesIO(data))
         except FormatError as exc:
-            assert str(exc).startswith("File '<buffer>', line "), str(exc)
+            assert str(exc).startswith("<buffer>, line "), str(exc)
             return None
 
 

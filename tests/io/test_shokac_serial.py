@@ -114,7 +114,7 @@ def test_read_shokac_serial_malformed_line_raises_with_line(tmp_path):
     lines[3] = lines[3][:-2]
     path = tmp_path / "cap.txt"
     path.write_bytes(b"\n".join(lines))
-    with pytest.raises(FormatError, match=r"cap.txt', line 4: expected 22 hex digits"):
+    with pytest.raises(FormatError, match=r"cap.txt, line 4: expected 22 hex digits"):
         read_shokac_serial(path, fs=1.0)
 
 
