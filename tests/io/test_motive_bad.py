@@ -4,7 +4,6 @@ import importlib.util
 import io
 import random
 import re
-import warnings
 from pathlib import Path
 
 import pytest
@@ -253,13 +252,12 @@ def _mutated(draw):
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 @given(_mutated())
+@pytest.mark.filterwarnings("ignore::UserWarning")  # e.g. frame jumps
 def test_mutated_files_raise_format_error_or_lose_no_frame(case):
     name, raw = case
     units = "cm" if name.startswith("rbm") else None
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            df = read_motive(io.BytesIO(raw), length_units=units)
+        df = read_motive(io.BytesIO(raw), length_units=units)
     except FormatError as exc:
         assert re.match(r"<buffer>, line \d+: expected", str(exc)), str(exc)
         return

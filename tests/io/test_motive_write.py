@@ -1,7 +1,6 @@
 """write_motive: Motive 1.23 layout that read_motive reads back equal."""
 
 import io
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -63,12 +62,14 @@ def _rigid(seed=0):
     return df
 
 
+# a rigid-body marker and a marker share the display name "hand:Marker1"
+SHARED_NAMES = pytest.mark.filterwarnings("ignore:.*display name:UserWarning")
+
+
 def _roundtrip(df, **kwargs):
     buf = io.StringIO()
     write_motive(df, buf, fs=kwargs.pop("fs", 120.0), **kwargs)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        return read_motive(io.StringIO(buf.getvalue())), buf.getvalue()
+    return read_motive(io.StringIO(buf.getvalue())), buf.getvalue()
 
 
 def _same(back, df):
@@ -94,6 +95,7 @@ def test_write_roundtrip_markers_exact_with_nan():
     assert lines[8].startswith("1,0.008333") and lines[8].endswith(",,,")
 
 
+@SHARED_NAMES
 def test_write_roundtrip_rigid_bodies_and_quality():
     df = _rigid()
     back, text = _roundtrip(df)
@@ -106,6 +108,7 @@ def test_write_roundtrip_rigid_bodies_and_quality():
     assert back.attrs["rotation_type"] == "Quaternion"
 
 
+@SHARED_NAMES
 def test_write_euler_rotations():
     df = _rigid().drop(columns=["qx", "qy", "qz", "qw"])
     for c in ("rx", "ry", "rz"):
@@ -116,6 +119,7 @@ def test_write_euler_rotations():
     assert ",Rotation Type,ZYX," in text
 
 
+@SHARED_NAMES
 @pytest.mark.parametrize(
     "unit, name, scale", [("cm", "Centimeters", 100), ("mm", "Millimeters", 1000)]
 )

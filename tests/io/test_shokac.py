@@ -2,7 +2,6 @@
 
 import io
 import re
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -185,10 +184,9 @@ def test_read_shokac_seq_gap_warns_with_count():
     assert len(df) == 4
 
 
+@pytest.mark.filterwarnings("error")
 def test_read_shokac_no_warning_without_gaps():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        read_shokac(io.StringIO(GOOD))
+    read_shokac(io.StringIO(GOOD))
 
 
 def test_read_shokac_crlf_line_endings():

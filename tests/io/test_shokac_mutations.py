@@ -1,7 +1,6 @@
 """Property-based test: a mutated ShokacChip log gives FormatError or a full frame."""
 
 import io
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -96,13 +95,11 @@ MUTATIONS = [cut, duplicate_line, corrupt_byte, drop_cell, empty_cell]
 
 def _outcome(data):
     """Read ``data``; return the frame, or None for a FormatError."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # e.g. a counter gap
-        try:
-            return read_shokac(io.BytesIO(data))
-        except FormatError as exc:
-            assert str(exc).startswith("<buffer>, line "), str(exc)
-            return None
+    try:
+        return read_shokac(io.BytesIO(data))
+    except FormatError as exc:
+        assert str(exc).startswith("<buffer>, line "), str(exc)
+        return None
 
 
 def _check_valid(df):
@@ -136,6 +133,7 @@ def test_unmutated_log_reads_fully():
     suppress_health_check=[HealthCheck.too_slow],
 )
 @given(st.data())
+@pytest.mark.filterwarnings("ignore::UserWarning")  # e.g. a counter gap
 def test_read_shokac_mutated_log_error_or_no_sample_lost(data):
     mutate = data.draw(st.sampled_from(MUTATIONS))
     mutated = mutate(LOG, data.draw)
@@ -147,6 +145,7 @@ def test_read_shokac_mutated_log_error_or_no_sample_lost(data):
 
 @settings(max_examples=400, deadline=None, derandomize=True)
 @given(st.data())
+@pytest.mark.filterwarnings("ignore::UserWarning")  # e.g. a counter gap
 def test_read_shokac_several_mutations_error_or_valid_frame(data):
     mutated = LOG
     for _ in range(data.draw(st.integers(2, 4))):

@@ -2,7 +2,6 @@
 
 import importlib.util
 import io
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -101,11 +100,10 @@ def test_read_shokac_serial_gap_warns_with_count():
     assert df.attrs["n_samples_lost"] == 3
 
 
+@pytest.mark.filterwarnings("error")
 def test_read_shokac_serial_blank_lines_ignored():
     data, _ = make_stream(n=2, end="\n\n")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        assert len(read_shokac_serial(io.BytesIO(data), fs=1.0)) == 4
+    assert len(read_shokac_serial(io.BytesIO(data), fs=1.0)) == 4
 
 
 def test_read_shokac_serial_malformed_line_raises_with_line(tmp_path):
@@ -268,6 +266,7 @@ def _reference_parse(data, fs, modulus=0x10000):
     return rows
 
 
+@pytest.mark.filterwarnings("ignore::UserWarning")  # counter gaps
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(
     st.lists(
@@ -284,9 +283,7 @@ def test_read_shokac_serial_matches_per_line_reference(steps, start):
         counters[ident] = (counters.get(ident, start) + step) % 0x10000
         lines.append(f"{ident:02X} {counters[ident]:04X} {value:04X} 0000 0001 0002")
     data = ("\n".join(lines) + "\n").encode()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # counter gaps
-        df = read_shokac_serial(io.BytesIO(data), fs=50.0)
+    df = read_shokac_serial(io.BytesIO(data), fs=50.0)
     expected = _reference_parse(data, 50.0)
     got = df[["frame", "time", "sensor", "fx", "fy", "fz", "seq", "temp"]]
     assert got.to_numpy().tolist() == expected

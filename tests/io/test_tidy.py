@@ -2,7 +2,6 @@
 
 import importlib.util
 import io
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -116,8 +115,7 @@ def test_to_trials_on_several_files_with_jumps(tmp_path):
     rows = [[str(f), "0", "1", "2", "3"] for f in (0, 1, 4)]
     a.write_text(motive_text(MARKER, rows), newline="")
     b.write_text(motive_text(MARKER, rows[:2]), newline="")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
+    with pytest.warns(UserWarning, match=r"frame numbers jump 1 time\(s\)"):
         df = read_motive([a, b], trial=["x", "y"])
     trials, ids = to_trials(df, return_ids=True)
     assert ids.tolist() == ["x", "y"]
