@@ -26,6 +26,7 @@ __all__ = [
     "MAX_STREAM_BYTES",
     "check_text",
     "concat_trials",
+    "count_bytes",
     "excerpt",
     "find_lone_cr",
     "format_error",
@@ -34,6 +35,7 @@ __all__ = [
     "lone_cr_error",
     "read_bytes",
     "same_value",
+    "scan_floats",
     "source_name",
 ]
 
@@ -53,6 +55,59 @@ def _exact_float_options(version):
 
 
 EXACT_FLOATS = _exact_float_options(pd.__version__)
+
+# pandas' default float parser (``float_precision=None``, "high") gathers the
+# digits of a cell into a double and divides by a power of ten once. With at
+# most 15 digits and no exponent both numbers are exact doubles (< 2**53 and
+# <= 1e15), so the one rounding of the division gives the nearest double: the
+# result is exact, and 2-4 times as fast as "round_trip" on pandas < 3.1.
+FAST_DIGITS = 15
+_SCAN_MIN = 1 << 20  # smaller blocks take round_trip: the scan would cost more
+
+
+def count_bytes(raw, start, end, values, chunk=1 << 18):
+    """Count each byte value of `values` in ``raw[start:end]``, chunk by chunk."""
+    counts = [0] * len(values)
+    arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
+    for lo in range(0, len(arr), chunk):
+        part = arr[lo : lo + chunk]
+        for i, v in enumerate(values):
+            counts[i] += int(np.count_nonzero(part == v))
+        del part
+    del arr  # release the buffer so a map can be closed
+    return counts
+
+
+def scan_floats(raw, start, end):
+    """Count the line ends of a data block and choose its float parser.
+
+    Parameters
+    ----------
+    raw : bytes or mmap.mmap
+        The content.
+    start, end : int
+        The data block is ``raw[start:end]``.
+
+    Returns
+    -------
+    counts : tuple of int
+        Number of LF bytes, commas and CR bytes in the block.
+    options : dict
+        ``read_csv`` keyword arguments that parse every float of the block
+        to the nearest double: none where pandas' default parser is exact
+        (pandas >= 3.1, or cells of at most :data:`FAST_DIGITS` digits and no
+        exponent), else :data:`EXACT_FLOATS`.
+    """
+    if end - start < _SCAN_MIN:
+        return tuple(count_bytes(raw, start, end, (10, 44, 13))), EXACT_FLOATS
+    from sksew.io._scan_kernels import scan_block
+
+    arr = np.frombuffer(raw, dtype=np.uint8)
+    n_lf, n_comma, n_cr, most, n_exp = (int(v) for v in scan_block(arr, start, end))
+    del arr  # release the buffer so a map can be closed
+    fast = not EXACT_FLOATS or (most <= FAST_DIGITS and n_exp == 0)
+    return (n_lf, n_comma, n_cr), {} if fast else EXACT_FLOATS
+
 
 # ---------------------------------------------------------------------------
 # Errors

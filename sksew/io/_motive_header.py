@@ -76,6 +76,8 @@ class MotiveHeader:
         Whether the header has a Parent row.
     notes : list of str
         Warnings to issue.
+    n_cut : int
+        Data rows left out because the file ends inside them (0 or 1).
     """
 
     meta: dict
@@ -91,6 +93,7 @@ class MotiveHeader:
     rotation_type: str | None
     has_parent: bool
     notes: list
+    n_cut: int = 0
 
 
 def _split_cells(text):

@@ -6,6 +6,7 @@ assembles the tidy frame.
 """
 
 import io
+import math
 import mmap
 import os
 import warnings
@@ -14,13 +15,14 @@ import numpy as np
 import pandas as pd
 
 from sksew.io._common import (
-    EXACT_FLOATS,
     check_text,
     concat_trials,
+    excerpt,
     find_lone_cr,
     format_error,
     lone_cr_error,
     read_bytes,
+    scan_floats,
 )
 from sksew.io._motive_header import (
     LENGTH_COLUMNS,
@@ -48,19 +50,8 @@ _COLUMN_ORDER = [
 ]
 _BLOCK = 4096  # frames per block when interleaving asset columns
 _NA_VALUES = ["", "NA", "NaN", "nan"]
-
-
-def _count_bytes(raw, start, end, values, chunk=1 << 18):
-    """Count each byte value of `values` in ``raw[start:end]``, chunk by chunk."""
-    counts = [0] * len(values)
-    arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
-    for lo in range(0, len(arr), chunk):
-        part = arr[lo : lo + chunk]
-        for i, v in enumerate(values):
-            counts[i] += int(np.count_nonzero(part == v))
-        del part
-    del arr  # release the buffer so a map can be closed
-    return counts
+_MAX_FRAME = 2**53  # frame numbers beyond it are not exact as float64
+_ON_TRUNCATED = ("warn", "raise")
 
 
 def _data_extent(raw, start):
@@ -77,44 +68,82 @@ def _data_extent(raw, start):
     return end
 
 
-def _data_block(raw, header, source, path):
+def _cut_row(raw, start, end):
+    """Start of the last data row if the file ends inside it, else None.
+
+    A row Motive writes ends with CRLF; a last row without a line end is where
+    the writer stopped (a crash, a full disk, a copy cut short), even when it
+    has all its cells: its last cell may be a shorter number than written.
+    """
+    if end < len(raw) and raw[end] in b"\r\n":
+        return None
+    return max(raw.rfind(b"\n", start, end) + 1, start)
+
+
+def _data_block(raw, header, source, path, on_truncated):
     """Parse the data rows with one vectorised call and check every row.
 
     Returns the parsed frame (columns 0 .. n_fields - 1) and the row count.
+    A last row the file ends inside is left out with a note
+    (``on_truncated="warn"``) or read, and so judged, as it is ("raise").
     """
     start, n_fields = header.data_start, header.n_fields
     end = _data_extent(raw, start)
     if end <= start:
         return None, 0
-    newlines, n_commas, n_cr = _count_bytes(raw, start, end, (10, 44, 13))
+    cut = _cut_row(raw, start, end)
+    if cut is not None:
+        n_before = raw[start:cut].count(b"\n")
+    if cut is not None and on_truncated == "warn":
+        line = header.frame_line + 1 + n_before
+        header.notes.append(
+            f"{source}, line {line}: the file ends inside this data row (cut "
+            f"short?); it is left out and the {n_before} complete rows before it "
+            "are read."
+        )
+        end = _data_extent(raw[:cut], start) if cut > start else start
+        header.n_cut, cut = 1, None
+        if end <= start:
+            return None, 0
+    (newlines, n_commas, n_cr), exact = scan_floats(raw, start, end)
     n_rows = newlines + 1
     if n_cr not in (0, newlines):  # pandas would split rows at a lone CR
         lone = find_lone_cr(raw, start, end)
         if lone >= 0:
             line = header.frame_line + 1 + raw[start:lone].count(b"\n")
             raise lone_cr_error(source, line, lone)
+    if cut is not None and n_commas == n_rows * (n_fields - 1):
+        # on_truncated="raise" and the cut row has all its cells: its last
+        # cell may be cut short, so it cannot be read as it is.
+        raise format_error(
+            source,
+            header.frame_line + n_rows,
+            "expected the data row to end with a line end; the file ends inside "
+            "it, so its last cell may be cut short. Pass on_truncated='warn' to "
+            f"read the {n_rows - 1} complete rows before it.",
+        )
     # pandas < 3.1 ends a cell at a NUL byte and drops the rest ("1\x005" reads
     # as 1), so a NUL in the data block is located before parsing.
     nul = raw.find(b"\x00", start, end)
     if nul >= 0:
-        line_start = max(raw.rfind(b"\n", start, nul) + 1, start)
-        column = bytes(raw[line_start:nul]).count(b",")
-        arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
-        _locate_bad_cell(arr, header, source, column)
+        _locate_bad_cell(raw, start, end, header, source)
     failure = None
     parsed = None
+    timecode = 2 if header.n_lead == 3 else -1
+    dtypes = {j: str if j == timecode else np.float64 for j in range(n_fields)}
     try:
         parsed = pd.read_csv(
-            io.BytesIO(raw) if path is None else path,
+            io.BytesIO(raw[:end]) if path is None else path,
             skiprows=header.frame_line,
             nrows=n_rows,
             header=None,
+            dtype=dtypes,
             na_values=_NA_VALUES,
             keep_default_na=False,
             engine="c",
-            **EXACT_FLOATS,
+            **exact,
         )
-    except (ValueError, pd.errors.ParserError) as exc:
+    except (ValueError, OverflowError, pd.errors.ParserError) as exc:
         failure = exc
     if (
         failure is not None
@@ -123,21 +152,13 @@ def _data_block(raw, header, source, path):
     ):
         arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
         _check_row_lengths(arr, header, source)
-        high = np.flatnonzero(arr >= 128)
-        if len(high):
-            line = header.frame_line + 1 + int(np.count_nonzero(arr[: high[0]] == 10))
-            raise format_error(source, line, "expected numbers; got a non-ASCII byte.")
+        _locate_bad_cell(raw, start, end, header, source)
         raise format_error(
             source,
             header.frame_line + 1,
             f"expected {n_rows} rows of {n_fields} cells; the parser failed: "
             f"{failure or 'row count differs'}.",
         )
-    skip = 2 if header.n_lead == 3 else -1
-    for j, dtype in enumerate(parsed.dtypes):
-        if j != skip and dtype.kind not in "iuf":
-            arr = np.frombuffer(bytes(raw[start:end]), dtype=np.uint8)
-            _locate_bad_cell(arr, header, source, j)
     for j in range(header.n_used, n_fields):
         filled = np.flatnonzero(parsed[j].notna().to_numpy())
         if len(filled):
@@ -147,7 +168,22 @@ def _data_block(raw, header, source, path):
                 f"expected an empty cell in column {j + 1}, which no header row "
                 f"names; got {parsed[j].iloc[filled[0]]!r}.",
             )
+    _check_finite(parsed, raw, start, end, header, source, timecode)
     return parsed, n_rows
+
+
+def _check_finite(parsed, raw, start, end, header, source, timecode):
+    """Reject inf, -Infinity, 1e400 and the like (NaN is an empty cell)."""
+    first = None
+    for j in range(header.n_lead, header.n_used):
+        if j == timecode:
+            continue
+        values = parsed[j].to_numpy()
+        bad = np.flatnonzero(np.isinf(values))
+        if len(bad) and (first is None or bad[0] < first):
+            first = int(bad[0])
+    if first is not None:
+        _locate_bad_cell(raw, start, end, header, source, row=first)
 
 
 def _check_row_lengths(arr, header, source):
@@ -184,29 +220,46 @@ def _check_row_lengths(arr, header, source):
     )
 
 
-def _locate_bad_cell(arr, header, source, column):
-    """Error path: name the first cell of `column` that is not a number."""
-    na = set(_NA_VALUES)
-    lines = arr.tobytes().decode("utf-8", "replace").split("\n")
-    what = "frame number" if column == 0 else "time" if column == 1 else "number"
-    for i, line in enumerate(lines):
-        cells = line.rstrip("\r").split(",")
-        cell = cells[column] if column < len(cells) else ""
-        if cell in na:
-            continue
-        try:
-            float(cell)
-        except ValueError:
-            raise format_error(
-                source,
-                header.frame_line + 1 + i,
-                f"expected a {what} or an empty cell in column {column + 1}; got "
-                f"{cell!r}.",
+def _cell_problem(cell, column, header):
+    """What is wrong with the text of one data cell, or None."""
+    if column == 2 and header.n_lead == 3:
+        return None  # TimeCode: text
+    if column >= header.n_used:
+        if cell.strip():
+            return (
+                f"expected an empty cell in column {column + 1}, which no header "
+                "row names"
             )
+        return None
+    what = "frame number" if column == 0 else "time" if column == 1 else "number"
+    if cell in _NA_VALUES:
+        return None
+    try:
+        value = float(cell)
+    except ValueError:
+        return f"expected a {what} or an empty cell in column {column + 1}"
+    if not math.isfinite(value):
+        return f"expected a finite {what} or an empty cell in column {column + 1}"
+    return None
+
+
+def _locate_bad_cell(raw, start, end, header, source, row=0):
+    """Error path: name the first cell from data row `row` that is not a number."""
+    text = bytes(raw[start:end]).decode("utf-8", "replace").split("\n")
+    for i in range(row, len(text)):
+        for j, cell in enumerate(text[i].rstrip("\r").split(",")):
+            problem = _cell_problem(cell, j, header)
+            if problem is not None:
+                raise format_error(
+                    source,
+                    header.frame_line + 1 + i,
+                    f"{problem}; got {excerpt(cell)}.",
+                )
     raise format_error(
         source,
         header.frame_line + 1,
-        f"expected a {what} or an empty cell in every row of column {column + 1}.",
+        "expected a number or an empty cell in every data cell; the parser "
+        "disagrees but no cell could be named.",
     )
 
 
@@ -227,12 +280,13 @@ def _frames_and_time(parsed, header, source, notes):
                 f"expected {what} in column {column + 1}; got "
                 f"{'an empty cell' if np.isnan(values[bad[0]]) else values[bad[0]]}.",
             )
-    bad = np.flatnonzero(frame != np.round(frame))
+    bad = np.flatnonzero((frame != np.round(frame)) | (np.abs(frame) > _MAX_FRAME))
     if len(bad):
         raise format_error(
             source,
             first_line + int(bad[0]),
-            f"expected a whole frame number in column 1; got {frame[bad[0]]!r}.",
+            "expected a whole frame number (at most 2**53 in size) in column 1; "
+            f"got {float(frame[bad[0]])!r}.",
         )
     frame = frame.astype(np.int64)
     steps = np.diff(frame)
@@ -245,6 +299,16 @@ def _frames_and_time(parsed, header, source, notes):
             f"expected frame numbers to increase; got frame {frame[i + 1]} after "
             f"frame {frame[i]} (a repeated or reordered row).",
         )
+    back = np.flatnonzero(np.diff(time) < 0)
+    if len(back):
+        i = int(back[0])
+        raise format_error(
+            source,
+            first_line + i + 1,
+            f"expected times that do not decrease; got {float(time[i + 1])!r} s at "
+            f"frame {frame[i + 1]} after {float(time[i])!r} s at frame {frame[i]} "
+            "(time runs backwards).",
+        )
     jumps = np.flatnonzero(steps != 1)
     if len(jumps):
         i = int(jumps[0])
@@ -255,6 +319,55 @@ def _frames_and_time(parsed, header, source, notes):
             "numbered."
         )
     return frame, time
+
+
+def _check_metadata(header, frame, time, source, on_truncated):
+    """Compare the frame count and the frame rate the metadata gives with the data.
+
+    Fewer rows than ``Total Exported Frames`` is a file cut short (or trimmed):
+    a note, or an error with ``on_truncated="raise"``. More rows, or times that
+    do not advance at ``Export Frame Rate``, are notes.
+    """
+    n = len(frame)
+    total = parse_number(header.meta, "Total Exported Frames", source, int)
+    after = header.frame_line + 1 + n + header.n_cut
+    if total is not None and n < total:
+        cut = " and a cut row left out" if header.n_cut else ""
+        message = (
+            f"expected {total} data rows, as 'Total Exported Frames' says; got {n}"
+            f"{cut}, so {total - n} frame(s) are missing (the file was cut short "
+            "or trimmed)."
+        )
+        if on_truncated == "raise":
+            raise format_error(
+                source,
+                after,
+                f"{message} Pass on_truncated='warn' to read the rows there are.",
+            )
+        header.notes.append(
+            f"{source}, line {after}: {message} The rows read are kept."
+        )
+    elif total is not None and n > total:
+        header.notes.append(
+            f"{source}: 'Total Exported Frames' says {total}; the file holds {n} "
+            "data rows (edited?). All rows are read."
+        )
+    rate = parse_number(header.meta, "Export Frame Rate", source)
+    rate = (
+        rate
+        if rate is not None
+        else parse_number(header.meta, "Capture Frame Rate", source)
+    )
+    if rate is None or not rate > 0 or n < 3:
+        return
+    steps = np.diff(frame)
+    per_frame = np.median(np.diff(time) / steps)
+    if per_frame > 0 and abs(per_frame * rate - 1) > 0.01:
+        header.notes.append(
+            f"{source}: the frame rate the metadata gives is {rate:g} Hz; the "
+            f"times advance at {1 / per_frame:.6g} frames per second (median). "
+            "attrs['fs'] keeps the metadata's rate."
+        )
 
 
 def _select(assets, kind, names, source):
@@ -312,7 +425,9 @@ def _check_head(head, source):
     check_text(head, source, _EXPECTED, limit=limit, binary_hint=_BINARY)
 
 
-def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
+def _read_one(
+    path_or_buffer, kind, names, length_units, trial, int_trial, on_truncated
+):
     raw, source = read_bytes(path_or_buffer, use_mmap=True, head_check=_check_head)
     # A regular file is parsed by pandas from its path; anything else (a
     # buffer, a pipe) from the bytes read.
@@ -320,7 +435,7 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
     try:
         check_text(raw, source, _EXPECTED, limit=_header_end(raw), binary_hint=_BINARY)
         header = parse_header(raw, source, length_units)
-        parsed, n_frames = _data_block(raw, header, source, path)
+        parsed, n_frames = _data_block(raw, header, source, path, on_truncated)
     finally:
         if isinstance(raw, mmap.mmap):
             try:
@@ -329,6 +444,7 @@ def _read_one(path_or_buffer, kind, names, length_units, trial, int_trial):
                 pass
     notes = header.notes
     frame, time = _frames_and_time(parsed, header, source, notes)
+    _check_metadata(header, frame, time, source, on_truncated)
     assets = _select(header.assets, kind, names, source)
     if not header.assets:
         notes.append(
@@ -454,7 +570,13 @@ def _is_path_list(obj):
 
 
 def read_motive(
-    path_or_buffer, *, kind=None, names=None, length_units=None, trial=None
+    path_or_buffer,
+    *,
+    kind=None,
+    names=None,
+    length_units=None,
+    trial=None,
+    on_truncated="warn",
 ):
     """Read OptiTrack Motive CSV exports into a tidy frame.
 
@@ -485,6 +607,12 @@ def read_motive(
     trial : int, str, or list, default=None
         Value of the ``trial`` column: one per file. ``None`` means 0 for
         one file and ``0 .. n_files - 1`` for a list.
+    on_truncated : {"warn", "raise"}, default="warn"
+        What a file cut short does: one that ends inside a data row (the row
+        lacks its line end), or holds fewer rows than its ``Total Exported
+        Frames``. ``"warn"`` reads the complete rows, leaves the cut row out
+        and warns how many frames are missing against the metadata;
+        ``"raise"`` raises :class:`~sksew.exceptions.FormatError`.
 
     Returns
     -------
@@ -524,7 +652,9 @@ def read_motive(
     FormatError
         If a file does not follow the format; the message names the file, the
         line and what was expected. Also for a missing ``Length Units`` key
-        without `length_units`.
+        without `length_units`, a number that is not finite (``inf``,
+        ``1e400``), frame numbers or times that run backwards, and, with
+        ``on_truncated="raise"``, a file cut short.
     ValueError
         If `kind`, `names` or `length_units` ask for what the file lacks.
 
@@ -533,7 +663,9 @@ def read_motive(
     UserWarning
         When frame numbers jump (counting the jumps), when display names are
         shared, when ``Capture Start Time`` cannot be read, for an untested
-        format version, an unknown column kind, or a file without assets.
+        format version, an unknown column kind, or a file without assets;
+        when the rows disagree with ``Total Exported Frames`` or the times with
+        the frame rate, and (``on_truncated="warn"``) for a file cut short.
 
     See Also
     --------
@@ -545,7 +677,10 @@ def read_motive(
     A file that starts with a byte-order mark is rejected: Motive never
     writes one, and accepting it would hide that the file was re-encoded
     (Excel's "CSV UTF-8", which may also have changed numbers). Cells reading
-    ``NA`` or ``NaN`` (R's ``write.csv``) count as empty.
+    ``NA`` or ``NaN`` (R's ``write.csv``) count as empty; ``inf`` and numbers
+    beyond the float64 range are errors. Values are the nearest float64 to
+    the text, on every supported pandas. A pipe, device or stream is read up
+    to ``sksew.io._common.MAX_STREAM_BYTES`` (1 GiB); see :ref:`bad-input`.
 
     Examples
     --------
@@ -566,6 +701,10 @@ def read_motive(
     >>> df.attrs["fs"], df.attrs["length_units"]
     (120.0, 'Millimeters')
     """
+    if on_truncated not in _ON_TRUNCATED:
+        raise ValueError(
+            f"on_truncated must be one of {list(_ON_TRUNCATED)}; got {on_truncated!r}."
+        )
     if _is_path_list(path_or_buffer):
         paths = list(path_or_buffer)
         if trial is None:
@@ -582,7 +721,13 @@ def read_motive(
         frames = []
         for path, t in zip(paths, trials, strict=True):
             df, notes = _read_one(
-                path, kind, names, length_units, t, all(map(_is_int, trials))
+                path,
+                kind,
+                names,
+                length_units,
+                t,
+                all(map(_is_int, trials)),
+                on_truncated,
             )
             for note in notes:
                 warnings.warn(note, UserWarning, stacklevel=2)
@@ -594,7 +739,7 @@ def read_motive(
         )
     trial = 0 if trial is None else trial
     df, notes = _read_one(
-        path_or_buffer, kind, names, length_units, trial, _is_int(trial)
+        path_or_buffer, kind, names, length_units, trial, _is_int(trial), on_truncated
     )
     for note in notes:
         warnings.warn(note, UserWarning, stacklevel=2)

@@ -32,11 +32,11 @@ def _write(tmp_path, content, name="take.csv"):
     return path
 
 
-def _fails(tmp_path, content, line, expected):
+def _fails(tmp_path, content, line, expected, **kwargs):
     path = _write(tmp_path, content)
     pattern = rf"{re.escape(str(path))}, line {line}: .*{expected}"
     with pytest.raises(FormatError, match=pattern):
-        read_motive(path)
+        read_motive(path, **kwargs)
 
 
 def test_bad_empty_file(tmp_path):
@@ -83,7 +83,11 @@ def test_bad_file_cut_inside_header(tmp_path):
 
 def test_bad_truncated_last_row(tmp_path):
     _fails(
-        tmp_path, GOOD[:-6], 11, "expected 5 comma-separated cells.*got 4.*cut short"
+        tmp_path,
+        GOOD[:-6],
+        11,
+        "expected 5 comma-separated cells.*got 4.*cut short",
+        on_truncated="raise",
     )
 
 
@@ -245,23 +249,39 @@ def _mutated(draw):
     return name, bytes(raw)
 
 
+def _ends_inside_last_row(raw):
+    """Whether the last data row lacks its line end (the file was cut there)."""
+    text = raw.rstrip(b" \t")
+    while text and not text.endswith((b"\n", b"\r")):
+        line_start = text.rfind(b"\n") + 1
+        if text[line_start:].strip(b", \t\r"):
+            return True
+        text = text[:line_start].rstrip(b" \t")
+    return False
+
+
 @settings(
-    max_examples=600,
+    max_examples=250,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 @given(_mutated())
 @pytest.mark.filterwarnings("ignore::UserWarning")  # e.g. frame jumps
-def test_mutated_files_raise_format_error_or_lose_no_frame(case):
+@pytest.mark.parametrize("on_truncated", ["warn", "raise"])
+def test_mutated_files_raise_format_error_or_lose_no_frame(on_truncated, case):
     name, raw = case
     units = "cm" if name.startswith("rbm") else None
     try:
-        df = read_motive(io.BytesIO(raw), length_units=units)
+        df = read_motive(io.BytesIO(raw), length_units=units, on_truncated=on_truncated)
     except FormatError as exc:
         assert re.match(r"<buffer>, line \d+: expected", str(exc)), str(exc)
         return
     n_rows = _data_rows(raw)
+    if on_truncated == "warn" and _ends_inside_last_row(raw):
+        # The cut row is left out, unless the metadata counts it.
+        assert df.attrs["n_frames"] in (n_rows - 1, n_rows)
+        n_rows = df.attrs["n_frames"]
     assert df.attrs["n_frames"] == n_rows
     n_assets = df["marker"].nunique()
     assert len(df) == n_rows * n_assets
