@@ -62,10 +62,10 @@ EXACT_FLOATS = _exact_float_options(pd.__version__)
 # <= 1e15), so the one rounding of the division gives the nearest double: the
 # result is exact, and 2-4 times as fast as "round_trip" on pandas < 3.1.
 FAST_DIGITS = 15
-_SCAN_MIN = 1 << 20  # smaller blocks take round_trip: the scan would cost more
+_CHUNK_SCAN = 1 << 18  # bytes per chunk: the temporaries stay in cache
 
 
-def count_bytes(raw, start, end, values, chunk=1 << 18):
+def count_bytes(raw, start, end, values, chunk=_CHUNK_SCAN):
     """Count each byte value of `values` in ``raw[start:end]``, chunk by chunk."""
     counts = [0] * len(values)
     arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
@@ -78,7 +78,21 @@ def count_bytes(raw, start, end, values, chunk=1 << 18):
     return counts
 
 
-def scan_floats(raw, start, end):
+def _has_long_number(part, exponent):
+    """Whether `part` (uint8) has a run of 16 digits and points, or (if
+    `exponent`, the chunk holds an e or E) an exponent after a digit."""
+    number = (part - np.uint8(46)) < 12  # "." "/" "0" .. "9"; "/" errs on the safe side
+    if exponent:
+        e = (part[1:] | np.uint8(32)) == 101  # "e" or "E"
+        if np.any(number[:-1] & e):  # "1e5", "2.E3"
+            return True
+    run = number  # after the loop, run[i]: part[i : i + 16] are digits or points
+    for k in (1, 2, 4, 8):
+        run = run[:-k] & run[k:]
+    return bool(run.any())
+
+
+def scan_floats(raw, start, end, chunk=_CHUNK_SCAN):
     """Count the line ends of a data block and choose its float parser.
 
     Parameters
@@ -87,6 +101,8 @@ def scan_floats(raw, start, end):
         The content.
     start, end : int
         The data block is ``raw[start:end]``.
+    chunk : int, default=262144
+        Bytes per chunk of the scan.
 
     Returns
     -------
@@ -95,17 +111,28 @@ def scan_floats(raw, start, end):
     options : dict
         ``read_csv`` keyword arguments that parse every float of the block
         to the nearest double: none where pandas' default parser is exact
-        (pandas >= 3.1, or cells of at most :data:`FAST_DIGITS` digits and no
-        exponent), else :data:`EXACT_FLOATS`.
+        (pandas >= 3.1, or no run of more than :data:`FAST_DIGITS` digits and
+        points, and no exponent), else :data:`EXACT_FLOATS`.
     """
-    if end - start < _SCAN_MIN:
-        return tuple(count_bytes(raw, start, end, (10, 44, 13))), EXACT_FLOATS
-    from sksew.io._scan_kernels import scan_block
-
-    arr = np.frombuffer(raw, dtype=np.uint8)
-    n_lf, n_comma, n_cr, most, n_exp = (int(v) for v in scan_block(arr, start, end))
+    n_lf = n_comma = n_cr = 0
+    check = bool(EXACT_FLOATS)  # pandas >= 3.1 parses exactly by default
+    long = False
+    arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
+    for lo in range(0, len(arr), chunk):
+        part = arr[lo : lo + chunk]
+        n_lf += int(np.count_nonzero(part == 10))
+        n_comma += int(np.count_nonzero(part == 44))
+        n_cr += int(np.count_nonzero(part == 13))
+        if check and not long:
+            # Overlap the next chunk by 16 bytes: a run may cross the border.
+            hi = min(start + lo + chunk + 16, end)
+            exponent = raw.find(b"e", start + lo, hi) >= 0 or (
+                raw.find(b"E", start + lo, hi) >= 0
+            )
+            long = _has_long_number(arr[lo : lo + chunk + 16], exponent)
+        del part
     del arr  # release the buffer so a map can be closed
-    fast = not EXACT_FLOATS or (most <= FAST_DIGITS and n_exp == 0)
+    fast = not check or not long
     return (n_lf, n_comma, n_cr), {} if fast else EXACT_FLOATS
 
 

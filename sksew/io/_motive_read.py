@@ -130,7 +130,12 @@ def _data_block(raw, header, source, path, on_truncated):
     failure = None
     parsed = None
     timecode = 2 if header.n_lead == 3 else -1
-    dtypes = {j: str if j == timecode else np.float64 for j in range(n_fields)}
+    # One dtype for all columns where possible: a dict is 50 % slower on pandas 2.
+    dtypes = (
+        np.float64
+        if timecode < 0
+        else {j: str if j == timecode else np.float64 for j in range(n_fields)}
+    )
     try:
         parsed = pd.read_csv(
             io.BytesIO(raw[:end]) if path is None else path,
@@ -498,8 +503,11 @@ def _read_one(
         front[column] = pd.Categorical.from_codes(
             per_asset[codes] if n_assets else codes, categories=categories
         )
-    # Neither the dict constructor (copy=False) nor concat copies the columns.
-    df = pd.concat([pd.DataFrame(front, copy=False), values_df], axis=1)
+    # Inserting the leading columns leaves the float block as it is (concat
+    # would copy it on pandas < 3).
+    df = values_df
+    for i, (column, values) in enumerate(front.items()):
+        df.insert(i, column, values)
     df.attrs = _attrs(header, source, path_or_buffer, n_frames, assets)
     return df, notes
 

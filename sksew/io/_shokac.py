@@ -18,12 +18,12 @@ import numpy as np
 import pandas as pd
 
 from sksew.io._common import (
-    EXACT_FLOATS,
     check_text,
     concat_trials,
     excerpt,
     format_error,
     read_bytes,
+    scan_floats,
 )
 
 __all__ = ["read_shokac", "write_shokac"]
@@ -261,8 +261,16 @@ def _check_fields(block, name, first_line):
     )
 
 
-def _diagnose(block, name, first_line):
-    """Find the first cell that is not what its column needs; return the error."""
+def _diagnose(block, name, first_line, start_row=0):
+    """Find the first cell that is not what its column needs; return the error.
+
+    Lines before `start_row` (0-based) are known to be good and skipped.
+    """
+    if start_row:
+        cut = 0
+        for _ in range(start_row):
+            cut = block.index(b"\n", cut) + 1
+        block, first_line = block[cut:], first_line + start_row
     cells = pd.read_csv(
         io.BytesIO(block),
         header=None,
@@ -278,14 +286,20 @@ def _diagnose(block, name, first_line):
             continue
         if column == "seq":
             bad = ~pd.Series(text).str.fullmatch(r"\s*[+-]?\d+\s*").to_numpy(bool)
-            what = "an integer sample counter"
+            # int64 holds 18 digits for sure; longer counters are checked one by one
+            long = np.flatnonzero(~bad & (pd.Series(text).str.len() > 18).to_numpy())
+            for row in long:
+                bad[row] = not -(2**63) <= int(text[row]) < 2**63
+            what = "an integer sample counter below 2**63"
         else:
             number = pd.to_numeric(pd.Series(text), errors="coerce").to_numpy()
             empty = pd.Series(text).str.strip().to_numpy(dtype=object) == ""
-            bad = np.isnan(number) & ~empty
+            bad = (np.isnan(number) & ~empty) | np.isinf(number)
             if column == "time_s":
                 bad |= empty
-            what = "a number with a '.' decimal point" + (
+            first = np.flatnonzero(bad)[:1]
+            finite = "finite " if len(first) and np.isinf(number[first[0]]) else ""
+            what = f"a {finite}number with a '.' decimal point" + (
                 "" if column == "time_s" else " or an empty cell (NaN)"
             )
         if bad.any():
@@ -293,40 +307,70 @@ def _diagnose(block, name, first_line):
             return format_error(
                 name,
                 first_line + row,
-                f"column {column!r} must hold {what}; got {text[row]!r}.",
+                f"column {column!r} must hold {what}; got {excerpt(text[row])}.",
             )
     return None
 
 
-def _read_one(path_or_buffer, trial, calibrated):
-    data, name = read_bytes(path_or_buffer)
-    data = _check_log_text(
-        data, name, f"a ShokacChip log starting '# format: {FORMAT}'"
-    )
+_EXPECTED = f"a ShokacChip log starting '# format: {FORMAT}'"
+_ON_TRUNCATED = ("warn", "raise")
+
+
+def _check_head(head, name):
+    """Reject a binary pipe or device before reading it to its end."""
+    check_text(head, name, _EXPECTED, limit=len(head) - 1)
+
+
+def _read_one(path_or_buffer, trial, calibrated, on_truncated):
+    data, name = read_bytes(path_or_buffer, head_check=_check_head)
+    data = _check_log_text(data, name, _EXPECTED)
     meta, lines, header_line, start = _parse_metadata(data, name)
     attrs, file_trial = _metadata_to_attrs(meta, lines, name, path_or_buffer)
     first_line = header_line + 1
     block = data[start:]
+    n_cut = 0
     if block and not block.endswith(b"\n"):
         n_lines = block.count(b"\n")
         tail = excerpt(block[block.rfind(b"\n") + 1 :])
-        raise format_error(
-            name,
-            first_line + n_lines,
-            "expected a data line ended by a newline; the file ends inside the "
-            f"line {tail} (truncated?).",
+        if on_truncated == "raise":
+            raise format_error(
+                name,
+                first_line + n_lines,
+                "expected a data line ended by a newline; the file ends inside the "
+                f"line {tail} (truncated?). Pass on_truncated='warn' to read the "
+                f"{n_lines} complete lines before it.",
+            )
+        warnings.warn(
+            f"{name}, line {first_line + n_lines}: the file ends inside the line "
+            f"{tail} (truncated?); it is left out and the {n_lines} complete lines "
+            "before it are read.",
+            UserWarning,
+            stacklevel=3,
         )
+        block, n_cut = block[: block.rfind(b"\n") + 1], 1
     # Fast check: 6 commas per line in total. A short line then has a long
     # partner, which pandas rejects; either way _check_fields finds the line.
-    n = block.count(b"\n")
-    if block.count(b",") != (len(_COLUMNS) - 1) * n:
+    (n, n_commas, _), exact = scan_floats(block, 0, len(block))
+    if n_commas != (len(_COLUMNS) - 1) * n:
         raise _check_fields(block, name, first_line)
-    if attrs["n_samples"] is not None and attrs["n_samples"] != n:
-        raise format_error(
-            name,
-            lines["n_samples"],
-            f"the header announces n_samples={attrs['n_samples']} data lines; the "
-            f"file holds {n} (truncated or edited?).",
+    announced = attrs["n_samples"]
+    if announced is not None and announced != n:
+        if announced < n or on_truncated == "raise":
+            hint = "" if announced < n else " Pass on_truncated='warn' to read them."
+            raise format_error(
+                name,
+                lines["n_samples"],
+                f"the header announces n_samples={announced} data lines; the file "
+                f"holds {n} (truncated or edited?).{hint}",
+            )
+        cut = " and a cut line" if n_cut else ""
+        warnings.warn(
+            f"{name}, line {first_line + n + n_cut}: expected {announced} data "
+            f"lines, as the header's n_samples says; got {n}{cut}, so "
+            f"{announced - n} sample(s) are missing (the log was cut short). The "
+            "lines read are kept.",
+            UserWarning,
+            stacklevel=3,
         )
     if n:
         try:
@@ -338,7 +382,7 @@ def _read_one(path_or_buffer, trial, calibrated):
                 na_values=[""],
                 keep_default_na=False,
                 quoting=csv.QUOTE_NONE,
-                **EXACT_FLOATS,
+                **exact,
             )
         except (ValueError, OverflowError) as exc:
             error = _check_fields(block, name, first_line) or _diagnose(
@@ -349,13 +393,18 @@ def _read_one(path_or_buffer, trial, calibrated):
                     name, first_line, f"could not parse the data: {exc}"
                 )
             raise error from None
+        if raw["seq"].dtype != np.int64:  # pandas widens to uint64 past 2**63
+            raise _diagnose(block, name, first_line) or format_error(
+                name, first_line, "column 'seq' must hold integers below 2**63."
+            )
         if len(raw) != n:
             raise _check_fields(block, name, first_line) or format_error(
                 name, first_line, f"expected {n} data rows; pandas read {len(raw)}."
             )
     else:
         raw = pd.DataFrame({c: pd.Series([], dtype=d) for c, d in _DTYPES.items()})
-    codes = _check_samples(raw, name, first_line)
+    _check_finite(raw, block, name, first_line)
+    codes = _check_samples(raw, name, first_line, attrs["fs"])
     if calibrated:
         fx, fy, fz = _apply_calibration(raw, attrs, name)
         attrs["units"] = "N"
@@ -383,7 +432,24 @@ def _read_one(path_or_buffer, trial, calibrated):
     return df
 
 
-def _check_samples(raw, name, first_line):
+def _check_finite(raw, block, name, first_line):
+    """Reject inf, 1e400 and the like in x, y, z and temp (NaN is an empty cell)."""
+    rows = [
+        np.flatnonzero(np.isinf(raw[c].to_numpy())) for c in ("x", "y", "z", "temp")
+    ]
+    rows = [int(r[0]) for r in rows if len(r)]
+    if rows:
+        error = _diagnose(block, name, first_line, start_row=min(rows))
+        raise (
+            error
+            if error is not None
+            else format_error(
+                name, first_line + min(rows), "expected finite numbers; got inf."
+            )
+        )
+
+
+def _check_samples(raw, name, first_line, fs):
     """Validate sensor names, times and per-sensor counters of parsed rows.
 
     Returns the sensor code of each row (order of first appearance).
@@ -443,6 +509,17 @@ def _check_samples(raw, name, first_line):
             f"{names[codes[row]]!r}; got {float(time[row])!r} after "
             f"{float(time[prev])!r} on line {first_line + prev}.",
         )
+    steps = np.diff(time[order])[same & (dseq > 0)] / dseq[same & (dseq > 0)]
+    if len(steps) >= 2:
+        per_sample = float(np.median(steps))
+        if per_sample > 0 and abs(per_sample * fs - 1) > 0.01:
+            warnings.warn(
+                f"{name}: the header's sample_rate_hz is {fs:g} Hz; the times "
+                f"advance at {1 / per_sample:.6g} samples per second (median). "
+                "attrs['fs'] keeps the header's rate.",
+                UserWarning,
+                stacklevel=4,
+            )
     gaps = same & (dseq > 1)
     if gaps.any():
         lost = int((dseq[gaps] - 1).sum())
@@ -505,7 +582,7 @@ def _apply_calibration(raw, attrs, name):
     return out
 
 
-def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
+def read_shokac(path_or_buffer, *, trial=None, calibrated=False, on_truncated="warn"):
     """Read ShokacChip force logs into a tidy force frame.
 
     Reads the sksew ShokacChip log format (see the format specification in the
@@ -530,6 +607,11 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
         which units they are in (``"raw"`` counts unless the file says
         ``N``). With it, every sensor and axis needs a calibration line and the
         file must hold raw counts, else a ``ValueError`` is raised.
+    on_truncated : {"warn", "raise"}, default="warn"
+        What a log cut short does: one that ends inside a data line, or holds
+        fewer lines than its ``# n_samples:``. ``"warn"`` reads the complete
+        lines, leaves the cut line out and warns how many samples are missing;
+        ``"raise"`` raises :class:`~sksew.exceptions.FormatError`.
 
     Returns
     -------
@@ -549,7 +631,9 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     Raises
     ------
     FormatError
-        If a file does not follow the format.
+        If a file does not follow the format, including numbers that are not
+        finite (``inf``, ``1e400``) and, with ``on_truncated="raise"``, a log
+        cut short.
     ValueError
         If ``calibrated=True`` and the calibration is missing or the values are
         not raw counts, or files of different units are read together.
@@ -558,7 +642,8 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     -----
     UserWarning
         If the sample counter ``seq`` of a sensor skips values (samples the
-        device lost); the warning counts them.
+        device lost); the warning counts them. If the times do not advance at
+        ``sample_rate_hz``, and (``on_truncated="warn"``) for a log cut short.
 
     See Also
     --------
@@ -570,7 +655,9 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     -----
     ``frame`` is not stored in the file; it is re-derived as the per-sensor
     sample index, so several sensors sampled together line up frame by frame
-    in :func:`~sksew.io.to_trials`.
+    in :func:`~sksew.io.to_trials`. Values are the nearest float64 to the text
+    on every supported pandas. A pipe, device or stream is read up to 1 GiB
+    (``sksew.io._common.MAX_STREAM_BYTES``); see :ref:`bad-input`.
 
     Examples
     --------
@@ -592,6 +679,10 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     >>> df.attrs["units"], df.attrs["fs"]
     ('raw', 100.0)
     """
+    if on_truncated not in _ON_TRUNCATED:
+        raise ValueError(
+            f"on_truncated must be one of {list(_ON_TRUNCATED)}; got {on_truncated!r}."
+        )
     if isinstance(path_or_buffer, list | tuple):
         sources = list(path_or_buffer)
         if not sources:
@@ -605,7 +696,7 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
                 f"({len(sources)} files); got {trial!r}."
             )
         frames = [
-            _read_one(source, t, calibrated)
+            _read_one(source, t, calibrated, on_truncated)
             for source, t in zip(sources, trials, strict=True)
         ]
         units = {f.attrs["units"] for f in frames}
@@ -614,7 +705,7 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
                 f"All files must hold values in the same units; got {sorted(units)}."
             )
         return concat_trials(frames)
-    return _read_one(path_or_buffer, trial, calibrated)
+    return _read_one(path_or_buffer, trial, calibrated, on_truncated)
 
 
 # ---------------------------------------------------------------------------

@@ -178,11 +178,11 @@ def _value_rows(values):
     return [[str(i), f"{i / 120:.6f}", v, v, v] for i, v in enumerate(values)]
 
 
-@pytest.fixture(params=["small blocks", "scanned blocks"])
-def scan(request, monkeypatch):
-    """Read small blocks as they are, or force the scan a large block gets."""
-    if request.param == "scanned blocks":
-        monkeypatch.setattr(common, "_SCAN_MIN", 0)
+@pytest.fixture(params=["pandas default", "as on pandas < 3.1"])
+def float_options(request, monkeypatch):
+    """The float options of this pandas, or those of pandas < 3.1."""
+    if request.param != "pandas default":
+        monkeypatch.setattr(common, "EXACT_FLOATS", {"float_precision": "round_trip"})
     return request.param
 
 
@@ -199,26 +199,37 @@ def scan(request, monkeypatch):
         ),
         min_size=1,
         max_size=40,
-    )
+    ),
+    st.booleans(),
 )
-def test_values_are_the_nearest_double_to_the_text(scan, cells):
-    texts = [repr(v) if full else f"{v:.{d}f}" for v, d, full in cells]
+def test_values_are_the_nearest_double_to_the_text(float_options, cells, short):
+    # short: only texts the fast path takes (at most 15 digits); else mixed.
+    texts = [
+        f"{v:.{min(d, 6)}f}" if short else repr(v) if full else f"{v:.{d}f}"
+        for v, d, full in cells
+    ]
     df = _read(_text(_value_rows(texts), **{"Length Units": "Meters"}))
     assert_array_equal(df["x"].to_numpy(), [float(t) for t in texts])
 
 
-def test_fast_path_is_taken_only_for_short_cells(monkeypatch):
-    monkeypatch.setattr(common, "_SCAN_MIN", 0)
-    data = b"0,0.000000,1.5\n1,0.008333,123456789012345\n"
+def test_fast_path_is_taken_only_without_long_numbers(monkeypatch):
+    monkeypatch.setattr(common, "EXACT_FLOATS", {"float_precision": "round_trip"})
+    data = b"0,0.000000,1.5\n1,0.008333,1234567890123.5,NaN,index\n"
     assert common.scan_floats(data, 0, len(data))[1] == {}
-    longer = data + b"2,0.016667,0.1234567890123456\n"
-    assert common.scan_floats(longer, 0, len(longer))[1] == common.EXACT_FLOATS
-    exponent = data + b"2,0.016667,1e-5\n"
-    assert common.scan_floats(exponent, 0, len(exponent))[1] == common.EXACT_FLOATS
+    for extra in (b"0.1234567890123456", b"1e-5", b"2.E+3"):
+        longer = data + b"2,0.016667," + extra + b"\n"
+        assert common.scan_floats(longer, 0, len(longer))[1] == common.EXACT_FLOATS
 
 
-def test_scan_counts_line_ends_commas_and_carriage_returns(monkeypatch):
-    monkeypatch.setattr(common, "_SCAN_MIN", 0)
+def test_scan_finds_a_long_number_across_chunk_borders(monkeypatch):
+    monkeypatch.setattr(common, "EXACT_FLOATS", {"float_precision": "round_trip"})
+    data = b"1,2," + b"1234567890.123456" + b",3\n"
+    for chunk in (3, 5, 8, 13, 64):
+        counts, options = common.scan_floats(data, 0, len(data), chunk=chunk)
+        assert options == common.EXACT_FLOATS and counts == (1, 3, 0)
+
+
+def test_scan_counts_line_ends_commas_and_carriage_returns():
     data = b"xx0,1,2\r\n3,4,5\r\n6"
     assert common.scan_floats(data, 2, len(data))[0] == (2, 4, 2)
 

@@ -243,12 +243,12 @@ def test_write_shokac_defaults_seq_from_frame():
 # was expected.
 
 
-def _bad(text_or_bytes, tmp_path):
+def _bad(text_or_bytes, tmp_path, **kwargs):
     path = tmp_path / "bad.csv"
     data = text_or_bytes.encode() if isinstance(text_or_bytes, str) else text_or_bytes
     path.write_bytes(data)
     with pytest.raises(FormatError) as info:
-        read_shokac(path)
+        read_shokac(path, **kwargs)
     message = str(info.value)
     assert re.match(rf"{re.escape(str(path))}, line \d+: ", message), message
     return message
@@ -278,13 +278,13 @@ def test_read_shokac_invalid_utf8_names_line(tmp_path):
 
 
 def test_read_shokac_truncated_file_raises(tmp_path):
-    message = _bad(GOOD[:-8], tmp_path)
+    message = _bad(GOOD[:-8], tmp_path, on_truncated="raise")
     assert "line 11: expected a data line ended by a newline" in message
 
 
 def test_read_shokac_truncated_at_line_boundary_raises(tmp_path):
     text = GOOD.rsplit("0.01,index", 1)[0]
-    message = _bad(text, tmp_path)
+    message = _bad(text, tmp_path, on_truncated="raise")
     assert "line 5: the header announces n_samples=4" in message
     assert "holds 3" in message
 

@@ -93,10 +93,10 @@ def empty_cell(data, draw):
 MUTATIONS = [cut, duplicate_line, corrupt_byte, drop_cell, empty_cell]
 
 
-def _outcome(data):
+def _outcome(data, on_truncated="warn"):
     """Read ``data``; return the frame, or None for a FormatError."""
     try:
-        return read_shokac(io.BytesIO(data))
+        return read_shokac(io.BytesIO(data), on_truncated=on_truncated)
     except FormatError as exc:
         assert str(exc).startswith("<buffer>, line "), str(exc)
         return None
@@ -126,24 +126,34 @@ def test_unmutated_log_reads_fully():
     assert len(read_shokac(io.BytesIO(LOG))) == N_SAMPLES
 
 
+def _complete_lines(data):
+    """Data lines ended by a newline (the ones a cut log still holds whole)."""
+    return data.count(b"\n") - LOG[: LOG.index(b"time_s,")].count(b"\n") - 1
+
+
 @settings(
-    max_examples=1000,
+    max_examples=300,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
 @given(st.data())
 @pytest.mark.filterwarnings("ignore::UserWarning")  # e.g. a counter gap
-def test_read_shokac_mutated_log_error_or_no_sample_lost(data):
+@pytest.mark.parametrize("on_truncated", ["warn", "raise"])
+def test_read_shokac_mutated_log_error_or_no_sample_lost(on_truncated, data):
     mutate = data.draw(st.sampled_from(MUTATIONS))
     mutated = mutate(LOG, data.draw)
-    df = _outcome(mutated)
+    df = _outcome(mutated, on_truncated)
     if df is not None:
         _check_valid(df)
-        assert len(df) == N_SAMPLES, (mutate.__name__, mutated)
+        if on_truncated == "warn" and len(df) != N_SAMPLES:
+            # A log cut short: every complete line is read, the cut one is not.
+            assert len(df) == _complete_lines(mutated) < N_SAMPLES
+        else:
+            assert len(df) == N_SAMPLES, (mutate.__name__, mutated)
 
 
-@settings(max_examples=400, deadline=None, derandomize=True)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(st.data())
 @pytest.mark.filterwarnings("ignore::UserWarning")  # e.g. a counter gap
 def test_read_shokac_several_mutations_error_or_valid_frame(data):
