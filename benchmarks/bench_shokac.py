@@ -4,7 +4,10 @@ Run by hand: ``python benchmarks/bench_shokac.py [--minutes 10] [--repeat 7]``.
 
 * ``read_shokac`` on a log of 2 sensors at 1 kHz (``minutes * 60 * 2000``
   lines), against ``pandas.read_csv`` of the same file's data block (the
-  ``#`` lines skipped, dtypes given), in the same run.
+  ``#`` lines skipped, dtypes given), alternating the two after one untimed
+  read of each; medians of CPU time (the machine is shared, so wall time is
+  noisy) and of wall time, and a check that every value is the nearest
+  double to its text.
 * ``read_shokac_serial`` on the hub's hex stream of the same samples,
   against a baseline that only splits the lines and converts them with
   ``int(s, 16)`` in Python (what a per-line parser would do at best).
@@ -29,6 +32,20 @@ def _median_time(fn, repeat):
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def _alternate(fns, repeat):
+    """Median (wall, CPU) seconds of each function, run in turn."""
+    for fn in fns:
+        fn()
+    wall, cpu = [[] for _ in fns], [[] for _ in fns]
+    for _ in range(repeat):
+        for k, fn in enumerate(fns):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return [(statistics.median(w), statistics.median(c)) for w, c in zip(wall, cpu)]
 
 
 def main():
@@ -59,19 +76,26 @@ def main():
     n_meta = sum(1 for line in log[:2000].split(b"\n") if line.startswith(b"#"))
 
     def plain():
-        pd.read_csv(
+        return pd.read_csv(
             io.BytesIO(log),
             skiprows=n_meta,
             dtype={"sensor": str, "seq": "int64"},
             quoting=csv.QUOTE_NONE,
         )
 
-    t_reader = _median_time(lambda: read_shokac(io.BytesIO(log)), args.repeat)
-    t_plain = _median_time(plain, args.repeat)
+    got = read_shokac(io.BytesIO(log))
+    exact = np.array_equal(got[["fx", "fy", "fz"]].to_numpy(), values[:, :3]) and (
+        np.array_equal(got["time"].to_numpy(), df["time"].to_numpy())
+    )
+    (w_reader, t_reader), (w_plain, t_plain) = _alternate(
+        [lambda: read_shokac(io.BytesIO(log)), plain], args.repeat
+    )
     print(
-        f"CSV log, {len(k)} lines ({len(log) / 1e6:.1f} MB): read_shokac "
+        f"pandas {pd.__version__}; CSV log, {len(k)} lines ({len(log) / 1e6:.1f} "
+        f"MB), values exact {'yes' if exact else 'NO'}: CPU read_shokac "
         f"{t_reader:.3f} s, pandas.read_csv {t_plain:.3f} s, ratio "
-        f"{t_reader / t_plain:.2f} (median of {args.repeat})"
+        f"{t_reader / t_plain:.2f}; wall {w_reader:.3f} s, {w_plain:.3f} s, ratio "
+        f"{w_reader / w_plain:.2f} (medians of {args.repeat})"
     )
 
     ids = np.tile([1, 2], n)

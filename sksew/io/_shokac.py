@@ -34,7 +34,7 @@ _COLUMNS = HEADER.split(",")
 _FLOAT_COLUMNS = ["time_s", "x", "y", "z", "temp"]
 _DTYPES = {
     "time_s": "float64",
-    "sensor": str,
+    "sensor": "category",
     "seq": "int64",
     "x": "float64",
     "y": "float64",
@@ -297,8 +297,13 @@ def _diagnose(block, name, first_line, start_row=0):
             bad = (np.isnan(number) & ~empty) | np.isinf(number)
             if column == "time_s":
                 bad |= empty
-            first = np.flatnonzero(bad)[:1]
-            finite = "finite " if len(first) and np.isinf(number[first[0]]) else ""
+            finite = ""
+            if bad.any():
+                try:  # a number beyond float64 may read as NaN in pandas < 3
+                    value = float(text[np.flatnonzero(bad)[0]])
+                except ValueError:
+                    value = 0.0
+                finite = "" if math.isfinite(value) else "finite "
             what = f"a {finite}number with a '.' decimal point" + (
                 "" if column == "time_s" else " or an empty cell (NaN)"
             )
@@ -404,7 +409,7 @@ def _read_one(path_or_buffer, trial, calibrated, on_truncated):
     else:
         raw = pd.DataFrame({c: pd.Series([], dtype=d) for c, d in _DTYPES.items()})
     _check_finite(raw, block, name, first_line)
-    codes = _check_samples(raw, name, first_line, attrs["fs"])
+    codes, order = _check_samples(raw, name, first_line, attrs["fs"])
     if calibrated:
         fx, fy, fz = _apply_calibration(raw, attrs, name)
         attrs["units"] = "N"
@@ -413,8 +418,12 @@ def _read_one(path_or_buffer, trial, calibrated, on_truncated):
         fx, fy, fz = (raw[a].to_numpy() for a in _AXES)
     if trial is None:
         trial = 0 if file_trial is None else file_trial
-    sensor = raw["sensor"]
-    frame = _cumcount(codes)
+    sensor = (
+        raw["sensor"].astype(raw["sensor"].cat.categories.dtype)
+        if n
+        else pd.Series([], dtype=str)
+    )
+    frame = _cumcount(codes, order)
     df = pd.DataFrame(
         {
             "trial": _constant(trial, n),
@@ -426,7 +435,8 @@ def _read_one(path_or_buffer, trial, calibrated, on_truncated):
             "fz": fz,
             "seq": raw["seq"].to_numpy(),
             "temp": raw["temp"].to_numpy(),
-        }
+        },
+        copy=False,  # no consolidation into new blocks: the columns are fresh
     )
     df.attrs = attrs
     return df
@@ -452,12 +462,15 @@ def _check_finite(raw, block, name, first_line):
 def _check_samples(raw, name, first_line, fs):
     """Validate sensor names, times and per-sensor counters of parsed rows.
 
-    Returns the sensor code of each row (order of first appearance).
+    ``raw["sensor"]`` is categorical. Returns the sensor code of each row and
+    the row order that groups the rows by sensor (stable).
     """
     if not len(raw):
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.intp)
     sensor = raw["sensor"]
-    missing = sensor.isna().to_numpy()
+    codes = sensor.cat.codes.to_numpy()
+    names = sensor.cat.categories
+    missing = codes < 0
     if missing.any():
         row = int(np.flatnonzero(missing)[0])
         raise format_error(
@@ -483,8 +496,7 @@ def _check_samples(raw, name, first_line, fs):
             first_line + row,
             f"column 'seq' must hold a non-negative sample counter; got {seq[row]}.",
         )
-    codes, names = pd.factorize(sensor)
-    order = np.argsort(codes, kind="stable")
+    order = _by_sensor(codes, len(names))
     same = codes[order][1:] == codes[order][:-1]
     dseq = np.diff(seq[order])
     bad = same & (dseq <= 0)
@@ -531,7 +543,14 @@ def _check_samples(raw, name, first_line, fs):
             UserWarning,
             stacklevel=4,
         )
-    return codes
+    return codes, order
+
+
+def _by_sensor(codes, n_codes):
+    """Stable order of rows grouping them by code: one pass per code if few."""
+    if n_codes > 32:
+        return np.argsort(codes, kind="stable")
+    return np.concatenate([np.flatnonzero(codes == c) for c in range(n_codes)])
 
 
 def _constant(value, n):
@@ -541,11 +560,14 @@ def _constant(value, n):
     return pd.Series([value]).iloc[np.zeros(n, dtype=np.intp)].reset_index(drop=True)
 
 
-def _cumcount(codes):
-    """Index of each row among the earlier rows with the same code."""
+def _cumcount(codes, order=None):
+    """Index of each row among the earlier rows with the same code.
+
+    `order` is a stable order grouping the rows by code, if already known.
+    """
     if not len(codes):
         return np.zeros(0, dtype=np.int64)
-    order = np.argsort(codes, kind="stable")
+    order = np.argsort(codes, kind="stable") if order is None else order
     sorted_codes = codes[order]
     first = np.flatnonzero(np.r_[True, sorted_codes[1:] != sorted_codes[:-1]])
     rank = np.arange(len(codes), dtype=np.int64)
