@@ -1,5 +1,6 @@
 """C3D motion-capture files through ezc3d (optional extra ``c3d``)."""
 
+import io
 import os
 import struct
 import tempfile
@@ -8,7 +9,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sksew.io._common import LENGTH_UNITS, concat_trials, format_error, length_unit
+from sksew.io._c3d_worker import WorkerDied, load, load_isolated
+from sksew.io._common import (
+    LENGTH_UNITS,
+    concat_trials,
+    format_error,
+    length_unit,
+    read_bytes,
+)
 
 __all__ = ["read_c3d", "write_c3d"]
 
@@ -25,6 +33,25 @@ def _import_ezc3d():
             "Reading and writing C3D files needs ezc3d: pip install sksew[c3d]"
         ) from exc
     return ezc3d
+
+
+def _check_head(head, name):
+    """Reject a stream that does not start as a C3D file before reading it all."""
+    if len(head) >= 2 and head[1] != 0x50:
+        raise format_error(
+            name,
+            "byte 1",
+            "expected a C3D file (512-byte header whose second byte is 0x50); got "
+            f"0x{head[1]:02X}.",
+        )
+
+
+def _load(path, isolate, size):
+    """ezc3d's reading of `path`, in the worker process if `isolate`."""
+    if not isolate:
+        _import_ezc3d()
+        return load(path)
+    return load_isolated(path, timeout=60 + size / 10e6)
 
 
 def _check_c3d_bytes(data, name):
@@ -76,7 +103,8 @@ def _check_c3d_bytes(data, name):
             f"expected {n_param_blocks} parameter blocks ending at byte {param_end}; "
             f"the file ends at byte {len(data)} (truncated?).",
         )
-    _check_parameters(data, name, start + 4, param_end, endian)
+    table = _check_parameters(data, name, start + 4, param_end, endian)
+    _check_points(data, name, table, n_points, endian)
     n_frames = max(last - first + 1, 0)
     word = 4 if float_format else 2
     data_end = (data_block - 1) * _BLOCK + n_frames * (4 * n_points + n_analog) * word
@@ -90,9 +118,25 @@ def _check_c3d_bytes(data, name):
         )
 
 
+def _record_name(data, pos, n_chars, name):
+    """The name of the record at `pos`: printable ASCII, else an error."""
+    raw = bytes(data[pos + 2 : pos + 2 + abs(n_chars)])
+    if not all(0x21 <= b <= 0x7E for b in raw):
+        raise format_error(
+            name,
+            f"byte {pos + 2}",
+            "expected a group or parameter name of printable ASCII characters; got "
+            f"{raw!r}.",
+        )
+    return raw.decode("ascii").upper()
+
+
 def _check_parameters(data, name, pos, end, endian):
-    """Walk the parameter records; every offset and size must stay in bounds."""
-    groups, params = set(), []
+    """Walk the parameter records; every offset and size must stay in bounds.
+
+    Returns ``{(group, parameter): (type, dims, data offset)}``.
+    """
+    groups, params = {}, []
     while pos + 2 <= end:
         n_chars = struct.unpack("b", data[pos : pos + 1])[0]
         if n_chars == 0:
@@ -107,8 +151,8 @@ def _check_parameters(data, name, pos, end, endian):
                 "inside the parameter section; got a malformed record.",
             )
         offset = struct.unpack(endian + "H", data[off_pos : off_pos + 2])[0]
+        label = _record_name(data, pos, n_chars, name)
         if ident > 0:
-            params.append((pos, ident))
             if off_pos + 4 > end:
                 raise format_error(
                     name, f"byte {pos}", "expected a parameter type and size."
@@ -132,8 +176,16 @@ def _check_parameters(data, name, pos, end, endian):
                     f"expected the parameter's {size} data bytes inside the "
                     "parameter section; they run past its end.",
                 )
+            params.append((pos, ident, label, kind, dims, off_pos + 4 + n_dims))
         else:
-            groups.add(-ident)
+            if -ident in groups or label in groups.values():
+                raise format_error(
+                    name,
+                    f"byte {pos}",
+                    f"expected each group once; group {label!r} (id {-ident}) "
+                    "repeats a group id or name.",
+                )
+            groups[-ident] = label
             desc_pos = off_pos + 2
         record_end = desc_pos + 1 + data[desc_pos] if desc_pos < end else end + 1
         if offset == 0:
@@ -154,13 +206,57 @@ def _check_parameters(data, name, pos, end, endian):
                 f"parameter section (bytes {pos + 1} to {end}); got {nxt}.",
             )
         pos = nxt
-    orphans = [p for p, ident in params if ident not in groups]
+    orphans = [p[0] for p in params if p[1] not in groups]
     if orphans:
         raise format_error(
             name,
             f"byte {orphans[0]}",
             "expected every parameter to belong to a group of the file; this one's "
             "group id has no group.",
+        )
+    table = {}
+    for at, ident, label, kind, dims, value_pos in params:
+        key = (groups[ident], label)
+        if key in table:
+            raise format_error(
+                name,
+                f"byte {at}",
+                f"expected each parameter once; {key[0]}:{key[1]} repeats.",
+            )
+        table[key] = (kind, dims, value_pos)
+    return table
+
+
+def _check_points(data, name, table, n_points, endian):
+    """POINT:USED must exist and agree with the header's point count.
+
+    ezc3d trusts one and sksew the other: when they disagree the coordinates
+    come back scrambled, and without POINT:USED an empty frame.
+    """
+    if n_points == 0 and ("POINT", "USED") not in table:
+        return
+    if ("POINT", "USED") not in table:
+        raise format_error(
+            name,
+            "POINT:USED",
+            f"expected a POINT:USED parameter giving the {n_points} points the "
+            "header counts; found none (renamed or lost?).",
+        )
+    kind, dims, pos = table[("POINT", "USED")]
+    if kind != 2 or int(np.prod(dims, dtype=np.int64)) != 1:
+        raise format_error(
+            name,
+            "POINT:USED",
+            "expected POINT:USED to be one 16-bit integer; got type "
+            f"{kind} with dimensions {dims}.",
+        )
+    used = struct.unpack(endian + "H", data[pos : pos + 2])[0]
+    if used != n_points:
+        raise format_error(
+            name,
+            "POINT:USED",
+            f"expected POINT:USED to equal the header's point count {n_points}; "
+            f"got {used}.",
         )
 
 
@@ -169,7 +265,7 @@ def _labels(point, n_points, name):
     for key in ["LABELS"] + [f"LABELS{i}" for i in range(2, 100)]:
         if key not in point:
             break
-        labels += [str(label).strip() for label in point[key]["value"]]
+        labels += [str(label).strip() for label in point[key]]
     labels = labels[:n_points]
     if len(labels) < n_points:
         labels += [f"point{i}" for i in range(len(labels), n_points)]
@@ -177,7 +273,13 @@ def _labels(point, n_points, name):
 
 
 def read_c3d(
-    path_or_buffer, *, names=None, kind="markers", length_units=None, residuals=False
+    path_or_buffer,
+    *,
+    names=None,
+    kind="markers",
+    length_units=None,
+    residuals=False,
+    isolate=True,
 ):
     """Read the 3-D points of C3D files into a tidy marker frame.
 
@@ -203,6 +305,13 @@ def read_c3d(
     residuals : bool, default=False
         Whether to add a ``residual`` column (the file's point residual; NaN
         for occluded points).
+    isolate : bool, default=True
+        Whether ezc3d parses the file in a worker process (started on the
+        first call and reused), so that a file that crashes ezc3d raises
+        :class:`~sksew.exceptions.FormatError` instead of ending Python.
+        sksew checks the header and the parameter section first, but cannot
+        show those checks complete. ``False`` parses in this process: a little
+        faster, for files you trust.
 
     Returns
     -------
@@ -220,7 +329,10 @@ def read_c3d(
     Raises
     ------
     FormatError
-        If the file is not a C3D file, is truncated, or ezc3d cannot read it.
+        If the file is not a C3D file, is truncated, its parameter section is
+        malformed or disagrees with the header (``POINT:USED`` missing or not
+        the header's point count), or ezc3d cannot read it (or crashes on it,
+        with ``isolate=True``).
     ValueError
         If the units are missing or unknown, or a name is not in the file.
     ImportError
@@ -256,6 +368,7 @@ def read_c3d(
                 kind=kind,
                 length_units=length_units,
                 residuals=residuals,
+                isolate=isolate,
             ).assign(trial=i)
             for i, p in enumerate(path_or_buffer)
         ]
@@ -264,39 +377,48 @@ def read_c3d(
         return concat_trials(frames)
     if kind not in ("markers", "all"):
         raise ValueError(f"kind must be one of ['markers', 'all']; got {kind!r}.")
-    ezc3d = _import_ezc3d()
+    _import_ezc3d()
     if isinstance(path_or_buffer, str | os.PathLike):
         path = os.fspath(path_or_buffer)
-        if not os.path.isfile(path):
+        if not os.path.exists(path):
             raise FileNotFoundError(f"No such C3D file: {path!r}.")
-        data, name = Path(path).read_bytes(), path
+        data, name = read_bytes(path, head_check=_check_head)
+        if not os.path.isfile(path):
+            path = None  # a pipe or device: ezc3d reads a copy
     elif hasattr(path_or_buffer, "read"):
-        data = path_or_buffer.read()
-        if not isinstance(data, bytes):
+        if isinstance(path_or_buffer, io.TextIOBase):
             raise TypeError("A C3D buffer must be binary (opened with 'rb').")
-        path, name = None, getattr(path_or_buffer, "name", None) or "<buffer>"
+        data, name = read_bytes(path_or_buffer, head_check=_check_head)
+        path = None
     else:
         raise TypeError(
             "path_or_buffer must be a path or a binary file-like object; got "
             f"{type(path_or_buffer).__name__}."
         )
-    _check_c3d_bytes(data, str(name))
+    _check_c3d_bytes(data, name)
     try:
         if path is not None:
-            c3d = ezc3d.c3d(path, extract_forceplat_data=False)
+            c3d = _load(path, isolate, len(data))
         else:
             with tempfile.TemporaryDirectory() as tmp:
                 tmp_path = os.path.join(tmp, "buffer.c3d")
                 Path(tmp_path).write_bytes(data)
-                c3d = ezc3d.c3d(tmp_path, extract_forceplat_data=False)
+                c3d = _load(tmp_path, isolate, len(data))
+    except WorkerDied as exc:
+        raise format_error(
+            name,
+            "parameters",
+            f"expected a file ezc3d can read; {exc} while reading it, so the file "
+            "is corrupt in a way sksew's checks do not catch.",
+        ) from None
     except (OSError, RuntimeError, ValueError) as exc:
         raise format_error(
-            str(name), "parameters", f"ezc3d could not read it: {exc}"
+            name, "parameters", f"ezc3d could not read it: {exc}"
         ) from None
 
     params = c3d["parameters"]
     point = params.get("POINT", {})
-    xyz = np.asarray(c3d["data"]["points"], dtype=np.float64)[:3]  # (3, points, frames)
+    xyz = c3d["points"]  # (3, points, frames)
     n_points, n_frames = xyz.shape[1], xyz.shape[2]
     labels = _labels(point, n_points, name)
     if len(set(labels)) != len(labels):
@@ -308,7 +430,7 @@ def read_c3d(
         other = set()
         for group in _NON_MARKER_GROUPS:
             if group in point:
-                other |= {str(v).strip() for v in np.ravel(point[group]["value"])}
+                other |= {str(v).strip() for v in np.ravel(point[group])}
         keep = [i for i, label in enumerate(labels) if label not in other]
     else:
         keep = list(range(n_points))
@@ -322,8 +444,8 @@ def read_c3d(
         keep = [labels.index(n) for n in names]
 
     units_found = None
-    if "UNITS" in point and len(point["UNITS"]["value"]):
-        units_found = str(point["UNITS"]["value"][0]).strip()
+    if "UNITS" in point and len(point["UNITS"]):
+        units_found = str(point["UNITS"][0]).strip()
     units = length_units if length_units is not None else units_found
     if units is None or units == "":
         raise ValueError(
@@ -338,12 +460,12 @@ def read_c3d(
             f"length units must be one of {list(_C3D_UNITS)}; got {units!r} ({source})."
         )
     scale = LENGTH_UNITS[length_unit(units)]["metres"]
-    fs = float(c3d["header"]["points"]["frame_rate"])
-    if "RATE" in point and len(point["RATE"]["value"]):
-        fs = float(point["RATE"]["value"][0])
-    first_frame = int(c3d["header"]["points"]["first_frame"])
+    fs = c3d["frame_rate"]
+    if "RATE" in point and len(point["RATE"]):
+        fs = float(point["RATE"][0])
+    first_frame = c3d["first_frame"]
 
-    residual = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=np.float64)[0]
+    residual = c3d["residuals"]
     xyz = xyz[:, keep, :] * scale
     residual = residual[keep, :]
     occluded = (residual < 0) | np.isnan(xyz).any(axis=0)
@@ -370,11 +492,8 @@ def read_c3d(
     for group in ("TRIAL", "SUBJECTS", "MANUFACTURER"):
         if group in params:
             metadata[group] = {
-                k: (
-                    v["value"].tolist() if hasattr(v["value"], "tolist") else v["value"]
-                )
+                k: (v.tolist() if hasattr(v, "tolist") else v)
                 for k, v in params[group].items()
-                if k != "__METADATA__"
             }
     df.attrs = {
         "fs": fs,
