@@ -14,8 +14,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from sksew.io._common import excerpt, format_error, read_bytes
-from sksew.io._shokac import _check_log_text
+from sksew.io._common import check_text, excerpt, format_error, read_bytes
 
 __all__ = ["ShokacSerialReader", "read_shokac_serial", "stream_shokac"]
 
@@ -28,6 +27,20 @@ _SEPARATORS = b" ,\t\r"
 _MAX_10BIT = 0x3FF
 _ON_ERROR = ("raise", "warn")
 _VALUES = ("x", "y", "z", "temp")
+_EXPECTED = "the hub's ASCII stream of hex digits"
+_MAX_LINE = 256  # bytes; a hub line is 22 to 40: a longer one is not the stream
+
+
+def _line_ends(data):
+    """LF for every line end: CRLF, LF or a lone CR (hubs that end lines in CR)."""
+    if b"\r" in data:
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    return data
+
+
+def _check_head(head, name):
+    """Reject a binary device (``/dev/zero``) before reading it to its end."""
+    check_text(_line_ends(head), name, _EXPECTED, limit=len(head) - 1)
 
 
 def _check_layout(fs, id_digits, counter_digits, on_error):
@@ -111,6 +124,15 @@ def _line_text(block, k):
 class _StreamState:
     """Counter unwrapping and per-sensor frame numbering across chunks.
 
+    A counter is judged against its sensor's neighbours: sample k is a
+    corrupted counter (one bad digit, say) when the steps into and out of it
+    add up to a whole counter period or more, ``(c[k] - c[k-1]) % m +
+    (c[k+1] - c[k]) % m >= m``, while a real wrap-around or a loss of samples
+    adds up to less. Such a sample is left out (a malformed line) and the
+    counter goes on from its neighbours, so one bad digit neither shifts the
+    later times by a counter period nor reports 65536 lost samples. The last
+    sample of a sensor in a chunk is judged when the next chunk arrives.
+
     Parameters
     ----------
     counter_digits : int
@@ -120,7 +142,10 @@ class _StreamState:
     def __init__(self, counter_digits):
         self.modulus = 16**counter_digits
         self.anchor = None  # unwrapped counter of the first sample of the stream
-        self.last = {}  # sensor id -> (raw counter, unwrapped seq, n frames)
+        # sensor id -> [(raw counter, unwrapped seq) of the last two kept
+        # samples, oldest first], number of frames
+        self.last = {}
+        self.n_repaired = 0  # emitted samples found corrupt afterwards
 
     def apply(self, ids, counters):
         """Unwrap the counters of one chunk and number its frames.
@@ -137,9 +162,11 @@ class _StreamState:
         seq : ndarray of shape (n,)
             Unwrapped counters.
         frame : ndarray of shape (n,)
-            Per-sensor sample index (repeated samples excluded).
+            Per-sensor sample index (samples left out excluded).
         repeated : ndarray of shape (n,)
             Whether a sample repeats its sensor's previous counter.
+        corrupt : ndarray of shape (n,)
+            Whether a sample's counter disagrees with both its neighbours.
         n_lost : int
             Samples missing in counter gaps.
         n_gaps : int
@@ -147,19 +174,38 @@ class _StreamState:
         """
         m = self.modulus
         n = len(ids)
-        seq = np.empty(n, dtype=np.int64)
-        frame = np.empty(n, dtype=np.int64)
+        seq = np.zeros(n, dtype=np.int64)
+        frame = np.zeros(n, dtype=np.int64)
         repeated = np.zeros(n, dtype=bool)
+        corrupt = np.zeros(n, dtype=bool)
         n_lost = n_gaps = 0
         if n == 0:
-            return seq, frame, repeated, n_lost, n_gaps
+            return seq, frame, repeated, corrupt, n_lost, n_gaps
         if self.anchor is None:
             self.anchor = int(counters[0])
         for ident in pd.unique(ids):  # a loop over sensors, not samples
             rows = np.flatnonzero(ids == ident)
-            c = counters[rows]
-            if ident in self.last:
-                prev_c, prev_seq, n_frames = self.last[ident]
+            history, n_frames = self.last.get(ident, ([], 0))
+            c_all = np.concatenate(
+                [np.asarray([h[0] for h in history], dtype=np.int64), counters[rows]]
+            )
+            h = len(history)
+            out_of_line = np.zeros(len(c_all), dtype=bool)
+            if len(c_all) >= 3:
+                into = (c_all[1:-1] - c_all[:-2]) % m
+                out = (c_all[2:] - c_all[1:-1]) % m
+                out_of_line[1:-1] = (into + out >= m) & (into > 0) & (out > 0)
+            out_of_line[: max(h - 1, 0)] = False  # judged with the chunk before
+            if h and out_of_line[h - 1]:
+                # The sample emitted last was corrupt: go on from the one before.
+                self.n_repaired += 1
+                history = history[:-1]
+            bad = out_of_line[h:]
+            corrupt[rows] = bad
+            kept_rows = rows[~bad]
+            c = counters[kept_rows]
+            if history:
+                prev_c, prev_seq = history[-1]
                 d = np.diff(np.concatenate([[prev_c], c])) % m
                 base = prev_seq
             else:
@@ -167,20 +213,21 @@ class _StreamState:
                 # the stream's first counter, so sensors sharing a counter align.
                 first = self.anchor + ((int(c[0]) - self.anchor + m // 2) % m) - m // 2
                 d = np.concatenate([[0], np.diff(c) % m])
-                base, n_frames = first, 0
+                base = first
             s = base + np.cumsum(d)
             dup = d == 0
-            if ident not in self.last:
+            if not history:
                 dup[0] = False
             kept = ~dup
             gaps = kept & (d > 1)
             n_gaps += int(gaps.sum())
             n_lost += int((d[gaps] - 1).sum())
-            seq[rows] = s
-            frame[rows] = n_frames - 1 + np.cumsum(kept)
-            repeated[rows] = dup
-            self.last[ident] = (int(c[-1]), int(s[-1]), n_frames + int(kept.sum()))
-        return seq, frame, repeated, n_lost, n_gaps
+            seq[kept_rows] = s
+            frame[kept_rows] = n_frames - 1 + np.cumsum(kept)
+            repeated[kept_rows] = dup
+            new = [(int(x), int(y)) for x, y in zip(c[kept], s[kept], strict=True)]
+            self.last[ident] = ((history + new)[-2:], n_frames + int(kept.sum()))
+        return seq, frame, repeated, corrupt, n_lost, n_gaps
 
 
 _REASONS = {
@@ -189,6 +236,8 @@ _REASONS = {
     2: "expected only hexadecimal digits 0-9, A-F",
     3: "expected 10-bit values (at most 0x3FF) for X, Y, Z and temperature",
     4: "expected the sample counter to advance; it repeats the previous sample's",
+    5: "expected a sample counter in line with the sensor's samples before and "
+    "after it; it is a whole counter period off (a corrupted digit?)",
 }
 
 
@@ -254,17 +303,27 @@ class _Parser:
                 self._message(int(reason[k]), first + k, _line_text(block, k)),
             )
         ids, counters = fields[:, 0], fields[:, 1]
-        seq, frame, repeated, n_lost, n_gaps = self.state.apply(ids, counters)
-        if repeated.any():
-            k = int(rows[np.flatnonzero(repeated)[0]])
-            if self.on_error == "raise":
-                raise format_error(
-                    self.name,
-                    first + k,
-                    self._message(4, first + k, _line_text(block, k)),
-                )
-            bad = np.union1d(bad, rows[repeated])
-            reason[rows[repeated]] = 4
+        repaired = self.state.n_repaired
+        seq, frame, repeated, corrupt, n_lost, n_gaps = self.state.apply(ids, counters)
+        for mask, code in ((repeated, 4), (corrupt, 5)):
+            if mask.any():
+                k = int(rows[np.flatnonzero(mask)[0]])
+                if self.on_error == "raise":
+                    raise format_error(
+                        self.name,
+                        first + k,
+                        self._message(code, first + k, _line_text(block, k)),
+                    )
+                bad = np.union1d(bad, rows[mask])
+                reason[rows[mask]] = code
+        if self.state.n_repaired > repaired:
+            warnings.warn(
+                f"{self.name}: the last sample of a sensor in the previous chunk had "
+                "a counter a whole counter period off (a corrupted digit?); its time "
+                "is wrong, the later times are not.",
+                UserWarning,
+                stacklevel=stacklevel,
+            )
         if len(bad):
             k = int(bad[0])
             self.n_skipped += len(bad)
@@ -284,7 +343,7 @@ class _Parser:
                 UserWarning,
                 stacklevel=stacklevel,
             )
-        keep = ~repeated
+        keep = ~repeated & ~corrupt
         fields, seq, frame = fields[keep], seq[keep], frame[keep]
         ids = fields[:, 0]
         unique_ids = pd.unique(ids)
@@ -344,10 +403,10 @@ def read_shokac_serial(
     Each line holds one sample of one sensor as hexadecimal digits: the
     sensor id (``id_digits``), the sample counter (``counter_digits``), then
     X, Y, Z and temperature as 4 digits each, 10-bit values (0x000 to 0x3FF).
-    Spaces, commas or tabs between fields are allowed; lines end in ``\\n`` or
-    ``\\r\\n``; blank lines are ignored. For example ``0100A201FF020001C0018A``
-    is sensor 0x01, counter 0x00A2, X=0x01FF, Y=0x0200, Z=0x01C0,
-    temperature=0x018A.
+    Spaces, commas or tabs between fields are allowed; lines end in ``\\n``,
+    ``\\r\\n`` or ``\\r`` (mixed too); blank lines are ignored. For example
+    ``0100A201FF020001C0018A`` is sensor 0x01, counter 0x00A2, X=0x01FF,
+    Y=0x0200, Z=0x01C0, temperature=0x018A.
 
     Parameters
     ----------
@@ -366,8 +425,10 @@ def read_shokac_serial(
         Hex digits of the counter; it wraps around at ``16 ** counter_digits``.
     on_error : {"raise", "warn"}, default="raise"
         What a malformed line does (wrong number of digits, a non-hex
-        character, a value above 0x3FF, or a counter that repeats the
-        previous sample of its sensor): ``"raise"`` raises
+        character, a value above 0x3FF, a counter that repeats the previous
+        sample of its sensor, or one a whole counter period off from the
+        samples before and after it, as a corrupted digit makes it):
+        ``"raise"`` raises
         :class:`~sksew.exceptions.FormatError` naming the first such line;
         ``"warn"`` skips every such line with one ``UserWarning`` that counts
         them and names the first, and ``attrs["n_lines_skipped"]`` counts them.
@@ -407,6 +468,10 @@ def read_shokac_serial(
     Each sensor's counter is unwrapped on its own: a step of ``d`` modulo
     ``16 ** counter_digits`` advances ``seq`` by ``d``, so samples lost in a
     gap are counted (and warned about) and a wrap-around is seamless. A
+    sample whose steps in and out add up to a whole counter period or more
+    has a corrupted counter: it is a malformed line, and the counter goes on
+    from its neighbours. A device or pipe is read up to 1 GiB; a binary one
+    (``/dev/zero``) is rejected at its first bytes. A
     sensor's first counter is placed within half a counter period of the
     capture's first counter, so sensors that share the hub's counter stay
     aligned in time. Touchence does not publish this stream format; the
@@ -425,10 +490,9 @@ def read_shokac_serial(
     0      0  0.000  thumb  511.0  65535
     1      1  0.001  thumb  512.0  65536
     """
-    data, name = read_bytes(path_or_buffer)
-    if b"\n" not in data and b"\r" in data:
-        data = data.replace(b"\r", b"\n")  # a stream whose lines end in "\r" only
-    data = _check_log_text(data, name, "the hub's ASCII stream of hex digits")
+    data, name = read_bytes(path_or_buffer, head_check=_check_head)
+    data = _line_ends(data)
+    check_text(data, name, _EXPECTED)
     if not data.endswith(b"\n"):
         data += b"\n"  # a capture may stop inside its last line: judged below
     parser = _Parser(
@@ -454,8 +518,13 @@ class ShokacSerialReader:
     Each chunk is a force frame as :func:`read_shokac_serial` gives it; the
     counter unwrapping, frame numbers and times continue from chunk to chunk,
     so the concatenated chunks equal :func:`read_shokac_serial` of the whole
-    stream. A line split between two reads is kept until its end arrives.
-    Needs pyserial (``pip install sksew[serial]``) when ``port`` is a name.
+    stream. A line split between two reads is kept until its end arrives;
+    lines end in LF, CRLF or CR. Each read is bounded (``chunk_size`` lines of
+    at most 256 bytes), so a port that sends no line end cannot hold a call
+    or fill the memory. :meth:`flush` and :meth:`close` hand out the complete
+    lines still buffered; after a disconnect, :meth:`read_chunk` returns the
+    lines read before it, then raises the port's error. Needs pyserial
+    (``pip install sksew[serial]``) when ``port`` is a name.
 
     Parameters
     ----------
@@ -546,15 +615,65 @@ class ShokacSerialReader:
             trial=trial,
             name=str(name),
         )
-        self._buffer = b""
+        self._buffer = bytearray()
+        self._n_lines = 0  # complete lines in the buffer
+        self._cr = False  # the last byte read was a CR (its LF may follow)
+        self._error = None  # the port's error, raised once the lines are out
 
     @property
     def attrs(self):
         """Stream metadata and running counters (lines, skipped, lost), a dict."""
         return self._parser.attrs()
 
+    def _append(self, data):
+        """Add bytes read, every line end made LF (a CRLF may be split)."""
+        if self._cr:
+            data = b"\r" + data
+        self._cr = data.endswith(b"\r")
+        if self._cr:
+            data = data[:-1]
+        data = _line_ends(data)
+        self._buffer += data
+        self._n_lines += data.count(b"\n")
+
+    def _drop_long_tail(self):
+        """Skip a line without an end that is longer than any line of the hub."""
+        tail = len(self._buffer) - (self._buffer.rfind(b"\n") + 1)
+        if tail <= _MAX_LINE:
+            return
+        del self._buffer[len(self._buffer) - tail :]
+        self._parser.n_skipped += 1
+        self._parser.lines_done += 1
+        warnings.warn(
+            f"{self._parser.name}: skipped {tail} bytes without a line end (line "
+            f"{self._parser.lines_done}); a line of the hub's stream has at most "
+            f"{_MAX_LINE}. Is the port sending this stream, at this baud rate?",
+            UserWarning,
+            stacklevel=3,
+        )
+
+    def _parse_lines(self, n_lines):
+        """Parse and remove the first `n_lines` complete lines of the buffer."""
+        cut, pos = 0, 0
+        for _ in range(n_lines):
+            pos = self._buffer.index(b"\n", pos) + 1
+        cut = pos
+        block = bytes(self._buffer[:cut])
+        del self._buffer[:cut]
+        self._n_lines -= n_lines
+        if b"\x00" in block or not _is_ascii(block):
+            block = _clean_binary(block)
+        return self._parser.parse(block, stacklevel=4)
+
     def read_chunk(self):
         """Read up to ``chunk_size`` complete lines and parse them.
+
+        Each call reads at most ``chunk_size`` lines' worth of bytes (256 per
+        line), so it returns on a stream that sends no line end; such bytes
+        are skipped with a warning once they exceed the longest line of the
+        hub. When the port fails (a disconnect), the complete lines already
+        read are returned first and the port's error is raised by the next
+        call.
 
         Returns
         -------
@@ -562,21 +681,63 @@ class ShokacSerialReader:
             Force frame of the lines read (possibly empty if all were
             skipped), or ``None`` if the port delivered no complete line
             within its timeout.
+
+        Raises
+        ------
+        OSError
+            The port's error (``serial.SerialException`` is an ``OSError``),
+            once the lines read before it have been returned.
         """
-        while self._buffer.count(b"\n") < self.chunk_size:
+        if self._error is not None and not self._n_lines:
+            error, self._error = self._error, None
+            raise error
+        budget = self.chunk_size * _MAX_LINE
+        while self._error is None and self._n_lines < self.chunk_size and budget > 0:
             waiting = getattr(self._port, "in_waiting", 0) or 1
-            data = self._port.read(waiting)
-            if not data:
+            try:
+                data = self._port.read(max(1, min(waiting, budget)))
+            except OSError as exc:  # a disconnect: hand out what was read first
+                self._error = exc
                 break
-            self._buffer += data
-        newlines = np.flatnonzero(np.frombuffer(self._buffer, dtype=np.uint8) == 10)
-        if not len(newlines):
+            if not data:
+                if self._cr:  # a CR that no LF followed within the timeout
+                    self._cr = False
+                    self._buffer += b"\n"
+                    self._n_lines += 1
+                break
+            budget -= len(data)
+            self._append(bytes(data))
+        self._drop_long_tail()
+        if not self._n_lines:
+            if budget <= 0 or self._error is not None:
+                return self._parser.parse(b"", stacklevel=3)  # no line yet
             return None
-        cut = int(newlines[min(self.chunk_size, len(newlines)) - 1]) + 1
-        block, self._buffer = self._buffer[:cut], self._buffer[cut:]
-        if b"\x00" in block or not _is_ascii(block):
-            block = _clean_binary(block)
-        return self._parser.parse(block, stacklevel=3)
+        return self._parse_lines(min(self.chunk_size, self._n_lines))
+
+    def flush(self):
+        """Parse every complete line still buffered; skip a partial last line.
+
+        Returns
+        -------
+        chunk : pandas.DataFrame or None
+            Force frame of the buffered lines, or ``None`` if there were none.
+        """
+        if self._cr:
+            self._cr = False
+            self._buffer += b"\n"
+            self._n_lines += 1
+        chunk = self._parse_lines(self._n_lines) if self._n_lines else None
+        if self._buffer:
+            n = len(self._buffer)
+            self._buffer.clear()
+            self._parser.n_skipped += 1
+            warnings.warn(
+                f"{self._parser.name}: the stream stopped inside a line; skipped "
+                f"its {n} byte(s).",
+                UserWarning,
+                stacklevel=2,
+            )
+        return chunk
 
     def __iter__(self):
         """Yield chunks until the port delivers nothing within its timeout."""
@@ -585,21 +746,22 @@ class ShokacSerialReader:
             if chunk is None:
                 break
             yield chunk
-        if self._buffer:
-            n = len(self._buffer)
-            self._buffer = b""
-            self._parser.n_skipped += 1
-            warnings.warn(
-                f"{self._parser.name}: the stream stopped inside a line; skipped "
-                f"its {n} byte(s).",
-                UserWarning,
-                stacklevel=2,
-            )
+        last = self.flush()
+        if last is not None:
+            yield last
 
     def close(self):
-        """Close the port if this reader opened it."""
+        """Close the port if this reader opened it; return the buffered lines.
+
+        Returns
+        -------
+        chunk : pandas.DataFrame or None
+            What :meth:`flush` returns: the complete lines still buffered.
+        """
+        chunk = self.flush()
         if self._owned:
             self._port.close()
+        return chunk
 
     def __enter__(self):
         """Return the reader itself, for ``with``."""
