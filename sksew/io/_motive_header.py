@@ -37,11 +37,14 @@ _MAX_HEADER_LINES = 64
 _NUMBER = re.compile(r"^[-+]?\d")
 _AM = {"am", "a.m.", "a.m", "de.", "de", "上午", "午前", "오전", "vorm."}
 _PM = {"pm", "p.m.", "p.m", "du.", "du", "下午", "午後", "오후", "nachm."}
+# Matched against the stripped text, with one greedy tail: no two patterns
+# compete for the same blanks, so the time is linear in the text's length.
 _START_TIME = re.compile(
-    r"^\s*(?P<date>\d{4}-\d{1,2}-\d{1,2})[ T]+"
+    r"(?P<date>\d{4}-\d{1,2}-\d{1,2})[ T]+"
     r"(?P<h>\d{1,2})[.:](?P<m>\d{2})[.:](?P<s>\d{2})(?:[.,:](?P<f>\d{1,6}))?"
-    r"\s*(?P<suffix>.*?)\s*$"
+    r"(?P<suffix>.*)"
 )
+_MAX_START_TIME = 200  # characters; a longer text is no date
 
 
 @dataclasses.dataclass
@@ -219,7 +222,8 @@ def parse_start_time(text):
 
     Returns a Timestamp, or ``None`` if the text cannot be read.
     """
-    match = _START_TIME.match(text)
+    text = text.strip()
+    match = _START_TIME.fullmatch(text) if len(text) <= _MAX_START_TIME else None
     if match is None:
         return None
     hour, minute, second = (int(match[k]) for k in ("h", "m", "s"))

@@ -150,7 +150,9 @@ def write_motive(
     ------
     ValueError
         If a column is missing, a frame and marker have no row or several
-        rows, or several trials are present without `trial` or ``{trial}``.
+        rows, several trials are present without `trial` or ``{trial}``, or a
+        marker name, type, ID, take name or start time would not read back as
+        written (empty, several lines, or leading or trailing blanks).
 
     See Also
     --------
@@ -232,6 +234,22 @@ def write_motive(
     return written
 
 
+def _check_cell(what, text, *, empty_ok=False):
+    """A header cell must read back as written: one line, no outer blanks."""
+    text = str(text)
+    if not text.strip() and not empty_ok:
+        raise ValueError(
+            f"{what} must be a non-empty text, as read_motive needs one for every "
+            f"column; got {text!r}."
+        )
+    if "\n" in text or "\r" in text or text != text.strip():
+        raise ValueError(
+            f"{what} must be one line without leading or trailing blanks, so that "
+            f"read_motive reads it back the same; got {text!r}."
+        )
+    return text
+
+
 def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation):
     source = os.fspath(target) if isinstance(target, str | os.PathLike) else "df"
     frames, markers, order = _trial_layout(sub, source)
@@ -257,6 +275,9 @@ def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation)
         if take_name is None and isinstance(target, str | os.PathLike):
             take_name = os.path.splitext(os.path.basename(os.fspath(target)))[0]
         take_name = take_name or "sksew"
+    _check_cell("take_name", take_name)
+    if isinstance(start_time, str):
+        _check_cell("capture_start_time", start_time, empty_ok=True)
     if start_time is None:
         start_time = sub.attrs.get("capture_start_time")
     per_asset = rows.iloc[:n_assets] if n_assets else rows
@@ -291,7 +312,11 @@ def _write_one(sub, target, fs, unit, take_name, start_time, decimals, rotation)
         for c, label in _SCALARS.items():
             if c in values and (c in usual or not np.isnan(values[c][:, a]).all()):
                 wanted.append((c, label, ""))
-        name = _display_name(str(markers[a]), types[a], ids[a])
+        name = _check_cell(
+            "Each marker name", _display_name(str(markers[a]), types[a], ids[a])
+        )
+        _check_cell("Each asset type", types[a])
+        _check_cell("Each asset ID", ids[a], empty_ok=True)
         for c, cat, axis in wanted:
             block_cols.append(values[c][:, a])
             header["type"].append(types[a])

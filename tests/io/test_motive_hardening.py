@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_array_equal
 
 import sksew.io._common as common
-from sksew.io import FormatError, read_motive
+from sksew.io import FormatError, read_motive, write_motive
 
 _spec = importlib.util.spec_from_file_location(
     "_motive_text", Path(__file__).with_name("_motive_text.py")
@@ -260,3 +260,46 @@ def test_error_messages_keep_the_one_prefix():
     with pytest.raises(FormatError) as info:
         _read(_text(rows))
     assert re.match(r"<buffer>, line 9: expected a number", str(info.value))
+
+
+# --- write_motive refuses what read_motive would reject --------------------------
+
+
+def _frame(name):
+    import pandas as pd
+
+    return pd.DataFrame(
+        {"frame": [0, 1], "time": [0.0, 1 / 120], "marker": name, "x": 0.1, "y": 0.2,
+         "z": 0.3}
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["", "  ", "a\nb", "a\r", " a", "a "])
+def test_write_motive_refuses_names_that_do_not_read_back(name):
+    with pytest.raises(ValueError, match="Each marker name must be"):
+        write_motive(_frame(name), io.StringIO(), fs=120.0)
+
+
+def test_write_motive_refuses_a_take_name_on_two_lines():
+    with pytest.raises(ValueError, match="take_name must be one line"):
+        write_motive(_frame("a"), io.StringIO(), fs=120.0, take_name="x\ny")
+
+
+@pytest.mark.parametrize("name", ["a,b", 'say "hi"', "日本", "a:b c"])
+def test_write_motive_names_that_need_quoting_read_back(name):
+    buf = io.StringIO()
+    write_motive(_frame(name), buf, fs=120.0)
+    assert read_motive(io.StringIO(buf.getvalue()))["marker"].iloc[0] == name
+
+
+# --- Capture Start Time -------------------------------------------------------------
+
+
+def test_capture_start_time_with_many_blanks_is_fast_and_readable():
+    from sksew.io._motive_header import parse_start_time
+
+    text = "2020-02-20 10.36.04.679 AM" + " " * 16_000
+    assert parse_start_time(text) == parse_start_time("2020-02-20 10.36.04.679 AM")
+    assert parse_start_time(" 2020-02-20 10.36.04.679   AM ") is not None
+    # 16k blanks inside are too long for a date: kept as text, and fast.
+    assert parse_start_time("2020-02-20" + " " * 16_000 + "10.36.04 x" * 100) is None
