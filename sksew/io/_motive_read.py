@@ -137,17 +137,18 @@ def _data_block(raw, header, source, path, on_truncated):
         else {j: str if j == timecode else np.float64 for j in range(n_fields)}
     )
     try:
-        parsed = pd.read_csv(
-            io.BytesIO(raw[:end]) if path is None else path,
-            skiprows=header.frame_line,
-            nrows=n_rows,
-            header=None,
-            dtype=dtypes,
-            na_values=_NA_VALUES,
-            keep_default_na=False,
-            engine="c",
-            **exact,
-        )
+        with np.errstate(invalid="ignore", over="ignore"):  # pandas' casts
+            parsed = pd.read_csv(
+                io.BytesIO(raw[:end]) if path is None else path,
+                skiprows=header.frame_line,
+                nrows=n_rows,
+                header=None,
+                dtype=dtypes,
+                na_values=_NA_VALUES,
+                keep_default_na=False,
+                engine="c",
+                **exact,
+            )
     except (ValueError, OverflowError, pd.errors.ParserError) as exc:
         failure = exc
     if (

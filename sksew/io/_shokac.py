@@ -379,16 +379,17 @@ def _read_one(path_or_buffer, trial, calibrated, on_truncated):
         )
     if n:
         try:
-            raw = pd.read_csv(
-                io.BytesIO(block),
-                header=None,
-                names=_COLUMNS,
-                dtype=_DTYPES,
-                na_values=[""],
-                keep_default_na=False,
-                quoting=csv.QUOTE_NONE,
-                **exact,
-            )
+            with np.errstate(invalid="ignore", over="ignore"):  # pandas' casts
+                raw = pd.read_csv(
+                    io.BytesIO(block),
+                    header=None,
+                    names=_COLUMNS,
+                    dtype=_DTYPES,
+                    na_values=[""],
+                    keep_default_na=False,
+                    quoting=csv.QUOTE_NONE,
+                    **exact,
+                )
         except (ValueError, OverflowError) as exc:
             error = _check_fields(block, name, first_line) or _diagnose(
                 block, name, first_line

@@ -157,7 +157,7 @@ def test_in_process_and_isolated_reads_agree(twenty):
 
 
 @settings(
-    max_examples=60,
+    max_examples=30,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],

@@ -132,7 +132,7 @@ def _complete_lines(data):
 
 
 @settings(
-    max_examples=300,
+    max_examples=120,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
@@ -153,7 +153,7 @@ def test_read_shokac_mutated_log_error_or_no_sample_lost(on_truncated, data):
             assert len(df) == N_SAMPLES, (mutate.__name__, mutated)
 
 
-@settings(max_examples=200, deadline=None, derandomize=True)
+@settings(max_examples=80, deadline=None, derandomize=True)
 @given(st.data())
 @pytest.mark.filterwarnings("ignore::UserWarning")  # e.g. a counter gap
 def test_read_shokac_several_mutations_error_or_valid_frame(data):

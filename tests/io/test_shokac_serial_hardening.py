@@ -160,3 +160,41 @@ def test_close_flushes_complete_lines_and_skips_a_partial_one():
 def test_endless_device_is_rejected_at_once():
     with pytest.raises(FormatError, match=r"/dev/zero, line 1: .*NUL byte"):
         read_shokac_serial("/dev/zero", fs=100.0)
+
+
+# --- mutations: every line read or counted as skipped ----------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+SEED = _stream(n=20)
+
+
+@settings(
+    max_examples=80,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(
+    st.lists(
+        st.tuples(st.integers(0, len(SEED) - 1), st.integers(0, 255)),
+        min_size=1,
+        max_size=4,
+    ),
+    st.sampled_from(["\r\n", "\n", "\r"]),
+)
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_mutated_stream_raises_or_counts_every_line(changes, end):
+    data = bytearray(SEED.replace(b"\r\n", end.encode()))
+    for pos, value in changes:
+        data[min(pos, len(data) - 1)] = value
+    try:
+        df = read_shokac_serial(io.BytesIO(bytes(data)), fs=100.0, on_error="warn")
+    except FormatError as exc:
+        assert str(exc).startswith("<buffer>, line "), str(exc)
+        return
+    text = bytes(data).replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    n_lines = sum(1 for line in text.split(b"\n") if line.strip(b" ,\t"))
+    assert len(df) + df.attrs["n_lines_skipped"] == n_lines
+    assert np.isfinite(df["time"]).all() and df["time"].max() < 1.0  # no 655 s jump
