@@ -10,7 +10,86 @@ from sklearn.utils.validation import check_is_fitted
 from sksew.utils._sklearn_compat import Interval, _fit_context
 from sksew.utils._trials import check_trials, restore_form
 
-__all__ = ["LowPassFilter"]
+__all__ = ["LowPassFilter", "butter_sos", "default_padlen", "filtfilt"]
+
+
+def butter_sos(cutoff, fs, order):
+    """Second-order sections of a Butterworth low-pass filter.
+
+    The one filter design of sksew: :class:`LowPassFilter` and the
+    GP-HSMM's `smoothing` both use it.
+
+    Parameters
+    ----------
+    cutoff : float
+        Cut-off (-3 dB of one pass) frequency, in the units of `fs`.
+    fs : float
+        Sampling frequency (``1.0`` gives `cutoff` in cycles per frame).
+    order : int
+        Order of the filter (of one pass).
+
+    Returns
+    -------
+    sos : ndarray of shape (n_sections, 6)
+        Second-order sections for :func:`scipy.signal.sosfiltfilt`.
+
+    Examples
+    --------
+    >>> from sksew.preprocessing._filter import butter_sos
+    >>> butter_sos(4.0, 100.0, 4).shape
+    (2, 6)
+    """
+    return butter(order, cutoff, btype="low", fs=fs, output="sos")
+
+
+def default_padlen(sos):
+    """scipy.signal.sosfiltfilt's default padding for `sos`, in frames.
+
+    Parameters
+    ----------
+    sos : ndarray of shape (n_sections, 6)
+        Second-order sections.
+
+    Returns
+    -------
+    padlen : int
+        ``3 * (2 * n_sections + 1 - n_trailing_zero_sections)``.
+
+    Examples
+    --------
+    >>> from sksew.preprocessing._filter import butter_sos, default_padlen
+    >>> default_padlen(butter_sos(4.0, 100.0, 4))
+    15
+    """
+    n_zeros = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    return 3 * (2 * len(sos) + 1 - n_zeros)
+
+
+def filtfilt(trial, sos, padlen):
+    """Filter one trial forward and backward along its frames (axis 0).
+
+    Parameters
+    ----------
+    trial : ndarray of shape (n_frames, n_channels)
+        Float64 trial with more than `padlen` frames.
+    sos : ndarray of shape (n_sections, 6)
+        Second-order sections.
+    padlen : int
+        Frames of odd extension at each end.
+
+    Returns
+    -------
+    filtered : ndarray of shape (n_frames, n_channels)
+        C-contiguous filtered trial.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.preprocessing._filter import butter_sos, filtfilt
+    >>> filtfilt(np.ones((20, 1)), butter_sos(4.0, 100.0, 4), 15).round(6).max()
+    np.float64(1.0)
+    """
+    return np.ascontiguousarray(sosfiltfilt(sos, trial, axis=0, padlen=padlen))
 
 
 class LowPassFilter(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
@@ -107,14 +186,10 @@ class LowPassFilter(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None)
                 f"cutoff must be below the Nyquist frequency fs/2={nyquist:g} Hz; "
                 f"got cutoff={self.cutoff!r}."
             )
-        return butter(self.order, self.cutoff, btype="low", fs=self.fs, output="sos")
+        return butter_sos(self.cutoff, self.fs, self.order)
 
     def _padlen(self, sos):
-        if self.padlen is not None:
-            return int(self.padlen)
-        # scipy.signal.sosfiltfilt's documented default.
-        n_zeros = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
-        return 3 * (2 * len(sos) + 1 - n_zeros)
+        return default_padlen(sos) if self.padlen is None else int(self.padlen)
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y=None):
@@ -165,8 +240,5 @@ class LowPassFilter(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None)
                     f"{padlen + 1} frames per trial. Use longer trials or a smaller "
                     "padlen."
                 )
-        filtered = [
-            np.ascontiguousarray(sosfiltfilt(sos, trial, axis=0, padlen=padlen))
-            for trial in trials
-        ]
+        filtered = [filtfilt(trial, sos, padlen) for trial in trials]
         return restore_form(filtered, form)

@@ -62,14 +62,12 @@ def gp_predictive(counts, sums, kernel, beta):
         Predictive variance of a new frame at each index: the posterior
         variance of the latent function plus the noise variance ``1 / beta``
         (the same for every feature, which share kernel and inputs).
-    latent_var : ndarray of shape (K,)
-        Posterior variance of the latent function alone.
     """
     n_index, n_features = sums.shape
     prior_var = np.diag(kernel).copy()
     observed = np.flatnonzero(counts > 0)
     if observed.size == 0:
-        return np.zeros((n_index, n_features)), prior_var + 1.0 / beta, prior_var
+        return np.zeros((n_index, n_features)), prior_var + 1.0 / beta
     n_obs = counts[observed]
     means_obs = sums[observed] / n_obs[:, None]
     gram = kernel[np.ix_(observed, observed)] + np.diag(1.0 / (beta * n_obs))
@@ -79,7 +77,7 @@ def gp_predictive(counts, sums, kernel, beta):
     mean = cross @ weights
     half = solve_triangular(factor[0], cross.T, lower=True, check_finite=False)
     latent_var = np.maximum(prior_var - np.einsum("uk,uk->k", half, half), 0.0)
-    return mean, latent_var + 1.0 / beta, latent_var
+    return mean, latent_var + 1.0 / beta
 
 
 def gp_log_evidence(counts, sums, sumsq, kernel, beta):

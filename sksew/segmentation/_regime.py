@@ -14,6 +14,8 @@ from sksew.metrics import adjusted_rand_score
 from sksew.segmentation._gphsmm import GPHSMMSegmenter
 from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
 from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
+from sksew.utils._trials import restore_labels
+from sksew.utils._warnings import warn
 
 __all__ = ["RegimeSegmenter"]
 
@@ -39,7 +41,7 @@ def _initial_regimes(n_units, n_regimes, rng):
     return np.repeat(rng.randint(0, n_regimes, n_blocks), sizes)
 
 
-def _forward_warnings(caught, stacklevel):
+def _forward_warnings(caught):
     """Re-issue the unit models' warnings once each, at the user's call.
 
     ``caught`` holds one list of recorded warnings per unit model; a warning
@@ -53,7 +55,7 @@ def _forward_warnings(caught, stacklevel):
     for (category, message), count in counts.items():
         if len(caught) > 1:
             message = f"{message} (in {count} of {len(caught)} unit models)"
-        warnings.warn(message, category, stacklevel=stacklevel)
+        warn(message, category)
 
 
 def _mutual_agreement(labelings):
@@ -337,18 +339,16 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
                     self._fit_one(clone(base).set_params(random_state=seed), X, rng)
                 )
             caught.append(records)
-        # Point at the caller: fit -> _fit_context -> user.
-        _forward_warnings(caught, stacklevel=4)
+        _forward_warnings(caught)
         agreement = _mutual_agreement([fit[-1] for fit in fits])
         chosen = int(np.argmax(agreement))
         segmenter, (em, history, converged), regimes, labels = fits[chosen]
         if not converged:
-            warnings.warn(
+            warn(
                 f"The regime model's log-likelihood still rose by more than "
                 f"tol={self.tol} of its value after max_iter={self.max_iter} EM "
                 "iterations; raise max_iter.",
                 ConvergenceWarning,
-                stacklevel=3,
             )
         self.segmenter_ = segmenter
         for name in ("n_channels_in_", "n_features_in_"):
@@ -365,10 +365,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     def _fit_one(self, segmenter, X, rng):
         """Fit one unit model and the best of `n_init` regime restarts on it."""
         segmenter.fit(X)
-        units = [
-            np.ascontiguousarray(seg[2], dtype=np.int64)
-            for seg in segmenter._train_segments
-        ]
+        segs, _ = segmenter._unit_segments()
+        units = [np.ascontiguousarray(seg.classes, dtype=np.int64) for seg in segs]
         best = None
         for _ in range(self.n_init):
             em = _RegimeEM(
@@ -386,7 +384,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             viterbi_path(u, em.log_emission, em.log_start, em.log_trans)[0]
             for u in units
         ]
-        labels = self._frame_labels(segmenter._train_segments, regimes)
+        labels = self._frame_labels(segs, regimes)
         return segmenter, best, regimes, labels
 
     def _set_regime_model(self, em, history):
@@ -406,15 +404,14 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
 
     @staticmethod
     def _frame_labels(segs, regimes):
-        return [np.repeat(reg, seg[1]) for seg, reg in zip(segs, regimes)]
+        return [np.repeat(reg, seg.lengths) for seg, reg in zip(segs, regimes)]
 
     def _units(self, X):
         with warnings.catch_warnings(record=True) as records:
             warnings.simplefilter("always")
-            segs, _, form = self.segmenter_._segment(X)
-        # Point at the caller: _units -> predict or score -> user.
-        _forward_warnings([records], stacklevel=4)
-        units = [np.ascontiguousarray(seg[2], dtype=np.int64) for seg in segs]
+            segs, form = self.segmenter_._unit_segments(X)
+        _forward_warnings([records])
+        units = [np.ascontiguousarray(seg.classes, dtype=np.int64) for seg in segs]
         return segs, units, form
 
     def predict(self, X):
@@ -435,7 +432,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         segs, units, form = self._units(X)
         params = self._log_params()
         regimes = [viterbi_path(u, *params)[0] for u in units]
-        return self.segmenter_._labels_in_form(self._frame_labels(segs, regimes), form)
+        return restore_labels(self._frame_labels(segs, regimes), form)
 
     def score(self, X, y=None):
         """Log-likelihood of the trials' unit-class sequences.
@@ -475,7 +472,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         check_is_fitted(self)
         rows = []
         for trial, ((starts, lengths, _), regimes) in enumerate(
-            zip(self.segmenter_._train_segments, self._regimes)
+            zip(self.segmenter_._unit_segments()[0], self._regimes)
         ):
             first = np.flatnonzero(np.r_[True, regimes[1:] != regimes[:-1]])
             last = np.r_[first[1:], len(regimes)] - 1

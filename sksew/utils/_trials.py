@@ -5,7 +5,11 @@ This is the one module that decides what a trial collection is. Estimators call
 trials back in the form they came in, and :func:`pack_trials` to give ragged
 trials to numba kernels as one contiguous block.
 
-The accepted forms (see ``DESIGN.md``):
+It also holds what several estimators do to trials on their way in and out:
+:func:`interpolate_gaps` fills occluded frames, :func:`restore_labels` gives
+per-frame labels back in the input's form.
+
+The accepted forms (see ``docs/development.rst``):
 
 * a list (or tuple) of 2-D arrays ``(n_frames_i, n_channels)``: variable-length
   trials, the natural form;
@@ -29,8 +33,9 @@ __all__ = [
     "check_frame_targets",
     "check_trials",
     "pack_trials",
+    "interpolate_gaps",
     "restore_form",
-    "unpack_trials",
+    "restore_labels",
 ]
 
 _FORMS = ("list", "list1d", "padded", "univariate")
@@ -465,26 +470,88 @@ def pack_trials(trials):
     return values, offsets
 
 
-def unpack_trials(values, offsets):
-    """Split a packed block back into trials (views of ``values``).
+def restore_labels(labels, form):
+    """Give per-frame labels back in the form the input came in.
 
     Parameters
     ----------
-    values : ndarray of shape (n_total_frames, ...)
-        Packed frames.
-    offsets : ndarray of shape (n_trials + 1,)
-        Start of each trial, as returned by :func:`pack_trials`.
+    labels : list of ndarray of shape (n_frames_i,)
+        Integer labels of every frame of every trial.
+    form : TrialForm
+        The form returned by :func:`check_trials` for the input.
 
     Returns
     -------
-    trials : list of ndarray
-        ``values[offsets[i]:offsets[i + 1]]`` for each trial.
+    labels : list of ndarray or ndarray
+        An array of shape ``(n_trials, n_frames)`` for 2-D input of equal-length
+        trials; the list otherwise.
 
     Examples
     --------
     >>> import numpy as np
-    >>> from sksew.utils._trials import unpack_trials
-    >>> [t.tolist() for t in unpack_trials(np.arange(3), np.array([0, 1, 3]))]
-    [[0], [1, 2]]
+    >>> from sksew.utils._trials import TrialForm, restore_labels
+    >>> restore_labels([np.zeros(3, int), np.ones(3, int)], TrialForm("univariate"))
+    array([[0, 0, 0],
+           [1, 1, 1]])
     """
-    return [values[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
+    if form.kind == "univariate" and len({len(lab) for lab in labels}) == 1:
+        return np.stack(labels)
+    return labels
+
+
+def interpolate_gaps(trials):
+    """Fill the NaN frames of every channel by linear interpolation.
+
+    Each channel of each trial is interpolated on its own, over the frame
+    index; NaN values before the first or after the last finite value take
+    that value.
+
+    Parameters
+    ----------
+    trials : list of ndarray of shape (n_frames_i, n_channels)
+        Validated trials (output of :func:`check_trials` with
+        ``allow_nan=True``); they are not modified.
+
+    Returns
+    -------
+    filled : list of ndarray of shape (n_frames_i, n_channels)
+        The trials with their gaps filled (the input arrays where nothing was
+        missing).
+    n_filled : ndarray of shape (n_trials,)
+        Int64 number of frames of each trial in which at least one channel was
+        filled.
+
+    Raises
+    ------
+    ValueError
+        If a channel of a trial has no finite value at all.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import interpolate_gaps
+    >>> filled, n_filled = interpolate_gaps([np.array([[0.0], [np.nan], [2.0]])])
+    >>> filled[0].ravel().tolist(), n_filled.tolist()
+    ([0.0, 1.0, 2.0], [1])
+    """
+    filled = []
+    n_filled = np.zeros(len(trials), dtype=np.int64)
+    for i, trial in enumerate(trials):
+        missing = np.isnan(trial)
+        if not missing.any():
+            filled.append(trial)
+            continue
+        n_filled[i] = int(missing.any(axis=1).sum())
+        trial = trial.copy()
+        frames = np.arange(trial.shape[0])
+        for ch in np.flatnonzero(missing.any(axis=0)):
+            ok = ~missing[:, ch]
+            if not ok.any():
+                raise ValueError(
+                    f"Trial {i} channel {ch} is NaN in every frame; gap filling "
+                    "needs at least one value per channel. Drop the trial or the "
+                    "channel."
+                )
+            trial[~ok, ch] = np.interp(frames[~ok], frames[ok], trial[ok, ch])
+        filled.append(trial)
+    return filled, n_filled

@@ -35,11 +35,10 @@ def _textbook(idx, y, kernel, beta):
 def test_gp_predictive_matches_textbook_gp(theta):
     idx, y, counts, sums, _ = _class_data()
     kernel = index_kernel(8, theta)
-    mean, var, latent = gp_predictive(counts, sums, kernel, 10.0)
+    mean, var = gp_predictive(counts, sums, kernel, 10.0)
     ref_mean, ref_var = _textbook(idx, y, kernel, 10.0)
     assert_allclose(mean, ref_mean, rtol=0, atol=1e-8)
     assert_allclose(var, ref_var, rtol=0, atol=1e-8)
-    assert_allclose(latent, var - 0.1, atol=1e-12)
 
 
 def test_gp_log_evidence_matches_textbook_gp():
@@ -56,7 +55,7 @@ def test_gp_log_evidence_matches_textbook_gp():
 
 def test_gp_predictive_without_frames_is_the_prior():
     kernel = index_kernel(5, (1.0, 1.0, 0.0, 16.0))
-    mean, var, _ = gp_predictive(np.zeros(5), np.zeros((5, 3)), kernel, 10.0)
+    mean, var = gp_predictive(np.zeros(5), np.zeros((5, 3)), kernel, 10.0)
     assert_allclose(mean, 0.0)
     assert_allclose(var, np.diag(kernel) + 0.1)
     assert (

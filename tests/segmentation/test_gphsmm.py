@@ -248,7 +248,7 @@ def test_invalid_theta_raises():
 
 
 def test_refine_moves_class_change_to_still_stretch():
-    from sksew.segmentation._gphsmm import _refine
+    from sksew.segmentation._boundaries import refine_boundaries as _refine
 
     t = np.arange(100.0)
     # Moving, still over frames 40-49, moving again.
@@ -261,7 +261,7 @@ def test_refine_moves_class_change_to_still_stretch():
 
 
 def test_refine_keeps_length_bounds():
-    from sksew.segmentation._gphsmm import _refine
+    from sksew.segmentation._boundaries import refine_boundaries as _refine
 
     t = np.arange(100.0)
     x = np.where(t < 40, t, np.where(t < 50, 40.0, t - 10.0))[:, None]

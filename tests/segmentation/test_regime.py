@@ -133,7 +133,7 @@ def test_segments_table_matches_labels():
     seg = model.segments_
     assert list(seg.columns) == ["trial", "start", "stop", "regime", "n_units"]
     assert seg["n_units"].sum() == sum(
-        len(s[0]) for s in model.segmenter_._train_segments
+        len(s.starts) for s in model.segmenter_._unit_segments()[0]
     )
     for trial, lab in enumerate(model.labels_):
         rows = seg[seg.trial == trial]

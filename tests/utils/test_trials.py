@@ -11,7 +11,6 @@ from sksew.utils._trials import (
     check_trials,
     pack_trials,
     restore_form,
-    unpack_trials,
 )
 
 
@@ -155,8 +154,8 @@ def test_pack_unpack_round_trip():
     trials = [np.arange(6.0).reshape(3, 2), np.arange(4.0).reshape(2, 2)]
     values, offsets = pack_trials(trials)
     assert_array_equal(offsets, [0, 3, 5])
-    for got, want in zip(unpack_trials(values, offsets), trials, strict=True):
-        assert_array_equal(got, want)
+    for i, want in enumerate(trials):
+        assert_array_equal(values[offsets[i] : offsets[i + 1]], want)
 
 
 def test_check_frame_targets_per_frame_and_per_trial():
