@@ -100,7 +100,9 @@ EXPECTED_FAILED_CHECKS = {
         _PROJECTOR_TRIPLES,
     ),
 }
-ESTIMATORS = [est() for _, est in all_estimators()]
+# The checks' data carry no sampling rate; LowPassFilter needs one.
+_INIT_PARAMS = {"LowPassFilter": dict(fs=100.0)}
+ESTIMATORS = [est(**_INIT_PARAMS.get(name, {})) for name, est in all_estimators()]
 
 
 def _expected_failed_checks(estimator):
@@ -121,6 +123,7 @@ def test_all_estimators_found():
     names = {name for name, _ in all_estimators()}
     expected = {
         "FingerWidthCalibrator",
+        "GapFiller",
         "LowPassFilter",
         "PlanarProjector",
         "GPHSMMSegmenter",

@@ -10,12 +10,15 @@ from sksew.io._shokac_serial import (
     stream_shokac,
 )
 from sksew.io._split import split_trials
-from sksew.io._tidy import from_trials, to_trials
+from sksew.io._tidy import from_trials, labels_to_frame, to_trials
+from sksew.utils._trial_list import Trials
 
 __all__ = [
     "FormatError",
     "ShokacSerialReader",
+    "Trials",
     "from_trials",
+    "labels_to_frame",
     "read_c3d",
     "read_motive",
     "read_shokac",

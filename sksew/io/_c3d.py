@@ -465,7 +465,9 @@ def write_c3d(df, path, *, fs=None, length_units="mm"):
         )
     one = df.assign(trial=0)
     names = [str(n) for n in pd.unique(one["marker"])]
-    (trial,) = to_trials(one, names=names, channels=["x", "y", "z"], entity="marker")
+    (trial,) = to_trials(
+        one, names=names, channels=["x", "y", "z"], entity="marker", jumps="join"
+    )
     frames = pd.unique(one["frame"])
     frames = np.asarray(frames, dtype=np.int64)
     if len(frames) and (np.diff(frames) != 1).any():

@@ -5,6 +5,8 @@ from numbers import Real
 import numpy as np
 import pandas as pd
 
+from sksew.utils._time import duration_frames, is_duration, parse_seconds
+
 __all__ = ["split_trials"]
 
 
@@ -23,12 +25,36 @@ def _cuts(values, name):
     return cuts
 
 
-def split_trials(df, *, at_times=None, at_frames=None, by=None):
+def _gap_trials(df, at_gaps):
+    """Trial numbers that start anew after every gap longer than `at_gaps`."""
+    if is_duration(at_gaps):
+        column, limit = "time", parse_seconds(at_gaps, "at_gaps")
+    else:
+        column = "frame"
+        limit = duration_frames(at_gaps, None, "at_gaps", who="split_trials", low=1)
+    if column not in df.columns:
+        raise ValueError(
+            f"at_gaps={at_gaps!r} needs a {column!r} column; columns are "
+            f"{list(df.columns)}."
+        )
+    values = df[column].to_numpy(dtype=np.float64)
+    if np.isnan(values).any():
+        row = int(np.flatnonzero(np.isnan(values))[0])
+        raise ValueError(
+            f"Column {column!r} must be free of NaN to split at gaps; row {row} "
+            "is NaN."
+        )
+    distinct, code = np.unique(values, return_inverse=True)
+    new_trial = np.r_[0, np.diff(distinct) > limit].astype(np.int64)
+    return np.cumsum(new_trial)[code]
+
+
+def split_trials(df, *, at_times=None, at_frames=None, by=None, at_gaps=None):
     """Cut one long recording into trials.
 
     Assigns a new ``trial`` number to every row of a tidy marker or force
     frame; no row is dropped, reordered or otherwise changed. Give exactly one
-    of ``at_times``, ``at_frames`` or ``by``.
+    of ``at_times``, ``at_frames``, ``by`` or ``at_gaps``.
 
     Parameters
     ----------
@@ -48,6 +74,12 @@ def split_trials(df, *, at_times=None, at_frames=None, by=None):
         label that comes back later starts a new trial), numbered 0, 1, ...
         NaN values form runs like any other value. The column must have one
         value per frame (the same for all markers or sensors of a frame).
+    at_gaps : int or str, default=None
+        Cut wherever the recording has a gap: a new trial starts wherever two
+        consecutive frames lie further apart than this, as a duration
+        (``"0.5s"``, compared with the ``time`` column) or a number of frames
+        (an int, compared with the ``frame`` column). Trials are numbered 0,
+        1, ... in the order of their times (or frames).
 
     Returns
     -------
@@ -80,6 +112,9 @@ def split_trials(df, *, at_times=None, at_frames=None, by=None):
     [0, 0, 1, 1, 1]
     >>> split_trials(df, by="task")["trial"].tolist()
     [0, 0, 1, 1, 2]
+    >>> jumpy = df.assign(time=[0, .1, .2, 1.3, 1.4])  # 1.1 s without frames
+    >>> split_trials(jumpy, at_gaps="0.5s")["trial"].tolist()
+    [0, 0, 0, 1, 1]
     """
     if not isinstance(df, pd.DataFrame):
         raise TypeError(f"df must be a pandas DataFrame; got {type(df).__name__}.")
@@ -89,12 +124,13 @@ def split_trials(df, *, at_times=None, at_frames=None, by=None):
             ("at_times", at_times),
             ("at_frames", at_frames),
             ("by", by),
+            ("at_gaps", at_gaps),
         )
         if value is not None
     ]
     if len(given) != 1:
         raise ValueError(
-            "Give exactly one of at_times, at_frames or by; got "
+            "Give exactly one of at_times, at_frames, by or at_gaps; got "
             f"{given if given else 'none'}."
         )
     if "trial" in df.columns and df["trial"].nunique(dropna=False) > 1:
@@ -103,7 +139,9 @@ def split_trials(df, *, at_times=None, at_frames=None, by=None):
             f"{list(pd.unique(df['trial']))[:5]}. Split each recording on its own "
             "(e.g. per groupby('trial') group) and renumber."
         )
-    if at_times is not None or at_frames is not None:
+    if at_gaps is not None:
+        trial = _gap_trials(df, at_gaps)
+    elif at_times is not None or at_frames is not None:
         column, name = (
             ("time", "at_times") if at_times is not None else ("frame", "at_frames")
         )

@@ -2,11 +2,14 @@
 
 from sksew.preprocessing._calibration import FingerWidthCalibrator, calibration_rmse
 from sksew.preprocessing._filter import LowPassFilter
+from sksew.preprocessing._gaps import GapFiller, gap_table
 from sksew.preprocessing._projection import PlanarProjector
 
 __all__ = [
     "FingerWidthCalibrator",
+    "GapFiller",
     "LowPassFilter",
     "PlanarProjector",
     "calibration_rmse",
+    "gap_table",
 ]

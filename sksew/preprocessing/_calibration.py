@@ -246,7 +246,7 @@ class FingerWidthCalibrator(
     >>> from sklearn.frozen import FrozenEstimator
     >>> from sklearn.pipeline import make_pipeline
     >>> from sksew.preprocessing import LowPassFilter
-    >>> pipe = make_pipeline(FrozenEstimator(cal), LowPassFilter())
+    >>> pipe = make_pipeline(FrozenEstimator(cal), LowPassFilter(fs=100.0))
     >>> trials = [np.full((50, 1), 8.0), np.full((60, 1), 4.0)]
     >>> out = pipe.fit(trials, ["one", "several"]).transform(trials)
     >>> float(out[0][0, 0].round(3))

@@ -424,10 +424,17 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 "GPHSMMSegmenter needs complete frames; pass interpolate_gaps=True "
                 "to fill the gaps by linear interpolation, or cut the trial."
             )
-        filled, n_filled = interpolate_gaps(trials)
+        filled, gaps = interpolate_gaps(trials)
+        if not gaps["filled"].all():
+            k = int(np.flatnonzero(~gaps["filled"])[0])
+            raise ValueError(
+                f"Trial {gaps['trial'][k]} channel {gaps['channel'][k]} is NaN in "
+                "every frame; gap filling needs at least one value per channel. "
+                "Drop the trial or the channel."
+            )
         warn(
-            f"Filled {n_filled.sum()} frame(s) with missing values in "
-            f"{np.count_nonzero(n_filled)} trial(s) by linear interpolation "
+            f"Filled {n_bad.sum()} frame(s) with missing values in "
+            f"{np.count_nonzero(n_bad)} trial(s) by linear interpolation "
             f"(first: trial {first})."
         )
         return filled, form

@@ -27,6 +27,7 @@ from numbers import Number
 import numpy as np
 
 from sksew.utils._sklearn_compat import validate_data
+from sksew.utils._trial_list import Trials
 
 __all__ = [
     "TrialForm",
@@ -53,10 +54,17 @@ class TrialForm:
         ``"univariate"``: 2-D array of equal-length univariate trials.
     n_frames : int or None
         Padded length of the 3-D form (``None`` for the other forms).
+    fs : float or None
+        Sampling rate carried by the input (a :class:`~sksew.io.Trials`).
+    source : Trials or None
+        The input itself when it was a :class:`~sksew.io.Trials`, so that
+        :func:`restore_form` can hand its rate and origin on.
     """
 
     kind: str
     n_frames: int | None = None
+    fs: float | None = None
+    source: Trials | None = None
 
 
 def _name(estimator):
@@ -65,6 +73,38 @@ def _name(estimator):
 
 def _is_scalar(value):
     return isinstance(value, Number | np.generic | str | bytes)
+
+
+def _check_not_a_frame(X, name):
+    """Point a tidy or wide DataFrame at sksew.io.to_trials."""
+    columns = getattr(X, "columns", None)
+    if columns is None or not hasattr(X, "dtypes"):
+        return
+    cols = [str(c) for c in columns]
+    tidy = {"trial", "frame", "marker", "sensor"} & set(cols)
+    numeric = all(getattr(dt, "kind", "O") in "biuf" for dt in X.dtypes)
+    if tidy or not numeric:
+        kind = "a tidy DataFrame" if tidy else "a DataFrame with non-numeric columns"
+        raise TypeError(
+            f"{name} got {kind} (columns {cols[:8]}{'...' if len(cols) > 8 else ''}), "
+            "but it takes a trial collection: a list of (n_frames, n_channels) "
+            "arrays. Build one with sksew.io.to_trials(df, names=[...]) (one trial "
+            "per value of the 'trial' column, the chosen markers' or sensors' "
+            "channels side by side), or pass [df.to_numpy()] for a wide frame "
+            "that is one trial."
+        )
+
+
+def _unmask(X):
+    """A masked array (or list of them) with its masked values as NaN."""
+    if isinstance(X, np.ma.MaskedArray):
+        return np.ma.filled(X.astype(np.float64), np.nan)
+    if isinstance(X, list | tuple) and any(
+        isinstance(t, np.ma.MaskedArray) for t in X
+    ):
+        out = [_unmask(t) for t in X]
+        return X.with_trials(out) if isinstance(X, Trials) else out
+    return X
 
 
 def _detect(X):
@@ -164,6 +204,7 @@ def check_trials(
     reset,
     allow_nan=False,
     min_frames=1,
+    usable_frames=None,
     return_form=False,
 ):
     """Validate a trial collection and return it as a list of 2-D arrays.
@@ -175,9 +216,11 @@ def check_trials(
         (and ``n_features_in_`` for 2-D input) when ``reset=True``. ``None``
         validates without touching any estimator (for functions).
     X : trial collection
-        List of ``(n_frames_i, n_channels)`` arrays, list of 1-D arrays,
-        NaN-padded ``(n_trials, n_frames, n_channels)`` array, or
-        ``(n_trials, n_frames)`` array of univariate trials.
+        List of ``(n_frames_i, n_channels)`` arrays (or a
+        :class:`~sksew.io.Trials`), list of 1-D arrays, NaN-padded
+        ``(n_trials, n_frames, n_channels)`` array, or ``(n_trials, n_frames)``
+        array of univariate trials. Masked values of numpy masked arrays are
+        read as NaN.
     y : array-like of shape (n_trials,), default=None
         One target per trial, validated and returned beside the trials.
     reset : bool
@@ -188,6 +231,11 @@ def check_trials(
         are NaN in every channel of a 3-D array are padding either way.
     min_frames : int, default=1
         Fewest frames a trial may have.
+    usable_frames : int, default=None
+        Fewest frames the estimator can make use of in a trial. A 2-D array
+        that, read as ``(n_trials, n_frames)``, has fewer frames per trial is
+        an error that names the other reading (one multichannel trial passed
+        bare). ``None`` means `min_frames`.
     return_form : bool, default=False
         Whether to also return the :class:`TrialForm` of ``X``.
 
@@ -208,8 +256,11 @@ def check_trials(
     >>> [t.shape for t in trials]
     [(3, 2), (5, 2)]
     """
-    kind = _detect(X)
     name = _name(estimator)
+    _check_not_a_frame(X, name)
+    source = X if isinstance(X, Trials) else None
+    X = _unmask(X)
+    kind = _detect(X)
     if kind == "univariate-list":
         X, kind = np.asarray(X, dtype=object), "array"
         try:
@@ -231,14 +282,14 @@ def check_trials(
                 ) from None
             if X.shape[0] == 0:
                 raise ValueError("A trial collection needs at least one trial; got 0.")
-        elif ndim == 2 or ndim < 2:
+        elif ndim == 2:
             # Tabular path: scikit-learn's own validation, so the common checks'
-            # messages (1-D input, sparse input, feature counts) are the usual ones.
+            # messages (sparse input, feature counts) are the usual ones.
             kwargs = dict(
                 reset=reset,
                 dtype=np.float64,
                 ensure_all_finite=False,
-                ensure_min_features=min_frames,
+                ensure_min_features=1,
             )
             if estimator is None:
                 from sklearn.utils import check_array
@@ -249,12 +300,27 @@ def check_trials(
             else:
                 X, y = validate_data(estimator, X, y, **kwargs)
             kind = "univariate"
+            _check_univariate_reading(X, name, max(min_frames, usable_frames or 1))
+        elif ndim < 2:
+            shape = np.shape(X)
+            raise ValueError(
+                f"{name} got a {ndim}-D array of shape {shape}, but a trial "
+                "collection holds trials. Reshape your data: for one univariate "
+                f"trial of {shape[0] if shape else 1} frames pass [x] (or "
+                "x.reshape(1, -1)); for several trials pass a list of arrays, or a "
+                "2-D array of shape (n_trials, n_frames)."
+            )
         else:
             raise ValueError(
                 f"A trial array must be 2-D (n_trials, n_frames) or 3-D "
                 f"(n_trials, n_frames, n_channels); got {ndim} dimensions."
             )
-    form = TrialForm(kind, X.shape[1] if kind == "padded" else None)
+    form = TrialForm(
+        kind,
+        X.shape[1] if kind == "padded" else None,
+        fs=None if source is None else source.fs,
+        source=source if kind in ("list", "list1d") else None,
+    )
 
     if kind == "univariate":
         trials = [np.ascontiguousarray(row[:, np.newaxis]) for row in X]
@@ -273,7 +339,8 @@ def check_trials(
         raise ValueError(
             "All trials must have the same number of channels; got "
             f"{shown} (trial {first_odd} has {channel_counts[first_odd]}, trial 0 "
-            f"has {channel_counts[0]})."
+            f"has {channel_counts[0]}). Select the same markers and channels for "
+            "every trial (sksew.io.to_trials does)."
         )
     for i, trial in enumerate(trials):
         if trial.shape[0] == 0:
@@ -309,6 +376,20 @@ def check_trials(
     if return_form:
         out.append(form)
     return out[0] if len(out) == 1 else tuple(out)
+
+
+def _check_univariate_reading(X, name, usable):
+    """A 2-D array too short as (n_trials, n_frames) is likely one bare trial."""
+    n_trials, n_frames = X.shape
+    if n_frames >= usable:
+        return
+    raise ValueError(
+        f"{name} read X of shape {X.shape} as {n_trials} univariate trials of "
+        f"{n_frames} frame(s) each ({n_frames} feature(s) per row, scikit-learn's "
+        f"(n_trials, n_frames) form), but it needs at least {usable} frames per "
+        f"trial. If X is one trial of {n_trials} frames and {n_frames} channels, "
+        "pass it in a list: [X]."
+    )
 
 
 def _check_trial_targets(y, n_trials):
@@ -413,7 +494,8 @@ def restore_form(trials, form):
     -------
     X_out : list of ndarray or ndarray
         A list for list input (1-D arrays for ``"list1d"`` when one channel
-        comes out), a NaN-padded 3-D array for 3-D input, and a 2-D array for
+        comes out; a :class:`~sksew.io.Trials` with the input's rate for a
+        ``Trials``), a NaN-padded 3-D array for 3-D input, and a 2-D array for
         2-D input when one channel comes out (a 3-D array otherwise).
 
     Examples
@@ -426,10 +508,10 @@ def restore_form(trials, form):
     if form.kind not in _FORMS:
         raise ValueError(f"form.kind must be one of {_FORMS}; got {form.kind!r}.")
     n_out = trials[0].shape[1] if trials else 0
-    if form.kind == "list":
-        return list(trials)
-    if form.kind == "list1d":
-        return [t[:, 0] for t in trials] if n_out == 1 else list(trials)
+    if form.kind in ("list", "list1d"):
+        if form.kind == "list1d" and n_out == 1:
+            trials = [t[:, 0] for t in trials]
+        return list(trials) if form.source is None else form.source.with_trials(trials)
     lengths = {t.shape[0] for t in trials}
     if form.kind == "univariate" and n_out == 1 and len(lengths) == 1:
         return np.stack([t[:, 0] for t in trials])
@@ -499,59 +581,130 @@ def restore_labels(labels, form):
     return labels
 
 
-def interpolate_gaps(trials):
-    """Fill the NaN frames of every channel by linear interpolation.
+_GAP_METHODS = ("linear", "cubic", "pchip")
+
+
+def find_gaps(trial):
+    """Every run of NaN frames in every channel of one trial.
+
+    Parameters
+    ----------
+    trial : ndarray of shape (n_frames, n_channels)
+        One trial.
+
+    Returns
+    -------
+    channel, start, stop : ndarray of shape (n_gaps,)
+        Int64 channel, first NaN frame and the frame after the last of each
+        gap, ordered by channel, then start.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import find_gaps
+    >>> [a.tolist() for a in find_gaps(np.array([[0.0], [np.nan], [np.nan], [3.0]]))]
+    [[0], [1], [3]]
+    """
+    missing = np.isnan(trial).T
+    padded = np.zeros((missing.shape[0], missing.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = missing
+    edges = np.diff(padded, axis=1)
+    channel, start = np.nonzero(edges == 1)
+    _, stop = np.nonzero(edges == -1)
+    return channel.astype(np.int64), start.astype(np.int64), stop.astype(np.int64)
+
+
+def _fill_channel(values, frames, gaps, method):
+    """Fill the given gaps ``[(start, stop), ...]`` of one channel in place."""
+    ok = ~np.isnan(values)
+    x, y = frames[ok], values[ok]
+    targets = np.concatenate([frames[a:b] for a, b in gaps])
+    inside = (targets > x[0]) & (targets < x[-1])
+    # Before the first and after the last value: the nearest value (no
+    # extrapolation); between values, the chosen interpolant.
+    out = np.where(targets < x[0], y[0], y[-1])
+    if inside.any():
+        if method == "linear" or len(x) < 3:
+            out[inside] = np.interp(targets[inside], x, y)
+        else:
+            from scipy.interpolate import CubicSpline, PchipInterpolator
+
+            curve = CubicSpline(x, y) if method == "cubic" else PchipInterpolator(x, y)
+            out[inside] = curve(targets[inside])
+    values[targets] = out
+
+
+def interpolate_gaps(trials, *, method="linear", max_gap=None):
+    """Fill runs of NaN frames in every channel by interpolation.
 
     Each channel of each trial is interpolated on its own, over the frame
-    index; NaN values before the first or after the last finite value take
-    that value.
+    index, from all its finite values. NaN frames before the first or after
+    the last finite value take that value (no extrapolation).
 
     Parameters
     ----------
     trials : list of ndarray of shape (n_frames_i, n_channels)
         Validated trials (output of :func:`check_trials` with
         ``allow_nan=True``); they are not modified.
+    method : {"linear", "cubic", "pchip"}, default="linear"
+        Straight lines, a cubic spline (:class:`scipy.interpolate.CubicSpline`)
+        or a shape-preserving cubic (:class:`scipy.interpolate.PchipInterpolator`,
+        no overshoot) through the channel's finite values. Channels with fewer
+        than 3 values are filled linearly.
+    max_gap : int, default=None
+        Longest gap filled, in frames; longer gaps stay NaN. ``None`` fills
+        every gap of a channel that has at least one value.
 
     Returns
     -------
     filled : list of ndarray of shape (n_frames_i, n_channels)
         The trials with their gaps filled (the input arrays where nothing was
         missing).
-    n_filled : ndarray of shape (n_trials,)
-        Int64 number of frames of each trial in which at least one channel was
-        filled.
-
-    Raises
-    ------
-    ValueError
-        If a channel of a trial has no finite value at all.
+    gaps : dict of ndarray
+        Every gap: ``trial, channel, start, stop`` (Int64, ``stop`` is the
+        frame after the last) and ``filled`` (bool; false for gaps longer than
+        `max_gap` and channels with no value at all).
 
     Examples
     --------
     >>> import numpy as np
     >>> from sksew.utils._trials import interpolate_gaps
-    >>> filled, n_filled = interpolate_gaps([np.array([[0.0], [np.nan], [2.0]])])
-    >>> filled[0].ravel().tolist(), n_filled.tolist()
-    ([0.0, 1.0, 2.0], [1])
+    >>> filled, gaps = interpolate_gaps([np.array([[0.0], [np.nan], [2.0]])])
+    >>> filled[0].ravel().tolist(), gaps["filled"].tolist()
+    ([0.0, 1.0, 2.0], [True])
     """
-    filled = []
-    n_filled = np.zeros(len(trials), dtype=np.int64)
+    if method not in _GAP_METHODS:
+        raise ValueError(f"method must be one of {list(_GAP_METHODS)}; got {method!r}.")
+    filled, parts = [], []
     for i, trial in enumerate(trials):
-        missing = np.isnan(trial)
-        if not missing.any():
+        channel, start, stop = find_gaps(trial)
+        if channel.size == 0:
             filled.append(trial)
             continue
-        n_filled[i] = int(missing.any(axis=1).sum())
+        n_frames = trial.shape[0]
+        empty = np.isnan(trial).all(axis=0)
+        ok = ~empty[channel]
+        if max_gap is not None:
+            ok &= stop - start <= max_gap
+        parts.append((np.full(channel.size, i), channel, start, stop, ok))
+        if not ok.any():
+            filled.append(trial)
+            continue
         trial = trial.copy()
-        frames = np.arange(trial.shape[0])
-        for ch in np.flatnonzero(missing.any(axis=0)):
-            ok = ~missing[:, ch]
-            if not ok.any():
-                raise ValueError(
-                    f"Trial {i} channel {ch} is NaN in every frame; gap filling "
-                    "needs at least one value per channel. Drop the trial or the "
-                    "channel."
-                )
-            trial[~ok, ch] = np.interp(frames[~ok], frames[ok], trial[ok, ch])
-        filled.append(trial)
-    return filled, n_filled
+        frames = np.arange(n_frames)
+        for ch in np.unique(channel[ok]):
+            mine = ok & (channel == ch)
+            _fill_channel(
+                trial[:, ch], frames, list(zip(start[mine], stop[mine])), method
+            )
+        filled.append(np.ascontiguousarray(trial))
+    names = ("trial", "channel", "start", "stop", "filled")
+    gaps = {
+        name: np.concatenate([p[k] for p in parts]).astype(
+            bool if name == "filled" else np.int64
+        )
+        if parts
+        else np.zeros(0, dtype=bool if name == "filled" else np.int64)
+        for k, name in enumerate(names)
+    }
+    return filled, gaps

@@ -119,10 +119,10 @@ def test_to_trials_on_several_files_with_jumps(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         df = read_motive([a, b], trial=["x", "y"])
-    trials, ids = to_trials(df, return_ids=True)
+    trials, ids = to_trials(df, jumps="join", return_ids=True)
     assert ids.tolist() == ["x", "y"]
     assert [t.shape[0] for t in trials] == [3, 2]  # no frame dropped or invented
-    back = from_trials(trials, like=df)
+    back = from_trials(trials, like=df, jumps="join")
     pd.testing.assert_frame_equal(back, df)
 
 

@@ -29,7 +29,7 @@ def _amplitude(signal, trim=100):
     return np.abs(signal[trim:-trim]).max(axis=0)
 
 
-@parametrize_with_checks([LowPassFilter(padlen=0)])
+@parametrize_with_checks([LowPassFilter(padlen=0, fs=100.0)])
 def test_sklearn_checks_padlen_zero(estimator, check):
     # The default padlen needs 16 frames per trial; the checks send fewer.
     check(estimator)
@@ -45,13 +45,13 @@ def test_removes_10hz_keeps_1hz():
 
 def test_mixed_signal_recovers_slow_component():
     trial = _sines(1000, 1.0) + 0.5 * _sines(1000, 10.0)
-    out = LowPassFilter().fit_transform([trial])[0]
+    out = LowPassFilter(fs=100.0).fit_transform([trial])[0]
     assert_allclose(out[100:-100], _sines(1000, 1.0)[100:-100], atol=0.01)
 
 
 def test_zero_phase_no_lag():
     trial = _sines(1000, 1.0)
-    out = LowPassFilter().fit_transform([trial])[0][:, 0]
+    out = LowPassFilter(fs=100.0).fit_transform([trial])[0][:, 0]
     lags = np.arange(-20, 21)
     core = slice(100, 900)
     corr = [np.dot(trial[core, 0], np.roll(out, lag)[core]) for lag in lags]
@@ -68,7 +68,7 @@ def test_matches_scipy_sosfiltfilt():
 def test_variable_length_trials_filtered_independently():
     rng = np.random.default_rng(0)
     trials = [rng.standard_normal((n, 2)) for n in (40, 250, 97)]
-    filt = LowPassFilter().fit(trials)
+    filt = LowPassFilter(fs=100.0).fit(trials)
     together = filt.transform(trials)
     for trial, out in zip(trials, together, strict=True):
         assert_allclose(out, filt.transform([trial])[0])
@@ -79,23 +79,23 @@ def test_padded_3d_padding_untouched():
     trials = [rng.standard_normal((n, 2)) for n in (60, 45)]
     padded = np.full((2, 60, 2), np.nan)
     padded[0], padded[1, :45] = trials
-    out = LowPassFilter().fit_transform(padded)
+    out = LowPassFilter(fs=100.0).fit_transform(padded)
     assert out.shape == padded.shape
     assert_array_equal(np.isnan(out), np.isnan(padded))
-    assert_allclose(out[1, :45], LowPassFilter().fit_transform(trials)[1])
+    assert_allclose(out[1, :45], LowPassFilter(fs=100.0).fit_transform(trials)[1])
 
 
 def test_univariate_2d_round_trip():
     X = np.random.default_rng(0).standard_normal((4, 50))
-    out = LowPassFilter().fit_transform(X)
+    out = LowPassFilter(fs=100.0).fit_transform(X)
     assert out.shape == X.shape
-    assert_allclose(out[2], LowPassFilter().fit_transform([X[2][:, None]])[0][:, 0])
+    assert_allclose(out[2], LowPassFilter(fs=100.0).fit_transform([X[2][:, None]])[0][:, 0])
 
 
 def test_list_of_1d_trials_round_trip():
     rng = np.random.default_rng(0)
     trials = [rng.standard_normal(30), rng.standard_normal(41)]
-    out = LowPassFilter().fit_transform(trials)
+    out = LowPassFilter(fs=100.0).fit_transform(trials)
     assert [t.shape for t in out] == [(30,), (41,)]
 
 
@@ -103,64 +103,80 @@ def test_short_trial_raises_naming_trial_and_minimum():
     trials = [np.zeros((30, 1)), np.zeros((10, 1))]
     message = r"Trial 1 has 10 frame\(s\); .* padlen=15 needs at least 16 frames"
     with pytest.raises(ValueError, match=message):
-        LowPassFilter().fit_transform(trials)
+        LowPassFilter(fs=100.0).fit_transform(trials)
 
 
 def test_minimum_length_follows_order():
     # order=3: one section has no z^-2 terms, so scipy's padlen is 3 * 4 = 12.
     with pytest.raises(ValueError, match=r"needs at least 13 frames"):
-        LowPassFilter(order=3).fit_transform([np.zeros((12, 1))])
-    LowPassFilter(order=3).fit_transform([np.zeros((13, 1))])
+        LowPassFilter(order=3, fs=100.0).fit_transform([np.zeros((12, 1))])
+    LowPassFilter(order=3, fs=100.0).fit_transform([np.zeros((13, 1))])
 
 
 def test_padlen_zero_filters_short_trials():
-    out = LowPassFilter(padlen=0).fit_transform([np.ones((3, 1))])[0]
+    out = LowPassFilter(padlen=0, fs=100.0).fit_transform([np.ones((3, 1))])[0]
     assert_allclose(out, np.ones((3, 1)))
 
 
 def test_cutoff_above_nyquist_raises():
     message = r"cutoff must be below the Nyquist frequency fs/2=50 Hz; got cutoff=60"
     with pytest.raises(ValueError, match=message):
-        LowPassFilter(cutoff=60.0).fit([np.zeros((20, 1))])
+        LowPassFilter(cutoff=60.0, fs=100.0).fit([np.zeros((20, 1))])
 
 
-def test_nan_inside_trial_raises():
-    trial = np.zeros((20, 1))
-    trial[5] = np.nan
-    with pytest.raises(ValueError, match="Trial 0 contains NaN at frame 5"):
-        LowPassFilter().fit_transform([trial])
+def test_gaps_stay_nan_and_each_stretch_is_filtered_alone():
+    rng = np.random.default_rng(0)
+    trial = rng.normal(size=(80, 2))
+    trial[30:35, 0] = np.nan
+    out = LowPassFilter(fs=100.0).fit_transform([trial])[0]
+    assert_array_equal(np.isnan(out), np.isnan(trial))
+    alone = LowPassFilter(fs=100.0).fit_transform([trial[35:, :1]])[0]
+    assert_allclose(out[35:, :1], alone)
+    whole = LowPassFilter(fs=100.0).fit_transform([trial[:, 1:]])[0]
+    assert_allclose(out[:, 1:], whole)
+
+
+def test_short_stretch_between_gaps_is_padded_less_and_lone_frame_kept():
+    trial = np.ones((40, 1))
+    trial[10] = np.nan
+    trial[[12, 14]] = np.nan  # frame 11 alone, frame 13 alone
+    trial[11] = 5.0
+    out = LowPassFilter(fs=100.0).fit_transform([trial])[0]
+    assert out[11, 0] == 5.0
+    assert_allclose(out[15:], 1.0)
 
 
 def test_channel_mismatch_raises():
-    filt = LowPassFilter().fit([np.zeros((20, 2))])
+    filt = LowPassFilter(fs=100.0).fit([np.zeros((20, 2))])
     with pytest.raises(ValueError, match=r"X has 3 channel\(s\), but LowPassFilter"):
         filt.transform([np.zeros((20, 3))])
 
 
 def test_does_not_store_sos():
-    filt = LowPassFilter().fit([np.zeros((20, 1))])
+    filt = LowPassFilter(fs=100.0).fit([np.zeros((20, 1))])
     assert [k for k in vars(filt) if k.endswith("_") and not k.startswith("_")] == [
-        "n_channels_in_"
+        "n_channels_in_",
+        "fs_",
     ]
 
 
 def test_pickle_round_trip_identical_transform():
     trials = [np.random.default_rng(0).standard_normal((80, 2))]
-    filt = LowPassFilter(cutoff=3.0).fit(trials)
+    filt = LowPassFilter(cutoff=3.0, fs=100.0).fit(trials)
     loaded = pickle.loads(pickle.dumps(filt))
     assert_array_equal(loaded.transform(trials)[0], filt.transform(trials)[0])
 
 
 def test_same_input_same_output():
     trials = [np.random.default_rng(1).standard_normal((80, 2))]
-    filt = LowPassFilter().fit(trials)
+    filt = LowPassFilter(fs=100.0).fit(trials)
     assert_array_equal(filt.transform(trials)[0], filt.transform(trials)[0])
 
 
 def test_does_not_modify_input():
     trial = np.random.default_rng(2).standard_normal((80, 2))
     copy = trial.copy()
-    LowPassFilter().fit_transform([trial])
+    LowPassFilter(fs=100.0).fit_transform([trial])
     assert_array_equal(trial, copy)
 
 
@@ -174,7 +190,7 @@ def test_grid_search_over_cutoff():
         for label in labels
     ]
     mean = FunctionTransformer(lambda X: np.array([[t[50:-50].max()] for t in X]))
-    pipe = make_pipeline(LowPassFilter(), mean, LogisticRegression())
+    pipe = make_pipeline(LowPassFilter(fs=100.0), mean, LogisticRegression())
     search = GridSearchCV(pipe, {"lowpassfilter__cutoff": [2.0, 45.0]}, cv=3)
     search.fit(trials, labels)
     assert search.best_params_ == {"lowpassfilter__cutoff": 2.0}
