@@ -354,5 +354,7 @@ def test_frozen_calibrator_with_dtw_on_simulated_pickup_trials():
     cal = FingerWidthCalibrator().fit(X_sweep, y_sweep)
     force, labels = make_pickup_trials(n_per_class=10, random_state=0)
     trials = to_trials(force, names="thumb", channels=["fz"])
-    pipe = make_pipeline(FrozenEstimator(cal), LowPassFilter(fs=100.0), DTWNearestTemplate())
+    pipe = make_pipeline(
+        FrozenEstimator(cal), LowPassFilter(fs=100.0), DTWNearestTemplate()
+    )
     assert cross_val_score(pipe, trials, labels, cv=5).mean() >= 0.9

@@ -89,7 +89,9 @@ def test_univariate_2d_round_trip():
     X = np.random.default_rng(0).standard_normal((4, 50))
     out = LowPassFilter(fs=100.0).fit_transform(X)
     assert out.shape == X.shape
-    assert_allclose(out[2], LowPassFilter(fs=100.0).fit_transform([X[2][:, None]])[0][:, 0])
+    assert_allclose(
+        out[2], LowPassFilter(fs=100.0).fit_transform([X[2][:, None]])[0][:, 0]
+    )
 
 
 def test_list_of_1d_trials_round_trip():
