@@ -227,7 +227,7 @@ def _check_fs(df, fs):
         carried = check_rate(carried, "df.attrs['fs']")
     except (TypeError, ValueError):
         carried = None
-    return resolve_rate(fs, carried, who="to_trials", needed=False)
+    return resolve_rate(fs, carried, who="to_trials", needed=False, data="df.attrs")
 
 
 def to_trials(

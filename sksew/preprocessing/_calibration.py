@@ -1,6 +1,5 @@
 """Calibration of the finger-width force sensor against a desk force sensor."""
 
-import warnings
 
 import numpy as np
 from scipy.optimize import brentq, least_squares
@@ -9,8 +8,9 @@ from sklearn.utils.validation import check_is_fitted
 
 from sksew.utils._sklearn_compat import StrOptions, _fit_context
 from sksew.utils._trials import check_frame_targets, check_trials, restore_form
+from sksew.utils._warnings import warn
 
-__all__ = ["FingerWidthCalibrator", "calibration_rmse"]
+__all__ = ["FingerWidthCalibrator", "calibration_rmse", "combine_calibrators"]
 
 # Bounds of the scaled parameters (a / force scale, b / raw scale). A fit that
 # ends on one of them has no optimum inside: the data do not saturate (b and a
@@ -156,9 +156,12 @@ class FingerWidthCalibrator(
     force sensor measures the force pressed on the finger; :meth:`transform`
     turns raw output into newtons and :meth:`inverse_transform` goes back.
 
-    Every channel is fitted on its own against the same desk force, so a
-    multi-channel calibrator suits sensors swept together; calibrate sensors
-    swept separately with one calibrator each.
+    Every calibrated channel is fitted on its own against the same desk
+    force, so a multi-channel calibrator suits sensors swept together. With
+    `channels`, only the chosen channels of a trial are calibrated (e.g. the
+    ``fz`` of each sensor) and the others pass through unchanged. Sensors
+    swept separately get one calibrator each; :func:`combine_calibrators`
+    assembles them into one, for the trials of several fingers.
 
     Parameters
     ----------
@@ -181,17 +184,23 @@ class FingerWidthCalibrator(
         ``method="two_point"``. ``None`` means the forces at 30 % and 90 % of
         the span of the forces used (``low + 0.3 * (high - low)`` and
         ``low + 0.9 * (high - low)``). Only for ``method="two_point"``.
+    channels : array-like of int, default=None
+        Indices of the channels of a trial that are calibrated, one curve
+        each; the other channels are passed through unchanged. ``None``
+        calibrates every channel.
 
     Attributes
     ----------
-    a_ : ndarray of shape (n_channels,)
-        Saturation force of each channel in newtons.
-    b_ : ndarray of shape (n_channels,)
-        Raw-output scale of each channel, in raw sensor units.
-    rmse_ : ndarray of shape (n_channels,)
+    a_ : ndarray of shape (n_curves,)
+        Saturation force of each calibrated channel in newtons.
+    b_ : ndarray of shape (n_curves,)
+        Raw-output scale of each calibrated channel, in raw sensor units.
+    channels_ : ndarray of shape (n_curves,)
+        Index of the channel each curve calibrates.
+    rmse_ : ndarray of shape (n_curves,)
         Root-mean-square error in newtons of the calibrated force against the
         desk force over the samples used for the fit.
-    raw_max_ : ndarray of shape (n_channels,)
+    raw_max_ : ndarray of shape (n_curves,)
         Largest raw output of each channel among the samples used for the
         fit. Above it the curve is extrapolated, and :meth:`transform` warns.
     n_channels_in_ : int
@@ -203,6 +212,7 @@ class FingerWidthCalibrator(
     See Also
     --------
     calibration_rmse : RMSE before and after calibration over force ranges.
+    combine_calibrators : One calibrator from the calibrators of several sweeps.
     sksew.preprocessing.LowPassFilter : Smooths the calibrated force.
 
     Notes
@@ -257,12 +267,34 @@ class FingerWidthCalibrator(
         "method": [StrOptions({"least_squares", "two_point"})],
         "fit_range": ["array-like", None],
         "points": ["array-like", None],
+        "channels": ["array-like", None],
     }
 
-    def __init__(self, method="least_squares", *, fit_range=None, points=None):
+    def __init__(
+        self, method="least_squares", *, fit_range=None, points=None, channels=None
+    ):
         self.method = method
         self.fit_range = fit_range
         self.points = points
+        self.channels = channels
+
+    def _chosen_channels(self, n_channels):
+        """The channel indices the curves calibrate, checked against the trials."""
+        if self.channels is None:
+            return np.arange(n_channels)
+        chosen = np.asarray(self.channels).reshape(-1)
+        if chosen.dtype.kind not in "iu" or chosen.size == 0:
+            raise ValueError(
+                f"channels must list channel indices (ints); got {self.channels!r}."
+            )
+        if chosen.min() < 0 or chosen.max() >= n_channels:
+            raise ValueError(
+                f"channels must be indices below the trials' {n_channels} channel(s); "
+                f"got {self.channels!r}."
+            )
+        if np.unique(chosen).size != chosen.size:
+            raise ValueError(f"channels must not repeat; got {self.channels!r}.")
+        return chosen.astype(np.int64)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -326,7 +358,8 @@ class FingerWidthCalibrator(
                 "points is used only by method='two_point'; got points="
                 f"{self.points!r} with method={self.method!r}."
             )
-        raw = np.concatenate(trials, axis=0)
+        chosen = self._chosen_channels(trials[0].shape[1])
+        raw = np.concatenate(trials, axis=0)[:, chosen]
         force = np.concatenate(targets)
         mask = self._select(force)
         n_used = int(mask.sum())
@@ -348,12 +381,14 @@ class FingerWidthCalibrator(
             x = raw[:, c]
             if np.ptp(x) == 0:
                 raise ValueError(
-                    f"Channel {c} must vary over the samples used for the fit; got a "
+                    f"Channel {chosen[c]} must vary over the samples used for the "
+                    "fit; got a "
                     f"constant raw output {x[0]:g} over {n_used} samples."
                 )
             if np.corrcoef(x, force)[0, 1] <= 0:
                 raise ValueError(
-                    f"The force must increase with the raw output of channel {c} "
+                    "The force must increase with the raw output of channel "
+                    f"{chosen[c]} "
                     "(positive correlation) for F = a(1 - exp(-x/b)) with a, b > 0; "
                     f"got a correlation of {np.corrcoef(x, force)[0, 1]:.3g}. Flip "
                     "the sign of the channel if the sensor counts downwards."
@@ -368,6 +403,7 @@ class FingerWidthCalibrator(
                 a[c], b[c] = _solve_two_point(x1, f1, x2, f2, c)
         self.a_ = a
         self.b_ = b
+        self.channels_ = chosen
         self.rmse_ = np.sqrt(np.mean((_model(raw, a, b) - force[:, None]) ** 2, axis=0))
         self.raw_max_ = raw.max(axis=0)
         return self
@@ -393,20 +429,24 @@ class FingerWidthCalibrator(
         """
         check_is_fitted(self)
         trials, form = check_trials(self, X, reset=False, return_form=True)
-        beyond = np.zeros(self.n_channels_in_, dtype=np.int64)
+        chosen = self.channels_
+        beyond = np.zeros(chosen.size, dtype=np.int64)
         out = []
         for trial in trials:
-            beyond += (trial > self.raw_max_).sum(axis=0)
-            out.append(_model(trial, self.a_, self.b_))
+            part = trial[:, chosen]
+            beyond += (part > self.raw_max_).sum(axis=0)
+            trial = trial.copy()
+            trial[:, chosen] = _model(part, self.a_, self.b_)
+            out.append(trial)
         if beyond.any():
             total = sum(t.shape[0] for t in trials)
-            warnings.warn(
-                f"{int(beyond.sum())} sample(s) (per channel {beyond.tolist()} of "
-                f"{total} frames) exceed the largest raw output used in fit "
-                f"(raw_max_={self.raw_max_.tolist()}); the model saturates towards "
-                "a_ there, so their forces are extrapolated and likely too low.",
-                UserWarning,
-                stacklevel=2,
+            which = "" if self.channels is None else f" {chosen.tolist()}"
+            warn(
+                f"{int(beyond.sum())} sample(s) (per channel{which} "
+                f"{beyond.tolist()} of {total} frames) exceed the largest raw output "
+                f"used in fit (raw_max_={self.raw_max_.tolist()}); the model "
+                "saturates towards a_ there, so their forces are extrapolated and "
+                "likely too low."
             )
         return restore_form(out, form)
 
@@ -427,18 +467,22 @@ class FingerWidthCalibrator(
         """
         check_is_fitted(self)
         trials, form = check_trials(self, X, reset=False, return_form=True)
+        chosen = self.channels_
         out = []
         for i, trial in enumerate(trials):
-            saturated = trial >= self.a_
+            part = trial[:, chosen]
+            saturated = part >= self.a_
             if saturated.any():
-                frame, channel = (int(v) for v in np.argwhere(saturated)[0])
+                frame, k = (int(v) for v in np.argwhere(saturated)[0])
                 raise ValueError(
                     "inverse_transform needs forces below the saturation force a_ "
-                    f"of their channel; trial {i} frame {frame} channel {channel} "
-                    f"has {trial[frame, channel]:g} N >= a_={self.a_[channel]:g} N "
+                    f"of their channel; trial {i} frame {frame} channel {chosen[k]} "
+                    f"has {part[frame, k]:g} N >= a_={self.a_[k]:g} N "
                     f"({int(saturated.sum())} value(s) in this trial)."
                 )
-            out.append(-self.b_ * np.log1p(-trial / self.a_))
+            trial = trial.copy()
+            trial[:, chosen] = -self.b_ * np.log1p(-part / self.a_)
+            out.append(trial)
         return restore_form(out, form)
 
 
@@ -505,6 +549,8 @@ def calibration_rmse(
             f"X has {raw.shape[1]} channel(s), but the calibrator was fitted with "
             f"{calibrator.n_channels_in_} channel(s)."
         )
+    chosen = calibrator.channels_
+    raw = raw[:, chosen]
     calibrated = _model(raw, calibrator.a_, calibrator.b_)
     rows = []
     for low, high in ranges:
@@ -523,15 +569,96 @@ def calibration_rmse(
             np.mean((nominal_gain * raw[mask] - force[mask, None]) ** 2, axis=0)
         )
         after = np.sqrt(np.mean((calibrated[mask] - force[mask, None]) ** 2, axis=0))
-        for c in range(raw.shape[1]):
+        for k, c in enumerate(chosen.tolist()):
             rows.append(
                 {
                     "low": float(low),
                     "high": float(high),
                     "channel": c,
                     "n_samples": n,
-                    "rmse_before": float(before[c]),
-                    "rmse_after": float(after[c]),
+                    "rmse_before": float(before[k]),
+                    "rmse_after": float(after[k]),
                 }
             )
     return pd.DataFrame(rows)
+
+
+def combine_calibrators(calibrators, *, channels=None, n_channels=None):
+    """Assemble one calibrator from the calibrators of several sweeps.
+
+    Each finger's sensor is swept on its own, so each gets its own
+    calibrator; the trials of a task hold the channels of several fingers
+    side by side. The combined calibrator applies the curves of the given
+    calibrators, in order, to consecutive channels (or to `channels`), and
+    passes the other channels through. The same calibrator may be given
+    several times, to apply one calibration to several sensors.
+
+    Parameters
+    ----------
+    calibrators : list of FingerWidthCalibrator
+        Fitted calibrators; their curves (`a_`, `b_`) are taken in order.
+    channels : array-like of int, default=None
+        Channel of the trials each curve calibrates. ``None`` means the first
+        channels, one per curve.
+    n_channels : int, default=None
+        Number of channels of the trials; ``None`` means one more than the
+        largest of `channels`.
+
+    Returns
+    -------
+    calibrator : FingerWidthCalibrator
+        A fitted calibrator. Its parameters say which channels it calibrates;
+        fitting it again would fit every chosen channel to one sweep, so keep
+        it fitted (e.g. in :class:`sklearn.frozen.FrozenEstimator`).
+
+    See Also
+    --------
+    FingerWidthCalibrator : The calibrator of one sweep.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.preprocessing import FingerWidthCalibrator, combine_calibrators
+    >>> force = np.linspace(0.0, 15.0, 301)
+    >>> thumb = FingerWidthCalibrator().fit([-8 * np.log1p(-force / 20)[:, None]],
+    ...                                     [force])
+    >>> index = FingerWidthCalibrator().fit([-5 * np.log1p(-force / 18)[:, None]],
+    ...                                     [force])
+    >>> both = combine_calibrators([thumb, index])
+    >>> both.a_.round(1), both.b_.round(1)
+    (array([20., 18.]), array([8., 5.]))
+    >>> both.transform([np.array([[8.0, 5.0]])])[0].round(2)
+    array([[12.64, 11.38]])
+    """
+    calibrators = list(calibrators)
+    if not calibrators:
+        raise ValueError("combine_calibrators needs at least one calibrator.")
+    for i, cal in enumerate(calibrators):
+        if not isinstance(cal, FingerWidthCalibrator):
+            raise TypeError(
+                f"calibrators[{i}] must be a FingerWidthCalibrator; got "
+                f"{type(cal).__name__}."
+            )
+        check_is_fitted(cal)
+    n_curves = sum(cal.a_.size for cal in calibrators)
+    chosen = (
+        np.arange(n_curves) if channels is None else np.asarray(channels).reshape(-1)
+    )
+    if chosen.size != n_curves:
+        raise ValueError(
+            f"channels must name one channel per curve ({n_curves}); got {channels!r}."
+        )
+    if n_channels is None:
+        n_channels = int(chosen.max()) + 1
+    first = calibrators[0]
+    combined = FingerWidthCalibrator(
+        first.method,
+        fit_range=first.fit_range,
+        points=first.points,
+        channels=None if channels is None else chosen.tolist(),
+    )
+    combined.channels_ = combined._chosen_channels(n_channels)
+    for name in ("a_", "b_", "rmse_", "raw_max_"):
+        setattr(combined, name, np.concatenate([getattr(c, name) for c in calibrators]))
+    combined.n_channels_in_ = int(n_channels)
+    return combined

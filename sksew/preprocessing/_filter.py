@@ -290,7 +290,7 @@ class LowPassFilter(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None)
                 if gappy
                 else filtfilt(trial, sos, padlen)
             )
-        return restore_form(filtered, form)
+        return restore_form(filtered, form, fs=self.fs_)
 
     @staticmethod
     def _filter_gappy(trial, sos, padlen):

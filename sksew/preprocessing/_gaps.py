@@ -16,7 +16,7 @@ from sksew.utils._time import (
 )
 from sksew.utils._trial_list import Trials
 from sksew.utils._trials import check_trials, find_gaps, interpolate_gaps, restore_form
-from sksew.utils._warnings import warn
+from sksew.utils._warnings import reset_warned, warn_once
 
 __all__ = ["GapFiller", "gap_table"]
 
@@ -189,7 +189,7 @@ class GapFiller(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         _, form = check_trials(self, X, reset=True, allow_nan=True, return_form=True)
         self.fs_ = resolve_rate(self.fs, form.fs, who="GapFiller", needed=False)
         self.max_gap_frames_ = self._max_gap_frames(self.fs_)
-        self._warned = False
+        reset_warned(self)
         return self
 
     def transform(self, X):
@@ -225,13 +225,12 @@ class GapFiller(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
                 f"{self.max_gap!r} ({int(long.sum())} such gap(s) in all). Raise "
                 "max_gap, or pass long_gaps='keep' or 'split'."
             )
-        out = restore_form(filled, form)
+        out = restore_form(filled, form, fs=fs)
         n_split = 0
         if long.any() and self.long_gaps == "split":
             out, n_split = self._split(filled, gaps, form)
-        if self.warn and not getattr(self, "_warned", False) and gaps["trial"].size:
-            self._warned = True
-            warn(self._report(gaps, fs, len(trials), n_split))
+        if self.warn and gaps["trial"].size:
+            warn_once(self, "gaps", self._report(gaps, fs, len(trials), n_split))
         return out
 
     def _split(self, filled, gaps, form):

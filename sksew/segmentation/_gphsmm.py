@@ -34,11 +34,22 @@ from sksew.segmentation._gphsmm_kernels import (
     viterbi,
 )
 from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
-from sksew.utils._trials import check_trials, interpolate_gaps, restore_labels
-from sksew.utils._warnings import warn
+from sksew.utils._time import DURATION_TYPES, duration_frames, is_duration, resolve_rate
+from sksew.utils._trials import (
+    carried_rate,
+    check_trials,
+    interpolate_gaps,
+    restore_labels,
+)
+from sksew.utils._warnings import reset_warned, warn, warn_once
 
 __all__ = ["GPHSMMSegmenter"]
 
+# The "auto" settings when the lengths are durations (motion capture): a 6 Hz
+# low-pass before the velocities (used above 15 Hz, where it is below 0.4 fs),
+# and boundaries moved within 0.75 s (docs/segmentation.rst, settings guide).
+_AUTO_SMOOTHING = 6.0
+_AUTO_WINDOW = 0.75
 _SEGMENT_COLUMNS = {
     "trial": np.int64,
     "start": np.int64,
@@ -76,19 +87,24 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     n_classes : int, default=5
         Number of motion classes C. Classes the data does not need stay empty,
         so a generous value is safe.
-    min_length : int, default=3
-        Shortest segment in frames. Trials shorter than this are treated as a
-        single segment (with a warning). For real recordings choose it from
-        the shortest motion you expect, in seconds, times the frame rate
-        ``fs`` (e.g. ``int(0.3 * fs)``).
-    max_length : int, default=20
-        Longest segment in frames (K, the number of GP indices), capped by
-        each trial's length. Choose it from the longest motion in seconds
-        times ``fs``; the cost of a sweep grows linearly with it.
-    mean_length : float, default=None
-        Mean of the Poisson prior on segment lengths, in frames (the typical
-        motion duration times ``fs``). ``None`` means the midpoint of
-        `min_length` and `max_length`. The prior's standard deviation is
+    fs : float, default=None
+        Sampling rate of the trials in Hz. ``None`` takes the rate the trials
+        carry (a :class:`~sksew.io.Trials`, e.g. from
+        :func:`sksew.io.to_trials`); it is needed when a length is a duration
+        or `smoothing` is in Hz. A rate given here and carried by the trials
+        but different is an error.
+    min_length : int or str, default=3
+        Shortest segment: a number of frames, or a duration such as ``"0.5s"``
+        (the shortest motion you expect). Trials shorter than this are treated
+        as a single segment (with a warning).
+    max_length : int or str, default=20
+        Longest segment (K, the number of GP indices), in frames or as a
+        duration (``"3.5s"``); capped by each trial's length. The cost of a
+        sweep grows linearly with it.
+    mean_length : float or str, default=None
+        Mean of the Poisson prior on segment lengths, in frames or as a
+        duration (``"2s"``, the typical motion). ``None`` means the midpoint
+        of `min_length` and `max_length`. The prior's standard deviation is
         ``sqrt(mean_length)`` frames, a narrow preference at high frame rates
         (about 0.13 s for a 2 s mean at 120 Hz).
     use_velocity : bool, default=True
@@ -101,18 +117,18 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     theta : tuple of 4 float, default=(1.0, 1.0, 0.0, 16.0)
         Kernel ``k(i, j) = theta0 exp(-theta1/2 (i-j)^2) + theta2 + theta3 i j``
         over the within-segment frame index (the original work's values).
-    beta : float, default=10.0
+    beta : float, "auto" or None, default=None
         Noise precision of the GP (noise variance ``1 / beta`` in units of
         the standardised data): the scatter of a class's frames about its
-        mean, not the sensor noise. For repeated human motions of varying
-        duration recorded at 100-120 Hz, ``beta=1`` (a scatter of one
-        standard deviation) describes the data; the original ``10`` makes
-        the many correlated frames overconfident (see the user guide).
+        mean, not the sensor noise. ``None`` means ``1.0`` when the lengths are
+        durations (motion capture: repeated human motions of varying duration
+        scatter by about one standard deviation about a start-aligned
+        template) and the original work's ``10.0`` when they are frames.
         ``"auto"`` learns it: after every sweep, beta is set to the value in
         ``[1e-2, 1e4]`` that maximises the summed GP evidence of the classes'
         frames under the current segmentation (type-II maximum likelihood,
-        starting from 10), so it follows the scatter of the data about the
-        class means; the learnt value is `beta_`.
+        starting from 10); the value used is `beta_`. See the
+        :ref:`settings guide <gphsmm-settings>`.
     variance_as_std : bool, default=False
         Use the predictive variance where the Gaussian density expects the
         standard deviation, as a known implementation of the original work
@@ -122,18 +138,23 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         Most Gibbs sweeps (each resamples every trial once) per restart.
     tol : float, default=1e-3
         Stop a restart when at most this fraction of the frames changed class
-        during a sweep (and no class-merge move was made).
+        during a sweep (and no class-merge move was made). A restart also
+        stops when the sampler is stationary: the mean joint log probability
+        of its last 3 sweeps is no higher than that of the 3 before (with no
+        class move in those 6), since a Gibbs sampler at its stationary
+        distribution keeps moving boundaries by a frame or two.
     n_init : int, default=3
         Number of restarts from different random segmentations; the one with
         the highest final joint log probability (`log_likelihood_`) is kept.
-    block_length : int, default=None
-        About how many frames one Gibbs step resamples. Trials longer than
-        this are resampled in stretches that begin and end at current segment
-        boundaries, so that a single long recording still informs the class
-        GPs while one of its stretches is resampled; shorter trials are
-        resampled in groups of about this many frames, with the GPs refitted
-        once per group. ``None`` means a quarter of all training frames;
-        values below ``2 * max_length`` are raised to it.
+    block_length : int or str, default=None
+        About how many frames (or how long, ``"30s"``) one Gibbs step
+        resamples. Trials longer than this are resampled in stretches that
+        begin and end at current segment boundaries, so that a single long
+        recording still informs the class GPs while one of its stretches is
+        resampled; shorter trials are resampled in groups of about this many
+        frames, with the GPs refitted once per group. ``None`` means a quarter
+        of all training frames; values below ``2 * max_length`` are raised to
+        it.
     merge_classes : bool, default=True
         Whether each sweep ends with greedy class-merge moves: two classes
         are merged whenever that raises the joint probability
@@ -145,26 +166,27 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     merge_adjacent : bool, default=True
         Whether `segments_` merges neighbouring segments of the same class
         (the paper's post-processing, section VI-D). Labels are unaffected.
-    smoothing : float, default=None
-        Cut-off of a zero-phase low-pass filter (4th-order Butterworth, run
-        forward and backward) applied to every channel before the features
-        are built, in cycles per frame: the cut-off in Hz divided by the
-        frame rate, e.g. ``6.0 / fs`` for the usual 6 Hz of human-motion
-        marker data. At 120 Hz the frame-to-frame differences of raw marker
-        positions are mostly measurement noise (1 mm of noise gives about
-        0.17 m/s of apparent speed per coordinate); after the filter the
-        velocity outputs are small where the hands stop and large where they
-        move, as Eq. 2 intends. ``None`` uses the trials as given (after gap filling).
-    boundary_window : int, default=0
-        Half-width in frames of the window in which every boundary between
-        two classes in `labels_`, `segments_`, :meth:`predict` and
-        :meth:`predict_segments` is moved, after the Viterbi segmentation,
-        to the frame where the hands stand stillest (see Notes); ``0`` keeps
-        the Viterbi boundaries. Choose it from how far the model's boundaries
-        may miss the stop between two motions, e.g. ``int(0.75 * fs)``.
-        Segments keep at most `max_length` frames and at least `min_length`
-        (except one merged with a neighbour of its own class); classes are
-        unchanged.
+    smoothing : float, "auto" or None, default="auto"
+        Cut-off in Hz of a zero-phase low-pass filter (4th-order Butterworth,
+        run forward and backward, as :class:`~sksew.preprocessing.LowPassFilter`)
+        applied to every channel before the features are built; needs the rate.
+        At 120 Hz the frame-to-frame differences of raw marker positions are
+        mostly measurement noise (1 mm of noise gives about 0.17 m/s of
+        apparent speed per coordinate); after the filter the velocity outputs
+        are small where the hands stop and large where they move, as Eq. 2
+        intends. ``"auto"`` means 6 Hz (the usual cut-off for human-motion
+        marker data) when the lengths are durations, and no filter when they
+        are frames; ``None`` uses the trials as given.
+    boundary_window : int, str or "auto", default="auto"
+        Half-width, in frames or as a duration (``"0.75s"``), of the window in
+        which every boundary between two classes in `labels_`, `segments_`,
+        :meth:`predict` and :meth:`predict_segments` is moved, after the
+        Viterbi segmentation, to the frame where the hands stand stillest (see
+        Notes); ``0`` keeps the Viterbi boundaries. ``"auto"`` means 0.75 s
+        (how far the model's cuts may miss the stop between two motions) when
+        the lengths are durations, and 0 when they are frames. Segments keep
+        at most `max_length` frames and at least `min_length` (except one
+        merged with a neighbour of its own class); classes are unchanged.
     interpolate_gaps : bool, default=False
         Whether NaN frames (occluded markers) are filled by linear
         interpolation along each channel, with a warning counting them.
@@ -190,24 +212,37 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         One row per segment with columns ``trial, start, stop, class,
         log_likelihood``: trial index, first frame, frame after the last,
         class, and the emission log-likelihood of the segment under the final
-        model; the segments of `labels_`.
+        model; the segments of `labels_`. When the rate is known, also
+        ``start_time`` and ``stop_time``: seconds from the trial's first frame
+        (:func:`sksew.io.labels_to_frame` puts labels on the recording's own
+        time axis).
     transition_matrix_ : ndarray of shape (n_classes, n_classes)
         ``p(c | c')`` at ``[c', c]``, from smoothed transition counts.
     start_probability_ : ndarray of shape (n_classes,)
         Probability of each class for the first segment of a trial.
     end_probability_ : ndarray of shape (n_classes,)
         Probability of each class for the last segment of a trial.
-    class_means_ : ndarray of shape (n_classes, max_length, n_channels)
+    class_means_ : ndarray of shape (n_classes, max_length_, n_channels)
         GP posterior mean of each class at each within-segment index, in the
         units of the input (the motion primitives).
-    class_stds_ : ndarray of shape (n_classes, max_length, n_channels)
+    class_stds_ : ndarray of shape (n_classes, max_length_, n_channels)
         Predictive standard deviation of a frame of each class at each index,
         in the units of the input.
-    class_counts_ : ndarray of shape (n_classes, max_length)
+    class_counts_ : ndarray of shape (n_classes, max_length_)
         Number of training frames of each class at each index.
     beta_ : float
-        Noise precision of the final model: `beta`, or the learnt value when
-        ``beta="auto"``.
+        Noise precision of the final model: `beta` (resolved), or the learnt
+        value when ``beta="auto"``.
+    fs_ : float or None
+        Sampling rate of the training trials in Hz (``None`` when unknown).
+    min_length_, max_length_ : int
+        `min_length` and `max_length` in frames.
+    mean_length_ : float
+        Mean of the length prior in frames.
+    boundary_window_ : int
+        Half-width of the boundary refinement in frames.
+    smoothing_ : float or None
+        Cut-off of the smoothing filter in Hz (``None``: no filter).
     log_likelihood_ : ndarray of shape (n_iter,)
         Per sweep of the best restart, the joint log probability
         ``log p(X, segmentation)`` of the standardised features and the
@@ -318,22 +353,38 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
 
     _parameter_constraints: dict = {
         "n_classes": [Interval(Integral, 1, None, closed="left")],
-        "min_length": [Interval(Integral, 1, None, closed="left")],
-        "max_length": [Interval(Integral, 1, None, closed="left")],
-        "mean_length": [Interval(Real, 0, None, closed="neither"), None],
+        "fs": [Interval(Real, 0, None, closed="neither"), None],
+        "min_length": [Interval(Integral, 1, None, closed="left"), *DURATION_TYPES],
+        "max_length": [Interval(Integral, 1, None, closed="left"), *DURATION_TYPES],
+        "mean_length": [
+            Interval(Real, 0, None, closed="neither"),
+            *DURATION_TYPES,
+            None,
+        ],
         "use_velocity": ["boolean"],
         "velocity_scale": [Interval(Real, 0, None, closed="left")],
         "theta": ["array-like"],
-        "beta": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"})],
+        "beta": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"}), None],
         "variance_as_std": ["boolean"],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, 1, closed="both")],
         "n_init": [Interval(Integral, 1, None, closed="left")],
-        "block_length": [Interval(Integral, 1, None, closed="left"), None],
+        "block_length": [
+            Interval(Integral, 1, None, closed="left"),
+            *DURATION_TYPES,
+            None,
+        ],
         "merge_classes": ["boolean"],
         "merge_adjacent": ["boolean"],
-        "smoothing": [Interval(Real, 0, 0.5, closed="neither"), None],
-        "boundary_window": [Interval(Integral, 0, None, closed="left")],
+        "smoothing": [
+            Interval(Real, 0, None, closed="neither"),
+            StrOptions({"auto"}),
+            None,
+        ],
+        "boundary_window": [
+            Interval(Integral, 0, None, closed="left"),
+            *DURATION_TYPES,
+        ],
         "interpolate_gaps": ["boolean"],
         "n_jobs": [Integral, None],
         "random_state": ["random_state"],
@@ -344,13 +395,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self,
         n_classes=5,
         *,
+        fs=None,
         min_length=3,
         max_length=20,
         mean_length=None,
         use_velocity=True,
         velocity_scale=1.0,
         theta=(1.0, 1.0, 0.0, 16.0),
-        beta=10.0,
+        beta=None,
         variance_as_std=False,
         max_iter=20,
         tol=1e-3,
@@ -358,14 +410,15 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         block_length=None,
         merge_classes=True,
         merge_adjacent=True,
-        smoothing=None,
-        boundary_window=0,
+        smoothing="auto",
+        boundary_window="auto",
         interpolate_gaps=False,
         n_jobs=None,
         random_state=None,
         verbose=0,
     ):
         self.n_classes = n_classes
+        self.fs = fs
         self.min_length = min_length
         self.max_length = max_length
         self.mean_length = mean_length
@@ -388,30 +441,97 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.verbose = verbose
 
     # -- validation helpers ---------------------------------------------------
-    def _check_params(self):
+    def _check_theta(self):
         theta = np.asarray(self.theta, dtype=np.float64).reshape(-1)
         if theta.shape != (4,) or not np.isfinite(theta).all() or (theta < 0).any():
             raise ValueError(
                 "theta must hold 4 finite non-negative numbers (theta0, theta1, "
                 f"theta2, theta3); got {self.theta!r}."
             )
-        if self.max_length < self.min_length:
-            raise ValueError(
-                f"max_length must be at least min_length={self.min_length}; got "
-                f"max_length={self.max_length}. Raise max_length or lower "
-                "min_length."
-            )
         return theta
 
-    def _mean_length(self):
-        if self.mean_length is None:
-            return 0.5 * (self.min_length + self.max_length)
-        return float(self.mean_length)
+    def _resolve_settings(self, carried_fs):
+        """Turn every duration into frames and every "auto" into a value.
+
+        Sets `fs_`, `min_length_`, `max_length_`, `mean_length_`,
+        `boundary_window_`, `smoothing_` and the private `_beta` and
+        `_block_length`. Lengths given as durations mean motion capture: the
+        "auto" settings are then those of the settings guide.
+        """
+        who = "GPHSMMSegmenter"
+        timed = any(
+            is_duration(v) for v in (self.min_length, self.max_length, self.mean_length)
+        )
+        needed = (
+            "its lengths are durations"
+            if timed
+            else "smoothing is in Hz"
+            if isinstance(self.smoothing, Real)
+            else "boundary_window is a duration"
+            if is_duration(self.boundary_window) and self.boundary_window != "auto"
+            else "block_length is a duration"
+            if is_duration(self.block_length)
+            else False
+        )
+        fs = resolve_rate(self.fs, carried_fs, who=who, needed=needed)
+        min_length = duration_frames(self.min_length, fs, "min_length", who=who, low=1)
+        max_length = duration_frames(self.max_length, fs, "max_length", who=who, low=1)
+        if max_length < min_length:
+            raise ValueError(
+                f"max_length must be at least min_length={self.min_length!r} "
+                f"({min_length} frames); got max_length={self.max_length!r} "
+                f"({max_length} frames). Raise max_length or lower min_length."
+            )
+        mean_length = duration_frames(
+            self.mean_length, fs, "mean_length", who=who, integral=False
+        )
+        if mean_length is None:
+            mean_length = 0.5 * (min_length + max_length)
+        if self.smoothing == "auto":
+            smoothing = (
+                _AUTO_SMOOTHING if timed and fs > _AUTO_SMOOTHING / 0.4 else None
+            )
+        else:
+            smoothing = None if self.smoothing is None else float(self.smoothing)
+        if smoothing is not None and not smoothing < fs / 2:
+            raise ValueError(
+                f"smoothing must be below the Nyquist frequency fs/2={fs / 2:g} Hz; "
+                f"got smoothing={self.smoothing!r}."
+            )
+        if self.boundary_window == "auto":
+            boundary_window = int(round(_AUTO_WINDOW * fs)) if timed else 0
+        else:
+            boundary_window = duration_frames(
+                self.boundary_window, fs, "boundary_window", who=who
+            )
+        if self.beta is None:
+            beta = 1.0 if timed else 10.0
+        else:
+            beta = self.beta if isinstance(self.beta, str) else float(self.beta)
+        self.fs_ = fs
+        self.min_length_ = min_length
+        self.max_length_ = max_length
+        self.mean_length_ = float(mean_length)
+        self.boundary_window_ = boundary_window
+        self.smoothing_ = smoothing
+        self._beta = beta
+        self._block_length = duration_frames(
+            self.block_length, fs, "block_length", who=who, low=1
+        )
 
     def _check_input(self, X, reset):
         trials, form = check_trials(
-            self, X, reset=reset, allow_nan=True, return_form=True
+            self,
+            X,
+            reset=reset,
+            allow_nan=True,
+            usable_frames=self.min_length_,
+            return_form=True,
         )
+        if not reset:
+            resolve_rate(
+                self.fs, form.fs, self.fs_, who="GPHSMMSegmenter", needed=False
+            )
         n_bad = np.array([int(np.isnan(t).any(axis=1).sum()) for t in trials])
         if not n_bad.any():
             return trials, form
@@ -421,8 +541,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             raise ValueError(
                 f"Trial {first} contains NaN at frame {frame} ({n_bad[first]} "
                 f"frame(s) in that trial, {n_bad.sum()} in all). "
-                "GPHSMMSegmenter needs complete frames; pass interpolate_gaps=True "
-                "to fill the gaps by linear interpolation, or cut the trial."
+                "GPHSMMSegmenter needs complete frames: put a "
+                "sksew.preprocessing.GapFiller before it (or pass "
+                "interpolate_gaps=True to fill the gaps linearly), or cut the trial."
             )
         filled, gaps = interpolate_gaps(trials)
         if not gaps["filled"].all():
@@ -432,27 +553,29 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 "every frame; gap filling needs at least one value per channel. "
                 "Drop the trial or the channel."
             )
-        warn(
+        warn_once(
+            self,
+            "gaps",
             f"Filled {n_bad.sum()} frame(s) with missing values in "
             f"{np.count_nonzero(n_bad)} trial(s) by linear interpolation "
-            f"(first: trial {first})."
+            f"(first: trial {first}).",
         )
         return filled, form
 
     def _prepare(self, trials):
         """Input trials after the optional low-pass `smoothing`."""
-        if self.smoothing is None:
+        if self.smoothing_ is None:
             return trials
-        return [_low_pass(trial, float(self.smoothing)) for trial in trials]
+        return [_low_pass(trial, self.smoothing_ / self.fs_) for trial in trials]
 
     def _map_segments(self, features, bounds):
         """Viterbi segments of every trial, boundaries refined if asked."""
         segs = [self._viterbi(Y, b) for Y, b in zip(features, bounds)]
-        if self.boundary_window:
+        if self.boundary_window_:
             n_ch = self.n_channels_in_
             segs = [
                 refine_boundaries(
-                    seg, Y[:, :n_ch] * self._scale, b, self.boundary_window
+                    seg, Y[:, :n_ch] * self._scale, b, self.boundary_window_
                 )
                 for seg, Y, b in zip(segs, features, bounds)
             ]
@@ -486,34 +609,35 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
 
     def _bounds(self, trials):
         """Per-trial length bounds; warns/raises on odd lengths."""
-        log_len = length_log_prior(
-            self.min_length, self.max_length, self._mean_length()
-        )
+        min_length, max_length = self.min_length_, self.max_length_
+        log_len = length_log_prior(min_length, max_length, self.mean_length_)
         bounds = []
         short = []
         for i, trial in enumerate(trials):
             n = trial.shape[0]
-            if n < self.min_length:
+            if n < min_length:
                 short.append(i)
-                table = np.full(self.max_length + 1, -np.inf)
+                table = np.full(max_length + 1, -np.inf)
                 table[n] = 0.0
                 bounds.append(LengthBounds(n, n, table))
                 continue
-            if -(-n // self.max_length) > n // self.min_length:
+            if -(-n // max_length) > n // min_length:
                 raise ValueError(
                     f"Trial {i} has {n} frames, which cannot be split into "
-                    f"segments of min_length={self.min_length} to "
-                    f"max_length={self.max_length} frames. Widen the range "
+                    f"segments of min_length={min_length} to "
+                    f"max_length={max_length} frames. Widen the range "
                     "(max_length >= 2 * min_length - 1 fits every trial)."
                 )
-            bounds.append(LengthBounds(self.min_length, self.max_length, log_len))
+            bounds.append(LengthBounds(min_length, max_length, log_len))
         if short:
             i = short[0]
-            warn(
+            warn_once(
+                self,
+                "short",
                 f"{len(short)} trial(s) are shorter than min_length="
-                f"{self.min_length} (first: trial {i} with {trials[i].shape[0]} "
-                "frames); each is treated as a single segment. Lower min_length "
-                "or drop these trials."
+                f"{self.min_length!r} ({min_length} frames; first: trial {i} with "
+                f"{trials[i].shape[0]} frames); each is treated as a single "
+                "segment. Lower min_length or drop these trials.",
             )
         return bounds
 
@@ -546,7 +670,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self : object
             Fitted estimator.
         """
-        theta = self._check_params()
+        theta = self._check_theta()
+        reset_warned(self)
+        self._resolve_settings(carried_rate(X))
         trials, _ = self._check_input(X, reset=True)
         trials = self._prepare(trials)
         self._fit_scaling(trials)
@@ -557,25 +683,24 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         if max_segments < self.n_classes:
             warn(
                 f"X holds {n_total} frame(s), room for at most {max_segments} "
-                f"segment(s) of min_length={self.min_length}, fewer than "
+                f"segment(s) of min_length={self.min_length_} frames, fewer than "
                 f"n_classes={self.n_classes}; some classes must stay empty. Lower "
                 "n_classes or min_length, or give more data."
             )
-        if self.block_length is None:
-            block_length = max(n_total // 4, 2 * self.max_length)
-        else:
-            block_length = max(self.block_length, 2 * self.max_length)
+        block_length = (
+            n_total // 4 if self._block_length is None else self._block_length
+        )
         settings = SamplerSettings(
             n_classes=self.n_classes,
-            min_length=self.min_length,
-            max_length=self.max_length,
-            mean_length=self._mean_length(),
+            min_length=self.min_length_,
+            max_length=self.max_length_,
+            mean_length=self.mean_length_,
             theta=theta,
-            beta=None if isinstance(self.beta, str) else float(self.beta),
+            block_length=max(block_length, 2 * self.max_length_),
+            beta=None if isinstance(self._beta, str) else self._beta,
             variance_as_std=bool(self.variance_as_std),
             max_iter=self.max_iter,
             tol=float(self.tol),
-            block_length=block_length,
             merge_classes=bool(self.merge_classes),
         )
         rng = check_random_state(self.random_state)
@@ -587,10 +712,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         best = results[int(np.argmax([res.log_likelihood[-1] for res in results]))]
         self.beta_ = best.beta
         if not best.converged:
+            rise = np.diff(best.log_likelihood[-2:])
             warn(
-                f"The segmentation still changed by more than tol={self.tol} of "
-                f"the frames after max_iter={self.max_iter} sweeps; raise max_iter "
-                "for a more settled segmentation.",
+                f"The best restart did not settle in max_iter={self.max_iter} "
+                f"sweeps: {best.changed:.2%} of the frames changed class in its "
+                f"last sweep (tol={self.tol}), and its joint log probability "
+                f"{'still rose' if rise.size and rise[0] > 0 else 'still moved'} "
+                "(see log_likelihood_); raise max_iter for a more settled "
+                "segmentation.",
                 ConvergenceWarning,
             )
         self._set_model(features, best.segments, theta)
@@ -604,7 +733,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         return self
 
     def _set_model(self, features, segs, theta):
-        n_classes, n_index = self.n_classes, self.max_length
+        n_classes, n_index = self.n_classes, self.max_length_
         n_features = features[0].shape[1]
         counts = np.zeros((n_classes, n_index))
         sums = np.zeros((n_classes, n_index, n_features))
@@ -660,10 +789,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             )
         # Plain arrays, not a DataFrame, so the fitted model stays loadable
         # with skops.io; segments_ builds the frame on access.
-        return {
+        table = {
             name: np.concatenate([row[j] for row in rows]).astype(dtype)
             for j, (name, dtype) in enumerate(_SEGMENT_COLUMNS.items())
         }
+        if self.fs_ is not None:
+            table["start_time"] = table["start"] / self.fs_
+            table["stop_time"] = table["stop"] / self.fs_
+        return table
 
     @property
     def segments_(self):

@@ -146,15 +146,19 @@ class ChainResult(NamedTuple):
     log_likelihood : ndarray of shape (n_sweeps,)
         Joint log probability after every sweep.
     converged : bool
-        Whether the chain met `tol` before `max_iter` sweeps.
+        Whether the chain settled (see :func:`run_chain`) before `max_iter`
+        sweeps.
     beta : float
         Noise precision of the last sample.
+    changed : float
+        Fraction of the frames whose class changed in the last sweep.
     """
 
     segments: list
     log_likelihood: np.ndarray
     converged: bool
     beta: float
+    changed: float
 
 
 def log_probs(counts):
@@ -706,8 +710,29 @@ class GibbsChain:
         return [seg.labels() for seg in self.segs]
 
 
+# Sweeps per window of the stationarity test of a chain.
+STATIONARY_WINDOW = 3
+
+
+def _stationary(history, merged):
+    """Whether the joint has stopped rising: the mean of the last window is no
+    higher than the mean of the window before, with no class move in either."""
+    w = STATIONARY_WINDOW
+    if len(history) < 2 * w or any(merged[-2 * w :]):
+        return False
+    return np.mean(history[-w:]) <= np.mean(history[-2 * w : -w])
+
+
 def run_chain(features, bounds, settings, seed, chain_id, verbose):
     """Initialise and run one chain.
+
+    A chain stops when it has settled: when at most ``tol`` of the frames
+    changed class in a sweep with no class move, or when it is stationary
+    (the mean joint log probability of the last 3 sweeps is no higher than
+    that of the 3 before, and no class move was made in those 6 sweeps): a
+    Gibbs sampler at its stationary distribution keeps moving boundaries by a
+    frame or two, so on long real recordings the first test alone is rarely
+    met.
 
     Parameters
     ----------
@@ -741,8 +766,8 @@ def _run_chain_single_thread(features, bounds, settings, seed, chain_id, verbose
     chain.initialise()
     labels = chain.labels()
     n_frames = sum(len(lab) for lab in labels)
-    history = []
-    converged = False
+    history, merged = [], []
+    converged, changed = False, 1.0
     for sweep in range(settings.max_iter):
         tic = time.perf_counter()
         chain.sweep()
@@ -754,18 +779,22 @@ def _run_chain_single_thread(features, bounds, settings, seed, chain_id, verbose
             chain.update_beta()
         ll = chain.log_joint()
         new_labels = chain.labels()
-        changed = sum(int(np.count_nonzero(o != n)) for o, n in zip(labels, new_labels))
+        n_changed = sum(
+            int(np.count_nonzero(o != n)) for o, n in zip(labels, new_labels)
+        )
+        changed = n_changed / n_frames
         labels = new_labels
         history.append(ll)
+        merged.append(n_merged)
         if verbose:
             n_segments = sum(len(seg.starts) for seg in chain.segs)
             print(
                 f"[GPHSMMSegmenter] init {chain_id} sweep {sweep + 1}: "
                 f"log-likelihood {ll:.3f}, {n_segments} segments, "
-                f"{changed / n_frames:.2%} frames changed, {n_merged} merge(s), "
+                f"{changed:.2%} frames changed, {n_merged} merge(s), "
                 f"{time.perf_counter() - tic:.3f} s"
             )
-        if changed <= settings.tol * n_frames and not n_merged:
+        if (changed <= settings.tol and not n_merged) or _stationary(history, merged):
             converged = True
             break
-    return ChainResult(chain.segs, np.asarray(history), converged, chain.beta)
+    return ChainResult(chain.segs, np.asarray(history), converged, chain.beta, changed)

@@ -228,7 +228,7 @@ def check_rate(fs, name="fs"):
     return fs
 
 
-def resolve_rate(given, carried, fitted=None, *, who, needed):
+def resolve_rate(given, carried, fitted=None, *, who, needed, data="X"):
     """The sampling rate an estimator uses for one call.
 
     Parameters
@@ -244,6 +244,8 @@ def resolve_rate(given, carried, fitted=None, *, who, needed):
     needed : bool or str
         Whether the call needs a rate; a string says why (it is put in the
         error message).
+    data : str, default="X"
+        What carries the rate, for messages (e.g. ``"df.attrs"``).
 
     Returns
     -------
@@ -265,7 +267,7 @@ def resolve_rate(given, carried, fitted=None, *, who, needed):
         (label, rate)
         for label, rate in (
             (f"fs={given!r} was given to {who}", given),
-            (f"X carries fs={carried!r}", carried),
+            (f"{data} carries fs={carried!r}", carried),
             (f"{who} was fitted with fs_={fitted!r}", fitted),
         )
         if rate is not None

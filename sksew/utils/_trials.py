@@ -31,6 +31,7 @@ from sksew.utils._trial_list import Trials
 
 __all__ = [
     "TrialForm",
+    "carried_rate",
     "check_frame_targets",
     "check_trials",
     "pack_trials",
@@ -105,6 +106,30 @@ def _unmask(X):
         out = [_unmask(t) for t in X]
         return X.with_trials(out) if isinstance(X, Trials) else out
     return X
+
+
+def carried_rate(X):
+    """The sampling rate a trial collection carries, or None.
+
+    Parameters
+    ----------
+    X : trial collection
+        Any accepted form.
+
+    Returns
+    -------
+    fs : float or None
+        ``X.fs`` for a :class:`~sksew.io.Trials`, else ``None``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.io import Trials
+    >>> from sksew.utils._trials import carried_rate
+    >>> carried_rate(Trials([np.zeros((3, 1))], fs=50.0)), carried_rate([[0, 1]])
+    (50.0, None)
+    """
+    return X.fs if isinstance(X, Trials) else None
 
 
 def _detect(X):
@@ -480,7 +505,7 @@ def check_frame_targets(y, trials):
     return [np.ascontiguousarray(t) for t in targets]
 
 
-def restore_form(trials, form):
+def restore_form(trials, form, fs=None):
     """Give transformed trials back in the form the input came in.
 
     Parameters
@@ -489,6 +514,10 @@ def restore_form(trials, form):
         Transformed trials.
     form : TrialForm
         The form returned by :func:`check_trials` for the input.
+    fs : float, default=None
+        The rate the transformer used: a list comes back as a
+        :class:`~sksew.io.Trials` carrying it, so the next step of a pipeline
+        receives it.
 
     Returns
     -------
@@ -511,7 +540,9 @@ def restore_form(trials, form):
     if form.kind in ("list", "list1d"):
         if form.kind == "list1d" and n_out == 1:
             trials = [t[:, 0] for t in trials]
-        return list(trials) if form.source is None else form.source.with_trials(trials)
+        if form.source is not None:
+            return form.source.with_trials(trials)
+        return list(trials) if fs is None else Trials(trials, fs=fs)
     lengths = {t.shape[0] for t in trials}
     if form.kind == "univariate" and n_out == 1 and len(lengths) == 1:
         return np.stack([t[:, 0] for t in trials])

@@ -77,3 +77,66 @@ def warn(message, category=UserWarning):
     '3 frames filled'
     """
     warnings.warn(message, category, stacklevel=find_stack_level())
+
+
+def reset_warned(estimator):
+    """Forget which once-only warnings a fitted estimator has issued (call in fit).
+
+    Parameters
+    ----------
+    estimator : estimator instance
+        The estimator being fitted.
+
+    Examples
+    --------
+    >>> from sklearn.base import BaseEstimator
+    >>> from sksew.utils._warnings import reset_warned
+    >>> est = BaseEstimator()
+    >>> reset_warned(est)
+    >>> est._warned
+    set()
+    """
+    estimator._warned = set()
+
+
+def warn_once(estimator, key, message, category=UserWarning):
+    """Warn at the user's line unless this fitted estimator already warned `key`.
+
+    Model selection fits and scores one clone many times; a recoverable
+    oddity of the data (gaps filled, short trials) is said once per fitted
+    estimator, not at every call. The record is a set made by
+    :func:`reset_warned` in ``fit``, so ``transform`` and ``predict`` change no
+    attribute.
+
+    Parameters
+    ----------
+    estimator : estimator instance
+        The fitted estimator.
+    key : str
+        What the warning is about; one warning per key.
+    message : str
+        The warning's text.
+    category : type, default=UserWarning
+        The warning's class.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from sklearn.base import BaseEstimator
+    >>> from sksew.utils._warnings import reset_warned, warn_once
+    >>> est = BaseEstimator()
+    >>> reset_warned(est)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     for _ in range(3):
+    ...         warn_once(est, "gaps", "filled 3 frames")
+    >>> len(caught)
+    1
+    """
+    warned = getattr(estimator, "_warned", None)
+    if warned is None:
+        warned = estimator._warned = set()
+    if key in warned:
+        return
+    warned.add(key)
+    warnings.warn(message, category, stacklevel=find_stack_level())

@@ -358,3 +358,50 @@ def test_frozen_calibrator_with_dtw_on_simulated_pickup_trials():
         FrozenEstimator(cal), LowPassFilter(fs=100.0), DTWNearestTemplate()
     )
     assert cross_val_score(pipe, trials, labels, cv=5).mean() >= 0.9
+
+
+def test_channels_calibrates_only_the_chosen_ones():
+    force = np.linspace(0.0, 15.0, 301)
+    raw = _raw(force)
+    sweep = [np.column_stack([np.zeros_like(raw), raw, 2 * raw])]
+    cal = FingerWidthCalibrator(channels=[1]).fit(sweep, [force])
+    assert cal.channels_.tolist() == [1] and cal.a_.shape == (1,)
+    assert_allclose(cal.a_, A, rtol=1e-6)
+    trial = np.array([[3.0, 8.0, -1.0]])
+    out = cal.transform([trial])[0]
+    assert out[0, 0] == 3.0 and out[0, 2] == -1.0  # passed through
+    assert_allclose(out[0, 1], A * (1 - np.exp(-8.0 / B)))
+    assert_allclose(cal.inverse_transform([out])[0], trial)
+    table = calibration_rmse(cal, sweep, [force])
+    assert table["channel"].unique().tolist() == [1]
+
+
+def test_channels_out_of_range_is_an_error():
+    X, y = _exact_sweep()
+    with pytest.raises(ValueError, match=r"indices below the trials' 1 channel"):
+        FingerWidthCalibrator(channels=[3]).fit(X, y)
+
+
+def test_combine_calibrators_from_per_finger_sweeps():
+    from sksew.preprocessing import combine_calibrators
+
+    force = np.linspace(0.0, 15.0, 301)
+    thumb = FingerWidthCalibrator().fit([_raw(force)[:, None]], [force])
+    index = FingerWidthCalibrator().fit(
+        [(-5.0 * np.log1p(-force / 18.0))[:, None]], [force]
+    )
+    both = combine_calibrators([thumb, index])
+    assert_allclose(both.a_, [A, 18.0], rtol=1e-6)
+    trial = np.array([[8.0, 5.0]])
+    expected = [thumb.transform([trial[:, :1]])[0], index.transform([trial[:, 1:]])[0]]
+    assert_allclose(both.transform([trial])[0], np.hstack(expected))
+    # One calibration for the fz of two sensors among six channels.
+    fz = combine_calibrators([thumb, thumb], channels=[2, 5], n_channels=6)
+    six = np.arange(6.0)[None, :]
+    out = fz.transform([six])[0]
+    assert_allclose(out[0, [0, 1, 3, 4]], six[0, [0, 1, 3, 4]])
+    assert_allclose(out[0, [2, 5]], thumb.transform([six[:, [2, 5]].T])[0].ravel())
+    with pytest.raises(ValueError, match=r"X has 2 channel\(s\), but"):
+        fz.transform([trial])
+    with pytest.raises(ValueError, match=r"one channel per curve \(2\)"):
+        combine_calibrators([thumb, index], channels=[0])

@@ -221,3 +221,28 @@ def test_filter_on_simulated_pickup_trials_removes_high_frequencies():
         assert high_share(out) < 0.1 * high_share(trial)
         # The pinch itself (2-3 N, well below 4 Hz) keeps its peak.
         assert out.max() == pytest.approx(trial.max(), rel=0.05)
+
+
+def test_rate_from_the_trials_and_handed_on():
+    from sksew.io import Trials
+
+    X = Trials([np.random.default_rng(0).normal(size=(80, 2))], fs=120.0)
+    filt = LowPassFilter(6.0).fit(X)
+    assert filt.fs_ == 120.0
+    out = filt.transform(X)
+    assert isinstance(out, Trials) and out.fs == 120.0
+    assert_allclose(out[0], LowPassFilter(6.0, fs=120.0).fit_transform([X[0]])[0])
+
+
+def test_unknown_or_disagreeing_rate_is_an_error():
+    from sksew.io import Trials
+
+    with pytest.raises(ValueError, match=r"LowPassFilter needs the sampling rate of X"):
+        LowPassFilter().fit([np.zeros((20, 1))])
+    with pytest.raises(ValueError, match=r"fs=100.0 was given to LowPassFilter, but X"):
+        LowPassFilter(fs=100.0).fit(Trials([np.zeros((20, 1))], fs=120.0))
+    filt = LowPassFilter().fit(Trials([np.zeros((20, 1))], fs=120.0))
+    with pytest.raises(ValueError, match=r"X carries fs=100.0, but LowPassFilter was"):
+        filt.transform(Trials([np.zeros((20, 1))], fs=100.0))
+    # A plain list after fit: the fitted rate is used.
+    assert filt.transform([np.zeros((20, 1))]).fs == 120.0

@@ -289,16 +289,20 @@ def test_smoothing_removes_frame_noise_before_velocity():
     rng = np.random.default_rng(0)
     slow = np.sin(2 * np.pi * np.arange(400) / 200)[:, None]
     x = slow + 0.01 * rng.normal(size=(400, 1))
-    # Cut-off at 0.05 cycles per frame (6 Hz at 120 Hz); the signal has 0.005.
-    smoothed = GPHSMMSegmenter(smoothing=0.05)._prepare([x])[0]
+    # Cut-off at 6 Hz at 120 Hz (0.05 cycles per frame); the signal has 0.6 Hz.
+    model = GPHSMMSegmenter(smoothing=6.0, fs=120.0)
+    model._resolve_settings(None)
+    smoothed = model._prepare([x])[0]
     assert_allclose(smoothed[20:-20], slow[20:-20], atol=0.01)
     noise_diff = np.std(np.diff(x[:, 0] - slow[:, 0]))
     assert np.std(np.diff(smoothed[:, 0] - slow[:, 0])) < 0.1 * noise_diff
 
 
 def test_invalid_smoothing_raises():
-    with pytest.raises(ValueError, match="smoothing"):
+    with pytest.raises(ValueError, match="rate.*smoothing is in Hz"):
         GPHSMMSegmenter(smoothing=0.7).fit([np.zeros(20)])
+    with pytest.raises(ValueError, match=r"smoothing must be below .* fs/2=60 Hz"):
+        GPHSMMSegmenter(smoothing=70.0, fs=120.0).fit([np.zeros(20)])
 
 
 def test_univariate_1d_trials_work():
@@ -366,7 +370,9 @@ def test_learnt_beta_matches_the_noise(noise):
 
 def test_fixed_beta_is_kept(fitted):
     model, _, _ = fitted
-    assert model.beta_ == model.beta == 10.0
+    # beta=None with lengths in frames is the original work's 10.
+    assert model.beta is None
+    assert model.beta_ == 10.0
 
 
 def test_units_task_accuracy_over_seeds():

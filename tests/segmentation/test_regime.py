@@ -1,5 +1,6 @@
 """RegimeSegmenter: regime HMM kernels against brute force, and the estimator."""
 
+import copy
 import itertools
 import warnings
 from pathlib import Path
@@ -280,7 +281,10 @@ def test_predict_warnings_point_at_the_caller():
     ).fit(X)
     X_gap = [X[0].copy()]
     X_gap[0][5] = np.nan
-    for method in (model.predict, model.score):
+    # A fitted model warns once about gaps (not at every call of a model
+    # selection loop): each method is tried on its own copy.
+    for name in ("predict", "score"):
+        method = getattr(copy.deepcopy(model), name)
         with pytest.warns(UserWarning, match="Filled 1 frame") as records:
             method(X_gap)
         assert [w.filename for w in records] == [__file__]

@@ -174,3 +174,55 @@ def test_check_frame_targets_rejects_wrong_length():
 def test_check_frame_targets_rejects_none():
     with pytest.raises(ValueError, match="requires y to be passed"):
         check_frame_targets(None, [np.zeros((2, 1))])
+
+
+def test_tidy_frame_points_at_to_trials():
+    import pandas as pd
+
+    df = pd.DataFrame({"trial": [0], "frame": [0], "marker": ["a"], "x": [1.0]})
+    with pytest.raises(TypeError, match=r"tidy DataFrame.*sksew.io.to_trials"):
+        check_trials(None, df, reset=True)
+    wide = pd.DataFrame({"name": ["a", "b"], "x": [1.0, 2.0]})
+    with pytest.raises(TypeError, match=r"non-numeric columns.*\[df.to_numpy\(\)\]"):
+        check_trials(None, wide, reset=True)
+
+
+def test_one_dimensional_array_gets_the_right_advice():
+    with pytest.raises(
+        ValueError, match=r"one univariate trial of 5 frames pass \[x\]"
+    ):
+        check_trials(None, np.zeros(5), reset=True)
+
+
+def test_bare_multichannel_trial_too_short_to_use_names_the_fix():
+    with pytest.raises(ValueError, match=r"300 univariate trials of 3 frame.*\[X\]"):
+        check_trials(None, np.zeros((300, 3)), reset=True, usable_frames=5)
+    # The same array is fine where 3 frames per trial are usable.
+    assert len(check_trials(None, np.zeros((300, 3)), reset=True)) == 300
+
+
+def test_masked_values_are_read_as_nan():
+    data = np.ma.masked_array(
+        np.arange(6.0).reshape(3, 2), mask=[[0, 1], [0, 0], [1, 0]]
+    )
+    (trial,) = check_trials(None, [data], reset=True, allow_nan=True)
+    assert np.isnan(trial[0, 1]) and np.isnan(trial[2, 0]) and trial[1, 1] == 3.0
+    with pytest.raises(ValueError, match="Trial 0 contains NaN at frame 0"):
+        check_trials(None, [data], reset=True)
+
+
+def test_channel_counts_that_disagree_name_the_trials():
+    with pytest.raises(ValueError, match=r"trial 1 has 3, trial 0 has 2"):
+        check_trials(None, [np.zeros((4, 2)), np.zeros((4, 3))], reset=True)
+
+
+def test_restore_form_hands_the_rate_on():
+    from sksew.io import Trials
+
+    _, form = check_trials(
+        None, Trials([np.zeros((4, 2))], fs=60.0), reset=True, return_form=True
+    )
+    out = restore_form([np.ones((4, 1))], form)
+    assert isinstance(out, Trials) and out.fs == 60.0
+    _, plain = check_trials(None, [np.zeros((4, 2))], reset=True, return_form=True)
+    assert restore_form([np.ones((4, 1))], plain, fs=30.0).fs == 30.0

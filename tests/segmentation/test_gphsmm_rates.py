@@ -1,0 +1,126 @@
+"""GPHSMMSegmenter with sampling rates, durations and the motion-capture settings."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from sksew.io import Trials
+from sksew.segmentation import GPHSMMSegmenter
+
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+
+
+def _steps(fs, seed=0):
+    """Two trials of alternating still and moving stretches of 0.5-1 s."""
+    rng = np.random.default_rng(seed)
+    trials = []
+    for _ in range(2):
+        parts = []
+        for k in range(6):
+            n = int(rng.uniform(0.5, 1.0) * fs)
+            level = np.full(n, float(k % 2))
+            parts.append(level + 0.02 * rng.normal(size=n))
+        trials.append(np.concatenate(parts)[:, None])
+    return trials
+
+
+def test_durations_become_frames_at_the_carried_rate():
+    X = Trials(_steps(100.0), fs=100.0)
+    model = GPHSMMSegmenter(
+        2,
+        min_length="0.3s",
+        max_length="1.2s",
+        mean_length="750ms",
+        n_init=1,
+        max_iter=3,
+        random_state=0,
+    ).fit(X)
+    assert model.fs_ == 100.0
+    assert (model.min_length_, model.max_length_) == (30, 120)
+    assert model.mean_length_ == 75.0
+    # Lengths in seconds mean motion capture: the settings guide's values.
+    assert model.smoothing_ == 6.0 and model.boundary_window_ == 75
+    assert model.beta_ == 1.0
+    assert model.class_means_.shape == (2, 120, 1)
+
+
+def test_the_same_model_in_frames_and_in_seconds():
+    X = _steps(100.0)
+    in_frames = GPHSMMSegmenter(
+        2,
+        min_length=30,
+        max_length=120,
+        mean_length=75.0,
+        beta=1.0,
+        smoothing=6.0,
+        boundary_window=75,
+        fs=100.0,
+        n_init=1,
+        max_iter=3,
+        random_state=0,
+    ).fit(X)
+    in_seconds = GPHSMMSegmenter(
+        2,
+        min_length="0.3s",
+        max_length="1.2s",
+        mean_length="0.75s",
+        fs=100.0,
+        n_init=1,
+        max_iter=3,
+        random_state=0,
+    ).fit(X)
+    for a, b in zip(in_frames.labels_, in_seconds.labels_):
+        assert_array_equal(a, b)
+
+
+def test_frames_keep_the_original_settings():
+    model = GPHSMMSegmenter(2, min_length=30, max_length=120, n_init=1, max_iter=2)
+    model.fit(_steps(100.0))
+    assert model.fs_ is None and model.smoothing_ is None
+    assert model.boundary_window_ == 0 and model.beta_ == 10.0
+
+
+def test_durations_without_a_rate_say_how_to_give_it():
+    with pytest.raises(ValueError, match=r"rate of X \(its lengths are durations\)"):
+        GPHSMMSegmenter(2, min_length="0.3s", max_length="1s").fit(_steps(100.0))
+    with pytest.raises(ValueError, match=r"fs=120.0 was given to GPHSMMSegmenter"):
+        GPHSMMSegmenter(2, fs=120.0).fit(Trials(_steps(100.0), fs=100.0))
+
+
+def test_predict_checks_the_rate_and_segments_carry_times():
+    X = Trials(_steps(100.0), fs=100.0)
+    model = GPHSMMSegmenter(
+        2, min_length="0.3s", max_length="1.2s", n_init=1, max_iter=3, random_state=0
+    ).fit(X)
+    table = model.segments_
+    assert_allclose(table["start_time"], table["start"] / 100.0)
+    assert_allclose(table["stop_time"], table["stop"] / 100.0)
+    # A plain list after fit: the fitted rate is used.
+    for a, b in zip(model.predict(list(X)), model.labels_):
+        assert_array_equal(a, b)
+    with pytest.raises(ValueError, match=r"X carries fs=120.0, but GPHSMMSegmenter"):
+        model.predict(Trials(list(X), fs=120.0))
+
+
+def test_frames_segments_have_no_times():
+    model = GPHSMMSegmenter(2, min_length=30, max_length=120, n_init=1, max_iter=2)
+    assert "start_time" not in model.fit(_steps(100.0)).segments_.columns
+
+
+def test_bare_multichannel_trial_is_an_error_not_short_trials():
+    with pytest.raises(ValueError, match=r"300 univariate trials of 3 frame.*\[X\]"):
+        GPHSMMSegmenter(2, min_length=5, max_length=20).fit(np.zeros((300, 3)))
+
+
+def test_gap_warning_once_per_fitted_model():
+    X = _steps(100.0)
+    X[0] = X[0].copy()
+    X[0][10] = np.nan
+    model = GPHSMMSegmenter(
+        2, min_length=30, max_length=120, n_init=1, max_iter=2, interpolate_gaps=True
+    )
+    with pytest.warns(UserWarning, match="Filled 1 frame") as records:
+        model.fit(X)
+        model.score(X)
+        model.predict(X)
+    assert len([w for w in records if "Filled" in str(w.message)]) == 1
