@@ -10,14 +10,14 @@ process hidden semi-Markov model (GP-HSMM) into recurring motions
 :func:`sksew.datasets.make_sewing_session` and compares the segmentation with
 the simulator's Motions 1-3.
 
-Every setting is a duration in seconds times the frame rate ``fs``: a motion
-lasts between 0.5 s and 3.5 s, about 2 s on average; the positions are
-low-pass filtered at 6 Hz (``smoothing=6 / fs``, cycles per frame) so that the
-velocity outputs of Eq. 2 are not frame-to-frame marker noise; and each
-boundary is moved to the stillest frame within 0.75 s (``boundary_window``),
-where the hands stop between two motions. Three classes for the three
-motions; ``beta=1`` because frames of repeated motions scatter about a class
-mean by about a standard deviation, and 8 restarts. On this session (seed 0)
+The settings are the motions' durations, in seconds: a motion lasts between
+0.5 s and 3.5 s, about 2 s on average; the rate comes with the trials. Lengths
+given as durations select the motion-capture settings: the positions are
+low-pass filtered at 6 Hz so that the velocity outputs of Eq. 2 are not
+frame-to-frame marker noise; each boundary is moved to the stillest frame
+within 0.75 s, where the hands stop between two motions; ``beta=1`` because
+frames of repeated motions scatter about a class mean by about a standard
+deviation. Three classes for the three motions, and 8 restarts. On this session (seed 0)
 every trial is cut into Motions 1-3, frame accuracy 0.992, every boundary
 within 0.05 s (figures on other sessions in ``docs/segmentation.rst``).
 """
@@ -42,12 +42,9 @@ X = PlanarProjector(vertical_axis="y").fit_transform(trials)  # (x, z) per hand
 
 model = GPHSMMSegmenter(
     n_classes=3,
-    min_length=int(0.5 * fs),
-    max_length=int(3.5 * fs),
-    mean_length=2.0 * fs,
-    beta=1.0,  # within-class scatter of repeated motions
-    smoothing=6.0 / fs,  # 6 Hz low-pass before the velocities
-    boundary_window=int(0.75 * fs),  # boundaries to the stillest frame
+    min_length="0.5s",
+    max_length="3.5s",
+    mean_length="2s",
     n_init=8,
     interpolate_gaps=True,  # occluded frames are NaN
     random_state=0,

@@ -194,18 +194,16 @@ def _segmentation_section(planar, segments, fs, seed, out):
     from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
     from sksew.segmentation import GPHSMMSegmenter
 
-    # Every setting is a duration in seconds times the frame rate (see the
-    # settings guide in docs/segmentation.rst): a motion lasts 0.5-3.5 s,
-    # about 2 s; velocities are taken after a 6 Hz low-pass; boundaries move
-    # to the stillest frame within 0.75 s.
+    # The motions' durations in seconds (see the settings guide in
+    # docs/segmentation.rst): a motion lasts 0.5-3.5 s, about 2 s. Lengths as
+    # durations select the motion-capture settings (6 Hz smoothing before the
+    # velocities, boundaries moved to the stillest frame within 0.75 s, beta=1).
     model = GPHSMMSegmenter(
         n_classes=3,
-        min_length=int(0.5 * fs),
-        max_length=int(3.5 * fs),
-        mean_length=2.0 * fs,
-        beta=1.0,
-        smoothing=6.0 / fs,
-        boundary_window=int(0.75 * fs),
+        fs=fs,
+        min_length="0.5s",
+        max_length="3.5s",
+        mean_length="2s",
         n_init=8,
         interpolate_gaps=True,
         n_jobs=-1,  # restarts in parallel through joblib

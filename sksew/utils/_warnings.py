@@ -11,9 +11,9 @@ __all__ = ["find_stack_level", "warn"]
 
 @functools.cache
 def _library_dirs():
-    """Directories of sksew and scikit-learn (not their tests), found without import."""
+    """Directories of sksew, scikit-learn and joblib (not tests), without import."""
     dirs = []
-    for name in ("sksew", "sklearn"):
+    for name in ("sksew", "sklearn", "joblib"):
         spec = importlib.util.find_spec(name)
         if spec is not None and spec.origin is not None:
             dirs.append(os.path.dirname(spec.origin) + os.sep)
@@ -27,7 +27,7 @@ def _is_library(filename):
 
 
 def find_stack_level():
-    """Return the ``stacklevel`` of the first frame outside sksew and scikit-learn.
+    """Return the ``stacklevel`` of the first frame outside sksew, scikit-learn, joblib.
 
     A warning issued with it from the calling function points at the user's
     own line, e.g. the ``pipeline.fit(X)`` that reached an sksew estimator
