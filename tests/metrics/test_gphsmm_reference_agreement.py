@@ -193,11 +193,11 @@ def _fixed_segmentation(est, trials, seed=0):
     """
     model = ref.ReferenceGPHSMM(
         est.n_classes,
-        min_length=est.min_length,
-        max_length=est.max_length,
-        mean_length=est.mean_length,
+        min_length=est.min_length_,
+        max_length=est.max_length_,
+        mean_length=est.mean_length_,
         theta=est.theta,
-        beta=est.beta,
+        beta=est.beta_,
         variance_as_std=est.variance_as_std,
         random_state=seed,
     )
@@ -213,12 +213,9 @@ def _fixed_segmentation(est, trials, seed=0):
         )
         for lengths, classes in segs
     ]
-    config = dict(
-        theta=np.asarray(est.theta, dtype=np.float64),
-        beta=float(est.beta),
-        variance_as_std=bool(est.variance_as_std),
+    est._set_model(
+        est._features(trials), packed, np.asarray(est.theta, dtype=np.float64)
     )
-    est._set_model(est._features(trials), packed, config)
     return model, feats, segs
 
 
