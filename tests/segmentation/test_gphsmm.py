@@ -426,14 +426,14 @@ def test_sewing_session_motions_recovered(random_state, fs):
     from sksew.metrics import frame_accuracy_score
 
     X, y, truth, fs = _sewing_features(random_state, fs)
+    # Durations select the settings of the guide: beta=1, 6 Hz smoothing,
+    # boundaries refined within 0.75 s.
     model = GPHSMMSegmenter(
         3,
-        min_length=int(0.5 * fs),
-        max_length=int(3.5 * fs),
-        mean_length=2.0 * fs,
-        beta=1.0,
-        smoothing=6.0 / fs,
-        boundary_window=int(0.75 * fs),
+        fs=fs,
+        min_length="0.5s",
+        max_length="3.5s",
+        mean_length="2s",
         n_init=8,
         interpolate_gaps=True,
         random_state=0,
