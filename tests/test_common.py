@@ -3,21 +3,38 @@
 import pytest
 from sklearn.utils.estimator_checks import (
     check_param_validation,
+    check_parameters_default_constructible,
     parametrize_with_checks,
 )
 
+from sksew.preprocessing import LowPassFilter
+from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 from sksew.utils.discovery import all_estimators
+
+# Constructor arguments under which the checks run (scikit-learn's and
+# imbalanced-learn's INIT_PARAMS); estimators not listed run with defaults.
+INIT_PARAMS = {
+    # The checks' 2-D data are univariate trials of 1-10 frames; the default
+    # padlen=15 needs 16 frames per trial (test_filter.py tests that error).
+    LowPassFilter: dict(padlen=0),
+    # Fewer sweeps and restarts keep the checks fast; two restarts keep the
+    # choice among restarts under the checks.
+    GPHSMMSegmenter: dict(max_iter=3, n_init=2),
+    RegimeSegmenter: dict(
+        segmenter=GPHSMMSegmenter(max_iter=3, n_init=1), n_init=2, max_iter=10
+    ),
+}
+
+
+def _construct(estimator_class):
+    return estimator_class(**INIT_PARAMS.get(estimator_class, {}))
+
 
 # name -> {check: reason}; add an entry only after running and understanding the check
 _CALIBRATOR_RANDOM_DATA = (
     "the check's random X with class-label y does not follow the saturating curve "
     "F = a(1 - exp(-x/b)) (force not increasing with raw output, no saturation, or "
     "constant force), so fit raises its documented ValueError"
-)
-_FILTER_SHORT_TRIALS = (
-    "2-D check data are univariate trials of 1-10 frames; the default padlen=15 "
-    "needs 16 frames and transform raises; tests/preprocessing/test_filter.py runs "
-    "every check on LowPassFilter(padlen=0)"
 )
 _PROJECTOR_TRIPLES = (
     "2-D check data are univariate trials (1 channel); PlanarProjector needs x, y, "
@@ -52,24 +69,6 @@ EXPECTED_FAILED_CHECKS = {
         ],
         _CALIBRATOR_RANDOM_DATA,
     ),
-    "LowPassFilter": dict.fromkeys(
-        [
-            "check_dict_unchanged",
-            "check_dtype_object",
-            "check_estimators_dtypes",
-            "check_estimators_pickle",
-            "check_f_contiguous_array_estimator",
-            "check_fit_idempotent",
-            "check_fit_score_takes_y",
-            "check_methods_sample_order_invariance",
-            "check_methods_subset_invariance",
-            "check_pipeline_consistency",
-            "check_transformer_data_not_an_array",
-            "check_transformer_general",
-            "check_transformer_preserve_dtypes",
-        ],
-        _FILTER_SHORT_TRIALS,
-    ),
     "PlanarProjector": dict.fromkeys(
         [
             "check_dict_unchanged",
@@ -100,7 +99,8 @@ EXPECTED_FAILED_CHECKS = {
         _PROJECTOR_TRIPLES,
     ),
 }
-ESTIMATORS = [est() for _, est in all_estimators()]
+ESTIMATORS = [_construct(est) for _, est in all_estimators()]
+DEFAULT_ESTIMATORS = [est() for _, est in all_estimators()]
 
 
 def _expected_failed_checks(estimator):
@@ -112,9 +112,15 @@ def test_sklearn_compatible(estimator, check):
     check(estimator)
 
 
-@pytest.mark.parametrize("estimator", ESTIMATORS, ids=repr)
+@pytest.mark.parametrize("estimator", DEFAULT_ESTIMATORS, ids=repr)
 def test_param_validation(estimator):  # not part of check_estimator
     check_param_validation(type(estimator).__name__, estimator)
+
+
+@pytest.mark.parametrize("estimator", DEFAULT_ESTIMATORS, ids=repr)
+def test_default_construction_is_valid(estimator):
+    # The checks above run on INIT_PARAMS; the defaults must be valid too.
+    check_parameters_default_constructible(type(estimator).__name__, estimator)
 
 
 def test_all_estimators_found():

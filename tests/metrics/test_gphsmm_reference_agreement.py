@@ -6,19 +6,20 @@ segmentations of a tiny series), then GPHSMMSegmenter is checked against it.
 
 import importlib.util
 import itertools
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.special import logsumexp
-from sklearn.exceptions import ConvergenceWarning
 
 _PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "_gphsmm_reference.py"
 _spec = importlib.util.spec_from_file_location("_gphsmm_reference", _PATH)
 ref = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(ref)
+
+# _fit_estimator runs two sweeps: the model is wanted, not convergence.
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
 
 def _compositions(n, lo, hi):
@@ -132,20 +133,9 @@ def test_reference_count_tables_smoothed():
     assert_allclose(np.exp(log_trans), [[0.1 / 1.2, 1.1 / 1.2], [0.5, 0.5]])
 
 
-def test_reference_gibbs_learns_units_task():
-    rng = np.random.default_rng(0)
-    units = [
-        np.zeros(7),
-        np.r_[0, 1, 1, 1, 1, 1, 0.0],
-        np.r_[0, 0.33, 0.66, 1, 0.66, 0.33, 0],
-    ]
-    trials, truth = [], []
-    for _ in range(3):
-        cls = rng.integers(0, 3, 12)
-        trials.append(
-            (np.concatenate([units[c] for c in cls]) + rng.normal(0, 0.05, 84))[:, None]
-        )
-        truth.append(np.repeat(cls, 7))
+def test_reference_gibbs_learns_units_task(units_task):
+    X, _ = units_task(0, n_sequences=3, n_units=12)
+    trials = [x[:, None] for x in X]
     feats = ref.features(trials, use_velocity=False)
     model = ref.ReferenceGPHSMM(
         3, min_length=4, max_length=10, mean_length=7, random_state=0
@@ -158,11 +148,6 @@ def test_reference_gibbs_learns_units_task():
 
 
 # --- GPHSMMSegmenter against the reference ---------------------------------
-
-
-def _random_walk_trials(lengths=(40, 55), seed=0):
-    rng = np.random.default_rng(seed)
-    return [np.cumsum(rng.normal(size=(n, 2)), axis=0) for n in lengths]
 
 
 def _fit_estimator(trials, **params):
@@ -179,9 +164,7 @@ def _fit_estimator(trials, **params):
         random_state=0,
     )
     defaults.update(params)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        return GPHSMMSegmenter(**defaults).fit(trials)
+    return GPHSMMSegmenter(**defaults).fit(trials)
 
 
 def _fixed_segmentation(est, trials, seed=0):
@@ -222,8 +205,8 @@ def _fixed_segmentation(est, trials, seed=0):
     return model, feats, segs
 
 
-def test_estimator_features_equal_reference():
-    trials = _random_walk_trials()
+def test_estimator_features_equal_reference(random_trials):
+    trials = random_trials((40, 55), walk=True)
     est = _fit_estimator(trials, velocity_scale=2.0)
     feats = ref.features(trials, use_velocity=True, velocity_scale=2.0)
     for ours, theirs in zip(feats, est._features(trials), strict=True):
@@ -232,8 +215,8 @@ def test_estimator_features_equal_reference():
 
 @pytest.mark.parametrize("use_velocity", [True, False])
 @pytest.mark.parametrize("variance_as_std", [False, True])
-def test_estimator_score_equals_reference(use_velocity, variance_as_std):
-    trials = _random_walk_trials()
+def test_estimator_score_equals_reference(use_velocity, variance_as_std, random_trials):
+    trials = random_trials((40, 55), walk=True)
     est = _fit_estimator(
         trials,
         use_velocity=use_velocity,
@@ -244,8 +227,8 @@ def test_estimator_score_equals_reference(use_velocity, variance_as_std):
     assert_allclose(est.score(trials), model.score(feats, segs), rtol=1e-10)
 
 
-def test_estimator_gp_tables_equal_textbook_gp():
-    trials = _random_walk_trials()
+def test_estimator_gp_tables_equal_textbook_gp(random_trials):
+    trials = random_trials((40, 55), walk=True)
     est = _fit_estimator(trials)
     model, feats, segs = _fixed_segmentation(est, trials)
     means, stds = model.class_models(feats, segs)
@@ -257,9 +240,9 @@ def test_estimator_gp_tables_equal_textbook_gp():
     )
 
 
-def test_estimator_predict_is_reference_map_on_tiny_trial():
+def test_estimator_predict_is_reference_map_on_tiny_trial(random_trials):
     """Viterbi labels of a fitted model equal the best enumerated path."""
-    trials = _random_walk_trials(lengths=(12, 10))
+    trials = random_trials((12, 10), walk=True)
     est = _fit_estimator(trials, n_classes=2, min_length=2, max_length=4)
     model, feats, segs = _fixed_segmentation(est, trials)
     means, stds = model.class_models(feats, segs)
@@ -281,6 +264,7 @@ def _kernel_tables(means, stds):
     return means, inv_var, log_norm
 
 
+@pytest.mark.kernels
 def test_estimator_forward_filter_equals_reference():
     from sksew.segmentation._gphsmm_kernels import forward_filter
 
@@ -297,6 +281,7 @@ def test_estimator_forward_filter_equals_reference():
     assert_allclose(log_marginal, ref.log_marginal_likelihood(alpha, log_end))
 
 
+@pytest.mark.kernels
 def test_estimator_viterbi_is_best_enumerated_path():
     from sksew.segmentation._gphsmm_kernels import viterbi
 

@@ -10,7 +10,6 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from sksew.datasets import make_calibration_sweep, make_pickup_trials
 from sksew.io import to_trials
@@ -27,12 +26,6 @@ def _sines(n_frames, *freqs, fs=FS):
 def _amplitude(signal, trim=100):
     """Peak amplitude away from the edge transients."""
     return np.abs(signal[trim:-trim]).max(axis=0)
-
-
-@parametrize_with_checks([LowPassFilter(padlen=0)])
-def test_sklearn_checks_padlen_zero(estimator, check):
-    # The default padlen needs 16 frames per trial; the checks send fewer.
-    check(estimator)
 
 
 def test_removes_10hz_keeps_1hz():
@@ -65,18 +58,16 @@ def test_matches_scipy_sosfiltfilt():
     assert_allclose(out, sosfiltfilt(sos, trial, axis=0))
 
 
-def test_variable_length_trials_filtered_independently():
-    rng = np.random.default_rng(0)
-    trials = [rng.standard_normal((n, 2)) for n in (40, 250, 97)]
+def test_variable_length_trials_filtered_independently(random_trials):
+    trials = random_trials((40, 250, 97))
     filt = LowPassFilter().fit(trials)
     together = filt.transform(trials)
     for trial, out in zip(trials, together, strict=True):
         assert_allclose(out, filt.transform([trial])[0])
 
 
-def test_padded_3d_padding_untouched():
-    rng = np.random.default_rng(0)
-    trials = [rng.standard_normal((n, 2)) for n in (60, 45)]
+def test_padded_3d_padding_untouched(random_trials):
+    trials = random_trials((60, 45))
     padded = np.full((2, 60, 2), np.nan)
     padded[0], padded[1, :45] = trials
     out = LowPassFilter().fit_transform(padded)
