@@ -1,10 +1,5 @@
 """DTW distances, paths and lower bounds against slow references and tslearn."""
 
-import os
-import subprocess
-import sys
-import textwrap
-
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
@@ -89,6 +84,7 @@ def tslearn_kwargs(radius):
 # --------------------------------------------------------------------------
 # Distances
 # --------------------------------------------------------------------------
+@pytest.mark.kernels
 def test_dtw_matches_reference_random_pairs():
     rng = np.random.default_rng(0)
     for _ in range(200):
@@ -99,6 +95,7 @@ def test_dtw_matches_reference_random_pairs():
         )
 
 
+@pytest.mark.kernels
 def test_dtw_equals_tslearn_exactly_random_pairs():
     rng = np.random.default_rng(1)
     for _ in range(200):
@@ -183,6 +180,7 @@ def test_dtw_independent_equals_dependent_one_channel():
 # --------------------------------------------------------------------------
 # Paths
 # --------------------------------------------------------------------------
+@pytest.mark.kernels
 def test_dtw_path_matches_tslearn_random_pairs():
     rng = np.random.default_rng(12)
     for _ in range(50):
@@ -216,6 +214,7 @@ def test_dtw_path_stays_in_band():
 # --------------------------------------------------------------------------
 # cdist
 # --------------------------------------------------------------------------
+@pytest.mark.kernels
 def test_cdist_dtw_matches_tslearn_variable_length():
     from tslearn.utils import to_time_series_dataset
 
@@ -231,6 +230,7 @@ def test_cdist_dtw_matches_tslearn_variable_length():
         assert_array_equal(cdist_dtw(X, Y, window=radius), expected)
 
 
+@pytest.mark.kernels
 def test_cdist_dtw_matches_pairwise_dtw_independent():
     rng = np.random.default_rng(16)
     X = [rng.normal(size=(int(rng.integers(3, 15)), 3)) for _ in range(5)]
@@ -270,6 +270,7 @@ def test_cdist_dtw_accepts_padded_3d_array():
 # --------------------------------------------------------------------------
 # Lower bounds
 # --------------------------------------------------------------------------
+@pytest.mark.kernels
 def test_lb_envelope_matches_reference_unequal_lengths():
     rng = np.random.default_rng(20)
     for _ in range(50):
@@ -282,6 +283,7 @@ def test_lb_envelope_matches_reference_unequal_lengths():
         assert_array_equal(upper, ref_upper)
 
 
+@pytest.mark.kernels
 def test_lb_envelope_matches_tslearn_equal_lengths():
     t = np.random.default_rng(21).normal(size=(30, 1))
     lower, upper = lb_envelope(t, window=4)
@@ -297,6 +299,7 @@ def test_lb_envelope_no_window_is_global_range():
     assert_array_equal(upper, np.full((4, 1), 3.0))
 
 
+@pytest.mark.kernels
 def test_lb_keogh_matches_tslearn_equal_lengths():
     rng = np.random.default_rng(22)
     for radius in (0, 2, 5):
@@ -305,6 +308,7 @@ def test_lb_keogh_matches_tslearn_equal_lengths():
         assert lb_keogh(q, t, window=radius) == pytest.approx(expected, rel=1e-12)
 
 
+@pytest.mark.kernels
 def test_lb_keogh_below_dtw_random_pairs():
     rng = np.random.default_rng(23)
     for _ in range(200):
@@ -318,6 +322,7 @@ def test_lb_keogh_below_dtw_random_pairs():
 # --------------------------------------------------------------------------
 # Kernels on their own
 # --------------------------------------------------------------------------
+@pytest.mark.kernels
 def test_kernel_accumulated_matrix_matches_reference():
     rng = np.random.default_rng(24)
     for radius in (-1, 0, 2):
@@ -326,6 +331,7 @@ def test_kernel_accumulated_matrix_matches_reference():
         assert_allclose(acc, ref_accumulated(a, b, None if radius < 0 else radius))
 
 
+@pytest.mark.kernels
 def test_kernel_abandon_exact_below_threshold_inf_above():
     rng = np.random.default_rng(25)
     for _ in range(200):
@@ -343,6 +349,7 @@ def test_kernel_abandon_exact_below_threshold_inf_above():
             assert got == np.inf
 
 
+@pytest.mark.kernels
 def test_kernel_abandon_with_keogh_tail_exact():
     rng = np.random.default_rng(26)
     for _ in range(200):
@@ -359,6 +366,7 @@ def test_kernel_abandon_with_keogh_tail_exact():
         assert K._dtw_rows(a, b, 0, a.shape[1], radius, ub, tail, *buffers) == full
 
 
+@pytest.mark.kernels
 def test_kernel_nearest_template_equals_brute_force_with_ties():
     rng = np.random.default_rng(27)
     from sksew.utils._trials import pack_trials
@@ -382,41 +390,32 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
             assert_array_equal(cost, full.min(axis=1))
 
 
-def test_kernels_without_jit_match_reference():
-    # Coverage of the kernels' Python source: the same checks with numba off.
-    code = textwrap.dedent(
-        """
-        import numpy as np
-        from sksew.metrics import _dtw_kernels as K
-        from sksew.utils._trials import pack_trials
-        rng = np.random.default_rng(0)
-        T = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(4)]
-        Q = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(3)]
-        tv, to = pack_trials(T); qv, qo = pack_trials(Q)
-        for ind in (False, True):
-            for r in (-1, 1):
-                full = K.cdist_block(qv, qo, tv, to, r, 0.0, ind, 0, 3, False)
-                ex = np.full(3, -1, dtype=np.int64)
-                idx, cost = K.nearest_template(qv, qo, tv, to, r, 0.0, ind, ex, 0, 3)
-                assert (idx == full.argmin(1)).all() and (cost == full.min(1)).all()
-        K._ENVELOPE_CACHE = 0  # the path recomputing envelopes per pair
-        full = K.cdist_block(qv, qo, tv, to, 1, 0.0, False, 0, 3, False)
-        idx, cost = K.nearest_template(qv, qo, tv, to, 1, 0.0, False, ex, 0, 3)
-        assert (idx == full.argmin(1)).all() and (cost == full.min(1)).all()
-        acc = K.dtw_accumulated_matrix(Q[0], T[0], 1)
-        path = K.warping_path(acc)
-        assert tuple(path[0]) == (0, 0)
-        lo, up = K.envelope(T[0], 5, 1)
-        assert K.lb_keogh_pair(Q[0][:5], lo[: len(Q[0][:5])], up[: len(Q[0][:5])]) >= 0
-        print("ok")
-        """
-    )
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    out = subprocess.run(
-        [sys.executable, "-c", code], env=env, capture_output=True, text=True
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "ok"
+@pytest.mark.kernels
+def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypatch):
+    # Past _ENVELOPE_CACHE values, nearest_template recomputes the template
+    # envelopes for every query. numba reads the module global once, at
+    # compile time, so the kernel's Python source runs with it set to 0.
+    from sksew.utils._trials import pack_trials
+
+    monkeypatch.setattr(K, "_ENVELOPE_CACHE", 0)
+    nearest_template = getattr(K.nearest_template, "py_func", K.nearest_template)
+    rng = np.random.default_rng(28)
+    templates = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(4)]
+    queries = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(3)]
+    queries += [templates[2]]  # a distance-0 hit
+    tv, to = pack_trials(templates)
+    qv, qo = pack_trials(queries)
+    exclude = np.full(len(queries), -1, dtype=np.int64)
+    for independent in (False, True):
+        for radius in (0, 1, 3):
+            full = K.cdist_block(
+                qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
+            )
+            idx, cost = nearest_template(
+                qv, qo, tv, to, radius, 0.0, independent, exclude, 0, len(queries)
+            )
+            assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
+            assert_array_equal(cost, full.min(axis=1))
 
 
 # --------------------------------------------------------------------------

@@ -26,6 +26,7 @@ def brute_force(train, test, k, **kwargs):
     return np.take_along_axis(D, idx, axis=1), idx
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("window", [None, 0, 3, 0.2])
 @pytest.mark.parametrize("multivariate", ["dependent", "independent"])
 def test_kneighbors_one_equals_full_matrix(window, multivariate):
@@ -42,6 +43,7 @@ def test_kneighbors_one_equals_full_matrix(window, multivariate):
     assert_array_equal(clf.predict(test), y[ref_idx[:, 0]])
 
 
+@pytest.mark.kernels
 def test_predict_ties_go_to_first_fitted_template():
     rng = np.random.default_rng(1)
     base = random_trials(rng, 4)
@@ -58,6 +60,7 @@ def test_predict_ties_go_to_first_fitted_template():
     assert_array_equal(idx2, [[0, 4]])
 
 
+@pytest.mark.kernels
 def test_predict_ties_at_equal_nonzero_distance():
     # Queries equidistant from two templates: both the pruned and the full
     # search pick the lower index.
@@ -70,6 +73,7 @@ def test_predict_ties_at_equal_nonzero_distance():
         assert dist[0, 0] == pytest.approx(np.sqrt(3.0))
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("n_neighbors", [1, 3])
 def test_kneighbors_without_x_excludes_self(n_neighbors):
     rng = np.random.default_rng(2)

@@ -1,10 +1,6 @@
 """The GP-HSMM kernels against slow NumPy references on tiny inputs."""
 
 import itertools
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +14,8 @@ from sksew.segmentation._gphsmm_kernels import (
     segment_statistics,
     viterbi,
 )
+
+pytestmark = pytest.mark.kernels
 
 
 def _problem(seed=0, n_frames=7, n_classes=2, kmin=1, kmax=3, n_features=2):
@@ -245,27 +243,3 @@ def test_kernels_do_not_write_into_inputs():
         p["log_trans"],
         np.random.default_rng(0),
     )
-
-
-def test_kernels_match_references_without_jit():
-    """The same tests in pure Python (NUMBA_DISABLE_JIT=1), for coverage."""
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            str(Path(__file__)),
-            "-q",
-            "-x",
-            "-p",
-            "no:cacheprovider",
-            "-k",
-            "not without_jit and not frequencies",
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]

@@ -1,7 +1,6 @@
 """RegimeSegmenter: regime HMM kernels against brute force, and the estimator."""
 
 import itertools
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +32,7 @@ def _brute_force(units, log_emission, log_start, log_trans):
     return paths, joint
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize(("n_regimes", "n_units"), [(1, 4), (2, 6), (3, 5)])
 def test_forward_backward_matches_enumeration(n_regimes, n_units):
     rng = np.random.default_rng(n_regimes * 10 + n_units)
@@ -183,11 +183,10 @@ def test_segmenter_must_be_a_gphsmm_segmenter():
         RegimeSegmenter(segmenter="gphsmm").fit([np.zeros(30)])
 
 
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 def test_convergence_warning_names_max_iter():
     X, _ = _regime_series()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        units = _units().fit(X)
+    units = _units().fit(X)
     model = RegimeSegmenter(2, segmenter=units, max_iter=1, tol=0.0, random_state=0)
     with pytest.warns(ConvergenceWarning, match="max_iter=1"):
         model.fit(X)
@@ -229,6 +228,7 @@ def test_given_unit_seed_is_used_by_the_first_unit_model():
     assert model.segmenter_.random_state == 7
 
 
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 def test_real_series_regimes_where_units_over_segment():
     """TSSB's ArrowHead (real outlines, one change point at 753 of 1506)."""
     path = Path(__file__).parents[1] / "data" / "tssb" / "ArrowHead.txt"
@@ -246,9 +246,7 @@ def test_real_series_regimes_where_units_over_segment():
         n_init=4,
     )
     model = RegimeSegmenter(2, segmenter=units, n_unit_models=3, random_state=0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit([x])
+    model.fit([x])
     cps = boundaries_from_labels(model.labels_[0])[0]
     unit_cps = boundaries_from_labels(model.segmenter_.labels_[0])[0]
     assert cps.size == 1
@@ -263,8 +261,7 @@ def test_unit_model_warnings_are_reported_once_at_the_caller():
     X[0][10:13] = np.nan
     units = _units().set_params(interpolate_gaps=True)
     model = RegimeSegmenter(2, segmenter=units, n_unit_models=3, random_state=0)
-    with warnings.catch_warnings(record=True) as records:
-        warnings.simplefilter("always")
+    with pytest.warns(UserWarning, match=r"Filled 3 frame\(s\)") as records:
         model.fit(X)
     gaps = [w for w in records if "Filled 3 frame(s)" in str(w.message)]
     assert len(gaps) == 1
