@@ -2,7 +2,6 @@
 
 import pickle
 import re
-import warnings
 
 import numpy as np
 import pytest
@@ -235,12 +234,11 @@ def test_transform_beyond_calibrated_range_warns():
     assert out[0][2, 0] < A
 
 
+@pytest.mark.filterwarnings("error")
 def test_transform_within_range_does_not_warn():
     X, y = _exact_sweep()
     cal = FingerWidthCalibrator().fit(X, y)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        cal.transform(X)
+    cal.transform(X)
 
 
 def test_transform_channel_mismatch_raises():

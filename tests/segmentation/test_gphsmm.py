@@ -2,7 +2,6 @@
 
 import pickle
 import re
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -13,6 +12,10 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.model_selection import GridSearchCV
 
 from sksew.segmentation import GPHSMMSegmenter
+
+# Most fits here stop after a few sweeps on purpose; tests of the warning
+# itself use pytest.warns, which still sees it.
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
 UNITS = np.array(
     [
@@ -52,9 +55,7 @@ def _small(**params):
 @pytest.fixture(scope="module")
 def fitted():
     X, y = units_task(0, n_sequences=3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(use_velocity=False).fit(X)
+    model = _small(use_velocity=False).fit(X)
     return model, X, y
 
 
@@ -104,9 +105,7 @@ def test_labels_equal_predict_on_training_trials(fitted):
 
 def test_fit_predict_returns_labels(fitted):
     model, X, _ = fitted
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        labels = pd.Series(list(_small(use_velocity=False).fit_predict(X)))
+    labels = pd.Series(list(_small(use_velocity=False).fit_predict(X)))
     for a, b in zip(labels, model.labels_):
         assert_array_equal(a, b)
 
@@ -129,10 +128,8 @@ def test_score_is_finite_and_prefers_matching_data(fitted):
 
 def test_same_random_state_same_result():
     X, _ = units_task(1, n_sequences=2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        a = _small(n_init=2).fit(X)
-        b = _small(n_init=2).fit(X)
+    a = _small(n_init=2).fit(X)
+    b = _small(n_init=2).fit(X)
     for la, lb in zip(a.labels_, b.labels_):
         assert_array_equal(la, lb)
     assert_array_equal(a.log_likelihood_, b.log_likelihood_)
@@ -140,10 +137,8 @@ def test_same_random_state_same_result():
 
 def test_parallel_restarts_match_sequential():
     X, _ = units_task(2, n_sequences=2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        a = _small(n_init=2, n_jobs=1).fit(X)
-        b = _small(n_init=2, n_jobs=2).fit(X)
+    a = _small(n_init=2, n_jobs=1).fit(X)
+    b = _small(n_init=2, n_jobs=2).fit(X)
     for la, lb in zip(a.labels_, b.labels_):
         assert_array_equal(la, lb)
 
@@ -159,9 +154,7 @@ def test_pickle_round_trip_gives_identical_predictions(fitted):
 def test_class_means_are_in_input_units():
     X, _ = units_task(3, n_sequences=3)
     X = [100.0 + 5.0 * x for x in X]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(use_velocity=False).fit(X)
+    model = _small(use_velocity=False).fit(X)
     used = model.class_counts_[:, 0] > 0
     means = model.class_means_[used, :6, 0]
     # Units span 100 (zeros) to 105 (top of pulse and triangle) in input units.
@@ -173,18 +166,14 @@ def test_class_means_are_in_input_units():
 def test_multichannel_trials_of_different_lengths():
     rng = np.random.default_rng(0)
     X = [rng.normal(size=(n, 3)) for n in (30, 41, 25)]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(max_iter=3).fit(X)
+    model = _small(max_iter=3).fit(X)
     assert [len(lab) for lab in model.labels_] == [30, 41, 25]
     assert model.class_means_.shape == (3, 10, 3)
 
 
 def test_verbose_prints_one_line_per_sweep(capsys):
     X, _ = units_task(0, n_sequences=2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(max_iter=3, tol=0.0, verbose=1).fit(X)
+    model = _small(max_iter=3, tol=0.0, verbose=1).fit(X)
     lines = [ln for ln in capsys.readouterr().out.splitlines() if ln]
     assert len(lines) == model.n_iter_
     assert re.search(r"sweep 1: log-likelihood -?\d+\.\d+, \d+ segments", lines[0])
@@ -275,9 +264,7 @@ def test_refine_keeps_length_bounds():
 
 def test_boundary_window_labels_match_predict_and_segments():
     X, _ = units_task(0, n_sequences=3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(use_velocity=False, boundary_window=3).fit(X)
+    model = _small(use_velocity=False, boundary_window=3).fit(X)
     for trial, (a, b) in enumerate(zip(model.labels_, model.predict(X))):
         assert_array_equal(a, b)
         group = model.segments_[model.segments_["trial"] == trial]
@@ -304,9 +291,7 @@ def test_invalid_smoothing_raises():
 def test_univariate_1d_trials_work():
     rng = np.random.default_rng(0)
     X = [rng.normal(size=25), rng.normal(size=31)]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = GPHSMMSegmenter(2, max_iter=2, random_state=0).fit(X)
+    model = GPHSMMSegmenter(2, max_iter=2, random_state=0).fit(X)
     assert [len(lab) for lab in model.predict(X)] == [25, 31]
 
 
@@ -317,9 +302,7 @@ def test_grid_search_chooses_n_classes_without_labels():
         {"n_classes": [1, 3]},
         cv=2,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        grid.fit(X)
+    grid.fit(X)
     assert grid.best_params_ == {"n_classes": 3}
 
 
@@ -334,9 +317,7 @@ def test_single_long_trial_is_resampled_in_blocks():
         use_velocity=False,
         random_state=1,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit([np.concatenate(X)])
+    model.fit([np.concatenate(X)])
     assert frame_accuracy([np.concatenate(y)], model.labels_) >= 0.9
 
 
@@ -354,9 +335,7 @@ def test_learnt_beta_matches_the_noise(noise):
         max_iter=20,
         random_state=0,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit(X)
+    model.fit(X)
     assert frame_accuracy(y, model.labels_) >= 0.9
     # Noise precision of the standardised data: (std of the data / noise)^2.
     expected = (np.concatenate(X).std() / noise) ** 2
@@ -383,9 +362,7 @@ def test_units_task_accuracy_over_seeds():
             max_iter=20,
             random_state=seed,
         )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            model.fit(X)
+        model.fit(X)
         accuracies.append(frame_accuracy(y, model.labels_))
     assert np.median(accuracies) >= 0.95, accuracies
     assert min(accuracies) >= 0.90, accuracies
@@ -407,6 +384,7 @@ def _sewing_features(random_state, fs=120.0):
 
 
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::UserWarning")
 @pytest.mark.parametrize(
     "random_state, fs", [(0, 120.0), (1, 120.0), (2, 120.0), (0, 100.0)]
 )
@@ -432,9 +410,7 @@ def test_sewing_session_motions_recovered(random_state, fs):
         interpolate_gaps=True,
         random_state=0,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", (UserWarning, ConvergenceWarning))
-        labels = model.fit_predict(X)
+    labels = model.fit_predict(X)
     assert frame_accuracy_score(y, labels) >= 0.95
     for trial, lab in enumerate(labels):
         found = np.flatnonzero(np.diff(lab)) + 1
