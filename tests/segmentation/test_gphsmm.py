@@ -17,25 +17,6 @@ from sksew.segmentation import GPHSMMSegmenter
 # itself use pytest.warns, which still sees it.
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
-UNITS = np.array(
-    [
-        [0, 0, 0, 0, 0, 0, 0],
-        [0, 1, 1, 1, 1, 1, 0],
-        [0, 0.33, 0.66, 1, 0.66, 0.33, 0],
-    ]
-)
-
-
-def units_task(seed, n_sequences=5, n_units=20, noise=0.05):
-    """The original work's task: concatenated 7-frame units of three shapes."""
-    rng = np.random.default_rng(seed)
-    X, y = [], []
-    for _ in range(n_sequences):
-        lab = rng.integers(0, 3, n_units)
-        X.append(UNITS[lab].ravel() + noise * rng.normal(size=7 * n_units))
-        y.append(np.repeat(lab, 7))
-    return X, y
-
 
 def frame_accuracy(y_true, y_pred):
     """Fraction of frames right after the best one-to-one class matching."""
@@ -53,7 +34,7 @@ def _small(**params):
 
 
 @pytest.fixture(scope="module")
-def fitted():
+def fitted(units_task):
     X, y = units_task(0, n_sequences=3)
     model = _small(use_velocity=False).fit(X)
     return model, X, y
@@ -126,7 +107,7 @@ def test_score_is_finite_and_prefers_matching_data(fitted):
     assert same > other
 
 
-def test_same_random_state_same_result():
+def test_same_random_state_same_result(units_task):
     X, _ = units_task(1, n_sequences=2)
     a = _small(n_init=2).fit(X)
     b = _small(n_init=2).fit(X)
@@ -135,7 +116,7 @@ def test_same_random_state_same_result():
     assert_array_equal(a.log_likelihood_, b.log_likelihood_)
 
 
-def test_parallel_restarts_match_sequential():
+def test_parallel_restarts_match_sequential(units_task):
     X, _ = units_task(2, n_sequences=2)
     a = _small(n_init=2, n_jobs=1).fit(X)
     b = _small(n_init=2, n_jobs=2).fit(X)
@@ -151,7 +132,7 @@ def test_pickle_round_trip_gives_identical_predictions(fitted):
     assert model.score(X) == loaded.score(X)
 
 
-def test_class_means_are_in_input_units():
+def test_class_means_are_in_input_units(units_task):
     X, _ = units_task(3, n_sequences=3)
     X = [100.0 + 5.0 * x for x in X]
     model = _small(use_velocity=False).fit(X)
@@ -163,15 +144,14 @@ def test_class_means_are_in_input_units():
     assert model.class_stds_[used].min() > 0.0
 
 
-def test_multichannel_trials_of_different_lengths():
-    rng = np.random.default_rng(0)
-    X = [rng.normal(size=(n, 3)) for n in (30, 41, 25)]
+def test_multichannel_trials_of_different_lengths(random_trials):
+    X = random_trials((30, 41, 25), n_channels=3)
     model = _small(max_iter=3).fit(X)
     assert [len(lab) for lab in model.labels_] == [30, 41, 25]
     assert model.class_means_.shape == (3, 10, 3)
 
 
-def test_verbose_prints_one_line_per_sweep(capsys):
+def test_verbose_prints_one_line_per_sweep(capsys, units_task):
     X, _ = units_task(0, n_sequences=2)
     model = _small(max_iter=3, tol=0.0, verbose=1).fit(X)
     lines = [ln for ln in capsys.readouterr().out.splitlines() if ln]
@@ -179,7 +159,7 @@ def test_verbose_prints_one_line_per_sweep(capsys):
     assert re.search(r"sweep 1: log-likelihood -?\d+\.\d+, \d+ segments", lines[0])
 
 
-def test_convergence_warning_when_max_iter_reached():
+def test_convergence_warning_when_max_iter_reached(units_task):
     X, _ = units_task(0, n_sequences=2)
     with pytest.warns(ConvergenceWarning, match="raise max_iter"):
         _small(max_iter=1, tol=0.0).fit(X)
@@ -262,7 +242,7 @@ def test_refine_keeps_length_bounds():
     assert lengths.max() <= 40
 
 
-def test_boundary_window_labels_match_predict_and_segments():
+def test_boundary_window_labels_match_predict_and_segments(units_task):
     X, _ = units_task(0, n_sequences=3)
     model = _small(use_velocity=False, boundary_window=3).fit(X)
     for trial, (a, b) in enumerate(zip(model.labels_, model.predict(X))):
@@ -295,7 +275,7 @@ def test_univariate_1d_trials_work():
     assert [len(lab) for lab in model.predict(X)] == [25, 31]
 
 
-def test_grid_search_chooses_n_classes_without_labels():
+def test_grid_search_chooses_n_classes_without_labels(units_task):
     X, _ = units_task(4, n_sequences=4)
     grid = GridSearchCV(
         _small(max_iter=5, use_velocity=False),
@@ -306,7 +286,7 @@ def test_grid_search_chooses_n_classes_without_labels():
     assert grid.best_params_ == {"n_classes": 3}
 
 
-def test_single_long_trial_is_resampled_in_blocks():
+def test_single_long_trial_is_resampled_in_blocks(units_task):
     """One 700-frame recording: blocks keep the class GPs informed."""
     X, y = units_task(1)
     model = GPHSMMSegmenter(
@@ -323,7 +303,7 @@ def test_single_long_trial_is_resampled_in_blocks():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("noise", [0.1, 0.2])
-def test_learnt_beta_matches_the_noise(noise):
+def test_learnt_beta_matches_the_noise(noise, units_task):
     X, y = units_task(0, noise=noise)
     model = GPHSMMSegmenter(
         3,
@@ -348,7 +328,7 @@ def test_fixed_beta_is_kept(fitted):
     assert model.beta_ == model.beta == 10.0
 
 
-def test_units_task_accuracy_over_seeds():
+def test_units_task_accuracy_over_seeds(units_task):
     """5 sequences of 20 units, C = 5, 20 sweeps: median >= 0.95, none < 0.90."""
     accuracies = []
     for seed in range(5):
