@@ -1,11 +1,14 @@
 """Simulated calibration sweeps of the finger-width force sensor."""
 
+from numbers import Integral, Real
+
 import numpy as np
 import pandas as pd
 from scipy.signal import lfilter
 from sklearn.utils import check_random_state
 
-from sksew.datasets._common import _check_int, _check_real, _keypoint_profile
+from sksew.datasets._common import _keypoint_profile
+from sksew.utils._sklearn_compat import IntervalNotBool, validate_params
 
 __all__ = ["NOMINAL_GAIN", "calibration_parameters", "make_calibration_sweep"]
 
@@ -27,10 +30,11 @@ _OPERATORS = {
 _DESK_NOISE = 0.01  # N, standard deviation of the desk reference sensor
 
 
-def _check_operator(operator):
-    return _check_int("operator", operator, low=0, high=len(_OPERATORS) - 1)
+# The constraint of every simulator's `operator` argument.
+_OPERATOR = IntervalNotBool(Integral, 0, len(_OPERATORS) - 1, closed="both")
 
 
+@validate_params({"operator": [_OPERATOR]}, prefer_skip_nested_validation=True)
 def calibration_parameters(operator):
     """Return the simulated operator's finger-sensor calibration constants.
 
@@ -72,7 +76,7 @@ def calibration_parameters(operator):
     >>> calibration_parameters(0)
     {'a': 36.0, 'b': 467.0, 'tau': 0.12, 'nominal_gain': 0.08}
     """
-    a, b, tau = _OPERATORS[_check_operator(operator)]
+    a, b, tau = _OPERATORS[int(operator)]
     return {"a": a, "b": b, "tau": tau, "nominal_gain": NOMINAL_GAIN}
 
 
@@ -93,6 +97,16 @@ def _press_cycles(t, duration, max_force, rng):
     return _keypoint_profile(t, times, levels)
 
 
+@validate_params(
+    {
+        "operator": [_OPERATOR],
+        "fs": [IntervalNotBool(Real, 0, None, closed="neither")],
+        "duration": [IntervalNotBool(Real, 1, None, closed="left")],
+        "max_force": [IntervalNotBool(Real, 0, None, closed="neither")],
+        "noise": [IntervalNotBool(Real, 0, None, closed="left")],
+    },
+    prefer_skip_nested_validation=True,
+)
 def make_calibration_sweep(
     operator=0,
     *,
@@ -197,12 +211,9 @@ def make_calibration_sweep(
     >>> bool(sweep["force"].max() > 14.9)
     True
     """
-    operator = _check_operator(operator)
-    fs = _check_real("fs", fs, low=0.0, low_open=True)
-    duration = _check_real("duration", duration, low=1.0)
-    noise = _check_real("noise", noise, low=0.0)
+    operator = int(operator)
+    fs, duration, noise, max_force = map(float, (fs, duration, noise, max_force))
     a, b, tau = _OPERATORS[operator]
-    max_force = _check_real("max_force", max_force, low=0.0, low_open=True)
     if max_force >= a:
         raise ValueError(
             f"max_force must be below operator {operator}'s saturation force "

@@ -1,43 +1,6 @@
-"""Argument checks and motion primitives shared by the simulators."""
-
-from numbers import Integral, Real
+"""Motion primitives shared by the simulators."""
 
 import numpy as np
-
-
-def _check_int(name, value, *, low=None, high=None):
-    """Return ``value`` as a Python int, or raise naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, Integral):
-        raise TypeError(f"{name} must be an int; got {type(value).__name__} {value!r}.")
-    if (low is not None and value < low) or (high is not None and value > high):
-        lo = "-inf" if low is None else low
-        hi = "inf" if high is None else high
-        raise ValueError(f"{name} must be in [{lo}, {hi}]; got {name}={value!r}.")
-    return int(value)
-
-
-def _check_real(name, value, *, low=None, high=None, low_open=False, high_open=False):
-    """Return ``value`` as a finite float in the stated range, or raise."""
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise TypeError(
-            f"{name} must be a real number; got {type(value).__name__} {value!r}."
-        )
-    value = float(value)
-    bad = not np.isfinite(value)
-    if low is not None:
-        bad |= value <= low if low_open else value < low
-    if high is not None:
-        bad |= value >= high if high_open else value > high
-    if bad:
-        left = "(" if low_open or low is None else "["
-        right = ")" if high_open or high is None else "]"
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        raise ValueError(
-            f"{name} must be a finite number in {left}{lo}, {hi}{right}; "
-            f"got {name}={value!r}."
-        )
-    return value
 
 
 def _min_jerk(tau):

@@ -1,11 +1,14 @@
 """Simulated fingertip-force trials of picking up pieces of cloth."""
 
+from numbers import Integral, Real
+
 import numpy as np
 from sklearn.utils import check_random_state
 
-from sksew.datasets._calibration import _OPERATORS, _check_operator
-from sksew.datasets._common import _check_int, _check_real, _keypoint_profile
+from sksew.datasets._calibration import _OPERATOR, _OPERATORS
+from sksew.datasets._common import _keypoint_profile
 from sksew.io import from_trials
+from sksew.utils._sklearn_compat import IntervalNotBool, validate_params
 
 __all__ = ["PICKUP_FINGERS", "make_pickup_trials"]
 
@@ -102,6 +105,14 @@ def _to_raw(force, a, b):
     return raw
 
 
+@validate_params(
+    {
+        "n_per_class": [IntervalNotBool(Integral, 1, None, closed="left")],
+        "fs": [IntervalNotBool(Real, 10, None, closed="left")],
+        "operator": [_OPERATOR],
+    },
+    prefer_skip_nested_validation=True,
+)
 def make_pickup_trials(
     n_per_class=6,
     *,
@@ -211,10 +222,8 @@ def make_pickup_trials(
     >>> force.attrs["units"]
     'raw'
     """
-    n_per_class = _check_int("n_per_class", n_per_class, low=1)
+    n_per_class, fs, operator = int(n_per_class), float(fs), int(operator)
     fingers = _check_fingers(fingers)
-    fs = _check_real("fs", fs, low=10.0)
-    operator = _check_operator(operator)
     rng = check_random_state(random_state)
     a, b, _ = _OPERATORS[operator]
     amp, tempo = _STYLE[operator]

@@ -1,11 +1,14 @@
 """Simulated motion-capture recordings of the paper's sewing task."""
 
+from numbers import Integral, Real
+
 import numpy as np
 import pandas as pd
 from sklearn.utils import check_random_state
 
-from sksew.datasets._common import _bend, _check_int, _check_real, _min_jerk
+from sksew.datasets._common import _bend, _min_jerk
 from sksew.io import from_trials
+from sksew.utils._sklearn_compat import IntervalNotBool, validate_params
 
 __all__ = ["SEWING_MARKERS", "make_sewing_session"]
 
@@ -214,6 +217,15 @@ def _occlusion_mask(n_frames, n_markers, rate, fs, rng):
     return np.cumsum(edges[:-1], axis=0) > 0
 
 
+@validate_params(
+    {
+        "n_tasks": [IntervalNotBool(Integral, 1, None, closed="left")],
+        "fs": [IntervalNotBool(Real, 10, None, closed="left")],
+        "noise": [IntervalNotBool(Real, 0, None, closed="left")],
+        "occlusion_rate": [IntervalNotBool(Real, 0, 0.1, closed="both")],
+    },
+    prefer_skip_nested_validation=True,
+)
 def make_sewing_session(
     n_tasks=5,
     *,
@@ -332,10 +344,8 @@ def make_sewing_session(
     >>> segments["motion"].tolist()
     [1, 2, 3, 1, 2, 3]
     """
-    n_tasks = _check_int("n_tasks", n_tasks, low=1)
-    fs = _check_real("fs", fs, low=10.0)
-    noise = _check_real("noise", noise, low=0.0)
-    occlusion_rate = _check_real("occlusion_rate", occlusion_rate, low=0.0, high=0.1)
+    n_tasks, fs = int(n_tasks), float(fs)
+    noise, occlusion_rate = float(noise), float(occlusion_rate)
     rng = check_random_state(random_state)
 
     trials, rows = [], []

@@ -123,17 +123,17 @@ def test_calibration_parameters_returns_a_copy():
 @pytest.mark.parametrize(
     "kwargs, error, match",
     [
-        ({"operator": 4}, ValueError, r"operator must be in \[0, 3\]; got operator=4"),
-        ({"operator": "0"}, TypeError, r"operator must be an int; got str"),
-        ({"fs": 0.0}, ValueError, r"fs must be a finite number in \(0, inf\)"),
-        ({"duration": 0.5}, ValueError, r"duration must be a finite number in \[1"),
-        ({"noise": -1.0}, ValueError, r"noise must be a finite number in \[0, inf\)"),
+        ({"operator": 4}, ValueError, r"'operator' .* in the range \[0, 3\]\. Got 4"),
+        ({"operator": "0"}, TypeError, r"'operator' .* must be an int .* Got '0'"),
+        ({"fs": 0.0}, ValueError, r"'fs' .* a float in the range \(0\.0, inf\)"),
+        ({"duration": 0.5}, ValueError, r"'duration' .* in the range \[1\.0, inf\)"),
+        ({"noise": -1.0}, ValueError, r"'noise' .* a float in the range \[0\.0, inf\)"),
         (
             {"max_force": 40.0},
             ValueError,
             r"max_force must be below operator 0's saturation force a=36 N",
         ),
-        ({"max_force": 0.0}, ValueError, r"max_force must be a finite number in \(0"),
+        ({"max_force": 0.0}, ValueError, r"'max_force' .* in the range \(0\.0, inf\)"),
         (
             {"fs": 1.0, "duration": 5.0},
             ValueError,
@@ -148,6 +148,8 @@ def test_invalid_arguments_raise(kwargs, error, match):
 
 def test_calibration_parameters_rejects_unknown_operator():
     with pytest.raises(
-        ValueError, match=r"operator must be in \[0, 3\]; got operator=-1"
+        ValueError,
+        match=r"The 'operator' parameter of calibration_parameters must be an int "
+        r"in the range \[0, 3\]\. Got -1 instead\.",
     ):
         calibration_parameters(-1)

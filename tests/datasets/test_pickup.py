@@ -168,8 +168,8 @@ def test_fingers_share_the_same_pinch(pickup):
 @pytest.mark.parametrize(
     "kwargs, error, match",
     [
-        ({"n_per_class": 0}, ValueError, r"n_per_class must be in \[1, inf\]"),
-        ({"n_per_class": 1.5}, TypeError, r"n_per_class must be an int; got float"),
+        ({"n_per_class": 0}, ValueError, r"'n_per_class' .* in the range \[1, inf\)"),
+        ({"n_per_class": 1.5}, TypeError, r"'n_per_class' .* an int .* Got 1\.5"),
         (
             {"fingers": ("thumb", "ring")},
             ValueError,
@@ -178,8 +178,8 @@ def test_fingers_share_the_same_pinch(pickup):
         ({"fingers": ()}, ValueError, r"fingers must name at least one finger"),
         ({"fingers": ("thumb", "thumb")}, ValueError, r"fingers must be unique"),
         ({"fingers": 3}, TypeError, r"fingers must be a sequence of finger names"),
-        ({"fs": 1.0}, ValueError, r"fs must be a finite number in \[10, inf\)"),
-        ({"operator": 7}, ValueError, r"operator must be in \[0, 3\]; got operator=7"),
+        ({"fs": 1.0}, ValueError, r"'fs' .* a float in the range \[10\.0, inf\)"),
+        ({"operator": 7}, ValueError, r"'operator' .* in the range \[0, 3\]\. Got 7"),
     ],
 )
 def test_invalid_arguments_raise(kwargs, error, match):

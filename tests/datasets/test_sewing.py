@@ -218,18 +218,18 @@ def test_fs_changes_frame_count_not_duration():
 @pytest.mark.parametrize(
     "kwargs, error, match",
     [
-        ({"n_tasks": 0}, ValueError, r"n_tasks must be in \[1, inf\]; got n_tasks=0"),
-        ({"n_tasks": 2.0}, TypeError, r"n_tasks must be an int; got float"),
-        ({"n_tasks": True}, TypeError, r"n_tasks must be an int; got bool"),
-        ({"fs": 5.0}, ValueError, r"fs must be a finite number in \[10, inf\)"),
-        ({"fs": "120"}, TypeError, r"fs must be a real number; got str"),
-        ({"noise": -0.1}, ValueError, r"noise must be a finite number in \[0, inf\)"),
-        ({"noise": np.nan}, ValueError, r"noise must be a finite number"),
+        ({"n_tasks": 0}, ValueError, r"'n_tasks' .* in the range \[1, inf\)\. Got 0"),
+        ({"n_tasks": 2.0}, TypeError, r"'n_tasks' .* an int .* Got 2\.0 instead"),
+        ({"n_tasks": True}, TypeError, r"'n_tasks' .* an int .* Got True instead"),
+        ({"fs": 5.0}, ValueError, r"'fs' .* a float in the range \[10\.0, inf\)"),
+        ({"fs": "120"}, TypeError, r"'fs' .* must be a float .* Got '120' instead"),
+        ({"noise": -0.1}, ValueError, r"'noise' .* in the range \[0\.0, inf\)"),
+        ({"noise": np.nan}, ValueError, r"'noise' .* must be a float .* Got nan"),
         (
             {"occlusion_rate": 0.5},
             ValueError,
-            r"occlusion_rate must be a finite number in \[0, 0.1\]; got "
-            r"occlusion_rate=0.5",
+            r"The 'occlusion_rate' parameter of make_sewing_session must be a float "
+            r"in the range \[0\.0, 0\.1\]\. Got 0\.5 instead\.",
         ),
     ],
 )
