@@ -8,10 +8,17 @@ across trials, so the same predicted class must mean the same motion in every
 trial.
 """
 
-from numbers import Integral
+from numbers import Integral, Real
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+
+from sksew.utils._sklearn_compat import (
+    IntervalNotBool,
+    Options,
+    StrOptions,
+    validate_params,
+)
 
 __all__ = [
     "adjusted_rand_score",
@@ -21,6 +28,10 @@ __all__ = [
     "frame_accuracy_score",
     "normalized_hamming_distance",
 ]
+
+
+# Constraints of a label collection pair, shared by the frame-wise scores.
+_LABEL_PAIR = {"labels_true": ["array-like"], "labels_pred": ["array-like"]}
 
 
 def _as_label_list(labels, name):
@@ -88,6 +99,7 @@ def _contingency(true, pred):
     return table
 
 
+@validate_params(_LABEL_PAIR, prefer_skip_nested_validation=True)
 def normalized_hamming_distance(labels_true, labels_pred):
     """Fraction of frames whose class is wrong after the best class matching.
 
@@ -148,6 +160,7 @@ def normalized_hamming_distance(labels_true, labels_pred):
     return float(1.0 - table[rows, cols].sum() / table.sum())
 
 
+@validate_params(_LABEL_PAIR, prefer_skip_nested_validation=True)
 def frame_accuracy_score(labels_true, labels_pred):
     """Fraction of frames whose class is right after the best class matching.
 
@@ -182,6 +195,7 @@ def frame_accuracy_score(labels_true, labels_pred):
     return 1.0 - normalized_hamming_distance(labels_true, labels_pred)
 
 
+@validate_params(_LABEL_PAIR, prefer_skip_nested_validation=True)
 def adjusted_rand_score(labels_true, labels_pred):
     """Adjusted Rand index of two segmentations over all trials' frames.
 
@@ -221,6 +235,7 @@ def adjusted_rand_score(labels_true, labels_pred):
     return float(_ari(np.concatenate(true), np.concatenate(pred)))
 
 
+@validate_params({"labels": ["array-like"]}, prefer_skip_nested_validation=True)
 def boundaries_from_labels(labels):
     """Find the frames where a new segment starts, from per-frame labels.
 
@@ -289,6 +304,14 @@ def _safe_divide(num, den, zero_division, what):
     return float(zero_division)
 
 
+@validate_params(
+    {
+        **_LABEL_PAIR,
+        "tolerance": [IntervalNotBool(Integral, 0, None, closed="left")],
+        "zero_division": [StrOptions({"warn"}), Options(Real, {0.0, 1.0})],
+    },
+    prefer_skip_nested_validation=True,
+)
 def boundary_precision_recall_f1(
     labels_true, labels_pred, *, tolerance=5, zero_division="warn"
 ):
@@ -351,17 +374,6 @@ def boundary_precision_recall_f1(
     >>> boundary_precision_recall_f1(true, pred, tolerance=2)
     (0.5, 0.5, 0.5)
     """
-    if not isinstance(tolerance, Integral) or isinstance(tolerance, bool):
-        raise TypeError(
-            f"tolerance must be an int number of frames; got "
-            f"{type(tolerance).__name__}."
-        )
-    if tolerance < 0:
-        raise ValueError(f"tolerance must be >= 0 frames; got tolerance={tolerance}.")
-    if not (zero_division == "warn" or zero_division in (0, 1)):
-        raise ValueError(
-            f'zero_division must be one of "warn", 0.0 or 1.0; got {zero_division!r}.'
-        )
     true, pred = _check_label_pair(labels_true, labels_pred)
     n_true = n_pred = hits = 0
     for tb, pb in zip(
@@ -403,6 +415,14 @@ def _segment_edges(boundaries, n_frames, name, trial):
     return np.concatenate(([0], inner, [n_frames]))
 
 
+@validate_params(
+    {
+        "true_boundaries": ["array-like"],
+        "pred_boundaries": ["array-like"],
+        "n_frames": [IntervalNotBool(Integral, 1, None, closed="left"), "array-like"],
+    },
+    prefer_skip_nested_validation=True,
+)
 def covering_score(true_boundaries, pred_boundaries, n_frames):
     """Segmentation Covering of true segments by predicted segments.
 

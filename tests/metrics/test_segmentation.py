@@ -148,7 +148,7 @@ def test_nhd_rejects_2d_trial():
 
 
 def test_nhd_rejects_non_sequence():
-    with pytest.raises(TypeError, match=r"labels_true must be a list"):
+    with pytest.raises(TypeError, match=r"'labels_true' parameter .* an array-like"):
         normalized_hamming_distance(3, [0])
 
 
@@ -249,18 +249,24 @@ def test_boundary_prf_zero_division_one_for_single_segments():
 
 def test_boundary_prf_rejects_negative_tolerance():
     with pytest.raises(
-        ValueError, match=r"tolerance must be >= 0 frames; got tolerance=-1"
+        ValueError,
+        match=r"The 'tolerance' parameter of boundary_precision_recall_f1 must be "
+        r"an int in the range \[0, inf\)\. Got -1 instead\.",
     ):
         boundary_precision_recall_f1([0, 1], [0, 1], tolerance=-1)
 
 
 def test_boundary_prf_rejects_float_tolerance():
-    with pytest.raises(TypeError, match=r"tolerance must be an int.*got float"):
+    with pytest.raises(TypeError, match=r"'tolerance' .* must be an int .* Got 1\.5"):
         boundary_precision_recall_f1([0, 1], [0, 1], tolerance=1.5)
 
 
 def test_boundary_prf_rejects_bad_zero_division():
-    with pytest.raises(ValueError, match=r"zero_division must be one of"):
+    with pytest.raises(
+        ValueError,
+        match=r"'zero_division' .* must be a str among \{'warn'\} or a float among "
+        r"\{0\.0, 1\.0\}\. Got 'nan' instead",
+    ):
         boundary_precision_recall_f1([0, 1], [0, 1], zero_division="nan")
 
 
@@ -309,8 +315,15 @@ def test_covering_rejects_mismatched_trial_counts():
 
 
 def test_covering_rejects_bad_length():
-    with pytest.raises(ValueError, match=r"n_frames of trial 0 must be a positive int"):
+    with pytest.raises(
+        ValueError, match=r"'n_frames' .* an int in the range \[1, inf\) or an array"
+    ):
         covering_score([], [], 0)
+
+
+def test_covering_rejects_bad_length_of_one_trial():
+    with pytest.raises(ValueError, match=r"n_frames of trial 1 must be a positive int"):
+        covering_score([[1], [2]], [[1], [2]], [5, 0])
 
 
 @pytest.mark.parametrize(
