@@ -2,7 +2,6 @@
 
 import pickle
 import re
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -14,24 +13,9 @@ from sklearn.model_selection import GridSearchCV
 
 from sksew.segmentation import GPHSMMSegmenter
 
-UNITS = np.array(
-    [
-        [0, 0, 0, 0, 0, 0, 0],
-        [0, 1, 1, 1, 1, 1, 0],
-        [0, 0.33, 0.66, 1, 0.66, 0.33, 0],
-    ]
-)
-
-
-def units_task(seed, n_sequences=5, n_units=20, noise=0.05):
-    """The original work's task: concatenated 7-frame units of three shapes."""
-    rng = np.random.default_rng(seed)
-    X, y = [], []
-    for _ in range(n_sequences):
-        lab = rng.integers(0, 3, n_units)
-        X.append(UNITS[lab].ravel() + noise * rng.normal(size=7 * n_units))
-        y.append(np.repeat(lab, 7))
-    return X, y
+# Most fits here stop after a few sweeps on purpose; tests of the warning
+# itself use pytest.warns, which still sees it.
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
 
 def frame_accuracy(y_true, y_pred):
@@ -50,11 +34,9 @@ def _small(**params):
 
 
 @pytest.fixture(scope="module")
-def fitted():
+def fitted(units_task):
     X, y = units_task(0, n_sequences=3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(use_velocity=False).fit(X)
+    model = _small(use_velocity=False).fit(X)
     return model, X, y
 
 
@@ -104,9 +86,7 @@ def test_labels_equal_predict_on_training_trials(fitted):
 
 def test_fit_predict_returns_labels(fitted):
     model, X, _ = fitted
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        labels = pd.Series(list(_small(use_velocity=False).fit_predict(X)))
+    labels = pd.Series(list(_small(use_velocity=False).fit_predict(X)))
     for a, b in zip(labels, model.labels_):
         assert_array_equal(a, b)
 
@@ -127,23 +107,19 @@ def test_score_is_finite_and_prefers_matching_data(fitted):
     assert same > other
 
 
-def test_same_random_state_same_result():
+def test_same_random_state_same_result(units_task):
     X, _ = units_task(1, n_sequences=2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        a = _small(n_init=2).fit(X)
-        b = _small(n_init=2).fit(X)
+    a = _small(n_init=2).fit(X)
+    b = _small(n_init=2).fit(X)
     for la, lb in zip(a.labels_, b.labels_):
         assert_array_equal(la, lb)
     assert_array_equal(a.log_likelihood_, b.log_likelihood_)
 
 
-def test_parallel_restarts_match_sequential():
+def test_parallel_restarts_match_sequential(units_task):
     X, _ = units_task(2, n_sequences=2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        a = _small(n_init=2, n_jobs=1).fit(X)
-        b = _small(n_init=2, n_jobs=2).fit(X)
+    a = _small(n_init=2, n_jobs=1).fit(X)
+    b = _small(n_init=2, n_jobs=2).fit(X)
     for la, lb in zip(a.labels_, b.labels_):
         assert_array_equal(la, lb)
 
@@ -156,12 +132,10 @@ def test_pickle_round_trip_gives_identical_predictions(fitted):
     assert model.score(X) == loaded.score(X)
 
 
-def test_class_means_are_in_input_units():
+def test_class_means_are_in_input_units(units_task):
     X, _ = units_task(3, n_sequences=3)
     X = [100.0 + 5.0 * x for x in X]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(use_velocity=False).fit(X)
+    model = _small(use_velocity=False).fit(X)
     used = model.class_counts_[:, 0] > 0
     means = model.class_means_[used, :6, 0]
     # Units span 100 (zeros) to 105 (top of pulse and triangle) in input units.
@@ -170,27 +144,22 @@ def test_class_means_are_in_input_units():
     assert model.class_stds_[used].min() > 0.0
 
 
-def test_multichannel_trials_of_different_lengths():
-    rng = np.random.default_rng(0)
-    X = [rng.normal(size=(n, 3)) for n in (30, 41, 25)]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(max_iter=3).fit(X)
+def test_multichannel_trials_of_different_lengths(random_trials):
+    X = random_trials((30, 41, 25), n_channels=3)
+    model = _small(max_iter=3).fit(X)
     assert [len(lab) for lab in model.labels_] == [30, 41, 25]
     assert model.class_means_.shape == (3, 10, 3)
 
 
-def test_verbose_prints_one_line_per_sweep(capsys):
+def test_verbose_prints_one_line_per_sweep(capsys, units_task):
     X, _ = units_task(0, n_sequences=2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(max_iter=3, tol=0.0, verbose=1).fit(X)
+    model = _small(max_iter=3, tol=0.0, verbose=1).fit(X)
     lines = [ln for ln in capsys.readouterr().out.splitlines() if ln]
     assert len(lines) == model.n_iter_
     assert re.search(r"sweep 1: log-likelihood -?\d+\.\d+, \d+ segments", lines[0])
 
 
-def test_convergence_warning_when_max_iter_reached():
+def test_convergence_warning_when_max_iter_reached(units_task):
     X, _ = units_task(0, n_sequences=2)
     with pytest.warns(ConvergenceWarning, match="raise max_iter"):
         _small(max_iter=1, tol=0.0).fit(X)
@@ -273,11 +242,9 @@ def test_refine_keeps_length_bounds():
     assert lengths.max() <= 40
 
 
-def test_boundary_window_labels_match_predict_and_segments():
+def test_boundary_window_labels_match_predict_and_segments(units_task):
     X, _ = units_task(0, n_sequences=3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = _small(use_velocity=False, boundary_window=3).fit(X)
+    model = _small(use_velocity=False, boundary_window=3).fit(X)
     for trial, (a, b) in enumerate(zip(model.labels_, model.predict(X))):
         assert_array_equal(a, b)
         group = model.segments_[model.segments_["trial"] == trial]
@@ -308,26 +275,22 @@ def test_invalid_smoothing_raises():
 def test_univariate_1d_trials_work():
     rng = np.random.default_rng(0)
     X = [rng.normal(size=25), rng.normal(size=31)]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = GPHSMMSegmenter(2, max_iter=2, random_state=0).fit(X)
+    model = GPHSMMSegmenter(2, max_iter=2, random_state=0).fit(X)
     assert [len(lab) for lab in model.predict(X)] == [25, 31]
 
 
-def test_grid_search_chooses_n_classes_without_labels():
+def test_grid_search_chooses_n_classes_without_labels(units_task):
     X, _ = units_task(4, n_sequences=4)
     grid = GridSearchCV(
         _small(max_iter=5, use_velocity=False),
         {"n_classes": [1, 3]},
         cv=2,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        grid.fit(X)
+    grid.fit(X)
     assert grid.best_params_ == {"n_classes": 3}
 
 
-def test_single_long_trial_is_resampled_in_blocks():
+def test_single_long_trial_is_resampled_in_blocks(units_task):
     """One 700-frame recording: blocks keep the class GPs informed."""
     X, y = units_task(1)
     model = GPHSMMSegmenter(
@@ -338,15 +301,13 @@ def test_single_long_trial_is_resampled_in_blocks():
         use_velocity=False,
         random_state=1,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit([np.concatenate(X)])
+    model.fit([np.concatenate(X)])
     assert frame_accuracy([np.concatenate(y)], model.labels_) >= 0.9
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("noise", [0.1, 0.2])
-def test_learnt_beta_matches_the_noise(noise):
+def test_learnt_beta_matches_the_noise(noise, units_task):
     X, y = units_task(0, noise=noise)
     model = GPHSMMSegmenter(
         3,
@@ -358,9 +319,7 @@ def test_learnt_beta_matches_the_noise(noise):
         max_iter=20,
         random_state=0,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit(X)
+    model.fit(X)
     assert frame_accuracy(y, model.labels_) >= 0.9
     # Noise precision of the standardised data: (std of the data / noise)^2.
     expected = (np.concatenate(X).std() / noise) ** 2
@@ -375,7 +334,7 @@ def test_fixed_beta_is_kept(fitted):
     assert model.beta_ == 10.0
 
 
-def test_units_task_accuracy_over_seeds():
+def test_units_task_accuracy_over_seeds(units_task):
     """5 sequences of 20 units, C = 5, 20 sweeps: median >= 0.95, none < 0.90."""
     accuracies = []
     for seed in range(5):
@@ -389,9 +348,7 @@ def test_units_task_accuracy_over_seeds():
             max_iter=20,
             random_state=seed,
         )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            model.fit(X)
+        model.fit(X)
         accuracies.append(frame_accuracy(y, model.labels_))
     assert np.median(accuracies) >= 0.95, accuracies
     assert min(accuracies) >= 0.90, accuracies
@@ -413,6 +370,7 @@ def _sewing_features(random_state, fs=120.0):
 
 
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::UserWarning")
 @pytest.mark.parametrize(
     "random_state, fs", [(0, 120.0), (1, 120.0), (2, 120.0), (0, 100.0)]
 )
@@ -438,9 +396,7 @@ def test_sewing_session_motions_recovered(random_state, fs):
         interpolate_gaps=True,
         random_state=0,
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", (UserWarning, ConvergenceWarning))
-        labels = model.fit_predict(X)
+    labels = model.fit_predict(X)
     assert frame_accuracy_score(y, labels) >= 0.95
     for trial, lab in enumerate(labels):
         found = np.flatnonzero(np.diff(lab)) + 1
