@@ -59,6 +59,22 @@ _SEGMENT_COLUMNS = {
 }
 
 
+# Standardised features beyond this are refused: their squares would leave
+# float64 range in the emission densities (a trial far off the training scale).
+_MAX_STANDARD_UNITS = 1e100
+
+
+def _spread(centred):
+    """Standard deviation of each column, computed without over- or underflow.
+
+    Dividing by the largest magnitude first keeps the squares in range for data
+    of any scale (1e-200 or 1e200), where ``std`` would give 0 or inf.
+    """
+    peak = np.abs(centred).max(axis=0) if len(centred) else np.zeros(centred.shape[1])
+    safe = np.where(peak > 0, peak, 1.0)
+    return peak * np.std(centred / safe, axis=0)
+
+
 def _low_pass(trial, cutoff):
     """Zero-phase 4th-order Butterworth low-pass along the frames.
 
@@ -113,7 +129,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     velocity_scale : float, default=1.0
         Weight of the velocity channels: after standardising each velocity
         channel to unit variance it is multiplied by `velocity_scale`, so
-        ``1.0`` weighs a velocity like a position whatever the frame rate.
+        ``1.0`` weighs a velocity like a position whatever the frame rate (at most
+        ``1e6``).
     theta : tuple of 4 float, default=(1.0, 1.0, 0.0, 16.0)
         Kernel ``k(i, j) = theta0 exp(-theta1/2 (i-j)^2) + theta2 + theta3 i j``
         over the within-segment frame index (the original work's values).
@@ -362,7 +379,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             None,
         ],
         "use_velocity": ["boolean"],
-        "velocity_scale": [Interval(Real, 0, None, closed="left")],
+        "velocity_scale": [Interval(Real, 0, 1e6, closed="both")],
         "theta": ["array-like"],
         "beta": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"}), None],
         "variance_as_std": ["boolean"],
@@ -584,8 +601,18 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     def _features(self, trials):
         """Standardised positions, plus scaled velocities."""
         out = []
-        for trial in trials:
+        for i, trial in enumerate(trials):
             z = (trial - self._center) / self._scale
+            far = np.abs(z)
+            if far.max() > _MAX_STANDARD_UNITS:
+                frame, channel = np.unravel_index(int(np.argmax(far)), far.shape)
+                raise ValueError(
+                    f"Trial {i} lies {far.max():.3g} training standard deviations "
+                    f"from the training mean (frame {frame}, channel {channel}); so "
+                    "far from every class the model's densities underflow. Check "
+                    "the units of X against the training data, or fit on data "
+                    "like these."
+                )
             if self.use_velocity:
                 vel = np.zeros_like(z)
                 if z.shape[0] > 1:
@@ -598,13 +625,17 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     def _fit_scaling(self, trials):
         allx = np.concatenate(trials, axis=0)
         self._center = allx.mean(axis=0)
-        scale = allx.std(axis=0)
+        scale = _spread(allx - self._center)
         self._scale = np.where(scale > 0, scale, 1.0)
         if self.use_velocity:
             vels = np.concatenate(
                 [np.diff((t - self._center) / self._scale, axis=0) for t in trials]
             )
-            vstd = vels.std(axis=0) if len(vels) else np.ones(allx.shape[1])
+            vstd = (
+                _spread(vels - vels.mean(axis=0))
+                if len(vels)
+                else np.ones(allx.shape[1])
+            )
             self._velocity_factor = self.velocity_scale / np.where(vstd > 0, vstd, 1.0)
 
     def _bounds(self, trials):
@@ -894,6 +925,12 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             log_end,
             log_trans,
         )
+        if len(starts) == 0:
+            raise ValueError(
+                f"No segmentation of a trial of {Y.shape[0]} frames has a finite "
+                "probability under the fitted model (every emission underflows). "
+                "Check the units of X against the training data."
+            )
         return Segments(starts, lengths, classes)
 
     def predict_segments(self, X):

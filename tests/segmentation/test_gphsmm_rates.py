@@ -124,3 +124,23 @@ def test_gap_warning_once_per_fitted_model():
         model.score(X)
         model.predict(X)
     assert len([w for w in records if "Filled" in str(w.message)]) == 1
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e200])
+def test_any_scale_segments_like_unit_scale(scale):
+    X = _steps(100.0)
+    kwargs = dict(min_length=30, max_length=120, n_init=1, max_iter=3, random_state=0)
+    unit = GPHSMMSegmenter(2, **kwargs).fit(X)
+    scaled = GPHSMMSegmenter(2, **kwargs).fit([x * scale for x in X])
+    for a, b in zip(unit.labels_, scaled.labels_):
+        assert_array_equal(a, b)
+
+
+def test_trial_far_off_the_training_scale_is_a_clear_error():
+    X = _steps(100.0)
+    model = GPHSMMSegmenter(2, min_length=30, max_length=120, n_init=1, max_iter=2)
+    model.fit(X)
+    with pytest.raises(ValueError, match=r"Trial 0 lies .* training standard dev"):
+        model.predict([X[0][:60] * 1e160])
+    with pytest.raises(ValueError, match=r"'velocity_scale' parameter"):
+        GPHSMMSegmenter(velocity_scale=1e160).fit(X)
