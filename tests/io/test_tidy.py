@@ -117,10 +117,10 @@ def test_to_trials_on_several_files_with_jumps(tmp_path):
     b.write_text(motive_text(MARKER, rows[:2]), newline="")
     with pytest.warns(UserWarning, match=r"frame numbers jump 1 time\(s\)"):
         df = read_motive([a, b], trial=["x", "y"])
-    trials, ids = to_trials(df, return_ids=True)
+    trials, ids = to_trials(df, jumps="join", return_ids=True)
     assert ids.tolist() == ["x", "y"]
     assert [t.shape[0] for t in trials] == [3, 2]  # no frame dropped or invented
-    back = from_trials(trials, like=df)
+    back = from_trials(trials, like=df, jumps="join")
     pd.testing.assert_frame_equal(back, df)
 
 
