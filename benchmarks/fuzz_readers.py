@@ -253,32 +253,43 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=2000, help="mutations per reader")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--readers", nargs="*", help="readers to fuzz (default: all four)"
+    )
+    parser.add_argument("--save", help="folder to save the inputs of violations in")
     args = parser.parse_args()
 
     import tempfile
 
-    rnd = random.Random(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         c3d = _c3d_seed(tmp)
     motive = _motive_seeds()
+    shokac = _shokac_seed()
     readers = {
-        "read_motive": lambda: (
+        "read_motive": lambda rnd: (
             lambda name: (_judge_motive, *_pair(motive[name], rnd))
         )(rnd.choice(sorted(motive))),
-        "read_shokac": lambda: (_judge_shokac, _mutate_text(_shokac_seed(), rnd)),
-        "read_shokac_serial": lambda: (_judge_serial, _mutate_serial(SERIAL, rnd)),
-        "read_c3d": lambda: (_judge_c3d, _mutate_c3d(c3d, rnd)),
+        "read_shokac": lambda rnd: (_judge_shokac, _mutate_text(shokac, rnd)),
+        "read_shokac_serial": lambda rnd: (_judge_serial, _mutate_serial(SERIAL, rnd)),
+        "read_c3d": lambda rnd: (_judge_c3d, _mutate_c3d(c3d, rnd)),
     }
     violations = 0
     for reader, draw in readers.items():
+        if args.readers and reader not in args.readers:
+            continue
+        rnd = random.Random(f"{args.seed}:{reader}")
         counts, kinds = collections.Counter(), collections.Counter()
         t0 = time.perf_counter()
-        for _ in range(args.n):
-            judge, (kind, data), *extra = draw()
+        for i in range(args.n):
+            judge, (kind, data), *extra = draw(rnd)
             result = _outcome(judge, data, *extra)
             counts[result] += 1
             kinds[kind] += 1
-            violations += result.startswith("VIOLATION")
+            if result.startswith("VIOLATION"):
+                violations += 1
+                if args.save:
+                    Path(args.save).mkdir(parents=True, exist_ok=True)
+                    (Path(args.save) / f"{reader}_{i}.bin").write_bytes(data)
         seconds = time.perf_counter() - t0
         print(f"{reader}: {args.n} mutations in {seconds:.0f} s ({dict(kinds)})")
         for result, count in counts.most_common():

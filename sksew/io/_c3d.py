@@ -260,6 +260,15 @@ def _check_points(data, name, table, n_points, endian):
         )
 
 
+def _is_text(label):
+    """Whether a label is printable text that survives UTF-8 (no lone surrogates)."""
+    try:
+        label.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return label.isprintable()
+
+
 def _labels(point, n_points, name):
     labels = []
     for key in ["LABELS"] + [f"LABELS{i}" for i in range(2, 100)]:
@@ -421,6 +430,13 @@ def read_c3d(
     xyz = c3d["points"]  # (3, points, frames)
     n_points, n_frames = xyz.shape[1], xyz.shape[2]
     labels = _labels(point, n_points, name)
+    bad = [label for label in labels if not _is_text(label)]
+    if bad:
+        raise format_error(
+            name,
+            "POINT:LABELS",
+            f"expected point labels of printable UTF-8 text; got {bad[0]!r}.",
+        )
     if len(set(labels)) != len(labels):
         dup = sorted({label for label in labels if labels.count(label) > 1})
         raise format_error(

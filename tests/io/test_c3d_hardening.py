@@ -181,3 +181,11 @@ def test_mutated_parameter_sections_raise_or_read(twenty, changes):
         return
     n_frames, n_markers = df.attrs["n_frames"], df["marker"].nunique()
     assert len(df) == n_frames * n_markers
+
+
+def test_label_that_is_not_utf8_is_a_format_error(twenty):
+    data = bytearray(twenty)
+    labels = bytes(twenty).index(b"m06")
+    data[labels + 2] = 0xF3  # "m0\xf3": not UTF-8, and pandas' str would merge it
+    with pytest.raises(FormatError, match="POINT:LABELS: expected point labels of"):
+        read_c3d(io.BytesIO(bytes(data)))
