@@ -23,11 +23,17 @@ CPU ratios are the figure to compare), medians of 5:
 =============  ======  ==================  ==================  =========
 pandas         digits  read_motive CPU     read_csv CPU        CPU ratio
 =============  ======  ==================  ==================  =========
-3.0.6          6       RESULT_30_6
-2.2.3          6       RESULT_22_6
-3.0.6          17      RESULT_30_17
-2.2.3          17      RESULT_22_17
+3.0.6          6       0.97 s              0.94 s              1.03
+2.2.3          6       1.52 s              1.14 s              1.33
+3.0.6          17      8.45 s              1.82 s              4.64
+2.2.3          17      6.83 s              2.52 s              2.71
 =============  ======  ==================  ==================  =========
+
+Before the fast path (round_trip always), 6 digits: 3.33 on pandas 3.0.6 and
+4.30 on 2.2.3 (CPU ratios, medians of 3). With 17 digits pandas' default
+parser is not exact (the script says so) and round_trip stays: that is the
+bound kept until pandas 3.1, which parses exactly by default. pandas 2.2.3 ran
+in a second virtual environment (``pip install "pandas==2.2.*"``).
 """
 
 import argparse

@@ -7,7 +7,9 @@ Run by hand: ``python benchmarks/bench_shokac.py [--minutes 10] [--repeat 7]``.
   ``#`` lines skipped, dtypes given), alternating the two after one untimed
   read of each; medians of CPU time (the machine is shared, so wall time is
   noisy) and of wall time, and a check that every value is the nearest
-  double to its text.
+  double to its text. CPU ratios (10 minutes, medians of 5): pandas 3.0.6
+  0.70 / 0.64 s = 1.09, pandas 2.2.3 1.12 / 1.13 s = 0.99 (4.6 on both before
+  the fast exact path).
 * ``read_shokac_serial`` on the hub's hex stream of the same samples,
   against a baseline that only splits the lines and converts them with
   ``int(s, 16)`` in Python (what a per-line parser would do at best).
