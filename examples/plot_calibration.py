@@ -11,7 +11,8 @@ pressing the finger onto a desk force sensor.
 This example simulates such a calibration sweep, fits the curve with
 :class:`~sksew.preprocessing.FingerWidthCalibrator`, and compares the force
 read with a fixed gain (before calibration) and through the fitted curve
-(after calibration) with the desk sensor's force.
+(after calibration) with the desk sensor's force, as the paper's Fig. 7 does,
+with :func:`sksew.plotting.plot_calibration`.
 """
 
 # %%
@@ -21,9 +22,9 @@ read with a fixed gain (before calibration) and through the fitted curve
 # the force through a first-order lag, which leaves a small hysteresis loop
 # that no static curve can remove.
 import matplotlib.pyplot as plt
-import numpy as np
 
 from sksew.datasets import make_calibration_sweep
+from sksew.plotting import plot_calibration
 from sksew.preprocessing import FingerWidthCalibrator, calibration_rmse
 
 sweep = make_calibration_sweep(operator=0, random_state=0)
@@ -48,33 +49,10 @@ table = calibration_rmse(
 print(table[["low", "high", "n_samples", "rmse_before", "rmse_after"]])
 
 # %%
-# Raw output against force, before and after
-# ------------------------------------------
-force = y[0]
-raw = X[0][:, 0]
-calibrated = calibrator.transform(X)[0][:, 0]
-grid = np.linspace(0.0, raw.max(), 200)
-
-fig, (ax_raw, ax_cal) = plt.subplots(1, 2, figsize=(9, 4), constrained_layout=True)
-ax_raw.plot(force, raw, ".", ms=2, alpha=0.4, label="sweep")
-ax_raw.plot(
-    calibrator.transform([grid[:, None]])[0][:, 0], grid, "k-", label="fitted Eq. 4"
-)
-ax_raw.plot(
-    grid * sweep.attrs["nominal_gain"], grid, "r--", label="nominal gain (before)"
-)
-ax_raw.set(xlabel="desk force (N)", ylabel="raw sensor output", title="Sweep")
-ax_raw.legend()
-
-ax_cal.plot(
-    force, raw * sweep.attrs["nominal_gain"], ".", ms=2, alpha=0.4, label="before"
-)
-ax_cal.plot(force, calibrated, ".", ms=2, alpha=0.4, label="after")
-ax_cal.plot([0, 15], [0, 15], "k:", lw=1, label="ideal")
-ax_cal.set(
-    xlabel="desk force (N)",
-    ylabel="estimated fingertip force (N)",
-    title="Before and after calibration",
-)
-ax_cal.legend(markerscale=4)
+# Raw output against force, before and after (Fig. 7)
+# ----------------------------------------------------
+# :func:`~sksew.plotting.plot_calibration` draws the sweep with the fitted
+# curve and the nominal gain (left), and the force read before and after
+# calibration against the desk force (right), with the errors above.
+plot_calibration(calibrator, X, y, nominal_gain=sweep.attrs["nominal_gain"])
 plt.show()

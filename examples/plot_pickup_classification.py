@@ -13,7 +13,9 @@ Here the same protocol runs on simulated trials from
 to newtons by a :class:`~sksew.preprocessing.FingerWidthCalibrator` fitted on
 the operator's calibration sweep, smoothed by the paper's 4 Hz
 :class:`~sksew.preprocessing.LowPassFilter`, and classified by
-:class:`~sksew.neighbors.DTWNearestTemplate` with one template per class.
+:class:`~sksew.neighbors.DTWNearestTemplate` with one template per class;
+:func:`sksew.plotting.plot_force_traces` draws the trials of each class with
+the templates, as the paper's Fig. 9.
 With only ten test trials a session's accuracy moves in steps of 10 %, so we
 also repeat the protocol over simulated sessions, and report a
 cross-validated score that uses every trial as a template in turn.
@@ -28,6 +30,7 @@ from sklearn.pipeline import make_pipeline
 from sksew.datasets import make_calibration_sweep, make_pickup_trials
 from sksew.io import to_trials
 from sksew.neighbors import DTWNearestTemplate
+from sksew.plotting import plot_force_traces
 from sksew.preprocessing import FingerWidthCalibrator, LowPassFilter
 
 FS = 100.0  # Hz, the sensor's sampling rate
@@ -79,24 +82,20 @@ for name, fingers in FINGER_SETS.items():
     )
 
 # %%
-# The force traces
-# ----------------
-# The thumb's calibrated and filtered force; the templates drawn thick. Several
-# pieces show the operator easing the grip and rubbing the stack before the
-# second squeeze.
-X_thumb = to_trials(force, names=["thumb"], channels=["fz"])
-smooth = make_pipeline(FrozenEstimator(calibrator(1)), LowPassFilter(4.0, fs=FS))
-newtons = smooth.fit_transform(X_thumb)
-fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), sharey=True)
-for ax, cls, title in zip(axes, ["one", "several"], ["one piece", "several pieces"]):
-    idx = np.flatnonzero(labels == cls)
-    for rank, i in enumerate(idx):
-        t = np.arange(len(newtons[i])) / FS
-        ax.plot(t, newtons[i][:, 0], lw=2.5 if rank == 0 else 0.8, color=f"C{rank}")
-    ax.set_title(title)
-    ax.set_xlabel("time (s)")
-axes[0].set_ylabel("thumb normal force (N)")
-fig.tight_layout()
+# The force traces (Fig. 9)
+# -------------------------
+# Both fingers' normal force, calibrated and filtered by the pipeline's first
+# two steps; the templates (the first trial of each class) are drawn thick.
+# Several pieces show the operator easing the grip and rubbing the stack
+# before the second squeeze.
+X_both = to_trials(force, names=["thumb", "index"], channels=["fz"])
+model = pipeline(2)
+templates = [int(np.flatnonzero(labels == c)[0]) for c in np.unique(labels)]
+model.fit([X_both[i] for i in templates], labels[templates])
+fig = plot_force_traces(
+    X_both, labels, classifier=model, fs=FS, channel_names=["thumb", "index"]
+)
+fig.axes[0].set_ylabel("normal force (N)")
 
 # %%
 # Over twenty simulated sessions

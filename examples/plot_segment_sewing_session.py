@@ -7,8 +7,9 @@ the sewing task is repeated five times, projects the back-of-hand markers onto
 the horizontal plane and segments the five 4-D trajectories with a Gaussian
 process hidden semi-Markov model (GP-HSMM) into recurring motions
 (section V-A). This example does the same on the simulated session of
-:func:`sksew.datasets.make_sewing_session` and compares the segmentation with
-the simulator's Motions 1-3.
+:func:`sksew.datasets.make_sewing_session`, compares the segmentation with
+the simulator's Motions 1-3, and draws it as the paper's Figs. 12 and 13 with
+:func:`sksew.plotting.plot_segmentation`.
 
 Every setting is a duration in seconds times the frame rate ``fs``: a motion
 lasts between 0.5 s and 3.5 s, about 2 s on average; the positions are
@@ -17,9 +18,8 @@ velocity outputs of Eq. 2 are not frame-to-frame marker noise; and each
 boundary is moved to the stillest frame within 0.75 s (``boundary_window``),
 where the hands stop between two motions. Three classes for the three
 motions; ``beta=1`` because frames of repeated motions scatter about a class
-mean by about a standard deviation, and 8 restarts. On this session (seed 0)
-every trial is cut into Motions 1-3, frame accuracy 0.992, every boundary
-within 0.05 s (figures on other sessions in ``docs/segmentation.rst``).
+mean by about a standard deviation; 8 restarts of at most 8 sweeps each, run
+in parallel.
 """
 
 import time
@@ -32,6 +32,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sksew.datasets import make_sewing_session
 from sksew.io import to_trials
 from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
+from sksew.plotting import plot_segmentation
 from sksew.preprocessing import PlanarProjector
 from sksew.segmentation import GPHSMMSegmenter
 
@@ -49,7 +50,9 @@ model = GPHSMMSegmenter(
     smoothing=6.0 / fs,  # 6 Hz low-pass before the velocities
     boundary_window=int(0.75 * fs),  # boundaries to the stillest frame
     n_init=8,
+    max_iter=8,
     interpolate_gaps=True,  # occluded frames are NaN
+    n_jobs=-1,
     random_state=0,
 )
 tic = time.perf_counter()
@@ -70,28 +73,17 @@ print(f"fit: {elapsed:.1f} s, {model.n_iter_} sweeps")
 print(f"frame accuracy {accuracy:.3f}, boundary F1 within 0.25 s {f1:.3f}")
 
 # %%
-# Each row is one trial: the simulator's motions above, the segmentation
-# below, over the right hand's sideways position.
-fig, axes = plt.subplots(len(X), 1, figsize=(8, 1.6 * len(X)), sharex=True)
-cmap = plt.get_cmap("tab10")
-for i, ax in enumerate(axes):
-    t = np.arange(len(labels[i])) / fs
-    ax.plot(t, X[i][:, 2], color="k", lw=1)
-    lo, hi = np.nanmin(X[i][:, 2]), np.nanmax(X[i][:, 2])
-    mid = 0.5 * (lo + hi)
-    for lab, y0, y1 in ((y_true[i], mid, hi), (labels[i], lo, mid)):
-        ax.pcolormesh(
-            t,
-            [y0, y1],
-            lab[None, :-1],
-            cmap=cmap,
-            vmin=0,
-            vmax=9,
-            alpha=0.35,
-            shading="flat",
-        )
-    ax.set_ylabel(f"trial {i}\nx (m)")
-axes[-1].set_xlabel("time (s)")
-axes[0].set_title("top: simulated motions 1-3, bottom: GP-HSMM classes")
-fig.tight_layout()
+# The first trajectory (Fig. 12)
+# ------------------------------
+# The four planar coordinates over time, and beneath them the class of every
+# frame ("found") above the simulator's motion ("true"). Each class takes the
+# colour of the motion it is matched to by the Hungarian matching behind
+# :func:`~sksew.metrics.frame_accuracy_score`, so equal colours mean agreement.
+names = ["left x", "left z", "right x", "right z"]
+plot_segmentation(X, labels, labels_true=y_true, trials=0, fs=fs, channel_names=names)
+
+# %%
+# All five trajectories (Fig. 13)
+# -------------------------------
+plot_segmentation(X, labels, labels_true=y_true, fs=fs, channel_names=names)
 plt.show()

@@ -24,3 +24,46 @@ def test_example_runs(path, monkeypatch, tmp_path):
         runpy.run_path(str(path), run_name="__main__")
     finally:
         plt.close("all")
+
+
+def _python_blocks(path):
+    """The ``.. code-block:: python`` blocks of an rst page, dedented."""
+    import textwrap
+
+    blocks, current, inside = [], [], False
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if line.strip() == ".. code-block:: python":
+            inside, current = True, []
+            continue
+        if inside and line and not line.startswith(" "):
+            blocks.append(textwrap.dedent("\n".join(current)))
+            inside = False
+        elif inside:
+            current.append(line)
+    if inside:
+        blocks.append(textwrap.dedent("\n".join(current)))
+    return blocks
+
+
+GUIDES = ["getting_started.rst"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", GUIDES)
+def test_guide_code_runs_in_order(name, monkeypatch, tmp_path):
+    pytest.importorskip("matplotlib", reason="the guides draw figures")
+    pytest.importorskip("skops", reason="the guides save models")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    blocks = _python_blocks(Path(__file__).parents[1] / "docs" / name)
+    assert blocks, f"{name} has no python code blocks"
+    monkeypatch.chdir(tmp_path)
+    namespace = {"__name__": "__main__"}
+    try:
+        for k, block in enumerate(blocks):
+            exec(compile(block, f"{name}, block {k}", "exec"), namespace)
+    finally:
+        plt.close("all")

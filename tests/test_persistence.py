@@ -69,14 +69,11 @@ def test_pickle_round_trip_gives_same_output(estimator, method, X):
 
 
 @pytest.mark.parametrize(("estimator", "method", "X"), CASES, ids=IDS)
-def test_skops_round_trip_gives_same_output(estimator, method, X):
-    sio = pytest.importorskip("skops.io", reason="skops is in the test extra")
-    data = sio.dumps(estimator)
-    untrusted = sio.get_untrusted_types(data=data)
-    # Only sksew's own classes and the pandas/numpy containers they hold.
-    assert all(
-        name.split(".")[0] in {"sksew", "pandas", "numpy", "builtins"}
-        for name in untrusted
-    ), untrusted
-    loaded = sio.loads(data, trusted=untrusted)
+def test_skops_round_trip_gives_same_output(estimator, method, X, tmp_path):
+    pytest.importorskip("skops.io", reason="skops is in the test extra")
+    from sksew.io import load_model, save_model
+
+    # load_model trusts sksew's public estimators by name and refuses any other
+    # type; never pass a file's own get_untrusted_types() back as `trusted`.
+    loaded = load_model(save_model(estimator, tmp_path / "model.skops"))
     _assert_same_output(getattr(estimator, method)(X), getattr(loaded, method)(X))

@@ -2,6 +2,7 @@
 
 from sksew.exceptions import FormatError
 from sksew.io._c3d import read_c3d, write_c3d
+from sksew.io._model import load_model, save_model
 from sksew.io._motive import read_motive, write_motive
 from sksew.io._shokac import read_shokac, write_shokac
 from sksew.io._shokac_serial import (
@@ -16,10 +17,12 @@ __all__ = [
     "FormatError",
     "ShokacSerialReader",
     "from_trials",
+    "load_model",
     "read_c3d",
     "read_motive",
     "read_shokac",
     "read_shokac_serial",
+    "save_model",
     "split_trials",
     "stream_shokac",
     "to_trials",

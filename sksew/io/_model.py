@@ -1,0 +1,249 @@
+"""Model files: fitted estimators saved and loaded safely with ``skops.io``.
+
+A pickle runs whatever code its file names when it is loaded. A skops file is
+a zip of a JSON description and NumPy arrays, and ``skops.io`` builds only
+the types its caller trusts. :func:`load_model` trusts sksew's public
+estimators (found by their public names, in the ``__all__`` of sksew's
+subpackages) on top of what skops trusts by default (scikit-learn's
+estimators, NumPy arrays and Python's plain containers), and refuses a file
+that holds anything else, naming the type.
+"""
+
+import io
+import json
+import os
+import warnings
+import zipfile
+from pathlib import Path
+
+__all__ = ["load_model", "save_model"]
+
+# Extra member of the zip: the versions the model was saved with.
+_VERSIONS = "sksew_versions.json"
+
+
+def _skops():
+    try:
+        import skops.io as sio
+    except ImportError as exc:
+        raise ImportError(
+            "Saving and loading models needs skops, which is the optional extra "
+            "'skops': pip install \"sksew[skops]\"."
+        ) from exc
+    return sio
+
+
+def _trusted_types():
+    """Type names (as skops writes them) of sksew's public estimators."""
+    from sksew.utils.discovery import all_estimators
+
+    return {f"{cls.__module__}.{cls.__name__}" for _, cls in all_estimators()}
+
+
+def _versions():
+    import sklearn
+
+    import sksew
+
+    return {"sksew": sksew.__version__, "scikit-learn": sklearn.__version__}
+
+
+def _refused(sio, untrusted, what, fix):
+    """skops's untrusted-types error with sksew's message, or None."""
+    refused = sorted(set(untrusted) - _trusted_types())
+    if not refused:
+        return None
+    error = sio.exceptions.UntrustedTypesFoundException(refused)
+    # skops words its own message from the list; ours says what is trusted.
+    error.args = (_message(refused, what) + fix,)
+    return error
+
+
+def _message(refused, what):
+    return (
+        f"{what} holds {len(refused)} type(s) that sksew does not trust: "
+        f"{', '.join(refused)}. load_model trusts sksew's estimators, "
+        "scikit-learn's estimators (Pipeline, FrozenEstimator, ...) and NumPy "
+        "arrays, nothing that could run code when loaded."
+    )
+
+
+def save_model(estimator, path):
+    """Save a fitted estimator or pipeline to a skops file.
+
+    The file holds the estimator's parameters and fitted attributes as JSON
+    and NumPy arrays (no pickle), and the versions of sksew and scikit-learn
+    it was saved with. An estimator that :func:`load_model` would refuse
+    (one holding a type sksew does not trust) is refused here, before
+    anything is written.
+
+    Parameters
+    ----------
+    estimator : estimator instance
+        A fitted sksew estimator, or a scikit-learn :class:`~sklearn.pipeline.
+        Pipeline` (or other scikit-learn estimator) of them.
+    path : str or path-like
+        File to write, conventionally with the suffix ``.skops``; an existing
+        file is replaced.
+
+    Returns
+    -------
+    path : pathlib.Path
+        The file written.
+
+    See Also
+    --------
+    load_model : Load the file back, trusting only sksew's and
+        scikit-learn's estimators.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from sksew.io import load_model, save_model
+    >>> from sksew.preprocessing import LowPassFilter
+    >>> X = [np.random.default_rng(0).normal(size=(50, 2))]
+    >>> model = LowPassFilter(4.0, fs=100.0).fit(X)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = save_model(model, pathlib.Path(folder) / "filter.skops")
+    ...     loaded = load_model(path)
+    >>> bool(np.array_equal(loaded.transform(X)[0], model.transform(X)[0]))
+    True
+    """
+    sio = _skops()
+    data = sio.dumps(estimator)
+    fix = (
+        " Save its best_estimator_ instead."
+        if hasattr(estimator, "best_estimator_")
+        else ""
+    )
+    error = _refused(
+        sio, sio.get_untrusted_types(data=data), type(estimator).__name__, fix
+    )
+    if error is not None:
+        raise error
+    buffer = io.BytesIO(data)
+    with zipfile.ZipFile(buffer, "a") as archive:
+        archive.writestr(_VERSIONS, json.dumps(_versions()))
+    path = Path(os.fspath(path))
+    path.write_bytes(buffer.getvalue())
+    return path
+
+
+def _read(path):
+    """The file's bytes and the name to report, for a path or a binary file."""
+    if hasattr(path, "read"):
+        data = path.read()
+        name = getattr(path, "name", "<buffer>")
+    else:
+        name = os.fspath(path)
+        data = Path(name).read_bytes()
+    if not isinstance(data, bytes):
+        raise TypeError(
+            f"{name}: a model file must be read in binary mode; got "
+            f"{type(data).__name__}."
+        )
+    if not zipfile.is_zipfile(io.BytesIO(data)):
+        hint = (
+            " It looks like a pickle, which runs code when loaded; load it with "
+            "pickle only if you trust who made it, then save_model it."
+            if data[:1] == b"\x80"
+            else ""
+        )
+        raise ValueError(
+            f"{name}: a model file must be a skops file (a zip archive) written "
+            f"by save_model; got {len(data)} bytes that are not one.{hint}"
+        )
+    return data, name
+
+
+def _saved_versions(data, name):
+    """The versions recorded by save_model, or None for a plain skops file."""
+    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+        if _VERSIONS not in archive.namelist():
+            return None
+        text = archive.read(_VERSIONS)
+    try:
+        saved = json.loads(text)
+    except ValueError:
+        saved = None
+    if not (
+        isinstance(saved, dict) and all(isinstance(v, str) for v in saved.values())
+    ):
+        raise ValueError(
+            f"{name}: {_VERSIONS} must map package names to version strings; "
+            f"got {text[:80]!r}. The file was not written by save_model."
+        )
+    return saved
+
+
+def load_model(path):
+    """Load a model saved by :func:`save_model`, trusting only known types.
+
+    Before anything is built, every type the file names is checked: sksew's
+    public estimators and the types skops trusts by default (scikit-learn's
+    estimators such as ``Pipeline`` and ``FrozenEstimator``, NumPy arrays
+    and dtypes, Python's numbers, strings and containers) are trusted;
+    anything else, such as a function like ``os.system`` or
+    ``builtins.eval`` put into a tampered file, is refused with an error
+    that names it. A model saved with another sksew or scikit-learn version
+    loads with a warning naming both versions.
+
+    Parameters
+    ----------
+    path : str, path-like or binary file
+        The model file.
+
+    Returns
+    -------
+    estimator : estimator instance
+        The estimator or pipeline as it was saved.
+
+    Raises
+    ------
+    skops.io.exceptions.UntrustedTypesFoundException
+        If the file holds a type sksew does not trust (a ``TypeError``).
+    ValueError
+        If the file is not a skops file.
+
+    See Also
+    --------
+    save_model : Write the file.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from sksew.io import load_model, save_model
+    >>> from sksew.neighbors import DTWNearestTemplate
+    >>> t = np.linspace(0, 1, 30)
+    >>> X, y = [np.sin(3 * t)[:, None], np.cos(3 * t)[:, None]], ["up", "down"]
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = save_model(DTWNearestTemplate().fit(X, y), f"{folder}/m.skops")
+    ...     load_model(path).predict(X).tolist()
+    ['up', 'down']
+    """
+    sio = _skops()
+    data, name = _read(path)
+    untrusted = sio.get_untrusted_types(data=data)
+    fix = (
+        " Load it only if you trust its source, with skops.io.load(path, "
+        "trusted=[...]) after reading the list."
+    )
+    error = _refused(sio, untrusted, name, fix)
+    if error is not None:
+        raise error
+    saved = _saved_versions(data, name)
+    model = sio.loads(data, trusted=untrusted)
+    now = _versions()
+    if saved is not None and saved != now:
+        warnings.warn(
+            f"{name} was saved with "
+            + ", ".join(f"{k} {v}" for k, v in saved.items())
+            + " and is loaded with "
+            + ", ".join(f"{k} {v}" for k, v in now.items())
+            + ". Check its predictions, or fit it again and save it.",
+            UserWarning,
+            stacklevel=2,
+        )
+    return model
