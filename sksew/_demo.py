@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["run_demo"]
+__all__ = ["run", "run_demo"]
 
 
 def _print(*lines, file=None):
@@ -266,3 +266,10 @@ def run_demo(seed=0, n_tasks=5, file=None):
     _segmentation_section(planar, segments, fs, seed, out)
     _print("", f"done in {time.perf_counter() - start:.1f} s", file=out)
     return 0
+
+
+def run(args, progress):
+    """Run ``sksew demo`` with the parsed command-line arguments."""
+    if args.n_tasks < 1:
+        raise ValueError(f"--n-tasks must be at least 1; got {args.n_tasks}.")
+    return run_demo(seed=args.seed, n_tasks=args.n_tasks)

@@ -1,22 +1,335 @@
-"""The sksew command."""
+"""The sksew command, run as a user runs it: in a subprocess."""
 
+import json
+import pickle
 import subprocess
 import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
 
 import sksew
 from sksew.cli import main
 
+ROOT = Path(__file__).parents[1]
+SHARED = ROOT.parent / "shared" / "data" / "motive"
+EXPORTS = sorted(SHARED.glob("*.csv")) + sorted(
+    (ROOT / "tests/data/motive").glob("*.csv")
+)
 
-def test_version_flag_prints_version():
+
+def sksew_cmd(*args, check=False):
+    """Run ``python -m sksew ARGS``; return the completed process."""
     result = subprocess.run(
-        [sys.executable, "-m", "sksew", "--version"],
+        [sys.executable, "-m", "sksew", *map(str, args)],
         capture_output=True,
         text=True,
-        check=True,
     )
+    if check and result.returncode != 0:
+        raise AssertionError(f"exit {result.returncode}: {result.stderr}")
+    return result
+
+
+def assert_one_line_error(result, *fragments):
+    assert result.returncode == 2, result
+    assert result.stdout == ""
+    # Progress lines may come first; the error is one line, the last.
+    lines = result.stderr.strip().splitlines()
+    assert [line for line in lines if "error:" in line] == lines[-1:], result.stderr
+    assert "Traceback" not in result.stderr
+    for fragment in fragments:
+        assert fragment in lines[-1], lines[-1]
+
+
+def test_version_flag_prints_version():
+    result = sksew_cmd("--version", check=True)
     assert result.stdout.strip() == f"sksew {sksew.__version__}"
 
 
 def test_no_command_prints_help(capsys):
     assert main([]) == 0
-    assert "demo" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    for command in ("demo", "info", "calibrate", "classify"):
+        assert command in out
+
+
+def test_help_imports_neither_numpy_nor_scikit_learn():
+    # What keeps `sksew --help` fast: nothing heavy is imported to answer it.
+    code = (
+        "import sys\n"
+        "from sksew.cli import main\n"
+        "for args in (['--help'], ['info', '--help'], ['classify', '--help']):\n"
+        "    try:\n"
+        "        main(args)\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "heavy = [m for m in ('numpy', 'pandas', 'sklearn') if m in sys.modules]\n"
+        "print('HEAVY', heavy, file=sys.stderr)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    assert "HEAVY []" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["read", "x.csv"], "invalid choice: 'read'"),
+        (["info"], "the following arguments are required: FILE"),
+        (["classify", "x.csv"], "--model"),
+        (["calibrate", "--method", "three", "s.csv", "--out", "m"], "--method"),
+    ],
+)
+def test_usage_errors_are_one_line_with_status_2(args, fragment):
+    assert_one_line_error(sksew_cmd(*args), fragment, "--help")
+
+
+def test_demo_checks_its_arguments_before_simulating():
+    assert_one_line_error(sksew_cmd("demo", "--n-tasks", "0"), "at least 1; got 0")
+
+
+# --- sksew info --------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def info_json():
+    if not EXPORTS:
+        pytest.skip("no real Motive exports found")
+    result = sksew_cmd("info", "--json", "--quiet", *EXPORTS, check=True)
+    assert result.stderr == ""
+    return json.loads(result.stdout)
+
+
+def test_info_describes_every_real_export(info_json):
+    from sksew.io import read_motive
+
+    assert [r["file"] for r in info_json] == [str(p) for p in EXPORTS]
+    for report, path in zip(info_json, EXPORTS, strict=True):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            units = None if report["units"] else "m"
+            df = read_motive(path, length_units=units)
+        assert report["format"] == "Motive CSV"
+        assert report["version"] == df.attrs["format_version"]
+        assert report["fs"] == df.attrs["fs"]
+        assert report["n_frames"] == df.attrs["n_frames"]
+        assert report["duration_s"] == pytest.approx(
+            df.attrs["n_frames"] / df.attrs["fs"]
+        )
+        assert [a["name"] for a in report["assets"]] == list(
+            dict.fromkeys(df["marker"].astype(str))
+        )
+        for asset in report["assets"]:
+            rows = df[df["marker"].astype(str) == asset["name"]]
+            assert asset["occluded"] == pytest.approx(rows["x"].isna().mean())
+        assert sum(report["asset_counts"].values()) == len(report["assets"])
+
+
+def test_info_counts_frame_jumps_and_names_the_missing_unit(info_json):
+    by_name = {Path(r["file"]).name: r for r in info_json}
+    jumps = by_name.get("pathviewr_v1.23_rigidbodies_100hz_m_from_frame72210.csv")
+    if jumps is None:
+        pytest.skip("the pathviewr rigid-body export is not present")
+    assert (jumps["frame_jumps"], jumps["absent_frames"]) == (4, 31957)
+    assert (jumps["first_frame"], jumps["last_frame"]) == (72210, 105100)
+    rbm = by_name["rbm_v1.22_euler_240to60hz_resaved.csv"]
+    assert rbm["units"] is None
+    assert (rbm["fs"], rbm["capture_fs"]) == (60.0, 240.0)
+    assert rbm["asset_counts"] == {"Rigid Body": 2, "Marker": 11}
+    assert [a["markers"] for a in rbm["assets"][:2]] == [4, 4]
+
+
+def test_info_table_has_a_block_per_file_with_progress_on_stderr():
+    if not EXPORTS:
+        pytest.skip("no real Motive exports found")
+    result = sksew_cmd("info", *EXPORTS, check=True)
+    blocks = result.stdout.strip().split("\n\n")
+    assert [b.splitlines()[0] for b in blocks] == [str(p) for p in EXPORTS]
+    for block in blocks:
+        assert "  format          Motive CSV 1.2" in block
+        assert "  rate            " in block
+    progress = result.stderr.strip().splitlines()
+    assert progress == [
+        f"reading {p} ({k}/{len(EXPORTS)})" for k, p in enumerate(EXPORTS, 1)
+    ]
+
+
+def test_info_checks_every_file_before_reading_any(tmp_path):
+    if not EXPORTS:
+        pytest.skip("no real Motive exports found")
+    result = sksew_cmd("info", EXPORTS[0], tmp_path / "absent.csv")
+    assert_one_line_error(result, "absent.csv: no such file")
+
+
+def test_info_names_the_file_and_line_of_a_bad_export(tmp_path):
+    bad = tmp_path / "cut.csv"
+    bad.write_text("Format Version,1.23,Export Frame Rate,120\nFrame,Time\n1,x\n")
+    assert_one_line_error(sksew_cmd("info", bad), f"{bad}, line ")
+
+
+def test_info_refuses_a_file_of_no_known_format(tmp_path):
+    odd = tmp_path / "notes.txt"
+    odd.write_text("hello\n")
+    assert_one_line_error(sksew_cmd("info", odd), f"{odd}, line 1: expected a Motive")
+
+
+def test_info_ends_quietly_on_a_closed_pipe():
+    if not EXPORTS:
+        pytest.skip("no real Motive exports found")
+    # Enough output to fill the pipe, so the writes after `head` left fail.
+    args = [sys.executable, "-m", "sksew", "info", "--json", "-q"] + [
+        str(EXPORTS[0])
+    ] * 200
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = process.stdout.readline()
+    process.stdout.close()
+    stderr = process.stderr.read().decode()
+    process.wait(timeout=120)
+    assert first.strip() == b"["
+    assert process.returncode == 0
+    assert stderr == ""
+
+
+def test_info_reads_shokac_logs(tmp_path):
+    from sksew.datasets import make_pickup_trials
+    from sksew.io import write_shokac
+
+    force, _ = make_pickup_trials(n_per_class=1, random_state=0)
+    trial = force[force["trial"] == force["trial"].iloc[0]]
+    path = tmp_path / "pickup.csv"
+    write_shokac(trial, path, fs=force.attrs["fs"], calibration={})
+    (report,) = json.loads(sksew_cmd("info", "--json", path, check=True).stdout)
+    assert report["format"] == "ShokacChip log"
+    assert report["asset_counts"] == {"Sensor": 2}
+    assert report["n_frames"] == trial["frame"].nunique()
+    assert report["units"] == "raw"
+
+
+# --- sksew calibrate ---------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    from sksew.datasets import make_calibration_sweep
+
+    sweep = make_calibration_sweep(0, random_state=0)
+    path = tmp_path_factory.mktemp("sweeps") / "thumb.csv"
+    sweep.to_csv(path, index=False)
+    return path, sweep
+
+
+def test_calibrate_prints_the_rmse_before_and_after_and_saves(sweep_file, tmp_path):
+    pytest.importorskip("skops")
+    from sksew.io import load_model
+    from sksew.preprocessing import FingerWidthCalibrator, calibration_rmse
+
+    path, sweep = sweep_file
+    gain = sweep.attrs["nominal_gain"]
+    out = tmp_path / "thumb.skops"
+    result = sksew_cmd("calibrate", path, "--out", out, "--nominal-gain", gain)
+    assert result.returncode == 0, result.stderr
+    X, y = [sweep[["raw"]].to_numpy()], [sweep["force"].to_numpy()]
+    expected = FingerWidthCalibrator().fit(X, y)
+    table = calibration_rmse(expected, X, y, nominal_gain=gain)
+    header, row = result.stdout.strip().splitlines()
+    assert header.startswith("sweep, a (N), b (raw), RMSE 0-10 N before, after")
+    values = [float(v) for v in row.split(", ")[1:]]
+    assert values[:2] == pytest.approx([expected.a_[0], expected.b_[0]], abs=1e-3)
+    assert values[2:] == pytest.approx(
+        [
+            table.rmse_before[0],
+            table.rmse_after[0],
+            table.rmse_before[1],
+            table.rmse_after[1],
+        ],
+        abs=0.006,
+    )
+    loaded = load_model(out)
+    np.testing.assert_allclose(loaded.transform(X)[0], expected.transform(X)[0])
+    assert "fitting" in result.stderr and f"wrote {out}" in result.stderr
+
+
+def test_calibrate_names_the_missing_column_and_the_option(sweep_file, tmp_path):
+    path, _ = sweep_file
+    result = sksew_cmd("calibrate", path, "--out", tmp_path / "m", "--raw", "z")
+    assert_one_line_error(result, f"{path}, line 1: expected a column 'z'", "--raw")
+
+
+def test_calibrate_names_the_line_of_a_bad_number(tmp_path):
+    sweep = tmp_path / "sweep.csv"
+    sweep.write_text("raw,force\n1,0.1\n2,0.2\n3,abc\n4,0.4\n")
+    result = sksew_cmd("calibrate", sweep, "--out", tmp_path / "m")
+    assert_one_line_error(result, f"{sweep}, line 4:", "'abc'")
+
+
+def test_calibrate_checks_the_output_folder_before_fitting(sweep_file, tmp_path):
+    path, _ = sweep_file
+    result = sksew_cmd("calibrate", path, "--out", tmp_path / "nowhere" / "m.skops")
+    assert_one_line_error(result, "does not exist")
+
+
+def test_calibrate_wants_one_sweep_per_calibrator(sweep_file, tmp_path):
+    path, _ = sweep_file
+    result = sksew_cmd("calibrate", path, path, "--out", tmp_path / "m.skops")
+    assert_one_line_error(result, "one calibrator each")
+
+
+# --- sksew classify ----------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def force_model(tmp_path_factory):
+    pytest.importorskip("skops")
+    from sklearn.pipeline import make_pipeline
+
+    from sksew.datasets import make_pickup_trials
+    from sksew.io import save_model, to_trials, write_shokac
+    from sksew.neighbors import DTWNearestTemplate
+    from sksew.preprocessing import LowPassFilter
+
+    folder = tmp_path_factory.mktemp("pickup")
+    force, labels = make_pickup_trials(n_per_class=3, random_state=0)
+    fs = force.attrs["fs"]
+    trials = to_trials(force, names=["thumb"], channels=["fz"])
+    model = make_pipeline(LowPassFilter(4.0, fs=fs), DTWNearestTemplate())
+    model.fit(trials[::2], labels[::2])
+    save_model(model, folder / "pickup.skops")
+    paths = []
+    for k, (_, part) in enumerate(force.groupby("trial", sort=False)):
+        paths.append(folder / f"trial_{k}.csv")
+        write_shokac(part, paths[-1], fs=fs, calibration={})
+    return folder / "pickup.skops", paths, model.predict(trials)
+
+
+def test_classify_prints_the_predictions_as_csv(force_model):
+    model, paths, expected = force_model
+    result = sksew_cmd("classify", "--model", model, *paths, "--sensors", "thumb")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert lines[0] == "file,class"
+    assert lines[1:] == [f"{p},{c}" for p, c in zip(paths, expected, strict=True)]
+
+
+def test_classify_says_how_to_choose_the_channels(force_model):
+    model, paths, _ = force_model
+    result = sksew_cmd("classify", "--model", model, *paths[:2])
+    assert_one_line_error(result, "channel", "--sensors")
+
+
+def test_classify_refuses_a_pickle(force_model, tmp_path):
+    _, paths, _ = force_model
+    fake = tmp_path / "model.skops"
+    fake.write_bytes(pickle.dumps({"not": "a model"}))
+    result = sksew_cmd("classify", "--model", fake, *paths[:1])
+    assert_one_line_error(result, f"{fake}: a model file must be a skops file")
+
+
+def test_classify_refuses_motion_capture_files(force_model):
+    model, _, _ = force_model
+    if not EXPORTS:
+        pytest.skip("no real Motive exports found")
+    result = sksew_cmd("classify", "--model", model, EXPORTS[0])
+    assert_one_line_error(result, "expected a ShokacChip log")

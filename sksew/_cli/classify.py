@@ -1,0 +1,61 @@
+"""``sksew classify --model FILE TRIALS...``: predictions of a saved model."""
+
+import csv
+import sys
+
+from sksew._cli._common import CommandError, check_files, need_module, sniff
+
+
+def _names(text, option):
+    names = [n.strip() for n in text.split(",")] if text else []
+    if text is not None and (not names or not all(names)):
+        raise CommandError(
+            f"{option} must be comma-separated names, e.g. 'thumb,index'; got {text!r}."
+        )
+    return names or None
+
+
+def run(args, progress):
+    """Classify force trials; see ``sksew classify --help``."""
+    (model_path,) = check_files([args.model], "model file")
+    paths = check_files(args.trials, "trial file")
+    for path in paths:
+        if sniff(path) != "shokac":
+            raise CommandError(
+                f"{path}: expected a ShokacChip log ('# format: sksew-shokac/1'); "
+                "sksew classify reads force trials."
+            )
+    sensors = _names(args.sensors, "--sensors")
+    channels = _names(args.channels, "--channels")
+    need_module("skops", "skops")
+
+    from skops.io.exceptions import UntrustedTypesFoundException
+
+    from sksew.io import load_model, read_shokac, to_trials
+
+    progress(f"loading {model_path}")
+    try:
+        model = load_model(model_path)
+    except UntrustedTypesFoundException as error:
+        raise CommandError(str(error)) from None
+    if not hasattr(model, "predict"):
+        raise CommandError(
+            f"{model_path}: expected a fitted classifier (with predict); got a "
+            f"{type(model).__name__}."
+        )
+    progress(f"reading {len(paths)} trial file(s)")
+    force = read_shokac([str(p) for p in paths])
+    trials = to_trials(force, names=sensors, channels=channels)
+    progress(f"classifying {len(trials)} trial(s)")
+    try:
+        predicted = model.predict(trials)
+    except ValueError as error:
+        raise CommandError(
+            f"{model_path}: {error} Choose the sensors and channels the model was "
+            "fitted on with --sensors and --channels."
+        ) from None
+    writer = csv.writer(sys.stdout, lineterminator="\n")
+    writer.writerow(["file", "class"])
+    for path, label in zip(paths, predicted, strict=True):
+        writer.writerow([str(path), label])
+    return 0
