@@ -1,5 +1,6 @@
 """RegimeSegmenter: regime HMM kernels against brute force, and the estimator."""
 
+import copy
 import itertools
 import warnings
 from pathlib import Path
@@ -133,7 +134,7 @@ def test_segments_table_matches_labels():
     seg = model.segments_
     assert list(seg.columns) == ["trial", "start", "stop", "regime", "n_units"]
     assert seg["n_units"].sum() == sum(
-        len(s[0]) for s in model.segmenter_._train_segments
+        len(s.starts) for s in model.segmenter_._unit_segments()[0]
     )
     for trial, lab in enumerate(model.labels_):
         rows = seg[seg.trial == trial]
@@ -280,7 +281,10 @@ def test_predict_warnings_point_at_the_caller():
     ).fit(X)
     X_gap = [X[0].copy()]
     X_gap[0][5] = np.nan
-    for method in (model.predict, model.score):
+    # A fitted model warns once about gaps (not at every call of a model
+    # selection loop): each method is tried on its own copy.
+    for name in ("predict", "score"):
+        method = getattr(copy.deepcopy(model), name)
         with pytest.warns(UserWarning, match="Filled 1 frame") as records:
             method(X_gap)
         assert [w.filename for w in records] == [__file__]
