@@ -1,9 +1,13 @@
 """``sksew demo``: the whole pipeline on simulated recordings, with a report.
 
 Each section simulates what the paper records, runs the estimators a user would
-chain, and prints what they found next to the simulator's ground truth.
+chain, and prints what they found next to the simulator's ground truth. With
+an output folder, the demo also writes the simulated session as Motive
+exports, the segments as ``segments.csv`` (the columns of ``sksew segment``)
+and the paper's figures.
 """
 
+import contextlib
 import sys
 import tempfile
 import time
@@ -60,7 +64,7 @@ def _pickup_section(seed, calibrators, out):
     from sksew.datasets import make_pickup_trials
     from sksew.io import read_shokac, to_trials, write_shokac
     from sksew.neighbors import DTWNearestTemplate
-    from sksew.preprocessing import FingerWidthCalibrator, LowPassFilter
+    from sksew.preprocessing import LowPassFilter, combine_calibrators
 
     simulated, labels = make_pickup_trials(n_per_class=6, random_state=seed)
     fs = simulated.attrs["fs"]
@@ -73,7 +77,7 @@ def _pickup_section(seed, calibrators, out):
         force = read_shokac(paths)
     force.attrs["operator"] = simulated.attrs["operator"]
     operator = force.attrs["operator"]
-    _, sweep = calibrators[operator]
+    calibrator, _ = calibrators[operator]
     counts = ", ".join(
         f"{(labels == c).sum()} {c!r}" for c in np.unique(labels).tolist()
     )
@@ -94,12 +98,10 @@ def _pickup_section(seed, calibrators, out):
     }
     models = {}
     for title, fingers in fingers_of.items():
-        raw = sweep[["raw"]].to_numpy()
-        calibrator = FingerWidthCalibrator().fit(
-            [np.repeat(raw, len(fingers), axis=1)], [sweep["force"].to_numpy()]
-        )
+        # The operator's one sweep calibrates each finger's sensor.
+        both = combine_calibrators([calibrator] * len(fingers))
         models[title] = make_pipeline(
-            FrozenEstimator(calibrator), LowPassFilter(4.0, fs=fs), DTWNearestTemplate()
+            FrozenEstimator(both), LowPassFilter(4.0, fs=fs), DTWNearestTemplate()
         )
     for title, fingers in fingers_of.items():
         trials = to_trials(force, names=fingers, channels=["fz"])
@@ -134,6 +136,7 @@ def _pickup_section(seed, calibrators, out):
         + " (paper: 90%, 80%, 90%)",
         file=out,
     )
+    return force, labels, models["both fingers"]
 
 
 def _one_template_per_class(model, trials, labels):
@@ -145,7 +148,7 @@ def _one_template_per_class(model, trials, labels):
     return int((predicted == labels[test]).sum()), len(test)
 
 
-def _session_section(seed, n_tasks, out):
+def _session_section(seed, n_tasks, out, folder):
     from sksew.datasets import make_sewing_session
     from sksew.io import read_motive, to_trials, write_motive
     from sksew.preprocessing import PlanarProjector
@@ -162,9 +165,8 @@ def _session_section(seed, n_tasks, out):
         f"{occluded:.2%} of marker frames occluded",
         file=out,
     )
-    with tempfile.TemporaryDirectory() as folder:
-        paths = write_motive(markers, Path(folder) / "task_{trial}.csv")
-        read_back = read_motive(paths)
+    paths = write_motive(markers, Path(folder) / "task_{trial}.csv")
+    read_back = read_motive(paths)
     hands = ["left_hand", "right_hand"]
     original = to_trials(markers, names=hands)
     recovered = to_trials(read_back, names=hands)
@@ -183,36 +185,41 @@ def _session_section(seed, n_tasks, out):
         f"{recovered[0].shape[1]} -> {planar[0].shape[1]} channels per frame",
         file=out,
     )
-    return planar, segments, fs
+    return planar, recovered, read_back, paths, segments, fs
 
 
-def _segmentation_section(planar, segments, fs, seed, out):
+def _segmentation_section(planar, segments, fs, seed, out, progress):
     import warnings
 
+    from joblib import parallel_config
     from sklearn.exceptions import ConvergenceWarning
 
     from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
     from sksew.segmentation import GPHSMMSegmenter
 
-    # Every setting is a duration in seconds times the frame rate (see the
-    # settings guide in docs/segmentation.rst): a motion lasts 0.5-3.5 s,
-    # about 2 s; velocities are taken after a 6 Hz low-pass; boundaries move
-    # to the stillest frame within 0.75 s.
+    # The motion-capture settings (docs/segmentation.rst): a motion lasts
+    # 0.5-3.5 s, about 2 s; with the lengths in seconds the segmenter takes
+    # velocities after a 6 Hz low-pass, a noise precision of 1 and boundaries
+    # moved to the stillest frame within 0.75 s.
     model = GPHSMMSegmenter(
-        n_classes=3,
-        min_length=int(0.5 * fs),
-        max_length=int(3.5 * fs),
-        mean_length=2.0 * fs,
-        beta=1.0,
-        smoothing=6.0 / fs,
-        boundary_window=int(0.75 * fs),
+        3,
+        min_length="0.5s",
+        max_length="3.5s",
+        mean_length="2s",
         n_init=8,
         interpolate_gaps=True,
         n_jobs=-1,  # restarts in parallel through joblib
         random_state=seed,
     )
+    progress(
+        f"segmenting the session: {model.n_init} GP-HSMM restarts in parallel "
+        "(joblib reports each as a task)"
+    )
     tic = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
+    with (
+        warnings.catch_warnings(record=True) as caught,
+        parallel_config(verbose=0 if getattr(progress, "quiet", False) else 10),
+    ):
         warnings.simplefilter("always", UserWarning)
         warnings.simplefilter("ignore", ConvergenceWarning)
         labels = model.fit_predict(planar)
@@ -236,9 +243,68 @@ def _segmentation_section(planar, segments, fs, seed, out):
     )
     for warning in caught:
         _print(f"  note: {warning.message}", file=out)
+    return model, labels, truth
 
 
-def run_demo(seed=0, n_tasks=5, file=None):
+def _figures(folder, calibrators, pickup, session, segmentation, progress):
+    """The paper's figures of the demo's results, as PNG files in ``folder``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from sklearn.base import clone
+
+    from sksew import plotting
+    from sksew.io import to_trials
+
+    calibrator, sweep = calibrators[0]
+    X, y = [sweep[["raw"]].to_numpy()], [sweep["force"].to_numpy()]
+    figures = {
+        "calibration.png": plotting.plot_calibration(
+            calibrator, X, y, nominal_gain=sweep.attrs["nominal_gain"]
+        )
+    }
+    force, labels, model = pickup
+    fingers = ["thumb", "index"]
+    trials = to_trials(force, names=fingers, channels=["fz"])
+    templates = [int(np.flatnonzero(labels == c)[0]) for c in np.unique(labels)]
+    model = clone(model).fit([trials[i] for i in templates], labels[templates])
+    fig = plotting.plot_force_traces(
+        trials, labels, classifier=model, channel_names=fingers
+    )
+    fig.axes[0].set_ylabel("normal force (N)")
+    figures["pickup_forces.png"] = fig
+    planar, fs = session
+    segmenter, found, truth = segmentation
+    names = ["left x", "left z", "right x", "right z"]
+    figures["segmentation.png"] = plotting.plot_segmentation(
+        planar, found, labels_true=truth, fs=fs, channel_names=names
+    )
+    figures["hand_paths.png"] = plotting.plot_hand_paths(
+        planar, found, labels_true=truth, hand_names=["left", "right"]
+    )
+    figures["motion_primitives.png"] = plotting.plot_motion_primitives(
+        segmenter, labels_true=truth, fs=fs, channel_names=names
+    )
+    for name, fig in figures.items():
+        fig.savefig(Path(folder) / name, dpi=100)
+        plt.close(fig)
+        progress(f"wrote {Path(folder) / name}")
+
+
+@contextlib.contextmanager
+def _takes_folder(out_dir):
+    """Where the session's Motive exports go: ``out_dir/takes`` or a temp dir."""
+    if out_dir is None:
+        with tempfile.TemporaryDirectory() as folder:
+            yield folder
+        return
+    folder = Path(out_dir) / "takes"
+    folder.mkdir(parents=True, exist_ok=True)
+    yield folder
+
+
+def run_demo(seed=0, n_tasks=5, file=None, out_dir=None, progress=None):
     """Run the demo and print its report.
 
     Parameters
@@ -249,6 +315,14 @@ def run_demo(seed=0, n_tasks=5, file=None):
         Task repetitions of the simulated sewing session.
     file : file-like, default=None
         Where to print; ``None`` prints to standard output.
+    out_dir : str or path-like, default=None
+        Folder to write to: ``takes/task_*.csv`` (the simulated session as
+        Motive exports), ``segments.csv`` (the GP-HSMM's segments, in the
+        columns of ``sksew segment``) and the figures. ``None`` writes
+        nothing.
+    progress : callable, default=None
+        Called with a line of progress at each step (the command line prints
+        it on stderr); ``None`` reports none.
 
     Returns
     -------
@@ -258,18 +332,51 @@ def run_demo(seed=0, n_tasks=5, file=None):
     import sksew
 
     out = file or sys.stdout
+    if progress is None:
+        from sksew._cli._common import Progress
+
+        progress = Progress(quiet=True)
     start = time.perf_counter()
     _print(f"sksew {sksew.__version__} demo (seed {seed})", "", file=out)
+    progress("fitting the calibration sweeps of 4 operators")
     calibrators = _calibration_section(seed, out)
-    _pickup_section(seed, calibrators, out)
-    planar, segments, fs = _session_section(seed, n_tasks, out)
-    _segmentation_section(planar, segments, fs, seed, out)
+    progress("classifying pick-up trials over 21 simulated sessions")
+    pickup = _pickup_section(seed, calibrators, out)
+    progress(f"simulating a session of {n_tasks} tasks, through Motive exports")
+    with _takes_folder(out_dir) as folder:
+        planar, trials, read_back, paths, segments, fs = _session_section(
+            seed, n_tasks, out, folder
+        )
+    segmentation = _segmentation_section(planar, segments, fs, seed, out, progress)
+    if out_dir is not None:
+        from sksew._cli.segment import segment_table
+
+        model = segmentation[0]
+        table = segment_table(model.segments_, trials, read_back, paths)
+        target = Path(out_dir) / "segments.csv"
+        table.to_csv(target, index=False, lineterminator="\n")
+        progress(f"wrote {target} ({len(table)} segments)")
+        _figures(out_dir, calibrators, pickup, (planar, fs), segmentation, progress)
     _print("", f"done in {time.perf_counter() - start:.1f} s", file=out)
     return 0
 
 
 def run(args, progress):
     """Run ``sksew demo`` with the parsed command-line arguments."""
+    from sksew._cli._common import CommandError, need_module
+
     if args.n_tasks < 1:
-        raise ValueError(f"--n-tasks must be at least 1; got {args.n_tasks}.")
-    return run_demo(seed=args.seed, n_tasks=args.n_tasks)
+        raise CommandError(f"--n-tasks must be at least 1; got {args.n_tasks}.")
+    if args.out is not None:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise CommandError(f"--out {args.out}: is a file; give a folder.")
+        if not out.parent.exists():
+            raise CommandError(
+                f"--out {args.out}: its parent folder {out.parent} does not exist."
+            )
+        need_module("matplotlib", "plot")
+        out.mkdir(exist_ok=True)
+    return run_demo(
+        seed=args.seed, n_tasks=args.n_tasks, out_dir=args.out, progress=progress
+    )

@@ -74,6 +74,11 @@ def _build_parser():
         default=5,
         help="task repetitions to simulate (default 5)",
     )
+    demo.add_argument(
+        "--out",
+        metavar="DIR",
+        help="folder for the session's Motive exports, segments.csv and figures",
+    )
 
     info = _add(
         sub,
@@ -96,19 +101,92 @@ def _build_parser():
         help="unit of a Motive export's lengths when the file does not state it",
     )
 
+    segment = _add(
+        sub,
+        "segment",
+        common,
+        help="segment motion-capture takes into motions with the GP-HSMM",
+        description="The paper's pipeline on real exports: the chosen markers' "
+        "gaps filled, a low-pass filter, projection onto the horizontal plane, "
+        "and GP-HSMM segmentation. Writes segments.csv (file, trial, first and "
+        "last frame, start and stop in seconds, class), a figure per take and "
+        "the fitted model to --out DIR, or the segments as CSV to stdout. "
+        "Frame-number jumps split a take into trials (numbered from 0).",
+        handler="sksew._cli.segment:run",
+    )
+    segment.add_argument("takes", nargs="+", metavar="TAKE", help="Motive or C3D")
+    segment.add_argument(
+        "--markers",
+        required=True,
+        metavar="NAMES",
+        help="comma-separated markers or rigid bodies, e.g. left_hand,right_hand",
+    )
+    segment.add_argument(
+        "--classes", type=int, metavar="N", help="motion classes (default 5)"
+    )
+    for name, default, what in (
+        ("min", 0.5, "shortest"),
+        ("max", 3.5, "longest"),
+        ("mean", 2.0, "typical"),
+    ):
+        segment.add_argument(
+            f"--{name}",
+            type=float,
+            metavar="SECONDS",
+            help=f"{what} motion in seconds (default {default:g})",
+        )
+    segment.add_argument(
+        "--restarts", type=int, metavar="N", help="GP-HSMM restarts (default 8)"
+    )
+    segment.add_argument(
+        "--cutoff", type=float, metavar="HZ", help="low-pass cut-off (default 6 Hz)"
+    )
+    segment.add_argument("--seed", type=int, help="random seed (default 0)")
+    segment.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="restarts run in parallel (default 1; -1: all processors). With "
+        "N > 1 progress is shown per restart, not per sweep",
+    )
+    segment.add_argument(
+        "--vertical-axis",
+        choices=["y", "z", "fit"],
+        default="y",
+        help="the device's up axis (Motive: y), or fit the table plane",
+    )
+    segment.add_argument(
+        "--length-units",
+        choices=["m", "cm", "mm", "in", "ft"],
+        help="unit of the lengths when a file does not state it",
+    )
+    segment.add_argument(
+        "--out", metavar="DIR", help="folder for segments.csv, figures and model.skops"
+    )
+    segment.add_argument(
+        "--model",
+        metavar="FILE",
+        help="segment with this saved model (predict) instead of fitting one",
+    )
+
     calibrate = _add(
         sub,
         "calibrate",
         common,
-        help="fit the finger-width force calibration to a sweep",
-        description="Fit F = a(1 - exp(-x/b)) (the paper's Eq. 4) to a "
+        help="fit the finger-width force calibration to per-finger sweeps",
+        description="Fit F = a(1 - exp(-x/b)) (the paper's Eq. 4) to each "
         "calibration sweep: a CSV file with a header row, one row per sample, "
-        "holding the finger sensor's raw output and the desk sensor's force in "
+        "holding one finger sensor's raw output and the desk sensor's force in "
         "newtons. Prints a and b and the RMSE before and after calibration over "
-        "0-10 N and 0-15 N, and saves the calibrator as a model file.",
+        "0-10 N and 0-15 N for each sweep, and saves one calibrator that applies "
+        "the curve of the k-th sweep to channel k of the trials (e.g. thumb.csv "
+        "index.csv for trials of the thumb's and the index finger's fz).",
         handler="sksew._cli.calibrate:run",
     )
-    calibrate.add_argument("sweeps", nargs="+", metavar="SWEEP", help="sweep CSV file")
+    calibrate.add_argument(
+        "sweeps", nargs="+", metavar="SWEEP", help="sweep CSV file, one per finger"
+    )
     calibrate.add_argument(
         "--out", required=True, metavar="FILE", help="model file to write (.skops)"
     )

@@ -271,10 +271,40 @@ def test_calibrate_checks_the_output_folder_before_fitting(sweep_file, tmp_path)
     assert_one_line_error(result, "does not exist")
 
 
-def test_calibrate_wants_one_sweep_per_calibrator(sweep_file, tmp_path):
-    path, _ = sweep_file
-    result = sksew_cmd("calibrate", path, path, "--out", tmp_path / "m.skops")
-    assert_one_line_error(result, "one calibrator each")
+def test_calibrate_combines_per_finger_sweeps_channel_by_channel(sweep_file, tmp_path):
+    pytest.importorskip("skops")
+    from sksew.datasets import make_calibration_sweep
+    from sksew.io import load_model
+    from sksew.preprocessing import FingerWidthCalibrator
+
+    thumb, thumb_sweep = sweep_file
+    index = tmp_path / "index.csv"
+    index_sweep = make_calibration_sweep(2, random_state=1)
+    index_sweep.rename(columns={"raw": "z"}).to_csv(index, index=False)
+    result = sksew_cmd(
+        "calibrate", thumb, thumb, "--out", tmp_path / "m.skops", "--raw", "raw"
+    )
+    assert result.returncode == 0, result.stderr
+    result = sksew_cmd("calibrate", thumb, index, "--raw", "z", "--out", tmp_path / "m")
+    assert_one_line_error(result, f"{thumb}, line 1: expected a column 'z'")
+    index_sweep.to_csv(index, index=False)
+    out = tmp_path / "fingers.skops"
+    result = sksew_cmd("calibrate", thumb, index, "--out", out, "-q")
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""
+    rows = result.stdout.strip().splitlines()[1:]
+    assert [r.split(", ")[0] for r in rows] == [str(thumb), str(index)]
+    combined = load_model(out)
+    raw = np.c_[
+        thumb_sweep["raw"].to_numpy()[:500], index_sweep["raw"].to_numpy()[:500]
+    ]
+    for k, sweep in enumerate([thumb_sweep, index_sweep]):
+        alone = FingerWidthCalibrator().fit(
+            [sweep[["raw"]].to_numpy()], [sweep["force"].to_numpy()]
+        )
+        np.testing.assert_allclose(
+            combined.transform([raw])[0][:, k], alone.transform([raw[:, [k]]])[0][:, 0]
+        )
 
 
 # --- sksew classify ----------------------------------------------------------
@@ -333,3 +363,142 @@ def test_classify_refuses_motion_capture_files(force_model):
         pytest.skip("no real Motive exports found")
     result = sksew_cmd("classify", "--model", model, EXPORTS[0])
     assert_one_line_error(result, "expected a ShokacChip log")
+
+
+# --- sksew segment -----------------------------------------------------------
+
+
+def _least_occluded(report, n=2):
+    """Names of the n assets of a take seen most often (never-seen ones excluded)."""
+    seen = [a for a in report["assets"] if a["occluded"] < 1.0]
+    return [a["name"] for a in sorted(seen, key=lambda a: a["occluded"])[:n]]
+
+
+# Quick settings: the tests check the command, not the segmentation.
+QUICK = ["--restarts", "1", "--min", "0.3", "--mean", "1", "--max", "2", "-q"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", EXPORTS, ids=lambda p: p.name)
+def test_segment_runs_on_every_real_export(path, info_json, tmp_path):
+    pytest.importorskip("skops")
+    pytest.importorskip("matplotlib")
+    import pandas as pd
+
+    from sksew.io import load_model
+
+    (report,) = [r for r in info_json if r["file"] == str(path)]
+    markers = _least_occluded(report)
+    units = [] if report["units"] else ["--length-units", "cm"]
+    if not markers:
+        result = sksew_cmd("segment", path, "--markers", "hand", *units, *QUICK)
+        assert_one_line_error(result, "are not assets", "--markers")
+        return
+    out = tmp_path / "out"
+    result = sksew_cmd(
+        "segment", path, "--markers", ",".join(markers), *units, *QUICK, "--out", out
+    )
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
+    table = pd.read_csv(out / "segments.csv")
+    assert list(table.columns) == [
+        "file",
+        "trial",
+        "first_frame",
+        "last_frame",
+        "start_s",
+        "stop_s",
+        "class",
+    ]
+    assert (table["file"] == str(path)).all()
+    # Segments tile each continuous stretch of the take, in order.
+    for _, part in table.groupby("trial"):
+        assert (
+            part["first_frame"].to_numpy()[1:] == part["last_frame"].to_numpy()[:-1] + 1
+        ).all()
+        assert (part["start_s"].to_numpy()[1:] == part["stop_s"].to_numpy()[:-1]).all()
+    assert table["first_frame"].min() == report["first_frame"]
+    assert table["last_frame"].max() == report["last_frame"]
+    assert (out / f"{path.stem}.png").stat().st_size > 0
+    assert load_model(out / "model.skops")[-1].n_channels_in_ == 2 * len(markers)
+
+
+@pytest.mark.slow
+def test_segment_with_a_saved_model_predicts_the_same_segments(info_json, tmp_path):
+    pytest.importorskip("skops")
+    pytest.importorskip("matplotlib")
+    by_name = {Path(r["file"]).name: r for r in info_json}
+    report = by_name.get("pathviewr_v1.23_labeled_markers_30hz_mm.csv")
+    if report is None:
+        pytest.skip("the pathviewr labeled-marker export is not present")
+    markers = ",".join(_least_occluded(report))
+    out = tmp_path / "fit"
+    take = report["file"]
+    sksew_cmd("segment", take, "--markers", markers, *QUICK, "--out", out, check=True)
+    result = sksew_cmd(
+        "segment", take, "--markers", markers, "--model", out / "model.skops", "-q"
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == (out / "segments.csv").read_text()
+    wrong = sksew_cmd(
+        "segment",
+        take,
+        "--markers",
+        markers.split(",")[0],
+        "--model",
+        out / "model.skops",
+    )
+    assert_one_line_error(wrong, "Give the --markers the model was fitted on")
+    fitting = sksew_cmd(
+        "segment",
+        take,
+        "--markers",
+        markers,
+        "--model",
+        out / "model.skops",
+        "--classes",
+        "4",
+    )
+    assert_one_line_error(fitting, "--classes set how a model is fitted")
+
+
+def test_segment_shows_progress_of_reading_restarts_and_sweeps(tmp_path):
+    from sksew.datasets import make_sewing_session
+    from sksew.io import write_motive
+
+    markers, _ = make_sewing_session(1, random_state=0)
+    (path,) = write_motive(markers, tmp_path / "task_{trial}.csv")
+    result = sksew_cmd(
+        "segment",
+        path,
+        "--markers",
+        "left_hand,right_hand",
+        *["--restarts", "2", "--min", "0.3", "--mean", "1", "--max", "2"],
+    )
+    assert result.returncode == 0, result.stderr
+    lines = result.stderr.splitlines()
+    assert lines[0] == f"reading {path} (1/1)"
+    assert any(line.startswith("segmenting 1 trial(s)") for line in lines)
+    assert any("init 1 sweep 1:" in line for line in lines)  # the second restart
+    assert any("Done   2 out of   2" in line for line in lines)
+    header, *rows = result.stdout.strip().splitlines()
+    assert header == "file,trial,first_frame,last_frame,start_s,stop_s,class"
+    assert rows and all(row.startswith(f"{path},0,") for row in rows)
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [
+        (["--min", "2", "--max", "1"], "0 < --min <= --mean <= --max"),
+        (["--markers", "a,,b"], "comma-separated marker"),
+        (["--out", "/nonexistent/folder/out"], "parent folder"),
+        (["--jobs", "0"], "--jobs must be"),
+    ],
+)
+def test_segment_checks_its_arguments_before_reading(extra, fragment, tmp_path):
+    take = tmp_path / "take.csv"
+    take.write_text("Format Version,1.23\n")  # never read: the check comes first
+    args = ["segment", take, "--markers", "hand", *extra]
+    result = sksew_cmd(*args)
+    assert_one_line_error(result, fragment)
+    assert "reading" not in result.stderr

@@ -1,4 +1,8 @@
-"""``sksew calibrate SWEEP... --out FILE``: fit and save a force calibration."""
+"""``sksew calibrate SWEEP... --out FILE``: fit and save a force calibration.
+
+Each sweep is one finger's; the saved calibrator applies the curve of sweep
+k to channel k of the trials it is given.
+"""
 
 import math
 
@@ -65,23 +69,20 @@ def run(args, progress):
             f"--nominal-gain must be a positive number of newtons per raw unit; got "
             f"{args.nominal_gain:g}."
         )
-    if len(paths) > 1:
-        # FingerWidthCalibrator fits every channel against one desk force, so
-        # sweeps recorded separately cannot share one calibrator.
-        raise CommandError(
-            f"got {len(paths)} sweeps; sweeps of different fingers need one "
-            "calibrator each. Run sksew calibrate once per finger, e.g. "
-            "'sksew calibrate thumb.csv --out thumb.skops'."
-        )
     sweeps = [read_sweep(p, args.raw, args.force) for p in paths]
 
     from sksew.io import save_model
-    from sksew.preprocessing import FingerWidthCalibrator, calibration_rmse
+    from sksew.preprocessing import (
+        FingerWidthCalibrator,
+        calibration_rmse,
+        combine_calibrators,
+    )
 
     print(
         "sweep, a (N), b (raw), "
         + ", ".join(f"RMSE {lo:g}-{hi:g} N before, after (N)" for lo, hi in _RANGES)
     )
+    fitted = []
     for path, (raw, force) in zip(paths, sweeps, strict=True):
         progress(f"fitting {path} ({raw.size} samples)")
         X, y = [raw[:, None]], [force]
@@ -93,6 +94,10 @@ def run(args, progress):
             f"{r.rmse_before:.2f}, {r.rmse_after:.2f}" for r in table.itertuples()
         )
         print(f"{path}, {calibrator.a_[0]:.3f}, {calibrator.b_[0]:.3f}, {errors}")
-    save_model(calibrator, out)
+        fitted.append(calibrator)
+    # One curve per sweep, applied to consecutive channels: channel k of the
+    # trials is the finger of SWEEP k.
+    model = fitted[0] if len(fitted) == 1 else combine_calibrators(fitted)
+    save_model(model, out)
     progress(f"wrote {out}")
     return 0

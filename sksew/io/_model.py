@@ -33,11 +33,23 @@ def _skops():
     return sio
 
 
+def _held_types():
+    """Types that sksew's estimators hold and skops does not trust by default.
+
+    Only plain records of arrays belong here: a GP-HSMM keeps its training
+    segmentation as ``Segments(starts, lengths, classes)`` named tuples.
+    """
+    from sksew.segmentation._gphsmm_gibbs import Segments
+
+    return [Segments]
+
+
 def _trusted_types():
-    """Type names (as skops writes them) of sksew's public estimators."""
+    """Type names (as skops writes them) of sksew's estimators and their parts."""
     from sksew.utils.discovery import all_estimators
 
-    return {f"{cls.__module__}.{cls.__name__}" for _, cls in all_estimators()}
+    types = [cls for _, cls in all_estimators()] + _held_types()
+    return {f"{cls.__module__}.{cls.__name__}" for cls in types}
 
 
 def _versions():

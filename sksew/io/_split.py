@@ -41,8 +41,7 @@ def _gap_trials(df, at_gaps):
     if np.isnan(values).any():
         row = int(np.flatnonzero(np.isnan(values))[0])
         raise ValueError(
-            f"Column {column!r} must be free of NaN to split at gaps; row {row} "
-            "is NaN."
+            f"Column {column!r} must be free of NaN to split at gaps; row {row} is NaN."
         )
     distinct, code = np.unique(values, return_inverse=True)
     new_trial = np.r_[0, np.diff(distinct) > limit].astype(np.int64)

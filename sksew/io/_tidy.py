@@ -166,8 +166,7 @@ class _Plan:
             gaps = np.diff(distinct) > step if step else np.zeros(0, bool)
         at = np.flatnonzero(gaps)
         self.jumps.extend(
-            (_plain(trial_id), _plain(distinct[j]), _plain(distinct[j + 1]))
-            for j in at
+            (_plain(trial_id), _plain(distinct[j]), _plain(distinct[j + 1])) for j in at
         )
         if at.size and jumps == "raise":
             trial_id, before, after = self.jumps[-at.size]
@@ -313,9 +312,7 @@ def to_trials(
            [3., 4.]])
     """
     if jumps not in _JUMPS:
-        raise ValueError(
-            f"jumps must be one of {list(_JUMPS)}; got {jumps!r}."
-        )
+        raise ValueError(f"jumps must be one of {list(_JUMPS)}; got {jumps!r}.")
     entity, names, channels = _layout(df, names, channels, entity)
     fs = _check_fs(df, fs)
     plan = _Plan(df, entity, names, _frame_column(df), jumps, fs)

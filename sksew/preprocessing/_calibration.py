@@ -1,6 +1,5 @@
 """Calibration of the finger-width force sensor against a desk force sensor."""
 
-
 import numpy as np
 from scipy.optimize import brentq, least_squares
 from sklearn.base import BaseEstimator, TransformerMixin

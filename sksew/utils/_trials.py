@@ -100,9 +100,7 @@ def _unmask(X):
     """A masked array (or list of them) with its masked values as NaN."""
     if isinstance(X, np.ma.MaskedArray):
         return np.ma.filled(X.astype(np.float64), np.nan)
-    if isinstance(X, list | tuple) and any(
-        isinstance(t, np.ma.MaskedArray) for t in X
-    ):
+    if isinstance(X, list | tuple) and any(isinstance(t, np.ma.MaskedArray) for t in X):
         out = [_unmask(t) for t in X]
         return X.with_trials(out) if isinstance(X, Trials) else out
     return X

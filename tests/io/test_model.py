@@ -126,9 +126,15 @@ def test_pipelines_load_as_pipelines(models, tmp_path):
 
 
 def test_every_type_an_estimator_holds_is_trusted(models):
+    from sksew.segmentation._gphsmm_gibbs import Segments
+
     public = {f"{c.__module__}.{c.__name__}" for _, c in all_estimators()}
+    held = {f"{Segments.__module__}.Segments"}
+    seen = set()
     for model, _ in models.values():
-        assert set(sio.get_untrusted_types(data=sio.dumps(model))) <= public
+        seen |= set(sio.get_untrusted_types(data=sio.dumps(model)))
+    assert seen <= public | held
+    assert held <= seen  # the GP-HSMM's segments are trusted for a reason
 
 
 def _tamper(path, edit):

@@ -1,0 +1,301 @@
+"""``sksew segment TAKE... --markers NAMES``: the paper's pipeline on real takes.
+
+Gap filling, a low-pass filter, projection onto the horizontal plane and the
+GP-HSMM, in one scikit-learn Pipeline; the segments go to ``segments.csv``
+(or standard output), with a figure per take and the fitted model.
+"""
+
+import contextlib
+import sys
+from pathlib import Path
+
+from sksew._cli._common import CommandError, check_files, need_module, sniff
+
+_FIT_OPTIONS = ("classes", "min", "max", "mean", "restarts", "cutoff", "seed")
+_DEFAULTS = {
+    "classes": 5,
+    "min": 0.5,
+    "max": 3.5,
+    "mean": 2.0,
+    "restarts": 8,
+    "cutoff": 6.0,
+    "seed": 0,
+}
+COLUMNS = [
+    "file",
+    "trial",
+    "first_frame",
+    "last_frame",
+    "start_s",
+    "stop_s",
+    "class",
+]
+
+
+def _names(text):
+    names = [n.strip() for n in text.split(",")]
+    if not all(names):
+        raise CommandError(
+            f"--markers must be comma-separated marker or rigid-body names, e.g. "
+            f"'left_hand,right_hand'; got {text!r}."
+        )
+    return names
+
+
+def _settings(args):
+    """The fitting options, with defaults; checked before any work."""
+    given = [o for o in _FIT_OPTIONS if getattr(args, o) is not None]
+    if args.model is not None and given:
+        options = ", ".join(f"--{o}" for o in given)
+        raise CommandError(
+            f"{options} set how a model is fitted; --model {args.model} is fitted "
+            "already. Leave them out, or leave out --model to fit a new one."
+        )
+    s = {
+        o: getattr(args, o) if getattr(args, o) is not None else _DEFAULTS[o]
+        for o in _FIT_OPTIONS
+    }
+    if args.jobs == 0:
+        raise CommandError("--jobs must be a positive number or -1; got 0.")
+    if s["classes"] < 1 or s["restarts"] < 1:
+        raise CommandError(
+            f"--classes and --restarts must be at least 1; got {s['classes']} and "
+            f"{s['restarts']}."
+        )
+    if not 0 < s["min"] <= s["mean"] <= s["max"]:
+        raise CommandError(
+            "the segment lengths must satisfy 0 < --min <= --mean <= --max "
+            f"seconds; got --min {s['min']:g}, --mean {s['mean']:g}, --max "
+            f"{s['max']:g}."
+        )
+    if not s["cutoff"] > 0:
+        raise CommandError(
+            f"--cutoff must be a positive frequency in Hz; got {s['cutoff']:g}."
+        )
+    return s
+
+
+def _out_dir(path):
+    if path is None:
+        return None
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {path}: is a file; give a folder.")
+    if not out.exists() and not out.parent.exists():
+        raise CommandError(
+            f"--out {path}: its parent folder {out.parent} does not exist."
+        )
+    return out
+
+
+def _read(paths, kinds, markers, length_units, progress):
+    import pandas as pd
+
+    from sksew.exceptions import FormatError
+    from sksew.io import read_c3d, read_motive
+
+    frames = []
+    for k, (path, kind) in enumerate(zip(paths, kinds, strict=True)):
+        progress(f"reading {path} ({k + 1}/{len(paths)})")
+        try:
+            if kind == "motive":
+                df = read_motive(
+                    path, names=markers, length_units=length_units, trial=k
+                )
+            else:
+                need_module("ezc3d", "c3d")
+                df = read_c3d(path, names=markers, length_units=length_units)
+                df["trial"] = k
+        except FormatError:
+            raise
+        except ValueError as error:
+            raise CommandError(f"{error} Check --markers and --length-units.") from None
+        if df.empty:
+            raise CommandError(
+                f"{path}: holds no frames of {', '.join(markers)}; see "
+                f"'sksew info {path}' for what it holds."
+            )
+        frames.append(df)
+    fs = {df.attrs.get("fs") for df in frames}
+    if len(fs) != 1:
+        rates = ", ".join(
+            f"{p}: {df.attrs.get('fs')} Hz" for p, df in zip(paths, frames)
+        )
+        raise CommandError(
+            f"the takes must share one frame rate to be segmented together; got "
+            f"{rates}. Segment each rate separately."
+        )
+    attrs = dict(frames[0].attrs)
+    df = pd.concat(frames, ignore_index=True)
+    df.attrs = attrs
+    return df
+
+
+def _pipeline(settings, vertical_axis, jobs, progress):
+    from sklearn.pipeline import make_pipeline
+
+    from sksew.preprocessing import GapFiller, LowPassFilter, PlanarProjector
+    from sksew.segmentation import GPHSMMSegmenter
+
+    return make_pipeline(
+        GapFiller(),
+        LowPassFilter(settings["cutoff"]),
+        PlanarProjector(vertical_axis=vertical_axis),
+        GPHSMMSegmenter(
+            settings["classes"],
+            min_length=f"{settings['min']}s",
+            max_length=f"{settings['max']}s",
+            mean_length=f"{settings['mean']}s",
+            smoothing=None,  # the pipeline's LowPassFilter has filtered
+            n_init=settings["restarts"],
+            n_jobs=jobs,
+            # One line per Gibbs sweep, sent to stderr by _progress_to_stderr;
+            # worker processes would print to stdout, so not with jobs.
+            verbose=0 if progress.quiet or jobs != 1 else 1,
+            random_state=settings["seed"],
+        ),
+    )
+
+
+@contextlib.contextmanager
+def _progress_to_stderr(progress):
+    """The segmenter prints its sweeps to stdout, joblib its restarts to stderr."""
+    if progress.quiet:
+        yield
+        return
+    from joblib import parallel_config
+
+    with contextlib.redirect_stdout(sys.stderr), parallel_config(verbose=10):
+        yield
+
+
+def segment_table(segments, trials, df, paths):
+    """The segments on the takes' own frame numbers and time axis."""
+    import numpy as np
+    import pandas as pd
+
+    fs = trials.fs
+    rows = []
+    columns = segments[["trial", "start", "stop", "class"]].to_numpy()
+    for trial, start, stop, cls in columns:
+        frames = trials.frames[trial]
+        rows.append(
+            (int(trials.ids[trial]), trial, frames[start], frames[stop - 1], cls)
+        )
+    table = pd.DataFrame(
+        rows, columns=["take", "trial", "first_frame", "last_frame", "class"]
+    )
+    times = df.drop_duplicates(["trial", "frame"]).set_index(["trial", "frame"])["time"]
+    first = times.reindex(
+        pd.MultiIndex.from_arrays([table["take"], table["first_frame"]])
+    )
+    last = times.reindex(
+        pd.MultiIndex.from_arrays([table["take"], table["last_frame"]])
+    )
+    table["start_s"] = np.round(first.to_numpy(), 6)
+    table["stop_s"] = np.round(last.to_numpy() + 1.0 / fs, 6)
+    # A segment stops where the next one of its stretch starts (a file's times
+    # may be rounded, e.g. to 1 ms by Motive 3, unlike time + 1 / fs).
+    following = table.groupby(["take", "trial"])["start_s"].shift(-1)
+    table["stop_s"] = following.fillna(table["stop_s"])
+    table["file"] = [str(paths[t]) for t in table["take"]]
+    # Number the continuous stretches of each take from 0.
+    first_trial = table.groupby("take")["trial"].transform("min")
+    table["trial"] = table["trial"] - first_trial
+    return table[COLUMNS]
+
+
+def _channel_names(markers, vertical_axis):
+    axes = {"y": ("x", "z"), "z": ("x", "y"), "fit": ("u", "v")}[vertical_axis]
+    return [f"{m} {a}" for m in markers for a in axes]
+
+
+def _figures(model, trials, labels, out, paths, markers, vertical_axis, progress):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sksew.plotting import plot_segmentation
+
+    planar = model[:-1].transform(trials)
+    names = _channel_names(markers, vertical_axis)
+    stems = [p.stem for p in paths]
+    for take, path in enumerate(paths):
+        shown = [i for i, t in enumerate(trials.ids) if int(t) == take]
+        if not shown:
+            continue
+        name = stems[take] if stems.count(stems[take]) == 1 else f"{stems[take]}_{take}"
+        target = out / f"{name}.png"
+        fig = plot_segmentation(
+            planar, labels, trials=shown, channel_names=names, fs=trials.fs
+        )
+        fig.suptitle(str(path))
+        fig.savefig(target, dpi=100)
+        plt.close(fig)
+        progress(f"wrote {target}")
+
+
+def run(args, progress):
+    """Segment takes; see ``sksew segment --help``."""
+    paths = check_files(args.takes, "take")
+    kinds = [sniff(p) for p in paths]
+    for path, kind in zip(paths, kinds, strict=True):
+        if kind == "shokac":
+            raise CommandError(
+                f"{path}: expected a Motive CSV export or a C3D file; got a "
+                "ShokacChip force log, which sksew classify reads."
+            )
+    markers = _names(args.markers)
+    settings = _settings(args)
+    out = _out_dir(args.out)
+    model_path = None
+    if args.model is not None:
+        (model_path,) = check_files([args.model], "model file")
+    if out is not None or model_path is not None:
+        need_module("skops", "skops")
+    if out is not None:
+        need_module("matplotlib", "plot")
+
+    from sksew.io import load_model, save_model, to_trials
+
+    df = _read(paths, kinds, markers, args.length_units, progress)
+    trials = to_trials(df, names=markers)
+    n_frames = sum(len(t) for t in trials)
+    if model_path is not None:
+        progress(f"loading {model_path}")
+        model = load_model(model_path)
+        if not hasattr(model[-1], "predict_segments"):
+            raise CommandError(
+                f"{model_path}: expected a segmentation model saved by sksew "
+                f"segment; got a {type(model[-1]).__name__} as its last step."
+            )
+        progress(f"segmenting {len(trials)} trial(s), {n_frames} frames")
+        try:
+            labels = model.predict(trials)
+        except ValueError as error:
+            raise CommandError(
+                f"{model_path}: {error} Give the --markers the model was fitted on."
+            ) from None
+        segments = model[-1].predict_segments(model[:-1].transform(trials))
+    else:
+        model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
+        progress(
+            f"segmenting {len(trials)} trial(s), {n_frames} frames at "
+            f"{trials.fs:g} Hz, {settings['restarts']} restart(s)"
+        )
+        with _progress_to_stderr(progress):
+            labels = model.fit_predict(trials)
+        segments = model[-1].segments_
+    table = segment_table(segments, trials, df, paths)
+    if out is None:
+        table.to_csv(sys.stdout, index=False, lineterminator="\n")
+        return 0
+    out.mkdir(exist_ok=True)
+    table.to_csv(out / "segments.csv", index=False, lineterminator="\n")
+    progress(f"wrote {out / 'segments.csv'} ({len(table)} segments)")
+    if model_path is None:
+        save_model(model, out / "model.skops")
+        progress(f"wrote {out / 'model.skops'}")
+    _figures(model, trials, labels, out, paths, markers, args.vertical_axis, progress)
+    return 0
