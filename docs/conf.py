@@ -63,5 +63,19 @@ def _skip_member(app, what, name, obj, skip, options):
     return None
 
 
+# Shapes may name fitted attributes, "(n_classes, max_length_)", which rst reads
+# as a hyperlink reference; escape the trailing underscore inside "shape (...)".
+_SHAPE = re.compile(r"shape \(([^)]*)\)")
+_TRAILING = re.compile(r"\b([A-Za-z]\w*[A-Za-z0-9])_(?=[,)\s]|$)")
+
+
+def _escape_shapes(app, what, name, obj, options, lines):
+    for k, line in enumerate(lines):
+        lines[k] = _SHAPE.sub(
+            lambda m: "shape (" + _TRAILING.sub(r"\1\\_", m[1]) + ")", line
+        )
+
+
 def setup(app):
     app.connect("autodoc-skip-member", _skip_member)
+    app.connect("autodoc-process-docstring", _escape_shapes)

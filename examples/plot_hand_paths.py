@@ -18,35 +18,35 @@ import warnings
 
 import matplotlib.pyplot as plt
 from sklearn.exceptions import ConvergenceWarning
+from sklearn.pipeline import make_pipeline
 
 from sksew.datasets import make_sewing_session
 from sksew.io import to_trials
 from sksew.plotting import plot_hand_paths
-from sksew.preprocessing import PlanarProjector
+from sksew.preprocessing import GapFiller, PlanarProjector
 from sksew.segmentation import GPHSMMSegmenter
 
 markers, truth = make_sewing_session(n_tasks=5, random_state=0)
-fs = markers.attrs["fs"]
 trials = to_trials(markers, names=["left_hand", "right_hand"])
-X = PlanarProjector(vertical_axis="y").fit_transform(trials)  # (x, z) per hand
 
-model = GPHSMMSegmenter(
-    n_classes=3,
-    min_length=int(0.5 * fs),
-    max_length=int(3.5 * fs),
-    mean_length=2.0 * fs,
-    beta=1.0,
-    smoothing=6.0 / fs,
-    boundary_window=int(0.75 * fs),
-    n_init=8,
-    max_iter=8,
-    interpolate_gaps=True,
-    n_jobs=-1,
-    random_state=0,
+model = make_pipeline(
+    GapFiller(warn=False),  # occluded frames are NaN
+    PlanarProjector(vertical_axis="y"),  # (x, z) per hand
+    GPHSMMSegmenter(
+        3,
+        min_length="0.5s",
+        max_length="3.5s",
+        mean_length="2s",
+        n_init=8,
+        max_iter=8,
+        n_jobs=-1,
+        random_state=0,
+    ),
 )
 with warnings.catch_warnings():
-    warnings.simplefilter("ignore", (UserWarning, ConvergenceWarning))
-    model.fit(X)
+    warnings.simplefilter("ignore", ConvergenceWarning)
+    model.fit(trials)
+X = model[:-1].transform(trials)  # the gap-filled planar positions
 
 # %%
 # The true motion of every frame, from the simulator's segment table.
@@ -55,7 +55,7 @@ for _, segments in truth.groupby("trial"):
     motion = segments["motion"].to_numpy()
     y_true.append(motion.repeat((segments["stop"] - segments["start"]).to_numpy()))
 
-fig = plot_hand_paths(X, model, labels_true=y_true, hand_names=["left", "right"])
+fig = plot_hand_paths(X, model[-1], labels_true=y_true, hand_names=["left", "right"])
 ax = fig.axes[0]
 ax.set(xlabel="x (m)", ylabel="z (m)", title="Five repetitions, seen from above")
 plt.show()

@@ -11,15 +11,15 @@ process hidden semi-Markov model (GP-HSMM) into recurring motions
 the simulator's Motions 1-3, and draws it as the paper's Figs. 12 and 13 with
 :func:`sksew.plotting.plot_segmentation`.
 
-Every setting is a duration in seconds times the frame rate ``fs``: a motion
-lasts between 0.5 s and 3.5 s, about 2 s on average; the positions are
-low-pass filtered at 6 Hz (``smoothing=6 / fs``, cycles per frame) so that the
-velocity outputs of Eq. 2 are not frame-to-frame marker noise; and each
-boundary is moved to the stillest frame within 0.75 s (``boundary_window``),
-where the hands stop between two motions. Three classes for the three
-motions; ``beta=1`` because frames of repeated motions scatter about a class
-mean by about a standard deviation; 8 restarts of at most 8 sweeps each, run
-in parallel.
+The trials carry the recording's frame rate, so the settings are what one
+knows of the task: three motions, lasting 0.5-3.5 s, about 2 s each. With the
+lengths in seconds the segmenter takes its motion-capture settings: the
+positions are low-pass filtered at 6 Hz before the velocity outputs of Eq. 2,
+frames of a class scatter about its mean by about a standard deviation
+(``beta=1``), and each boundary moves to the stillest frame within 0.75 s,
+where the hands stop between two motions. Occluded frames are filled by a
+:class:`~sksew.preprocessing.GapFiller`; 8 restarts of at most 8 sweeps each
+run in parallel.
 """
 
 import time
@@ -28,38 +28,39 @@ import warnings
 import matplotlib.pyplot as plt
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
+from sklearn.pipeline import make_pipeline
 
 from sksew.datasets import make_sewing_session
 from sksew.io import to_trials
 from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
 from sksew.plotting import plot_segmentation
-from sksew.preprocessing import PlanarProjector
+from sksew.preprocessing import GapFiller, PlanarProjector
 from sksew.segmentation import GPHSMMSegmenter
 
 markers, truth = make_sewing_session(n_tasks=5, random_state=0)
 fs = markers.attrs["fs"]
 trials = to_trials(markers, names=["left_hand", "right_hand"])
-X = PlanarProjector(vertical_axis="y").fit_transform(trials)  # (x, z) per hand
 
-model = GPHSMMSegmenter(
-    n_classes=3,
-    min_length=int(0.5 * fs),
-    max_length=int(3.5 * fs),
-    mean_length=2.0 * fs,
-    beta=1.0,  # within-class scatter of repeated motions
-    smoothing=6.0 / fs,  # 6 Hz low-pass before the velocities
-    boundary_window=int(0.75 * fs),  # boundaries to the stillest frame
-    n_init=8,
-    max_iter=8,
-    interpolate_gaps=True,  # occluded frames are NaN
-    n_jobs=-1,
-    random_state=0,
+model = make_pipeline(
+    GapFiller(warn=False),  # occluded frames are NaN
+    PlanarProjector(vertical_axis="y"),  # (x, z) per hand
+    GPHSMMSegmenter(
+        3,
+        min_length="0.5s",
+        max_length="3.5s",
+        mean_length="2s",
+        n_init=8,
+        max_iter=8,
+        n_jobs=-1,
+        random_state=0,
+    ),
 )
 tic = time.perf_counter()
 with warnings.catch_warnings():
-    warnings.simplefilter("ignore", (UserWarning, ConvergenceWarning))
-    labels = model.fit_predict(X)
+    warnings.simplefilter("ignore", ConvergenceWarning)
+    labels = model.fit_predict(trials)
 elapsed = time.perf_counter() - tic
+X = model[:-1].transform(trials)  # the gap-filled planar positions
 
 y_true = [
     np.repeat(g["motion"].to_numpy(), (g["stop"] - g["start"]).to_numpy())
@@ -69,7 +70,7 @@ accuracy = frame_accuracy_score(y_true, labels)
 _, _, f1 = boundary_precision_recall_f1(
     y_true, labels, tolerance=int(0.25 * fs), zero_division=0.0
 )
-print(f"fit: {elapsed:.1f} s, {model.n_iter_} sweeps")
+print(f"fit: {elapsed:.1f} s, {model[-1].n_iter_} sweeps")
 print(f"frame accuracy {accuracy:.3f}, boundary F1 within 0.25 s {f1:.3f}")
 
 # %%

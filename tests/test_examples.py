@@ -58,8 +58,12 @@ def test_guide_code_runs_in_order(name, monkeypatch, tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    blocks = _python_blocks(Path(__file__).parents[1] / "docs" / name)
+    root = Path(__file__).parents[1]
+    blocks = _python_blocks(root / "docs" / name)
     assert blocks, f"{name} has no python code blocks"
+    # The guides read the repository's sample files by their paths from its
+    # root, and write what they save to the working folder.
+    (tmp_path / "tests").symlink_to(root / "tests")
     monkeypatch.chdir(tmp_path)
     namespace = {"__name__": "__main__"}
     try:
