@@ -32,8 +32,10 @@ from sksew.io import labels_to_frame, read_motive, to_trials
 from sksew.preprocessing import GapFiller, LowPassFilter, PlanarProjector, gap_table
 from sksew.segmentation import GPHSMMSegmenter
 
-# The shared data folder lies beside the repository (examples/..).
-repository = Path(__file__).resolve().parents[1]
+# The shared data folder lies beside the repository. sphinx-gallery runs an
+# example from its own folder without __file__; a plain run has __file__.
+example = globals().get("__file__", "plot_your_own_recordings.py")
+repository = Path(example).resolve().parents[1]
 path = repository.parent / "shared" / "data" / "motive"
 df = read_motive(path / "pathviewr_v1.23_labeled_markers_30hz_mm.csv")
 print(df.head(3).to_string())
