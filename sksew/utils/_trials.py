@@ -279,6 +279,20 @@ def check_trials(
     >>> [t.shape for t in trials]
     [(3, 2), (5, 2)]
     """
+    try:
+        return _check_trials(
+            estimator, X, y, reset, allow_nan, min_frames, usable_frames, return_form
+        )
+    except OverflowError:
+        raise ValueError(
+            f"X holds a number too large for a float64 (beyond about 1.8e308) for "
+            f"{_name(estimator)}; every value must be a finite float."
+        ) from None
+
+
+def _check_trials(
+    estimator, X, y, reset, allow_nan, min_frames, usable_frames, return_form
+):
     name = _name(estimator)
     _check_not_a_frame(X, name)
     source = X if isinstance(X, Trials) else None

@@ -226,3 +226,8 @@ def test_restore_form_hands_the_rate_on():
     assert isinstance(out, Trials) and out.fs == 60.0
     _, plain = check_trials(None, [np.zeros((4, 2))], reset=True, return_form=True)
     assert restore_form([np.ones((4, 1))], plain, fs=30.0).fs == 30.0
+
+
+def test_integer_too_large_for_float64_is_a_value_error():
+    with pytest.raises(ValueError, match="too large for a float64"):
+        check_trials(None, [[10**400, 1.0]], reset=True)
