@@ -19,7 +19,8 @@ frames of a class scatter about its mean by about a standard deviation
 (``beta=1``), and each boundary moves to the stillest frame within 0.75 s,
 where the hands stop between two motions. Occluded frames are filled by a
 :class:`~sksew.preprocessing.GapFiller`; 8 restarts of at most 8 sweeps each
-run in parallel.
+run in parallel. On this session (seed 0) every trial is cut into Motions 1-3,
+frame accuracy 0.992 (figures on other sessions in ``docs/segmentation.rst``).
 """
 
 import time

@@ -6,7 +6,6 @@ file that starts with ``# key: value`` metadata lines, then the header
 ``time_s,sensor,seq,x,y,z,temp``, then one line per sample.
 """
 
-import codecs
 import csv
 import io
 import math
@@ -18,8 +17,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sksew.exceptions import FormatError
-from sksew.io._csv import EXACT_FLOATS
+from sksew.io._common import (
+    check_text,
+    concat_trials,
+    excerpt,
+    format_error,
+    read_bytes,
+    scan_floats,
+)
 
 __all__ = ["read_shokac", "write_shokac"]
 
@@ -29,7 +34,7 @@ _COLUMNS = HEADER.split(",")
 _FLOAT_COLUMNS = ["time_s", "x", "y", "z", "temp"]
 _DTYPES = {
     "time_s": "float64",
-    "sensor": str,
+    "sensor": "category",
     "seq": "int64",
     "x": "float64",
     "y": "float64",
@@ -48,88 +53,10 @@ _INT_RE = re.compile(r"[+-]?\d+")
 # Shared low-level helpers (also used by the serial-stream reader)
 
 
-def _load_bytes(path_or_buffer):
-    """Return ``(data, name)`` for a path or a binary/text buffer."""
-    if isinstance(path_or_buffer, str | os.PathLike):
-        name = os.fspath(path_or_buffer)
-        return Path(name).read_bytes(), name
-    if hasattr(path_or_buffer, "read"):
-        data = path_or_buffer.read()
-        name = getattr(path_or_buffer, "name", None)
-        name = name if isinstance(name, str) else "<buffer>"
-        if isinstance(data, str):
-            data = data.encode("utf-8")
-        if not isinstance(data, bytes | bytearray | memoryview):
-            raise TypeError(
-                "path_or_buffer.read() must return bytes or str; got "
-                f"{type(data).__name__}."
-            )
-        return bytes(data), name
-    raise TypeError(
-        "path_or_buffer must be a path (str or os.PathLike) or a file-like object "
-        f"with read(); got {type(path_or_buffer).__name__}."
-    )
-
-
-def _fail(name, line, message):
-    return FormatError(f"File {name!r}, line {line}: {message}")
-
-
-def _excerpt(text, width=60):
-    text = text if isinstance(text, str) else text.decode("utf-8", "replace")
-    return repr(text if len(text) <= width else text[:width] + "...")
-
-
-def _check_text(data, name, expected):
-    """Reject empty, BOM-prefixed, binary and non-UTF-8 input; normalise CRLF.
-
-    Returns the bytes with ``\\r\\n`` replaced by ``\\n``.
-    """
-    if not data:
-        raise _fail(name, 1, f"expected {expected}; got an empty file.")
-    if data.startswith(codecs.BOM_UTF8):
-        raise _fail(
-            name,
-            1,
-            f"expected {expected}; got a UTF-8 byte-order mark (BOM). Save the "
-            "file as UTF-8 without BOM.",
-        )
-    if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
-        raise _fail(
-            name, 1, f"expected UTF-8 text ({expected}); got a UTF-16 byte-order mark."
-        )
-    nul = data.find(b"\x00")
-    if nul >= 0:
-        raise _fail(
-            name,
-            data.count(b"\n", 0, nul) + 1,
-            f"expected UTF-8 text ({expected}); got a NUL byte at offset {nul} "
-            "(binary file?).",
-        )
-    try:
-        if not data.isascii():
-            data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise _fail(
-            name,
-            data.count(b"\n", 0, exc.start) + 1,
-            f"expected UTF-8 text ({expected}); got byte 0x{data[exc.start]:02X} "
-            f"at offset {exc.start} (binary file?).",
-        ) from None
-    if b"\r" in data:
-        arr = np.frombuffer(data, dtype=np.uint8)
-        cr = np.flatnonzero(arr == 13)
-        stray = cr[(cr + 1 >= len(arr)) | (arr[np.minimum(cr + 1, len(arr) - 1)] != 10)]
-        if len(stray):
-            pos = int(stray[0])
-            raise _fail(
-                name,
-                data.count(b"\n", 0, pos) + 1,
-                "expected lines ending in '\\n' or '\\r\\n'; got a lone carriage "
-                f"return at offset {pos}.",
-            )
-        data = data.replace(b"\r\n", b"\n")
-    return data
+def _check_log_text(data, name, expected):
+    """The text check of every reader; returns the bytes with CRLF made LF."""
+    check_text(data, name, expected)
+    return data.replace(b"\r\n", b"\n") if b"\r" in data else data
 
 
 def _line_bounds(block):
@@ -163,49 +90,49 @@ def _parse_metadata(data, name):
         end = data.find(b"\n", pos)
         if end < 0:
             what = "a '# key: value' metadata line or" if line > 1 else ""
-            raise _fail(
+            raise format_error(
                 name,
                 line,
                 f"expected {what} the column header {HEADER!r} ended by a "
                 f"newline; the file ends here (truncated?). Got "
-                f"{_excerpt(data[pos:])}.",
+                f"{excerpt(data[pos:])}.",
             )
         text = data[pos:end].decode("utf-8")
         if line == 1 and not text.startswith("#"):
-            raise _fail(
+            raise format_error(
                 name,
                 1,
                 f"expected the first line '# format: {FORMAT}' of a ShokacChip "
-                f"log; got {_excerpt(text)}.",
+                f"log; got {excerpt(text)}.",
             )
         if not text.startswith("#"):
             break
         match = _META_RE.fullmatch(text)
         if match is None:
-            raise _fail(
+            raise format_error(
                 name,
                 line,
-                f"expected a '# key: value' metadata line; got {_excerpt(text)}.",
+                f"expected a '# key: value' metadata line; got {excerpt(text)}.",
             )
         key, value = match.group(1), match.group(2).strip()
         if key in meta:
-            raise _fail(
+            raise format_error(
                 name,
                 line,
                 f"metadata key {key!r} must appear once; it already appeared on "
                 f"line {lines[key]}.",
             )
         if line == 1 and key != "format":
-            raise _fail(
+            raise format_error(
                 name,
                 1,
-                f"expected the first line '# format: {FORMAT}'; got {_excerpt(text)}.",
+                f"expected the first line '# format: {FORMAT}'; got {excerpt(text)}.",
             )
         meta[key] = value
         lines[key] = line
         pos, line = end + 1, line + 1
     if meta["format"] != FORMAT:
-        raise _fail(
+        raise format_error(
             name,
             1,
             f"expected format {FORMAT!r}; got {meta['format']!r} (a newer or "
@@ -216,10 +143,10 @@ def _parse_metadata(data, name):
         for delimiter, word in ((";", "semicolon"), ("\t", "tab")):
             if delimiter in text:
                 hint = f" The delimiter must be a comma, not a {word}."
-        raise _fail(
+        raise format_error(
             name,
             line,
-            f"expected the column header {HEADER!r}; got {_excerpt(text)}.{hint}",
+            f"expected the column header {HEADER!r}; got {excerpt(text)}.{hint}",
         )
     return meta, lines, line, end + 1
 
@@ -228,7 +155,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     def need(key):
         """Return the value of a required key, or raise naming it."""
         if key not in meta:
-            raise _fail(
+            raise format_error(
                 name,
                 1,
                 f"the metadata must give '# {key}: ...'; the keys found are "
@@ -242,14 +169,14 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     except ValueError:
         fs = math.nan
     if not (math.isfinite(fs) and fs > 0):
-        raise _fail(
+        raise format_error(
             name,
             lines["sample_rate_hz"],
             f"sample_rate_hz must be a positive number (Hz); got {fs_text!r}.",
         )
     units = need("units")
     if units not in _UNITS:
-        raise _fail(
+        raise format_error(
             name,
             lines["units"],
             f"units must be one of {list(_UNITS)}; got {units!r}.",
@@ -257,7 +184,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
     n_samples = None
     if "n_samples" in meta:
         if not re.fullmatch(r"\d+", meta["n_samples"]):
-            raise _fail(
+            raise format_error(
                 name,
                 lines["n_samples"],
                 f"n_samples must be a non-negative integer; got {meta['n_samples']!r}.",
@@ -272,7 +199,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
         elif key.startswith("calibration."):
             sensor, _, axis = key[len("calibration.") :].rpartition(".")
             if not sensor or axis not in _AXES:
-                raise _fail(
+                raise format_error(
                     name,
                     lines[key],
                     "expected a key 'calibration.<sensor>.<axis>' with axis one "
@@ -283,7 +210,7 @@ def _metadata_to_attrs(meta, lines, name, path_or_buffer):
             except ValueError:
                 coef = []
             if not coef or not all(math.isfinite(c) for c in coef):
-                raise _fail(
+                raise format_error(
                     name,
                     lines[key],
                     "expected polynomial coefficients (highest power first, raw "
@@ -321,21 +248,29 @@ def _check_fields(block, name, first_line):
         return None
     row = int(bad[0])
     text = block[starts[row] : ends[row]]
-    got = "an empty line" if not text else f"{n_fields[row]} fields {_excerpt(text)}"
+    got = "an empty line" if not text else f"{n_fields[row]} fields {excerpt(text)}"
     hint = (
         " Numbers must use '.' as decimal point, not ','."
         if n_fields[row] > len(_COLUMNS)
         else ""
     )
-    return _fail(
+    return format_error(
         name,
         first_line + row,
         f"expected {len(_COLUMNS)} comma-separated fields ({HEADER}); got {got}.{hint}",
     )
 
 
-def _diagnose(block, name, first_line):
-    """Find the first cell that is not what its column needs; return the error."""
+def _diagnose(block, name, first_line, start_row=0):
+    """Find the first cell that is not what its column needs; return the error.
+
+    Lines before `start_row` (0-based) are known to be good and skipped.
+    """
+    if start_row:
+        cut = 0
+        for _ in range(start_row):
+            cut = block.index(b"\n", cut) + 1
+        block, first_line = block[cut:], first_line + start_row
     cells = pd.read_csv(
         io.BytesIO(block),
         header=None,
@@ -351,53 +286,96 @@ def _diagnose(block, name, first_line):
             continue
         if column == "seq":
             bad = ~pd.Series(text).str.fullmatch(r"\s*[+-]?\d+\s*").to_numpy(bool)
-            what = "an integer sample counter"
+            # int64 holds 18 digits for sure; longer counters are checked one by one
+            long = np.flatnonzero(~bad & (pd.Series(text).str.len() > 18).to_numpy())
+            for row in long:
+                bad[row] = not -(2**63) <= int(text[row]) < 2**63
+            what = "an integer sample counter below 2**63"
         else:
             number = pd.to_numeric(pd.Series(text), errors="coerce").to_numpy()
             empty = pd.Series(text).str.strip().to_numpy(dtype=object) == ""
-            bad = np.isnan(number) & ~empty
+            bad = (np.isnan(number) & ~empty) | np.isinf(number)
             if column == "time_s":
                 bad |= empty
-            what = "a number with a '.' decimal point" + (
+            finite = ""
+            if bad.any():
+                try:  # a number beyond float64 may read as NaN in pandas < 3
+                    value = float(text[np.flatnonzero(bad)[0]])
+                except ValueError:
+                    value = 0.0
+                finite = "" if math.isfinite(value) else "finite "
+            what = f"a {finite}number with a '.' decimal point" + (
                 "" if column == "time_s" else " or an empty cell (NaN)"
             )
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
-            return _fail(
+            return format_error(
                 name,
                 first_line + row,
-                f"column {column!r} must hold {what}; got {text[row]!r}.",
+                f"column {column!r} must hold {what}; got {excerpt(text[row])}.",
             )
     return None
 
 
-def _read_one(path_or_buffer, trial, calibrated):
-    data, name = _load_bytes(path_or_buffer)
-    data = _check_text(data, name, f"a ShokacChip log starting '# format: {FORMAT}'")
+_EXPECTED = f"a ShokacChip log starting '# format: {FORMAT}'"
+_ON_TRUNCATED = ("warn", "raise")
+
+
+def _check_head(head, name):
+    """Reject a binary pipe or device before reading it to its end."""
+    check_text(head, name, _EXPECTED, limit=len(head) - 1)
+
+
+def _read_one(path_or_buffer, trial, calibrated, on_truncated):
+    data, name = read_bytes(path_or_buffer, head_check=_check_head)
+    data = _check_log_text(data, name, _EXPECTED)
     meta, lines, header_line, start = _parse_metadata(data, name)
     attrs, file_trial = _metadata_to_attrs(meta, lines, name, path_or_buffer)
     first_line = header_line + 1
     block = data[start:]
+    n_cut = 0
     if block and not block.endswith(b"\n"):
         n_lines = block.count(b"\n")
-        tail = _excerpt(block[block.rfind(b"\n") + 1 :])
-        raise _fail(
-            name,
-            first_line + n_lines,
-            "expected a data line ended by a newline; the file ends inside the "
-            f"line {tail} (truncated?).",
+        tail = excerpt(block[block.rfind(b"\n") + 1 :])
+        if on_truncated == "raise":
+            raise format_error(
+                name,
+                first_line + n_lines,
+                "expected a data line ended by a newline; the file ends inside the "
+                f"line {tail} (truncated?). Pass on_truncated='warn' to read the "
+                f"{n_lines} complete lines before it.",
+            )
+        warnings.warn(
+            f"{name}, line {first_line + n_lines}: the file ends inside the line "
+            f"{tail} (truncated?); it is left out and the {n_lines} complete lines "
+            "before it are read.",
+            UserWarning,
+            stacklevel=3,
         )
+        block, n_cut = block[: block.rfind(b"\n") + 1], 1
     # Fast check: 6 commas per line in total. A short line then has a long
     # partner, which pandas rejects; either way _check_fields finds the line.
-    n = block.count(b"\n")
-    if block.count(b",") != (len(_COLUMNS) - 1) * n:
+    (n, n_commas, _), exact = scan_floats(block, 0, len(block))
+    if n_commas != (len(_COLUMNS) - 1) * n:
         raise _check_fields(block, name, first_line)
-    if attrs["n_samples"] is not None and attrs["n_samples"] != n:
-        raise _fail(
-            name,
-            lines["n_samples"],
-            f"the header announces n_samples={attrs['n_samples']} data lines; the "
-            f"file holds {n} (truncated or edited?).",
+    announced = attrs["n_samples"]
+    if announced is not None and announced != n:
+        if announced < n or on_truncated == "raise":
+            hint = "" if announced < n else " Pass on_truncated='warn' to read them."
+            raise format_error(
+                name,
+                lines["n_samples"],
+                f"the header announces n_samples={announced} data lines; the file "
+                f"holds {n} (truncated or edited?).{hint}",
+            )
+        cut = " and a cut line" if n_cut else ""
+        warnings.warn(
+            f"{name}, line {first_line + n + n_cut}: expected {announced} data "
+            f"lines, as the header's n_samples says; got {n}{cut}, so "
+            f"{announced - n} sample(s) are missing (the log was cut short). The "
+            "lines read are kept.",
+            UserWarning,
+            stacklevel=3,
         )
     if n:
         try:
@@ -409,22 +387,29 @@ def _read_one(path_or_buffer, trial, calibrated):
                 na_values=[""],
                 keep_default_na=False,
                 quoting=csv.QUOTE_NONE,
-                **EXACT_FLOATS,
+                **exact,
             )
         except (ValueError, OverflowError) as exc:
             error = _check_fields(block, name, first_line) or _diagnose(
                 block, name, first_line
             )
             if error is None:  # pragma: no cover - pandas found something we did not
-                error = _fail(name, first_line, f"could not parse the data: {exc}")
+                error = format_error(
+                    name, first_line, f"could not parse the data: {exc}"
+                )
             raise error from None
+        if raw["seq"].dtype != np.int64:  # pandas widens to uint64 past 2**63
+            raise _diagnose(block, name, first_line) or format_error(
+                name, first_line, "column 'seq' must hold integers below 2**63."
+            )
         if len(raw) != n:
-            raise _check_fields(block, name, first_line) or _fail(
+            raise _check_fields(block, name, first_line) or format_error(
                 name, first_line, f"expected {n} data rows; pandas read {len(raw)}."
             )
     else:
         raw = pd.DataFrame({c: pd.Series([], dtype=d) for c, d in _DTYPES.items()})
-    codes = _check_samples(raw, name, first_line)
+    _check_finite(raw, block, name, first_line)
+    codes, order = _check_samples(raw, name, first_line, attrs["fs"])
     if calibrated:
         fx, fy, fz = _apply_calibration(raw, attrs, name)
         attrs["units"] = "N"
@@ -433,8 +418,12 @@ def _read_one(path_or_buffer, trial, calibrated):
         fx, fy, fz = (raw[a].to_numpy() for a in _AXES)
     if trial is None:
         trial = 0 if file_trial is None else file_trial
-    sensor = raw["sensor"]
-    frame = _cumcount(codes)
+    sensor = (
+        raw["sensor"].astype(raw["sensor"].cat.categories.dtype)
+        if n
+        else pd.Series([], dtype=str)
+    )
+    frame = _cumcount(codes, order)
     df = pd.DataFrame(
         {
             "trial": _constant(trial, n),
@@ -446,24 +435,45 @@ def _read_one(path_or_buffer, trial, calibrated):
             "fz": fz,
             "seq": raw["seq"].to_numpy(),
             "temp": raw["temp"].to_numpy(),
-        }
+        },
+        copy=False,  # no consolidation into new blocks: the columns are fresh
     )
     df.attrs = attrs
     return df
 
 
-def _check_samples(raw, name, first_line):
+def _check_finite(raw, block, name, first_line):
+    """Reject inf, 1e400 and the like in x, y, z and temp (NaN is an empty cell)."""
+    rows = [
+        np.flatnonzero(np.isinf(raw[c].to_numpy())) for c in ("x", "y", "z", "temp")
+    ]
+    rows = [int(r[0]) for r in rows if len(r)]
+    if rows:
+        error = _diagnose(block, name, first_line, start_row=min(rows))
+        raise (
+            error
+            if error is not None
+            else format_error(
+                name, first_line + min(rows), "expected finite numbers; got inf."
+            )
+        )
+
+
+def _check_samples(raw, name, first_line, fs):
     """Validate sensor names, times and per-sensor counters of parsed rows.
 
-    Returns the sensor code of each row (order of first appearance).
+    ``raw["sensor"]`` is categorical. Returns the sensor code of each row and
+    the row order that groups the rows by sensor (stable).
     """
     if not len(raw):
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.intp)
     sensor = raw["sensor"]
-    missing = sensor.isna().to_numpy()
+    codes = sensor.cat.codes.to_numpy()
+    names = sensor.cat.categories
+    missing = codes < 0
     if missing.any():
         row = int(np.flatnonzero(missing)[0])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             "column 'sensor' must name the sensor; got an empty cell.",
@@ -472,7 +482,7 @@ def _check_samples(raw, name, first_line):
     bad = ~np.isfinite(time)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             "column 'time_s' must hold a finite time in seconds; got "
@@ -481,20 +491,19 @@ def _check_samples(raw, name, first_line):
     seq = raw["seq"].to_numpy()
     if (seq < 0).any():
         row = int(np.flatnonzero(seq < 0)[0])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             f"column 'seq' must hold a non-negative sample counter; got {seq[row]}.",
         )
-    codes, names = pd.factorize(sensor)
-    order = np.argsort(codes, kind="stable")
+    order = _by_sensor(codes, len(names))
     same = codes[order][1:] == codes[order][:-1]
     dseq = np.diff(seq[order])
     bad = same & (dseq <= 0)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         prev, row = int(order[k]), int(order[k + 1])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             f"seq must increase from sample to sample of sensor "
@@ -505,25 +514,43 @@ def _check_samples(raw, name, first_line):
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         prev, row = int(order[k]), int(order[k + 1])
-        raise _fail(
+        raise format_error(
             name,
             first_line + row,
             f"time_s must not decrease from sample to sample of sensor "
             f"{names[codes[row]]!r}; got {float(time[row])!r} after "
             f"{float(time[prev])!r} on line {first_line + prev}.",
         )
+    steps = np.diff(time[order])[same & (dseq > 0)] / dseq[same & (dseq > 0)]
+    if len(steps) >= 2:
+        per_sample = float(np.median(steps))
+        if per_sample > 0 and abs(per_sample * fs - 1) > 0.01:
+            warnings.warn(
+                f"{name}: the header's sample_rate_hz is {fs:g} Hz; the times "
+                f"advance at {1 / per_sample:.6g} samples per second (median). "
+                "attrs['fs'] keeps the header's rate.",
+                UserWarning,
+                stacklevel=4,
+            )
     gaps = same & (dseq > 1)
     if gaps.any():
         lost = int((dseq[gaps] - 1).sum())
         warnings.warn(
-            f"File {name!r}: the sample counter seq skips {lost} sample(s) in "
+            f"{name}: the sample counter seq skips {lost} sample(s) in "
             f"{int(gaps.sum())} gap(s) (first after line "
             f"{first_line + int(order[int(np.flatnonzero(gaps)[0])])}); the "
             "device lost them. The rows read are all kept.",
             UserWarning,
             stacklevel=4,
         )
-    return codes
+    return codes, order
+
+
+def _by_sensor(codes, n_codes):
+    """Stable order of rows grouping them by code: one pass per code if few."""
+    if n_codes > 32:
+        return np.argsort(codes, kind="stable")
+    return np.concatenate([np.flatnonzero(codes == c) for c in range(n_codes)])
 
 
 def _constant(value, n):
@@ -533,11 +560,14 @@ def _constant(value, n):
     return pd.Series([value]).iloc[np.zeros(n, dtype=np.intp)].reset_index(drop=True)
 
 
-def _cumcount(codes):
-    """Index of each row among the earlier rows with the same code."""
+def _cumcount(codes, order=None):
+    """Index of each row among the earlier rows with the same code.
+
+    `order` is a stable order grouping the rows by code, if already known.
+    """
     if not len(codes):
         return np.zeros(0, dtype=np.int64)
-    order = np.argsort(codes, kind="stable")
+    order = np.argsort(codes, kind="stable") if order is None else order
     sorted_codes = codes[order]
     first = np.flatnonzero(np.r_[True, sorted_codes[1:] != sorted_codes[:-1]])
     rank = np.arange(len(codes), dtype=np.int64)
@@ -574,7 +604,7 @@ def _apply_calibration(raw, attrs, name):
     return out
 
 
-def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
+def read_shokac(path_or_buffer, *, trial=None, calibrated=False, on_truncated="warn"):
     """Read ShokacChip force logs into a tidy force frame.
 
     Reads the sksew ShokacChip log format (see the format specification in the
@@ -599,6 +629,11 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
         which units they are in (``"raw"`` counts unless the file says
         ``N``). With it, every sensor and axis needs a calibration line and the
         file must hold raw counts, else a ``ValueError`` is raised.
+    on_truncated : {"warn", "raise"}, default="warn"
+        What a log cut short does: one that ends inside a data line, or holds
+        fewer lines than its ``# n_samples:``. ``"warn"`` reads the complete
+        lines, leaves the cut line out and warns how many samples are missing;
+        ``"raise"`` raises :class:`~sksew.exceptions.FormatError`.
 
     Returns
     -------
@@ -618,7 +653,9 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     Raises
     ------
     FormatError
-        If a file does not follow the format.
+        If a file does not follow the format, including numbers that are not
+        finite (``inf``, ``1e400``) and, with ``on_truncated="raise"``, a log
+        cut short.
     ValueError
         If ``calibrated=True`` and the calibration is missing or the values are
         not raw counts, or files of different units are read together.
@@ -627,7 +664,8 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     -----
     UserWarning
         If the sample counter ``seq`` of a sensor skips values (samples the
-        device lost); the warning counts them.
+        device lost); the warning counts them. If the times do not advance at
+        ``sample_rate_hz``, and (``on_truncated="warn"``) for a log cut short.
 
     See Also
     --------
@@ -639,7 +677,9 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     -----
     ``frame`` is not stored in the file; it is re-derived as the per-sensor
     sample index, so several sensors sampled together line up frame by frame
-    in :func:`~sksew.io.to_trials`.
+    in :func:`~sksew.io.to_trials`. Values are the nearest float64 to the text
+    on every supported pandas. A pipe, device or stream is read up to 1 GiB
+    (``sksew.io._common.MAX_STREAM_BYTES``); see :ref:`bad-input`.
 
     Examples
     --------
@@ -661,6 +701,10 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
     >>> df.attrs["units"], df.attrs["fs"]
     ('raw', 100.0)
     """
+    if on_truncated not in _ON_TRUNCATED:
+        raise ValueError(
+            f"on_truncated must be one of {list(_ON_TRUNCATED)}; got {on_truncated!r}."
+        )
     if isinstance(path_or_buffer, list | tuple):
         sources = list(path_or_buffer)
         if not sources:
@@ -674,7 +718,7 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
                 f"({len(sources)} files); got {trial!r}."
             )
         frames = [
-            _read_one(source, t, calibrated)
+            _read_one(source, t, calibrated, on_truncated)
             for source, t in zip(sources, trials, strict=True)
         ]
         units = {f.attrs["units"] for f in frames}
@@ -682,16 +726,8 @@ def read_shokac(path_or_buffer, *, trial=None, calibrated=False):
             raise ValueError(
                 f"All files must hold values in the same units; got {sorted(units)}."
             )
-        attrs_list = [f.attrs for f in frames]
-        df = pd.concat(frames, ignore_index=True)
-        attrs = {}
-        for key in dict.fromkeys(k for a in attrs_list for k in a):
-            values = [a.get(key) for a in attrs_list]
-            same = all(v == values[0] for v in values)
-            attrs[key] = values[0] if same else values
-        df.attrs = attrs
-        return df
-    return _read_one(path_or_buffer, trial, calibrated)
+        return concat_trials(frames)
+    return _read_one(path_or_buffer, trial, calibrated, on_truncated)
 
 
 # ---------------------------------------------------------------------------
