@@ -197,12 +197,13 @@ def _segmentation_section(planar, segments, fs, seed, out, progress):
     from sksew.metrics import boundary_precision_recall_f1, frame_accuracy_score
     from sksew.segmentation import GPHSMMSegmenter
 
-    # The motion-capture settings (docs/segmentation.rst): a motion lasts
-    # 0.5-3.5 s, about 2 s; with the lengths in seconds the segmenter takes
-    # velocities after a 6 Hz low-pass, a noise precision of 1 and boundaries
-    # moved to the stillest frame within 0.75 s.
+    # The motions' durations in seconds (see the settings guide in
+    # docs/segmentation.rst): a motion lasts 0.5-3.5 s, about 2 s. Lengths as
+    # durations select the motion-capture settings (6 Hz smoothing before the
+    # velocities, boundaries moved to the stillest frame within 0.75 s, beta=1).
     model = GPHSMMSegmenter(
-        3,
+        n_classes=3,
+        fs=fs,
         min_length="0.5s",
         max_length="3.5s",
         mean_length="2s",
