@@ -36,8 +36,25 @@ from sksew.segmentation import GPHSMMSegmenter
 # example from its own folder without __file__; a plain run has __file__.
 example = globals().get("__file__", "plot_your_own_recordings.py")
 repository = Path(example).resolve().parents[1]
-path = repository.parent / "shared" / "data" / "motive"
-df = read_motive(path / "pathviewr_v1.23_labeled_markers_30hz_mm.csv")
+take = (
+    repository.parent / "shared/data/motive/pathviewr_v1.23_labeled_markers_30hz_mm.csv"
+)
+wing = "Ard_her_20-317L_4jt7wing:"
+hand, tip = wing + "wrist", wing + "p10"
+if not take.exists():
+    # Built without ../shared beside the repository: a simulated sewing take,
+    # written as a Motive export, stands in (with its own marker names).
+    import tempfile
+
+    from sksew.datasets import make_sewing_session
+    from sksew.io import write_motive
+
+    markers, _ = make_sewing_session(1, random_state=0)
+    take = Path(tempfile.mkdtemp()) / "simulated_take.csv"
+    write_motive(markers, take)
+    hand, tip = "right_hand", "right_index"
+    print(f"../shared/data not found: segmenting {take.name} instead")
+df = read_motive(take)
 print(df.head(3).to_string())
 print({key: df.attrs[key] for key in ("fs", "length_units", "capture_start_time")})
 
@@ -59,8 +76,7 @@ print(hidden.round(3).sort_values().to_string())
 # export, dropped frames), splits the trial and warns how many frames are
 # absent (``jumps="pad"`` would insert them as NaN instead). This take has no
 # jump.
-wing = "Ard_her_20-317L_4jt7wing:"
-X = to_trials(df, names=[wing + "wrist", wing + "p10"])
+X = to_trials(df, names=[hand, tip])
 print(X, "frames", X.frames[0][[0, -1]])
 
 # %%
@@ -103,7 +119,7 @@ print(segmenter.segments_.round(2).to_string())
 # class; frames that were cut out get ``<NA>``. From there it is plain pandas:
 # export with ``to_csv``, or plot.
 labelled = labels_to_frame(labels, filled, like=df, name="motion")
-wrist = labelled[labelled["marker"] == wing + "wrist"]
+wrist = labelled[labelled["marker"] == hand]
 print(wrist["motion"].value_counts(dropna=False).to_string())
 
 fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), height_ratios=(1, 1))
