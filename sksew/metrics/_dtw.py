@@ -97,17 +97,31 @@ def _same_channels(d_a, d_b, name_a, name_b):
         )
 
 
-def _split_rows(n_rows, n_jobs):
-    """Row blocks for ``n_jobs`` workers (a few per worker, for balance)."""
+def _split_rows(n_rows, n_jobs, weights=None):
+    """Row blocks for ``n_jobs`` workers (a few per worker, for balance).
+
+    With ``weights`` (the cost of each row), the blocks hold equal shares of
+    the total cost instead of equal numbers of rows.
+    """
     n_workers = effective_n_jobs(n_jobs)
     n_blocks = 1 if n_workers == 1 else min(n_rows, 4 * n_workers)
-    bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
+    if weights is None or n_blocks == 1:
+        bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
+    else:
+        cum = np.concatenate([[0.0], np.cumsum(weights, dtype=np.float64)])
+        targets = np.linspace(0.0, cum[-1], n_blocks + 1)
+        bounds = np.searchsorted(cum, targets, side="left")
+        bounds[0], bounds[-1] = 0, n_rows
+        bounds = np.maximum.accumulate(np.clip(bounds, 0, n_rows))
     blocks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
     return n_workers, blocks
 
 
-def _run_blocks(func, n_rows, n_jobs):
+def _run_blocks(func, n_rows, n_jobs, weights=None):
     """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
+
+    ``weights``: cost of each row, to balance the blocks (see
+    :func:`_split_rows`).
 
     The kernels release the GIL, so threads run them in parallel. Under
     joblib's own backends a plain thread pool runs the blocks (a joblib
@@ -115,7 +129,7 @@ def _run_blocks(func, n_rows, n_jobs):
     under another backend context (e.g. dask's or ray's) the blocks go
     through joblib to that backend.
     """
-    n_workers, blocks = _split_rows(n_rows, n_jobs)
+    n_workers, blocks = _split_rows(n_rows, n_jobs, weights)
     if n_workers == 1 or len(blocks) == 1:
         return [func(lo, hi) for lo, hi in blocks]
     backend, _ = get_active_backend()
@@ -123,6 +137,32 @@ def _run_blocks(func, n_rows, n_jobs):
         with ThreadPoolExecutor(max_workers=n_workers) as pool:
             return list(pool.map(lambda block: func(*block), blocks))
     return Parallel(n_jobs=n_workers)(delayed(func)(lo, hi) for lo, hi in blocks)
+
+
+def _row_weights(xo, yo, symmetric):
+    """Cost of each row of a distance matrix, in cells (length products)."""
+    xlen = np.diff(xo).astype(np.float64)
+    ylen = np.diff(yo).astype(np.float64)
+    if not symmetric:
+        return xlen * ylen.sum()
+    # Row i computes the columns j > i (chunks of lanes from (i + 1) // LANES).
+    tail = np.concatenate([np.cumsum(ylen[::-1])[::-1], [0.0]])
+    first = (np.arange(len(xlen)) + 1) // _k.LANES * _k.LANES
+    return xlen * tail[np.minimum(first, len(ylen))]
+
+
+def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
+    """Accumulated DTW costs of packed X against packed Y, in row blocks.
+
+    ``upper``: X is Y, only the columns ``j > i`` are computed (the rest is
+    0). Blocks are balanced by their number of cells.
+    """
+
+    def _block(lo, hi):
+        return _k.cdist_block(xv, xo, yv, yo, radius, frac, independent, lo, hi, upper)
+
+    weights = _row_weights(xo, yo, upper)
+    return np.concatenate(_run_blocks(_block, len(xo) - 1, n_jobs, weights), axis=0)
 
 
 def dtw(a, b, *, window=None, multivariate="dependent"):
@@ -302,17 +342,22 @@ def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
     _same_channels(xs[0].shape[1], ys[0].shape[1], "X", "Y")
     max_len = max(t.shape[0] for t in xs + ([] if symmetric else ys))
     radius, frac = _window_args(window, max_len)
-    xv, xo = pack_trials(xs)
-    yv, yo = (xv, xo) if symmetric else pack_trials(ys)
-
-    def _block(lo, hi):
-        return _k.cdist_block(
-            xv, xo, yv, yo, radius, frac, independent, lo, hi, symmetric
-        )
-
-    cost = np.concatenate(_run_blocks(_block, len(xs), n_jobs), axis=0)
+    if symmetric:
+        # Each pair once, by increasing length so that the kernel's chunks of
+        # lanes hold trials of similar lengths (dtw(a, b) == dtw(b, a)
+        # bitwise: the band and the recursion are symmetric).
+        order = np.argsort([t.shape[0] for t in xs], kind="stable")
+        xv, xo = pack_trials([xs[i] for i in order])
+        yv, yo = xv, xo
+    else:
+        xv, xo = pack_trials(xs)
+        yv, yo = pack_trials(ys)
+    cost = _cdist_packed(xv, xo, yv, yo, radius, frac, independent, symmetric, n_jobs)
     if symmetric:
         cost = cost + cost.T
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(len(order))
+        cost = cost[np.ix_(inverse, inverse)]
     return np.sqrt(cost)
 
 

@@ -26,12 +26,14 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "LANES",
     "cdist_block",
     "dtw_accumulated_matrix",
     "dtw_pair",
     "envelope",
     "lb_keogh_pair",
     "nearest_template",
+    "pack_lanes",
 ]
 
 # Relative slack of the pruning threshold. Cells are pruned only when they
@@ -242,9 +244,151 @@ def dtw_pair(a, b, radius, frac, independent):
     return total
 
 
+# Number of pairs the lane kernel computes at once: two AVX-512 (four AVX2)
+# vectors of float64, so that two independent recurrences hide the latency
+# of the add and min of each cell.
+LANES = 16
+
+
+@njit(cache=True, nogil=True)
+def pack_lanes(yv, yo, order):
+    """Lane-major copy of a packed collection, ``LANES`` trials per chunk.
+
+    Parameters
+    ----------
+    yv, yo : ndarray
+        Packed values ``(n_frames_total, d)`` and offsets.
+    order : ndarray of shape (n_trials,)
+        Int64 trial order; chunk ``c`` holds ``order[c * LANES:(c + 1) * LANES]``
+        (trials of similar lengths should be adjacent).
+
+    Returns
+    -------
+    values : ndarray of shape (n_chunks, max_len, d, LANES)
+        ``values[c, j, k, l]``: frame ``j``, channel ``k`` of the trial in
+        lane ``l`` of chunk ``c``, zero beyond its length. The lanes after
+        the last trial repeat it.
+    lengths : ndarray of shape (n_chunks, LANES)
+        Int64 length of the trial in each lane.
+    index : ndarray of shape (n_chunks, LANES)
+        Int64 trial index of each lane, ``-1`` for a repeated lane.
+    """
+    ny = len(order)
+    d = yv.shape[1]
+    nc = (ny + LANES - 1) // LANES
+    max_len = 1
+    for t in range(ny):
+        max_len = max(max_len, yo[t + 1] - yo[t])
+    values = np.zeros((nc, max_len, d, LANES))
+    lengths = np.empty((nc, LANES), dtype=np.int64)
+    index = np.empty((nc, LANES), dtype=np.int64)
+    for c in range(nc):
+        for lane in range(LANES):
+            p = c * LANES + lane
+            index[c, lane] = order[p] if p < ny else -1
+            t = order[min(p, ny - 1)]
+            m = yo[t + 1] - yo[t]
+            lengths[c, lane] = m
+            for j in range(m):
+                for k in range(d):
+                    values[c, j, k, lane] = yv[yo[t] + j, k]
+    return values, lengths, index
+
+
+@njit(cache=True, nogil=True)
+def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
+    """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
+
+    The recursion of every lane runs in one pass, the lane being the
+    innermost (vectorised) axis. Each lane does the arithmetic of
+    :func:`_dtw_rows` with no threshold, in the same order, so the costs are
+    bitwise equal to the scalar kernel's: a cell outside the band of its
+    lane (lanes of different lengths share the union of their bands) costs
+    inf, and inf cells take no part in the minima.
+
+    Parameters
+    ----------
+    a : ndarray of shape (n, d)
+        Query.
+    bl : ndarray of shape (max_len, d, LANES)
+        One chunk of :func:`pack_lanes`.
+    mlen, rad : ndarray of shape (LANES,)
+        Int64 length and band radius (``< 0``: none) of each lane.
+    c0, c1 : int
+        Channels ``c0 <= k < c1`` enter the local cost.
+    prev, curr : ndarray of shape (>= max_len + 1, LANES)
+        Work rows; index ``j + 1`` holds column ``j``, index 0 is column -1.
+    cb : ndarray of shape (>= max_len, LANES)
+        Local costs of one row.
+    lo, hi : ndarray of shape (LANES,)
+        Int64 work buffers (band of each lane in the current row).
+    out : ndarray of shape (LANES,)
+        Receives the accumulated cost of each lane.
+    """
+    n = a.shape[0]
+    width = 0
+    uniform = True
+    for lane in range(LANES):
+        width = max(width, mlen[lane])
+        if mlen[lane] != mlen[0] or rad[lane] != rad[0]:
+            uniform = False
+    inf = np.inf
+    for j in range(width + 1):
+        for lane in range(LANES):
+            prev[j, lane] = inf
+            curr[j, lane] = inf
+    for lane in range(LANES):
+        prev[0, lane] = 0.0  # cell (0, 0) starts from a cost of zero
+    for i in range(n):
+        if uniform:
+            band_lo, band_hi = _row_band(i, n, mlen[0], rad[0])
+        else:
+            band_lo = width
+            band_hi = 0
+            for lane in range(LANES):
+                x0, x1 = _row_band(i, n, mlen[lane], rad[lane])
+                lo[lane] = x0
+                hi[lane] = x1
+                band_lo = min(band_lo, x0)
+                band_hi = max(band_hi, x1)
+        for j in range(band_lo, band_hi + 1):
+            for lane in range(LANES):
+                cb[j, lane] = 0.0
+            for k in range(c0, c1):
+                x = a[i, k]
+                for lane in range(LANES):
+                    e = x - bl[j, k, lane]
+                    cb[j, lane] += e * e
+        if not uniform:
+            for j in range(band_lo, band_hi + 1):
+                for lane in range(LANES):
+                    if j < lo[lane] or j > hi[lane]:
+                        cb[j, lane] = inf
+        # Column band_lo - 1 of this row: outside the band.
+        for lane in range(LANES):
+            curr[band_lo, lane] = inf
+        for j in range(band_lo, band_hi + 1):
+            for lane in range(LANES):
+                up = prev[j + 1, lane]
+                diag = prev[j, lane]
+                best = up if up < diag else diag
+                left = curr[j, lane]
+                best = left if left < best else best
+                curr[j + 1, lane] = cb[j, lane] + best
+        prev, curr = curr, prev
+        if i == 0:
+            for lane in range(LANES):
+                curr[0, lane] = inf
+    for lane in range(LANES):
+        out[lane] = prev[mlen[lane], lane]
+
+
 @njit(cache=True, nogil=True)
 def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y.
+
+    Y is computed ``LANES`` trials at a time (:func:`_dtw_lanes`), by
+    increasing length; the costs are bitwise those of :func:`dtw_pair`.
 
     Parameters
     ----------
@@ -261,7 +405,8 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     row0, row1 : int
         Rows of X to compute.
     upper : bool
-        Compute only columns ``j > i`` (X is Y; the rest is left at 0).
+        Compute only columns ``j > i`` (X is Y; the rest is left at 0). The
+        chunks then follow the given order, so sort X by length first.
 
     Returns
     -------
@@ -270,30 +415,72 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     """
     ny = len(yo) - 1
     d = xv.shape[1]
-    maxm = 1
-    for j in range(ny):
-        maxm = max(maxm, yo[j + 1] - yo[j])
-    prev = np.empty(maxm)
-    curr = np.empty(maxm)
-    cbuf = np.empty(maxm)
     out = np.zeros((row1 - row0, ny))
+    if ny == 0 or row1 <= row0:
+        return out
+    ylen = np.empty(ny, dtype=np.int64)
+    for j in range(ny):
+        ylen[j] = yo[j + 1] - yo[j]
+    if upper:
+        order = np.arange(ny)
+    else:
+        order = np.argsort(ylen, kind="mergesort")
+    values, lengths, index = pack_lanes(yv, yo, order)
+    width = values.shape[1]
+    prev = np.empty((width + 1, LANES))
+    curr = np.empty((width + 1, LANES))
+    cb = np.empty((width, LANES))
+    lo = np.empty(LANES, dtype=np.int64)
+    hi = np.empty(LANES, dtype=np.int64)
+    rad = np.empty(LANES, dtype=np.int64)
+    part = np.empty(LANES)
+    total = np.empty(LANES)
     for i in range(row0, row1):
         a = xv[xo[i] : xo[i + 1]]
         n = a.shape[0]
-        tail = np.zeros(n + 1)
-        jstart = i + 1 if upper else 0
-        for j in range(jstart, ny):
-            b = yv[yo[j] : yo[j + 1]]
-            r = pair_radius(n, b.shape[0], radius, frac)
+        first = (i + 1) // LANES if upper else 0
+        for c in range(first, values.shape[0]):
+            for lane in range(LANES):
+                rad[lane] = pair_radius(n, lengths[c, lane], radius, frac)
             if independent:
-                total = 0.0
+                for lane in range(LANES):
+                    total[lane] = 0.0
                 for k in range(d):
-                    total += _dtw_rows(
-                        a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf
+                    _dtw_lanes(
+                        a,
+                        values[c],
+                        lengths[c],
+                        rad,
+                        k,
+                        k + 1,
+                        prev,
+                        curr,
+                        cb,
+                        lo,
+                        hi,
+                        part,
                     )
+                    for lane in range(LANES):
+                        total[lane] += part[lane]
             else:
-                total = _dtw_rows(a, b, 0, d, r, np.inf, tail, prev, curr, cbuf)
-            out[i - row0, j] = total
+                _dtw_lanes(
+                    a,
+                    values[c],
+                    lengths[c],
+                    rad,
+                    0,
+                    d,
+                    prev,
+                    curr,
+                    cb,
+                    lo,
+                    hi,
+                    total,
+                )
+            for lane in range(LANES):
+                j = index[c, lane]
+                if j >= 0 and (not upper or j > i):
+                    out[i - row0, j] = total[lane]
     return out
 
 
