@@ -139,9 +139,10 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
     m = b.shape[0]
     inf = np.inf
     # Row 0: only the path along the row.
-    hi = _row_band(0, n, m, radius)[1]
+    zero = n - n  # an int64, not a literal (one specialisation per kernel)
+    hi = _row_band(zero, n, m, radius)[1]
     thr = ub - tail[1]
-    _row_costs(a, 0, b, 0, hi + 1, c0, c1, cbuf)
+    _row_costs(a, zero, b, zero, hi + 1, c0, c1, cbuf)
     v = cbuf[0]
     if v > thr:
         return inf
@@ -237,11 +238,49 @@ def dtw_pair(a, b, radius, frac, independent):
     cbuf = np.empty(m)
     tail = np.zeros(n + 1)
     if not independent:
-        return _dtw_rows(a, b, 0, a.shape[1], r, np.inf, tail, prev, curr, cbuf)
+        return _dtw_rows(a, b, n - n, a.shape[1], r, np.inf, tail, prev, curr, cbuf)
     total = 0.0
     for k in range(a.shape[1]):
         total += _dtw_rows(a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
     return total
+
+
+@njit(cache=True, nogil=True)
+def _argsort(keys):
+    """Stable argsort of float64 keys (bottom-up merge sort).
+
+    Compiles in a fraction of the time of ``np.argsort(kind="mergesort")``.
+    """
+    n = keys.shape[0]
+    idx = np.arange(n)
+    tmp = np.empty(n, dtype=np.int64)
+    width = 1
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid = min(lo + width, n)
+            hi = min(lo + 2 * width, n)
+            i = lo
+            j = mid
+            k = lo
+            while i < mid and j < hi:
+                if keys[idx[j]] < keys[idx[i]]:
+                    tmp[k] = idx[j]
+                    j += 1
+                else:
+                    tmp[k] = idx[i]
+                    i += 1
+                k += 1
+            while i < mid:
+                tmp[k] = idx[i]
+                i += 1
+                k += 1
+            while j < hi:
+                tmp[k] = idx[j]
+                j += 1
+                k += 1
+        idx, tmp = tmp, idx
+        width *= 2
+    return idx
 
 
 # Number of pairs the lane kernel computes at once: two AVX-512 (four AVX2)
@@ -424,7 +463,7 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     if upper:
         order = np.arange(ny)
     else:
-        order = np.argsort(ylen, kind="mergesort")
+        order = _argsort(ylen.astype(np.float64))
     values, lengths, index = pack_lanes(yv, yo, order)
     width = values.shape[1]
     prev = np.empty((width + 1, LANES))
@@ -468,7 +507,7 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
                     values[c],
                     lengths[c],
                     rad,
-                    0,
+                    d - d,
                     d,
                     prev,
                     curr,
@@ -508,7 +547,7 @@ def dtw_accumulated_matrix(a, b, radius):
     for i in range(n):
         lo, hi = _row_band(i, n, m, radius)
         for j in range(lo, hi + 1):
-            c = _cell_cost(a, i, b, j, 0, d)
+            c = _cell_cost(a, i, b, j, n - n, d)
             if i == 0 and j == 0:
                 acc[i, j] = c
                 continue
@@ -632,7 +671,7 @@ def envelope(t, n, radius):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop=np.inf):
+def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop):
     """LB_Keogh terms against a constant envelope (no band), into ``out``.
 
     Stops (returning the partial sum, already above ``stop``) once the sum
@@ -658,7 +697,7 @@ def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop=np.inf):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms(q, lower, upper, out, c0=0, c1=-1, stop=np.inf):
+def _keogh_terms(q, lower, upper, out, c0, c1, stop):
     """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
 
     Only the first ``len(q)`` rows of the envelope are read; ``c1 < 0`` means
@@ -703,7 +742,7 @@ def lb_keogh_pair(q, lower, upper):
         Lower bound of the accumulated DTW cost (squared scale).
     """
     terms = np.empty(q.shape[0])
-    return _keogh_terms(q, lower, upper, terms)
+    return _keogh_terms(q, lower, upper, terms, 0, q.shape[1], np.inf)
 
 
 @njit(cache=True, nogil=True)
@@ -712,10 +751,11 @@ def _lb_kim(a, b):
     n = a.shape[0]
     m = b.shape[0]
     d = a.shape[1]
-    first = _cell_cost(a, 0, b, 0, 0, d)
+    zero = n - n
+    first = _cell_cost(a, zero, b, zero, zero, d)
     if n == 1 and m == 1:
         return first
-    return first + _cell_cost(a, n - 1, b, m - 1, 0, d)
+    return first + _cell_cost(a, n - 1, b, m - 1, zero, d)
 
 
 # Largest envelope cache of nearest_template, in float64 values per side
@@ -771,7 +811,9 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     qlen = np.empty(nq, dtype=np.int64)
     for q in range(nq):
         qlen[q] = qo[row0 + q + 1] - qo[row0 + q]
-    maxn = max(1, qlen.max()) if nq > 0 else 1
+    maxn = 1
+    for q in range(nq):
+        maxn = max(maxn, qlen[q])
     prev = np.empty(maxm)
     curr = np.empty(maxm)
     cbuf = np.empty(maxm)
@@ -794,11 +836,17 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     for t in range(nt):
         b = tv[to[t] : to[t + 1]]
         for k in range(d):
-            gmin[t, k] = b[:, k].min()
-            gmax[t, k] = b[:, k].max()
+            lo_v = b[0, k]
+            hi_v = b[0, k]
+            for j in range(1, b.shape[0]):
+                lo_v = min(lo_v, b[j, k])
+                hi_v = max(hi_v, b[j, k])
+            gmin[t, k] = lo_v
+            gmax[t, k] = hi_v
     out_idx = np.full(nq, -1, dtype=np.int64)
     out_cost = np.full(nq, np.inf)
-    for qq in np.argsort(qlen, kind="mergesort"):
+    zero = nt - nt
+    for qq in _argsort(qlen.astype(np.float64)):
         q = row0 + qq
         a = qv[qo[q] : qo[q + 1]]
         n = a.shape[0]
@@ -816,7 +864,7 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                 lbs[t] = np.inf
                 continue
             lbs[t] = _lb_kim(a, tv[to[t] : to[t + 1]])
-        order = np.argsort(lbs, kind="mergesort")
+        order = _argsort(lbs)
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
@@ -838,19 +886,23 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                 keogh = 0.0
                 for k in range(d):
                     if full_band:
-                        lk = _keogh_terms_global(a, k, k + 1, gmin[t], gmax[t], terms)
+                        lk = _keogh_terms_global(
+                            a, k, k + 1, gmin[t], gmax[t], terms, np.inf
+                        )
                     else:
                         lk = _keogh_terms(
-                            a, env_lo[slot], env_up[slot], terms, k, k + 1
+                            a, env_lo[slot], env_up[slot], terms, k, k + 1, np.inf
                         )
                     lbch[k] = lk
                     keogh += lk
             else:
                 if full_band:
-                    keogh = _keogh_terms_global(a, 0, d, gmin[t], gmax[t], terms, thr)
+                    keogh = _keogh_terms_global(
+                        a, zero, d, gmin[t], gmax[t], terms, thr
+                    )
                 else:
                     keogh = _keogh_terms(
-                        a, env_lo[slot], env_up[slot], terms, 0, d, thr
+                        a, env_lo[slot], env_up[slot], terms, zero, d, thr
                     )
                 if keogh > thr:
                     continue
@@ -883,7 +935,7 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                         cost = np.inf
                         break
             else:
-                cost = _dtw_rows(a, b, 0, d, r, thr, tail, prev, curr, cbuf)
+                cost = _dtw_rows(a, b, zero, d, r, thr, tail, prev, curr, cbuf)
             if cost == np.inf:
                 continue
             dist = np.sqrt(cost)
