@@ -97,14 +97,14 @@ def _same_channels(d_a, d_b, name_a, name_b):
         )
 
 
-def _split_rows(n_rows, n_jobs, weights=None):
-    """Row blocks for ``n_jobs`` workers (a few per worker, for balance).
+def _split_rows(n_rows, n_jobs, weights=None, per_worker=4):
+    """Row blocks for ``n_jobs`` workers (``per_worker`` each, for balance).
 
     With ``weights`` (the cost of each row), the blocks hold equal shares of
     the total cost instead of equal numbers of rows.
     """
     n_workers = effective_n_jobs(n_jobs)
-    n_blocks = 1 if n_workers == 1 else min(n_rows, 4 * n_workers)
+    n_blocks = 1 if n_workers == 1 else min(n_rows, per_worker * n_workers)
     if weights is None or n_blocks == 1:
         bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
     else:
@@ -117,11 +117,12 @@ def _split_rows(n_rows, n_jobs, weights=None):
     return n_workers, blocks
 
 
-def _run_blocks(func, n_rows, n_jobs, weights=None):
+def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4):
     """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
 
     ``weights``: cost of each row, to balance the blocks (see
-    :func:`_split_rows`).
+    :func:`_split_rows`). The pool hands the next block to the first idle
+    thread, so blocks of uneven cost still share out.
 
     The kernels release the GIL, so threads run them in parallel. Under
     joblib's own backends a plain thread pool runs the blocks (a joblib
@@ -129,7 +130,7 @@ def _run_blocks(func, n_rows, n_jobs, weights=None):
     under another backend context (e.g. dask's or ray's) the blocks go
     through joblib to that backend.
     """
-    n_workers, blocks = _split_rows(n_rows, n_jobs, weights)
+    n_workers, blocks = _split_rows(n_rows, n_jobs, weights, per_worker)
     if n_workers == 1 or len(blocks) == 1:
         return [func(lo, hi) for lo, hi in blocks]
     backend, _ = get_active_backend()
@@ -163,6 +164,127 @@ def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
 
     weights = _row_weights(xo, yo, upper)
     return np.concatenate(_run_blocks(_block, len(xo) - 1, n_jobs, weights), axis=0)
+
+
+def _pow2_scale(arrays):
+    """Power of two ``s`` with ``max |s * x| < 1`` over the arrays.
+
+    DTW is homogeneous, ``dtw(s a, s b) = s dtw(a, b)``, and scaling by a
+    power of two is exact in floating point (short of underflow), so costs
+    that overflow to inf are recomputed on scaled copies.
+    """
+    peak = max((float(np.max(np.abs(a))) for a in arrays if a.size), default=0.0)
+    if peak == 0.0:
+        return 1.0
+    return float(np.ldexp(1.0, -int(np.frexp(peak)[1])))
+
+
+def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False):
+    """DTW distances of validated trials ``xs`` against ``ys`` (``None``: xs).
+
+    Costs that overflow (values beyond about 1e154) are recomputed exactly on
+    copies scaled by a power of two (:func:`_pow2_scale`).
+    """
+    symmetric = ys is None
+    if symmetric:
+        # Each pair once, by increasing length so that the kernel's chunks of
+        # lanes hold trials of similar lengths (dtw(a, b) == dtw(b, a)
+        # bitwise: the band and the recursion are symmetric).
+        order = np.argsort([t.shape[0] for t in xs], kind="stable")
+        xv, xo = pack_trials([xs[i] for i in order])
+        yv, yo = xv, xo
+    else:
+        xv, xo = pack_trials(xs)
+        yv, yo = pack_trials(ys)
+    cost = _cdist_packed(xv, xo, yv, yo, radius, frac, independent, symmetric, n_jobs)
+    if symmetric:
+        cost = cost + cost.T
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(len(order))
+        cost = cost[np.ix_(inverse, inverse)]
+    dist = np.sqrt(cost)
+    overflow = np.isinf(cost)
+    if overflow.any() and not _rescaled:
+        s = _pow2_scale(xs if symmetric else xs + ys)
+        scaled = _cdist_distances(
+            [x * s for x in xs],
+            None if symmetric else [y * s for y in ys],
+            radius,
+            frac,
+            independent,
+            n_jobs,
+            _rescaled=True,
+        )
+        dist[overflow] = scaled[overflow] / s
+    return dist
+
+
+def _nearest_template(queries, templates, radius, frac, independent, exclude, n_jobs):
+    """Exact nearest template of each query, pruned, in balanced threads.
+
+    Parameters
+    ----------
+    queries, templates : list of ndarray of shape (n_frames_i, d)
+        Validated trials.
+    radius, frac : int, float
+        Band, from :func:`_window_args`.
+    independent : bool
+        Per-channel warping.
+    exclude : ndarray of shape (n_queries,)
+        Int64 template each query skips (``-1`` for none).
+    n_jobs : int or None
+        Threads. The queries go by increasing length (envelopes are shared
+        by equal lengths), equal lengths dealt out in a stride so that each
+        block mixes easy and hard queries, in blocks of equal numbers of
+        cells handed to the first idle thread. Each query's answer does not
+        depend on the others, so the result is the same for every n_jobs.
+
+    Returns
+    -------
+    dist : ndarray of shape (n_queries,)
+        DTW distance to the nearest template (inf when every template is
+        excluded).
+    index : ndarray of shape (n_queries,)
+        Its index (``-1`` when every template is excluded). When every cost
+        of a query overflows (values beyond about 1e154), the search is rerun
+        on copies scaled by a power of two, exactly (:func:`_pow2_scale`).
+    """
+    nq = len(queries)
+    tv, to = pack_trials(templates)
+    n_workers = effective_n_jobs(n_jobs)
+    qlen = np.array([q.shape[0] for q in queries], dtype=np.int64)
+    if n_workers > 1 and nq > 1:
+        order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
+    else:
+        order = np.arange(nq)
+    qv, qo = pack_trials([queries[i] for i in order])
+    ex = exclude[order]
+    weights = qlen[order] * float(np.diff(to).sum())
+
+    def _block(lo, hi):
+        return _k.nearest_template(
+            qv, qo, tv, to, radius, frac, independent, ex, lo, hi
+        )
+
+    parts = _run_blocks(_block, nq, n_jobs, weights, per_worker=8)
+    idx = np.empty(nq, dtype=np.int64)
+    cost = np.empty(nq)
+    idx[order] = np.concatenate([p[0] for p in parts])
+    cost[order] = np.concatenate([p[1] for p in parts])
+    dist = np.sqrt(cost)
+    possible = (exclude < 0) | (len(templates) > 1)
+    lost = np.flatnonzero((idx < 0) & possible)
+    if lost.size:
+        # Every cost of these queries overflowed: rescale, exactly.
+        s = _pow2_scale([queries[i] for i in lost] + list(templates))
+        qv, qo = pack_trials([queries[i] * s for i in lost])
+        tv, to = pack_trials([t * s for t in templates])
+        i2, c2 = _k.nearest_template(
+            qv, qo, tv, to, radius, frac, independent, exclude[lost], 0, lost.size
+        )
+        idx[lost] = i2
+        dist[lost] = np.sqrt(c2) / s
+    return dist, idx
 
 
 def dtw(a, b, *, window=None, multivariate="dependent"):
@@ -234,7 +356,12 @@ def dtw(a, b, *, window=None, multivariate="dependent"):
     _same_channels(a.shape[1], b.shape[1], "a", "b")
     independent = _check_multivariate(multivariate)
     radius, frac = _window_args(window, max(a.shape[0], b.shape[0]))
-    return float(np.sqrt(_k.dtw_pair(a, b, radius, frac, independent)))
+    cost = _k.dtw_pair(a, b, radius, frac, independent)
+    if np.isinf(cost):
+        # Overflow (values beyond about 1e154): exact on scaled copies.
+        s = _pow2_scale([a, b])
+        return float(np.sqrt(_k.dtw_pair(a * s, b * s, radius, frac, independent)) / s)
+    return float(np.sqrt(cost))
 
 
 def dtw_path(a, b, *, window=None):
@@ -342,23 +469,9 @@ def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
     _same_channels(xs[0].shape[1], ys[0].shape[1], "X", "Y")
     max_len = max(t.shape[0] for t in xs + ([] if symmetric else ys))
     radius, frac = _window_args(window, max_len)
-    if symmetric:
-        # Each pair once, by increasing length so that the kernel's chunks of
-        # lanes hold trials of similar lengths (dtw(a, b) == dtw(b, a)
-        # bitwise: the band and the recursion are symmetric).
-        order = np.argsort([t.shape[0] for t in xs], kind="stable")
-        xv, xo = pack_trials([xs[i] for i in order])
-        yv, yo = xv, xo
-    else:
-        xv, xo = pack_trials(xs)
-        yv, yo = pack_trials(ys)
-    cost = _cdist_packed(xv, xo, yv, yo, radius, frac, independent, symmetric, n_jobs)
-    if symmetric:
-        cost = cost + cost.T
-        inverse = np.empty_like(order)
-        inverse[order] = np.arange(len(order))
-        cost = cost[np.ix_(inverse, inverse)]
-    return np.sqrt(cost)
+    return _cdist_distances(
+        xs, None if symmetric else ys, radius, frac, independent, n_jobs
+    )
 
 
 def lb_envelope(template, *, window=None, n_frames=None):

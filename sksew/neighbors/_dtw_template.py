@@ -7,10 +7,9 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted
 
-from sksew.metrics import _dtw_kernels as _k
-from sksew.metrics._dtw import _run_blocks, _window_args
+from sksew.metrics._dtw import _cdist_distances, _nearest_template, _window_args
 from sksew.utils._sklearn_compat import Interval, RealNotInt, StrOptions, _fit_context
-from sksew.utils._trials import check_trials, pack_trials
+from sksew.utils._trials import check_trials
 
 __all__ = ["DTWNearestTemplate"]
 
@@ -182,8 +181,6 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
                 f" = {limit}, but n_neighbors = {n_neighbors} (the estimator was "
                 f"fitted with {n_templates} templates)."
             )
-        qv, qo = pack_trials(queries)
-        tv, to = pack_trials(self.templates_)
         n_queries = len(queries)
         exclude = (
             np.arange(n_queries, dtype=np.int64)
@@ -191,24 +188,20 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             else np.full(n_queries, -1, dtype=np.int64)
         )
         if n_neighbors == 1:
-
-            def _nearest(lo, hi):
-                return _k.nearest_template(
-                    qv, qo, tv, to, radius, frac, independent, exclude, lo, hi
-                )
-
-            parts = _run_blocks(_nearest, n_queries, self.n_jobs)
-            idx = np.concatenate([p[0] for p in parts])[:, np.newaxis]
-            cost = np.concatenate([p[1] for p in parts])[:, np.newaxis]
-            return np.sqrt(cost), idx
-
-        def _block(lo, hi):
-            return _k.cdist_block(
-                qv, qo, tv, to, radius, frac, independent, lo, hi, False
+            dist, idx = _nearest_template(
+                queries,
+                self.templates_,
+                radius,
+                frac,
+                independent,
+                exclude,
+                self.n_jobs,
             )
+            return dist[:, np.newaxis], idx[:, np.newaxis]
 
-        cost = np.concatenate(_run_blocks(_block, n_queries, self.n_jobs), axis=0)
-        dist = np.sqrt(cost)
+        dist = _cdist_distances(
+            queries, self.templates_, radius, frac, independent, self.n_jobs
+        )
         if exclude_self:
             dist[np.arange(n_queries), np.arange(n_queries)] = np.inf
         # Stable sort of the distances: ties go to the lower template index,
