@@ -17,9 +17,22 @@ one run share the machine's load. The first-call time is measured in fresh
 processes with a warm numba cache: the import of ``sksew.neighbors`` and the
 first fit + predict.
 
+Two more sections (``--section matrix`` / ``threads``; ``all`` by default):
+
+* **matrix**: the full distance matrix, test against train, of sksew
+  ``cdist_dtw`` (one thread) and dtaidistance ``distance_matrix_fast``
+  (``parallel=False``, C), with no band and with a Sakoe-Chiba radius of 10 %
+  of the length (dtaidistance's ``window`` is sksew's radius + 1), on the
+  datasets above plus ArrowHead (the issue's figure) and ItalyPowerDemand
+  (length 24); the largest relative difference of the two matrices is shown.
+* **threads**: ``n_jobs=1`` against ``n_jobs=2`` for the pruned 1-NN
+  (``DTWNearestTemplate`` fit + predict) and ``cdist_dtw``, with the 1-NN of
+  dtaidistance (matrix + argmin, one thread) for the ratio.
+
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
     python benchmarks/bench_dtw.py --repeats 5
+    python benchmarks/bench_dtw.py --section matrix threads --repeats 5
 
 Threads are pinned to one (``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``, ...)
 before anything is imported.
@@ -45,6 +58,13 @@ import warnings  # noqa: E402
 import numpy as np  # noqa: E402
 
 DATASETS = ("GunPoint", "BasicMotions", "JapaneseVowels")
+MATRIX_DATASETS = (
+    "ArrowHead",
+    "GunPoint",
+    "BasicMotions",
+    "JapaneseVowels",
+    "ItalyPowerDemand",
+)
 
 
 def load(name):
@@ -55,6 +75,8 @@ def load(name):
         "GunPoint": datasets.load_gunpoint,
         "BasicMotions": datasets.load_basic_motions,
         "JapaneseVowels": datasets.load_japanese_vowels,
+        "ArrowHead": datasets.load_arrow_head,
+        "ItalyPowerDemand": datasets.load_italy_power_demand,
     }[name]
     out = []
     for split in ("train", "test"):
@@ -201,13 +223,139 @@ def first_call(repeats):
     return float(np.median(runs[:, 0])), float(np.median(runs[:, 1]))
 
 
+def _dtai_matrix(test, train, window=None):
+    """dtaidistance's test x train matrix, one thread (window: its own unit)."""
+    from dtaidistance import dtw, dtw_ndim
+
+    series = list(test) + list(train)
+    block = ((0, len(test)), (len(test), len(series)))
+    kw = {} if window is None else {"window": window}
+    if train[0].shape[1] == 1:
+        series = [np.ascontiguousarray(s[:, 0]) for s in series]
+        D = dtw.distance_matrix_fast(
+            series, block=block, parallel=False, compact=False, **kw
+        )
+    else:
+        D = dtw_ndim.distance_matrix_fast(
+            series, block=block, parallel=False, compact=False, **kw
+        )
+    return np.asarray(D)[: len(test), len(test) :]
+
+
+def _median_times(funcs, repeats):
+    """Median time of each function, taking turns (one warm-up call each)."""
+    outs = {name: f() for name, f in funcs.items()}
+    times = {name: [] for name in funcs}
+    for _ in range(repeats):
+        for name, f in funcs.items():
+            t0 = time.perf_counter()
+            f()
+            times[name].append(time.perf_counter() - t0)
+    return {n: statistics.median(t) for n, t in times.items()}, outs
+
+
+def matrix_table(names, repeats):
+    """Full test x train matrix: sksew cdist_dtw against dtaidistance."""
+    from sksew.metrics import cdist_dtw
+
+    print(
+        f"{'dataset':<17} {'window':>7} {'cells (M)':>9} {'sksew (s)':>9} "
+        f"{'dtai (s)':>9} {'dtai/sksew':>10} {'sksew Mc/s':>10} {'max rel diff':>12}"
+    )
+    for name in names:
+        (train, _), (test, _) = load(name)
+        max_len = max(t.shape[0] for t in train + test)
+        for label, radius in (("none", None), ("10%", int(0.1 * max_len))):
+            funcs = {
+                "sksew": lambda r=radius: cdist_dtw(test, train, window=r, n_jobs=1),
+                "dtai": lambda r=radius: _dtai_matrix(
+                    test, train, None if r is None else r + 1
+                ),
+            }
+            t, out = _median_times(funcs, repeats)
+            ref = out["dtai"]
+            rel = np.max(np.abs(out["sksew"] - ref) / np.maximum(ref, 1e-300))
+            cells = sum(a.shape[0] * b.shape[0] for a in test for b in train)
+            if radius is not None:  # cells inside the band
+                cells = sum(
+                    _band_cells(a.shape[0], b.shape[0], radius)
+                    for a in test
+                    for b in train
+                )
+            print(
+                f"{name:<17} {label:>7} {cells / 1e6:>9.1f} {t['sksew']:>9.3f} "
+                f"{t['dtai']:>9.3f} {t['dtai'] / t['sksew']:>10.2f} "
+                f"{cells / t['sksew'] / 1e6:>10.0f} {rel:>12.1e}",
+                flush=True,
+            )
+
+
+def _band_cells(n, m, radius):
+    i = np.arange(n)
+    lo = np.maximum(i - radius - max(0, n - m), 0)
+    hi = np.minimum(i + radius + max(0, m - n), m - 1)
+    return int((hi - lo + 1).sum())
+
+
+def threads_table(names, repeats):
+    """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw."""
+    from sksew.metrics import cdist_dtw
+    from sksew.neighbors import DTWNearestTemplate
+
+    print(
+        f"{'dataset':<17} {'method':<20} {'n_jobs=1':>9} {'n_jobs=2':>9} "
+        f"{'speed-up':>8} {'dtai 1-NN / n_jobs=1':>21}"
+    )
+    for name in names:
+        (train, y_train), (test, _) = load(name)
+
+        def nn(n_jobs):
+            clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
+            return clf.predict(test)
+
+        funcs = {
+            "nn1": lambda: nn(1),
+            "nn2": lambda: nn(2),
+            "cd1": lambda: cdist_dtw(test, train, n_jobs=1),
+            "cd2": lambda: cdist_dtw(test, train, n_jobs=2),
+            "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
+        }
+        t, out = _median_times(funcs, repeats)
+        assert np.array_equal(out["nn1"], out["nn2"])
+        assert np.array_equal(out["cd1"], out["cd2"])
+        for label, k in (("DTWNearestTemplate", "nn"), ("cdist_dtw", "cd")):
+            print(
+                f"{name:<17} {label:<20} {t[k + '1']:>9.4f} {t[k + '2']:>9.4f} "
+                f"{t[k + '1'] / t[k + '2']:>8.2f} {t['dtai'] / t[k + '1']:>21.1f}",
+                flush=True,
+            )
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--datasets", nargs="+", default=list(DATASETS))
     parser.add_argument("--methods", nargs="+", default=list(RUNNERS))
+    parser.add_argument(
+        "--section",
+        nargs="+",
+        choices=("peers", "matrix", "threads", "all"),
+        default=["all"],
+    )
+    parser.add_argument("--matrix-datasets", nargs="+", default=list(MATRIX_DATASETS))
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
+    sections = {"peers", "matrix", "threads"} if "all" in args.section else set()
+    sections |= set(args.section) - {"all"}
+    print(f"# load: {os.getloadavg()}", flush=True)
+    if "matrix" in sections:
+        matrix_table(args.matrix_datasets, args.repeats)
+        print()
+    if "threads" in sections:
+        threads_table(args.matrix_datasets, args.repeats)
+        print()
+    if "peers" not in sections:
+        return 0
 
     rows = []
     for name in args.datasets:
