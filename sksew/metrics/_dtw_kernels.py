@@ -303,10 +303,11 @@ def pack_lanes(yv, yo, order):
 
     Returns
     -------
-    values : ndarray of shape (n_chunks, max_len, d, LANES)
-        ``values[c, j, k, l]``: frame ``j``, channel ``k`` of the trial in
-        lane ``l`` of chunk ``c``, zero beyond its length. The lanes after
-        the last trial repeat it.
+    values : ndarray of shape (n_chunks, d, max_len * LANES)
+        ``values[c, k, j * LANES + l]``: frame ``j``, channel ``k`` of the
+        trial in lane ``l`` of chunk ``c``, zero beyond its length; channel
+        by channel, so that the local costs of a row are long contiguous
+        loops. The lanes after the last trial repeat it.
     lengths : ndarray of shape (n_chunks, LANES)
         Int64 length of the trial in each lane.
     index : ndarray of shape (n_chunks, LANES)
@@ -318,7 +319,7 @@ def pack_lanes(yv, yo, order):
     max_len = 1
     for t in range(ny):
         max_len = max(max_len, yo[t + 1] - yo[t])
-    values = np.zeros((nc, max_len, d, LANES))
+    values = np.zeros((nc, d, max_len * LANES))
     lengths = np.empty((nc, LANES), dtype=np.int64)
     index = np.empty((nc, LANES), dtype=np.int64)
     for c in range(nc):
@@ -330,7 +331,7 @@ def pack_lanes(yv, yo, order):
             lengths[c, lane] = m
             for j in range(m):
                 for k in range(d):
-                    values[c, j, k, lane] = yv[yo[t] + j, k]
+                    values[c, k, j * LANES + lane] = yv[yo[t] + j, k]
     return values, lengths, index
 
 
@@ -349,7 +350,7 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     ----------
     a : ndarray of shape (n, d)
         Query.
-    bl : ndarray of shape (max_len, d, LANES)
+    bl : ndarray of shape (d, max_len * LANES)
         One chunk of :func:`pack_lanes`.
     mlen, rad : ndarray of shape (LANES,)
         Int64 length and band radius (``< 0``: none) of each lane.
@@ -357,8 +358,8 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         Channels ``c0 <= k < c1`` enter the local cost.
     prev, curr : ndarray of shape (>= max_len + 1, LANES)
         Work rows; index ``j + 1`` holds column ``j``, index 0 is column -1.
-    cb : ndarray of shape (>= max_len, LANES)
-        Local costs of one row.
+    cb : ndarray of shape (>= max_len * LANES,)
+        Local costs of one row, ``cb[j * LANES + l]``.
     lo, hi : ndarray of shape (LANES,)
         Int64 work buffers (band of each lane in the current row).
     out : ndarray of shape (LANES,)
@@ -390,19 +391,26 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
                 hi[lane] = x1
                 band_lo = min(band_lo, x0)
                 band_hi = max(band_hi, x1)
-        for j in range(band_lo, band_hi + 1):
-            for lane in range(LANES):
-                cb[j, lane] = 0.0
-            for k in range(c0, c1):
-                x = a[i, k]
-                for lane in range(LANES):
-                    e = x - bl[j, k, lane]
-                    cb[j, lane] += e * e
+        # Local costs, channel by channel over the whole row (the first
+        # channel's term is the sum's first value, as 0.0 + e * e).
+        q0 = band_lo * LANES
+        q1 = (band_hi + 1) * LANES
+        x = a[i, c0]
+        row = bl[c0]
+        for q in range(q0, q1):
+            e = x - row[q]
+            cb[q] = e * e
+        for k in range(c0 + 1, c1):
+            x = a[i, k]
+            row = bl[k]
+            for q in range(q0, q1):
+                e = x - row[q]
+                cb[q] += e * e
         if not uniform:
             for j in range(band_lo, band_hi + 1):
                 for lane in range(LANES):
                     if j < lo[lane] or j > hi[lane]:
-                        cb[j, lane] = inf
+                        cb[j * LANES + lane] = inf
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
             curr[band_lo, lane] = inf
@@ -413,7 +421,7 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
                 best = up if up < diag else diag
                 left = curr[j, lane]
                 best = left if left < best else best
-                curr[j + 1, lane] = cb[j, lane] + best
+                curr[j + 1, lane] = cb[j * LANES + lane] + best
         prev, curr = curr, prev
         if i == 0:
             for lane in range(LANES):
@@ -465,10 +473,10 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     else:
         order = _argsort(ylen.astype(np.float64))
     values, lengths, index = pack_lanes(yv, yo, order)
-    width = values.shape[1]
+    width = values.shape[2] // LANES
     prev = np.empty((width + 1, LANES))
     curr = np.empty((width + 1, LANES))
-    cb = np.empty((width, LANES))
+    cb = np.empty(width * LANES)
     lo = np.empty(LANES, dtype=np.int64)
     hi = np.empty(LANES, dtype=np.int64)
     rad = np.empty(LANES, dtype=np.int64)
