@@ -393,19 +393,36 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
                 band_hi = max(band_hi, x1)
         # Local costs, channel by channel over the whole row (the first
         # channel's term is the sum's first value, as 0.0 + e * e).
+        # Slices and loops from 0 let LLVM vectorise (several times faster
+        # than indexing from q0 with several channels).
         q0 = band_lo * LANES
         q1 = (band_hi + 1) * LANES
+        w = q1 - q0
+        out_row = cb[q0:q1]
         x = a[i, c0]
-        row = bl[c0]
-        for q in range(q0, q1):
+        row = bl[c0, q0:q1]
+        for q in range(w):
             e = x - row[q]
-            cb[q] = e * e
-        for k in range(c0 + 1, c1):
+            out_row[q] = e * e
+        # Two channels per pass (half the loads and stores of the row), the
+        # terms still added one at a time in channel order.
+        k = c0 + 1
+        while k + 1 < c1:
             x = a[i, k]
-            row = bl[k]
-            for q in range(q0, q1):
+            x2 = a[i, k + 1]
+            row = bl[k, q0:q1]
+            row2 = bl[k + 1, q0:q1]
+            for q in range(w):
                 e = x - row[q]
-                cb[q] += e * e
+                e2 = x2 - row2[q]
+                out_row[q] = (out_row[q] + e * e) + e2 * e2
+            k += 2
+        if k < c1:
+            x = a[i, k]
+            row = bl[k, q0:q1]
+            for q in range(w):
+                e = x - row[q]
+                out_row[q] += e * e
         if not uniform:
             for j in range(band_lo, band_hi + 1):
                 for lane in range(LANES):
