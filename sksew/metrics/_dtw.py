@@ -335,6 +335,10 @@ def dtw(a, b, *, window=None, multivariate="dependent"):
     larger than the longer series is rejected (it usually means the window
     was given in the wrong unit); ``None`` or ``1.0`` ask for no band.
 
+    Values beyond about 1e154 make squared differences overflow; such a cost
+    is recomputed on copies of the series scaled by a power of two (exact in
+    floating point, and DTW is homogeneous), so the distance is still right.
+
     References
     ----------
     .. [1] H. Sakoe and S. Chiba, "Dynamic programming algorithm optimization
@@ -444,13 +448,21 @@ def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
     Returns
     -------
     distances : ndarray of shape (n_trials_X, n_trials_Y)
-        ``distances[i, j] == dtw(X[i], Y[j], ...)``.
+        ``distances[i, j] == dtw(X[i], Y[j], ...)``, bitwise.
 
     See Also
     --------
     dtw : The distance between two series.
     sksew.neighbors.DTWNearestTemplate : Nearest-template classification,
         with pruning instead of the full matrix.
+
+    Notes
+    -----
+    Each row is computed against 16 trials of `Y` at once (SIMD lanes, trials
+    of similar lengths together), with the arithmetic of the one-pair
+    recursion in the same order, so the values are bitwise those of
+    :func:`dtw`. Costs that overflow (values beyond about 1e154) are
+    recomputed exactly on copies scaled by a power of two.
 
     Examples
     --------
