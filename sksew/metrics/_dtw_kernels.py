@@ -499,11 +499,45 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     rad = np.empty(LANES, dtype=np.int64)
     part = np.empty(LANES)
     total = np.empty(LANES)
+    # One-pair buffers, for chunks with few pairs to compute.
+    prev1 = np.empty(width)
+    curr1 = np.empty(width)
+    cbuf1 = np.empty(width)
+    max_n = 1
+    for i in range(row0, row1):
+        max_n = max(max_n, xo[i + 1] - xo[i])
+    tail = np.zeros(max_n + 1)
     for i in range(row0, row1):
         a = xv[xo[i] : xo[i + 1]]
         n = a.shape[0]
         first = (i + 1) // LANES if upper else 0
         for c in range(first, values.shape[0]):
+            wanted = 0
+            for lane in range(LANES):
+                j = index[c, lane]
+                if j >= 0 and (not upper or j > i):
+                    wanted += 1
+            if wanted <= LANES // 4:
+                # A chunk costs about as much as four single pairs: compute
+                # the few wanted pairs one by one (same values, bitwise).
+                for lane in range(LANES):
+                    j = index[c, lane]
+                    if j < 0 or (upper and j <= i):
+                        continue
+                    b = yv[yo[j] : yo[j + 1]]
+                    r = pair_radius(n, b.shape[0], radius, frac)
+                    if independent:
+                        cost = 0.0
+                        for k in range(d):
+                            cost += _dtw_rows(
+                                a, b, k, k + 1, r, np.inf, tail, prev1, curr1, cbuf1
+                            )
+                    else:
+                        cost = _dtw_rows(
+                            a, b, d - d, d, r, np.inf, tail, prev1, curr1, cbuf1
+                        )
+                    out[i - row0, j] = cost
+                continue
             for lane in range(LANES):
                 rad[lane] = pair_radius(n, lengths[c, lane], radius, frac)
             if independent:

@@ -88,3 +88,17 @@ def test_cdist_dtw_equal_across_n_jobs_cost_weighted_blocks(symmetric):
     one = cdist_dtw(xs, ys, window=0.2, n_jobs=1)
     assert_array_equal(cdist_dtw(xs, ys, window=0.2, n_jobs=2), one)
     assert_array_equal(cdist_dtw(xs, ys, window=0.2, n_jobs=3), one)
+
+
+@pytest.mark.parametrize("n_y", [1, 3, K.LANES + 4])
+def test_cdist_dtw_few_pairs_per_chunk_bitwise_equal_to_dtw(n_y):
+    # Chunks with at most LANES // 4 wanted pairs go one pair at a time.
+    rng = np.random.default_rng(6)
+    xs = ragged(rng, 3, (5, 30), 2)
+    ys = ragged(rng, n_y, (5, 30), 2)
+    for multivariate in ("dependent", "independent"):
+        got = cdist_dtw(xs, ys, window=0.3, multivariate=multivariate)
+        want = [
+            [dtw(a, b, window=0.3, multivariate=multivariate) for b in ys] for a in xs
+        ]
+        assert_array_equal(got, want)
