@@ -1,15 +1,23 @@
 """Nearest-template classification of trials under dynamic time warping."""
 
-from numbers import Integral
+from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted
 
 from sksew.metrics import _dtw_kernels as _k
 from sksew.metrics._dtw import _run_blocks, _window_args
-from sksew.utils._sklearn_compat import Interval, RealNotInt, StrOptions, _fit_context
+from sksew.neighbors._templates import class_templates
+from sksew.utils._sklearn_compat import (
+    Interval,
+    IntervalNotBool,
+    RealNotInt,
+    StrOptions,
+    _fit_context,
+)
 from sksew.utils._trials import check_trials, pack_trials
 
 __all__ = ["DTWNearestTemplate"]
@@ -117,6 +125,12 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             None,
         ],
         "multivariate": [StrOptions({"dependent", "independent"})],
+        "templates": [StrOptions({"all", "medoid", "dba"})],
+        "n_templates": [IntervalNotBool(Integral, 1, None, closed="left")],
+        "dba_max_iter": [IntervalNotBool(Integral, 1, None, closed="left")],
+        "dba_tol": [Interval(Real, 0, None, closed="left")],
+        "n_init": [IntervalNotBool(Integral, 1, None, closed="left")],
+        "random_state": ["random_state"],
         "n_jobs": [Integral, None],
     }
 
@@ -127,12 +141,24 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         weights="uniform",
         window=None,
         multivariate="dependent",
+        templates="all",
+        n_templates=1,
+        dba_max_iter=30,
+        dba_tol=1e-5,
+        n_init=1,
+        random_state=None,
         n_jobs=None,
     ):
         self.n_neighbors = n_neighbors
         self.weights = weights
         self.window = window
         self.multivariate = multivariate
+        self.templates = templates
+        self.n_templates = n_templates
+        self.dba_max_iter = dba_max_iter
+        self.dba_tol = dba_tol
+        self.n_init = n_init
+        self.random_state = random_state
         self.n_jobs = n_jobs
 
     @_fit_context(prefer_skip_nested_validation=True)
@@ -161,8 +187,32 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         trials, y = check_trials(self, X, y, reset=True)
         check_classification_targets(y)
         _window_args(self.window, max(t.shape[0] for t in trials))
-        self.classes_, self.template_labels_ = np.unique(y, return_inverse=True)
-        self.templates_ = trials
+        self.classes_, labels = np.unique(y, return_inverse=True)
+        if self.templates == "all":
+            self.templates_ = trials
+            self.template_labels_ = labels
+            self.template_indices_ = np.arange(len(trials), dtype=np.int64)
+            return self
+        templates, template_labels, indices = class_templates(
+            trials,
+            labels,
+            len(self.classes_),
+            kind=self.templates,
+            n_templates=self.n_templates,
+            window=self.window,
+            multivariate=self.multivariate,
+            dba_max_iter=self.dba_max_iter,
+            dba_tol=self.dba_tol,
+            n_init=self.n_init,
+            rng=check_random_state(self.random_state),
+            n_jobs=self.n_jobs,
+        )
+        self.templates_ = templates
+        self.template_labels_ = template_labels
+        if indices is not None:
+            self.template_indices_ = indices
+        elif hasattr(self, "template_indices_"):
+            del self.template_indices_  # from an earlier fit with other templates
         return self
 
     def _check_queries(self, X):
