@@ -12,8 +12,8 @@ from numbers import Integral
 
 import numpy as np
 
-from sksew.metrics import cdist_dtw
 from sksew.metrics import _dtw_kernels as _k
+from sksew.metrics import cdist_dtw
 from sksew.metrics._dtw import _window_args
 
 __all__ = ["class_templates", "dba_barycentre", "dba_objective", "k_medoids"]
@@ -190,8 +190,9 @@ def _kmeans_pp(D, k, rng):
     return centres
 
 
-def _dba_kmeans(trials, D, k, rng, *, window, multivariate, max_iter, tol, n_init,
-                n_jobs):
+def _dba_kmeans(
+    trials, D, k, rng, *, window, multivariate, max_iter, tol, n_init, n_jobs
+):
     """k-means under sksew's DTW with DBA updates; `k` barycentres."""
     n = len(trials)
     kw = dict(window=window, multivariate=multivariate)
