@@ -24,14 +24,16 @@ __all__ = ["DTWNearestTemplate"]
 
 
 class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
-    """Classify trials by their nearest training templates under DTW.
+    """Classify trials by their nearest class templates under DTW.
 
-    Every training trial is kept as a template; a query gets the label of the
-    template at the smallest dynamic time warping (DTW) distance [1]_, or the
-    (weighted) majority label of the `n_neighbors` nearest ones. Trials may
-    differ in length and have any number of channels; distances are those of
-    :func:`sksew.metrics.cdist_dtw` (square root of the accumulated squared
-    Euclidean cost, as tslearn).
+    The templates are every training trial (default), or a few per class: the
+    class's DTW medoid(s), or its DTW barycentre(s) by DBA [3]_. A query gets
+    the label of the template at the smallest dynamic time warping (DTW)
+    distance [1]_, or the (weighted) majority label of the `n_neighbors`
+    nearest ones. Trials may differ in length and have any number of
+    channels; distances are those of :func:`sksew.metrics.cdist_dtw` (square
+    root of the accumulated squared Euclidean cost, as tslearn). See
+    :ref:`dtw-templates`.
 
     Parameters
     ----------
@@ -50,19 +52,50 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
     multivariate : {"dependent", "independent"}, default="dependent"
         One warping path for all channels, or one per channel with the
         accumulated costs summed.
+    templates : {"all", "medoid", "dba"}, default="all"
+        ``"all"``: every training trial is a template. ``"medoid"``: the
+        training trial(s) of each class with the least summed DTW distance to
+        the class's trials (k-medoids, PAM, for ``n_templates > 1``).
+        ``"dba"``: the DTW barycentre(s) of each class, by tslearn's
+        :func:`~tslearn.barycenters.dtw_barycenter_averaging` (k-means under
+        DTW with DBA updates for ``n_templates > 1``).
+    n_templates : int, default=1
+        Templates per class for ``"medoid"`` and ``"dba"``, at most the
+        class's number of trials; ignored with ``"all"``.
+    dba_max_iter : int, default=30
+        tslearn's ``max_iter``: DBA iterations per barycentre; also the
+        largest number of k-means iterations.
+    dba_tol : float, default=1e-5
+        tslearn's ``tol``: DBA stops when its mean squared DTW cost changes
+        by less.
+    n_init : int, default=1
+        Starts of DBA (``n_templates=1``) or of k-means (``n_templates > 1``);
+        the one of least summed squared DTW wins. The first starts from the
+        class medoid(s), the others from trials drawn with `random_state`
+        (k-means++ for k-means). Not used by ``"all"`` and ``"medoid"``.
+    random_state : int, RandomState instance or None, default=None
+        Draws the starts after the first; pass an int for identical templates
+        across calls. With ``n_init=1`` the templates do not depend on it.
     n_jobs : int, default=None
-        Number of threads sharing the queries (the DTW kernels release the
-        GIL). ``None`` means 1 unless in a :obj:`joblib.parallel_backend`
-        context; ``-1`` means all processors.
+        Number of threads sharing the queries and the DTW distance matrices
+        of template construction (the DTW kernels release the GIL). ``None``
+        means 1 unless in a :obj:`joblib.parallel_backend` context; ``-1``
+        means all processors. Results do not depend on it.
 
     Attributes
     ----------
     classes_ : ndarray of shape (n_classes,)
         Class labels seen during :term:`fit`.
     templates_ : list of ndarray of shape (n_frames_i, n_channels)
-        Training trials as float64 arrays, in training order.
-    template_labels_ : ndarray of shape (n_templates,)
+        Templates as float64 arrays: the training trials in training order
+        (``"all"``), or the class templates grouped by class in the order of
+        `classes_` (a barycentre has the length of the trial it started
+        from).
+    template_labels_ : ndarray of shape (n_templates_total,)
         Index into `classes_` of each template.
+    template_indices_ : ndarray of shape (n_templates_total,)
+        Index of each template among the training trials; only with
+        ``"all"`` and ``"medoid"`` (a barycentre is no training trial).
     n_channels_in_ : int
         Number of channels per frame seen during :term:`fit`.
     n_features_in_ : int
@@ -89,6 +122,18 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
     hold exactly the values of the full recursion, so the neighbour and its
     distance are those of the full matrix.
 
+    **Templates.** Medoids and barycentres use this estimator's `window`
+    and `multivariate`. tslearn's DBA aligns each trial on its own frames
+    (it pads the collection with NaN and drops the padding per trial), so
+    trials of any lengths average into a barycentre of the length of its
+    start. With ``"independent"`` each channel is averaged on its own (the
+    cost is a sum over channels, so this is the barycentre under that
+    distance). tslearn takes one Sakoe-Chiba radius for all pairs, so a
+    fractional `window` with ``"dba"`` needs trials of one length within
+    each class. A barycentre scoring worse than its start under sksew's DTW
+    is replaced by the start. tslearn is imported at the first fit with
+    ``"dba"``; its numba functions compile then (seconds, once per process).
+
     **Ties.** Among templates at equal distance, the one fitted first (lowest
     index in `templates_`) is nearer, for any `n_neighbors`. Among classes
     with equal votes, the first in `classes_` wins.
@@ -103,6 +148,9 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
        for spoken word recognition", IEEE Trans. ASSP, 26(1), 43-49, 1978.
     .. [2] T. Rakthanmanon et al., "Searching and mining trillions of time
        series subsequences under dynamic time warping", KDD 2012.
+    .. [3] F. Petitjean, A. Ketterlin and P. Gancarski, "A global averaging
+       method for dynamic time warping, with applications to clustering",
+       Pattern Recognition, 44(3), 678-693, 2011.
 
     Examples
     --------
@@ -114,6 +162,18 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
     >>> dist, idx = clf.kneighbors([[0, 1, 1, 3]], n_neighbors=2)
     >>> dist, idx
     (array([[0., 1.]]), array([[2, 0]]))
+
+    One template per class: the medoid is a training trial, the barycentre
+    an average of the class's trials along their warping paths.
+
+    >>> X = [[0, 1, 2, 3], [3, 2, 1, 0], [0, 0, 1, 3], [0, 1, 3, 3]]
+    >>> y = ["up", "down", "up", "up"]
+    >>> medoid = DTWNearestTemplate(templates="medoid").fit(X, y)
+    >>> medoid.template_indices_, medoid.template_labels_
+    (array([1, 2]), array([0, 1]))
+    >>> dba = DTWNearestTemplate(templates="dba").fit(X, y)
+    >>> len(dba.templates_), dba.predict([[0, 1, 1, 3], [3, 3, 1, 0]])
+    (2, array(['up', 'down'], dtype='<U4'))
     """
 
     _parameter_constraints: dict = {

@@ -107,7 +107,12 @@ def dba_objective(barycentre, trials, *, window=None, multivariate="dependent"):
 
 def _tslearn_dba(trials, init, metric_params, max_iter, tol):
     from sklearn.exceptions import ConvergenceWarning
-    from tslearn.barycenters import dtw_barycenter_averaging
+
+    with warnings.catch_warnings():
+        # tslearn warns at import that h5py (its model files) is missing,
+        # which sksew never uses.
+        warnings.filterwarnings("ignore", "h5py not installed", category=UserWarning)
+        from tslearn.barycenters import dtw_barycenter_averaging
 
     with warnings.catch_warnings():
         # tslearn stops, and warns, when a step raises its cost by rounding;
