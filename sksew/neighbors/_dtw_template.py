@@ -63,11 +63,11 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         Templates per class for ``"medoid"`` and ``"dba"``, at most the
         class's number of trials; ignored with ``"all"``.
     dba_max_iter : int, default=30
-        tslearn's ``max_iter``: DBA iterations per barycentre; also the
-        largest number of k-means iterations.
+        Largest number of DBA iterations per barycentre (tslearn's
+        ``max_iter``), and of k-means iterations.
     dba_tol : float, default=1e-5
-        tslearn's ``tol``: DBA stops when its mean squared DTW cost changes
-        by less.
+        DBA stops when its mean squared DTW cost changes by less (tslearn's
+        ``tol``, in squared units of the trials).
     n_init : int, default=1
         Starts of DBA (``n_templates=1``) or of k-means (``n_templates > 1``);
         the one of least summed squared DTW wins. The first starts from the

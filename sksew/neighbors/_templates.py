@@ -67,6 +67,18 @@ def k_medoids(D, k):
     return np.sort(np.asarray(medoids, dtype=np.int64))
 
 
+def _cdist(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
+    """``cdist_dtw`` on subsets of the training trials.
+
+    An int radius at least as long as every trial involved is no band;
+    ``cdist_dtw`` refuses it (as a likely unit error), so it becomes ``None``.
+    """
+    trials = list(X) + ([] if Y is None else list(Y))
+    if isinstance(window, Integral) and window >= max(t.shape[0] for t in trials):
+        window = None
+    return cdist_dtw(X, Y, window=window, multivariate=multivariate, n_jobs=n_jobs)
+
+
 def _tslearn_metric_params(window, lengths):
     """tslearn's DTW constraint for sksew's `window`, or a ValueError.
 
@@ -101,7 +113,7 @@ def dba_objective(barycentre, trials, *, window=None, multivariate="dependent"):
     This is the quantity DBA decreases (tslearn reports it divided by the
     number of trials).
     """
-    d = cdist_dtw([barycentre], trials, window=window, multivariate=multivariate)
+    d = _cdist([barycentre], trials, window=window, multivariate=multivariate)
     return float(np.sum(d**2))
 
 
@@ -207,7 +219,7 @@ def _dba_kmeans(
         centres = [trials[i] for i in idx]
         assign = None
         for _ in range(max_iter):
-            C = cdist_dtw(trials, centres, n_jobs=n_jobs, **kw)
+            C = _cdist(trials, centres, n_jobs=n_jobs, **kw)
             new = C.argmin(axis=1)
             for c in range(k):
                 if not np.any(new == c):
@@ -230,7 +242,7 @@ def _dba_kmeans(
                 )
                 for c in range(k)
             ]
-        C = cdist_dtw(trials, centres, n_jobs=n_jobs, **kw)
+        C = _cdist(trials, centres, n_jobs=n_jobs, **kw)
         inertia = float(np.sum(C.min(axis=1) ** 2))
         if inertia < best_inertia:
             best_inertia, best = inertia, centres
@@ -288,12 +300,8 @@ def class_templates(
         members = np.flatnonzero(labels == c)
         cls = [trials[i] for i in members]
         k = min(n_templates, len(cls))
-        max_len = max(t.shape[0] for t in cls)
-        # An int radius of at least the class's longest trial is no band (and
-        # cdist_dtw refuses radii beyond the longest trial it sees).
-        w = None if isinstance(window, Integral) and window >= max_len else window
-        kw = dict(window=w, multivariate=multivariate)
-        D = cdist_dtw(cls, n_jobs=n_jobs, **kw)
+        kw = dict(window=window, multivariate=multivariate)
+        D = _cdist(cls, n_jobs=n_jobs, **kw)
         if kind == "medoid":
             chosen = members[k_medoids(D, k)]
             template_indices.extend(int(i) for i in chosen)

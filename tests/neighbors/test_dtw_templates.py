@@ -254,3 +254,23 @@ def test_import_does_not_load_tslearn():
 )
 def test_sklearn_checks_with_templates(estimator, check):
     check(estimator)
+
+
+@pytest.mark.parametrize("kind", ["medoid", "dba"])
+def test_int_window_beyond_a_class_is_no_band_for_it(kind):
+    # Class "down" has trials of 5-7 frames, class "up" of 10-14; a radius of 9
+    # frames is a band for "up" and no band for "down" (and for any k-means
+    # cluster of short trials).
+    X_up, _ = two_classes(15, n=12, lengths=(10, 15))
+    X_down, _ = two_classes(16, n=12, lengths=(5, 8))
+    X = X_up[::2] + X_down[1::2]
+    y = np.array(["up"] * 6 + ["down"] * 6)
+    banded = DTWNearestTemplate(templates=kind, n_templates=2, window=9).fit(X, y)
+    free = DTWNearestTemplate(templates=kind, n_templates=2).fit(X, y)
+    down = list(banded.classes_).index("down")
+    for ta, tb, label in zip(
+        banded.templates_, free.templates_, banded.template_labels_, strict=True
+    ):
+        if label == down:
+            assert_array_equal(ta, tb)
+    assert banded.score(X, y) == 1.0
