@@ -33,7 +33,8 @@ Protocols, each over ``--sessions`` simulated sessions (seeds 0, 1, ...):
 
 The mean accuracy over the sessions is printed, with its min-max, as an
 reStructuredText table beside the paper's figures, then the accuracy of each
-class (one / several) pooled over sessions and folds.
+class (one / several) pooled over sessions and folds, and in how many sessions
+the barycentre scores above, equal to or below the medoid.
 
 Command::
 
@@ -208,6 +209,27 @@ def main():
             acc = [np.mean(pred[true == c] == c) for c in ("one", "several")]
             cells.append(f"{acc[0]:.1%} / {acc[1]:.1%}")
         rows.append([p] + cells)
+    _print_table(head, rows)
+    _print_paired(scores, protocols)
+
+
+def _print_paired(scores, protocols):
+    """Sessions where the barycentre scores above / equal to / below the medoid."""
+    print("\nDBA against medoid, session by session: better / equal / worse\n")
+    head = ["protocol"] + list(FINGER_SETS)
+    rows = []
+    for p in protocols:
+        if "medoid" not in p:
+            continue
+        q = p.replace("medoid", "dba")
+        cells = []
+        for f in FINGER_SETS:
+            diff = np.asarray(scores[q][f]) - np.asarray(scores[p][f])
+            cells.append(
+                f"{np.sum(diff > 1e-9)} / {np.sum(np.abs(diff) <= 1e-9)} / "
+                f"{np.sum(diff < -1e-9)}"
+            )
+        rows.append([q.replace("dba", "dba vs medoid")] + cells)
     _print_table(head, rows)
 
 
