@@ -15,9 +15,11 @@ Protocols, each over ``--sessions`` simulated sessions (seeds 0, 1, ...):
   template and the ten others are the test trials (``templates="all"`` on two
   training trials; every template kind gives the same templates here, since
   the medoid or barycentre of one trial is that trial);
-* 3-fold cross-validation (``cross_val_score`` with
-  ``StratifiedKFold(3, shuffle=True, random_state=0)``): each fold fits on 8
-  trials (4 per class) and tests the 4 others, with
+* 3-fold cross-validation with ``StratifiedKFold(3, shuffle=True,
+  random_state=0)``: each fold fits on 8 trials (4 per class) and tests the 4
+  others (``cross_val_predict``, whose accuracy over three equal folds is the
+  mean of ``cross_val_score``, and which also gives the per-class figures),
+  with
 
   - ``all``: every training trial is a template (4 per class, 1-NN);
   - ``medoid``: one template per class, the class's DTW medoid;
