@@ -21,6 +21,16 @@ Usage (one core)::
 
     NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \\
         python benchmarks/bench_gphsmm.py
+
+``--classes`` instead times whole fits against the number of classes: 1,275
+frames of 1-D data (5 true shapes, trials of at most 1,100 frames), K = 60,
+``min_length = 15``, ``mean_length = 30``, 5 sweeps (``tol=0``, one restart),
+for ``n_classes`` from 3 to 50, with the default class moves and with
+``merge_classes=False``; it reports the median fit time over ``--repeats``
+fits after one warm-up fit, the classes left with frames, and the ratio of the
+two fit times::
+
+    python benchmarks/bench_gphsmm.py --classes
 """
 
 import argparse
@@ -146,6 +156,76 @@ def run_case(impl, n_frames, max_length, n_classes, sweeps, repeats):
     }
 
 
+CLASS_COUNTS = (3, 5, 10, 20, 30, 50)
+
+
+def run_classes(class_counts, sweeps, repeats, n_frames=1275, max_length=60):
+    """Fit time against n_classes, with and without the class moves."""
+    from sksew.segmentation import GPHSMMSegmenter
+
+    trials, _ = make_trials(n_frames, 5, max_length, n_channels=1)
+
+    def fit(n_classes, merge):
+        model = GPHSMMSegmenter(
+            n_classes=n_classes,
+            min_length=max_length // 4,
+            max_length=max_length,
+            mean_length=max_length / 2,
+            max_iter=sweeps,
+            tol=0.0,
+            n_init=1,
+            merge_classes=merge,
+            random_state=0,
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tic = time.perf_counter()
+            model.fit(trials)
+            elapsed = time.perf_counter() - tic
+        used = int(np.count_nonzero(model.class_counts_.sum(axis=1) > 0))
+        return elapsed, used
+
+    fit(3, True)  # compile the kernels
+    rows = []
+    for n_classes in class_counts:
+        row = {"C": n_classes}
+        for merge in (True, False):
+            runs = [fit(n_classes, merge) for _ in range(repeats)]
+            row["default" if merge else "merge_free"] = statistics.median(
+                r[0] for r in runs
+            )
+            row["used" if merge else "used_merge_free"] = runs[0][1]
+        row["ratio"] = row["default"] / row["merge_free"]
+        rows.append(row)
+        print(
+            f"C={n_classes:2d} default {row['default']:.3f} s "
+            f"({row['used']} classes used) | merge-free {row['merge_free']:.3f} s "
+            f"({row['used_merge_free']} used) | ratio {row['ratio']:.2f}",
+            flush=True,
+        )
+    headers = ["n_classes", "default fit s", "classes used", "merge-free fit s",
+               "classes used (merge-free)", "default / merge-free"]  # fmt: skip
+    cells = [headers] + [
+        [
+            str(r["C"]),
+            f"{r['default']:.3f}",
+            str(r["used"]),
+            f"{r['merge_free']:.3f}",
+            str(r["used_merge_free"]),
+            f"{r['ratio']:.2f}",
+        ]  # fmt: skip
+        for r in rows
+    ]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    rule = "  ".join("=" * w for w in widths)
+    lines = [rule, "  ".join(h.ljust(w) for h, w in zip(headers, widths)), rule]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in cells[1:]]
+    lines.append(rule)
+    print()
+    print("\n".join(lines))
+    return rows
+
+
 def _subprocess(impl, T, K, C, sweeps, repeats, timeout):
     cmd = [
         sys.executable, __file__, "--one", impl, str(T), str(K), str(C),
@@ -187,7 +267,19 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--timeout", type=float, default=900.0)
+    parser.add_argument(
+        "--classes",
+        nargs="*",
+        type=int,
+        default=None,
+        help="time whole fits against n_classes (default 3 5 10 20 30 50)",
+    )
     args = parser.parse_args(argv)
+    if args.classes is not None:
+        counts = args.classes or CLASS_COUNTS
+        sweeps = 5 if args.sweeps == 3 else args.sweeps
+        run_classes(counts, sweeps, args.repeats)
+        return
     if args.one:
         impl, *nums = args.one
         T, K, C, sweeps, repeats = (int(v) for v in nums)

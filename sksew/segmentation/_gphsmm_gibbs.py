@@ -22,6 +22,7 @@ from sksew.segmentation._gphsmm_kernels import (
     forward_filter,
     segment_statistics,
 )
+from sksew.segmentation._gphsmm_moves import MoveSearch
 from sksew.utils._trials import pack_trials
 
 __all__ = [
@@ -544,7 +545,53 @@ class GibbsChain:
 
         A candidate renames class ``b`` to ``a`` (or keeps ``a = b``) and moves
         the starts of its segments by ``delta`` frames in ``-2..2``; the best
-        candidate is taken while it raises ``log p(X, segmentation)``.
+        candidate is taken while it raises ``log p(X, segmentation)``. The
+        candidates are scored by their change of the joint, from the
+        statistics of the classes they touch
+        (:class:`~sksew.segmentation._gphsmm_moves.MoveSearch`); all merges
+        and shifts are scored, the merge-and-shift variants for the best-ranked
+        pairs.
+
+        Returns
+        -------
+        n_moves : int
+            Number of moves made.
+        """
+        pk = self._packed_segments()
+        lengths = pk.lengths(pk.starts)
+        stats = self._packed_stats(pk, pk.starts, lengths, pk.classes)
+        current, _ = self._log_joint_of(pk, lengths, stats)
+        search = MoveSearch(self, pk, lengths, stats, EPS)
+        n_moves = 0
+        for _ in range(self.settings.n_classes * 2):
+            key, gain = search.best(1e-9 * max(1.0, abs(current)))
+            if key is None:
+                break
+            search.apply(key, self._candidate_stats)
+            current += gain
+            n_moves += 1
+        if n_moves:
+            self._set_moved(search.pk, search.lengths, search.stats)
+        return n_moves
+
+    def _set_moved(self, pk, lengths, stats):
+        (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end) = stats
+        split = np.cumsum(pk.n_per_trial)[:-1]
+        self.segs = [
+            Segments(st - off, ln, cl)
+            for st, ln, cl, off in zip(
+                np.split(pk.starts, split),
+                np.split(lengths, split),
+                np.split(pk.classes, split),
+                self.offsets[:-1],
+            )
+        ]
+
+    def merge_classes_exhaustive(self):
+        """The moves of :meth:`merge_classes` by brute force (a reference).
+
+        Every candidate's joint is recomputed from its statistics: ``O(C^3)``
+        GP solves per move. The tests check :meth:`merge_classes` against it.
 
         Returns
         -------
@@ -581,19 +628,7 @@ class GibbsChain:
             current = best
             n_moves += 1
         if n_moves:
-            (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end) = (
-                stats
-            )
-            split = np.cumsum(pk.n_per_trial)[:-1]
-            self.segs = [
-                Segments(st - off, ln, cl)
-                for st, ln, cl, off in zip(
-                    np.split(pk.starts, split),
-                    np.split(lengths, split),
-                    np.split(pk.classes, split),
-                    self.offsets[:-1],
-                )
-            ]
+            self._set_moved(pk, lengths, stats)
         return n_moves
 
     # -- initialisation -------------------------------------------------------

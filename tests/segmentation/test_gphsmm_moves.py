@@ -1,0 +1,137 @@
+"""The incremental class moves of the GP-HSMM against the brute-force search."""
+
+import copy
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from sksew.segmentation import GPHSMMSegmenter
+from sksew.segmentation._gp import gp_log_evidence, index_kernel
+from sksew.segmentation._gphsmm_gibbs import (
+    EPS,
+    GibbsChain,
+    SamplerSettings,
+    _count_log_prob,
+    _relabel_counts,
+)
+from sksew.segmentation._gphsmm_moves import MoveSearch, merge_count_gains
+from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+
+
+def _chain(units_task, seed, n_classes, n_sequences=2, sweeps=1):
+    X, _ = units_task(seed, n_sequences=n_sequences)
+    model = GPHSMMSegmenter(
+        n_classes, min_length=4, max_length=10, mean_length=7, use_velocity=False
+    )
+    model._resolve_settings(None)
+    trials, _ = model._check_input(X, reset=True)
+    trials = model._prepare(trials)
+    model._fit_scaling(trials)
+    settings = SamplerSettings(
+        n_classes=n_classes,
+        min_length=model.min_length_,
+        max_length=model.max_length_,
+        mean_length=model.mean_length_,
+        theta=model._check_theta(),
+        beta=10.0,
+        variance_as_std=False,
+        max_iter=5,
+        tol=0.0,
+        block_length=1000,
+        merge_classes=True,
+    )
+    chain = GibbsChain(model._features(trials), model._bounds(trials), settings, seed)
+    chain.initialise()
+    for _ in range(sweeps):
+        chain.sweep()
+    return chain
+
+
+def _search(chain, n_shift_pairs=None):
+    pk = chain._packed_segments()
+    lengths = pk.lengths(pk.starts)
+    stats = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
+    return MoveSearch(chain, pk, lengths, stats, EPS, n_shift_pairs=n_shift_pairs)
+
+
+def _full_gain(chain, search, key):
+    """Change of the joint by the brute-force path (full recomputation)."""
+    dst, src, delta = key
+    pk, lengths, stats = search.pk, search.lengths, search.stats
+    current, _ = chain._log_joint_of(pk, lengths, stats)
+    moved = pk.moved(src, dst, delta)
+    if moved is None:
+        return -np.inf, current
+    cand = chain._candidate_stats(pk, lengths, stats, moved, src, dst)
+    value, _ = chain._log_joint_of(pk, moved[1], cand)
+    return value - current, current
+
+
+def test_log_evidence_batch_equals_gp_log_evidence():
+    rng = np.random.default_rng(0)
+    kernel = index_kernel(12, [1.0, 1.0, 0.0, 16.0 / 144])
+    counts = rng.integers(0, 4, size=(5, 12)).astype(float)
+    counts[0] = 0.0  # an empty class
+    sums = rng.normal(size=(5, 12, 3)) * counts[:, :, None]
+    sumsq = (sums**2).sum(axis=2) / np.maximum(counts, 1) + counts
+    got = log_evidence_batch(counts, sums, sumsq, kernel, 7.0)
+    want = [
+        gp_log_evidence(c, s, q, kernel, 7.0) for c, s, q in zip(counts, sums, sumsq)
+    ]
+    assert got[0] == 0.0
+    assert_allclose(got, want, rtol=1e-12)
+
+
+def test_merge_count_gains_closed_form():
+    rng = np.random.default_rng(1)
+    trans = rng.integers(0, 5, size=(6, 6)).astype(float)
+    trans[4] = trans[:, 4] = 0.0  # class 4 is empty
+    start = rng.integers(0, 3, size=6).astype(float)
+    end = rng.integers(0, 3, size=6).astype(float)
+    start[4] = end[4] = 0.0
+    active = np.array([0, 1, 2, 3, 5])
+    gains = merge_count_gains(trans, start, end, active, EPS)
+    base = _count_log_prob(trans, start, end)
+    for i, x in enumerate(active):
+        for j, y in enumerate(active):
+            if i == j:
+                continue
+            merged = _count_log_prob(*_relabel_counts(trans, start, end, y, x))
+            assert_allclose(gains[i, j], merged - base, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_incremental_gains_equal_full_recomputation(units_task, seed):
+    """Every candidate of every round, cached or not, to 1e-9 of the joint."""
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain, n_shift_pairs=None)
+    for _ in range(4):
+        gains = search.gains()
+        assert len(gains) > 0
+        for key, gain in gains.items():
+            full, current = _full_gain(chain, search, key)
+            if np.isinf(full):
+                assert gain == -np.inf, key
+            else:
+                assert abs(gain - full) <= 1e-9 * max(1.0, abs(current)), key
+        key, _ = search.best(-np.inf)
+        search.apply(key, chain._candidate_stats)
+
+
+@pytest.mark.parametrize("seed, n_classes", [(0, 4), (1, 6), (2, 6), (3, 8), (4, 10)])
+def test_moves_equal_brute_force(units_task, seed, n_classes):
+    chain = _chain(units_task, seed, n_classes=n_classes)
+    fast, brute = copy.deepcopy(chain), copy.deepcopy(chain)
+    n_fast = fast.merge_classes()
+    n_brute = brute.merge_classes_exhaustive()
+    assert n_fast == n_brute > 0
+    for a, b in zip(fast.segs, brute.segs):
+        assert_allclose(a.starts, b.starts)
+        assert_allclose(a.lengths, b.lengths)
+        # The same partition (a merge may keep either name of the pair).
+        pairs = set(zip(a.classes.tolist(), b.classes.tolist()))
+        assert (
+            len(pairs) == len(set(a.classes.tolist())) == len(set(b.classes.tolist()))
+        )
+    assert_allclose(fast.log_joint(), brute.log_joint(), rtol=1e-12)
