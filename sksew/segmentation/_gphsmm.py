@@ -101,8 +101,11 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     Parameters
     ----------
     n_classes : int, default=5
-        Number of motion classes C. Classes the data does not need stay empty,
-        so a generous value is safe.
+        Most motion classes C: an upper bound. The class moves (see
+        `merge_classes` and Notes) empty the classes the data does not need;
+        the classes kept are `n_classes_used_`. The cost of a sweep grows
+        linearly with C, that of the class moves about linearly with the
+        classes in use.
     fs : float, default=None
         Sampling rate of the trials in Hz. ``None`` takes the rate the trials
         carry (a :class:`~sksew.io.Trials`, e.g. from
@@ -179,7 +182,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         prior, Dirichlet-multinomial start, transition and end counts). Gibbs
         sampling alone rarely merges two classes that model the same motion,
         since the fixed GP noise gives no reward for fewer classes; the GP
-        evidence does.
+        evidence does. Without the moves, `n_classes` is close to the number
+        of classes used rather than a bound on it.
     merge_adjacent : bool, default=True
         Whether `segments_` merges neighbouring segments of the same class
         (the paper's post-processing, section VI-D). Labels are unaffected.
@@ -247,6 +251,12 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         in the units of the input.
     class_counts_ : ndarray of shape (n_classes, max_length_)
         Number of training frames of each class at each index.
+    n_classes_used_ : int
+        Number of classes with training frames in the final model (at most
+        `n_classes`). The others are empty: their start, transition and end
+        probabilities are 0, so :meth:`predict` and :meth:`score` never
+        enter them, and their `class_means_` and `class_stds_` are the GP
+        prior's.
     beta_ : float
         Noise precision of the final model: `beta` (resolved), or the learnt
         value when ``beta="auto"``.
@@ -336,6 +346,20 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     `labels_` is its Viterbi segmentation of the training trials. ``score``
     runs the forward filter with the final model, ``predict`` its
     max-product (Viterbi) version.
+
+    **How many classes.** `n_classes` is an upper bound. The class moves
+    maximise ``log p(X, segmentation)``, which prices every class in use
+    twice: the GP evidence of a class's frames (its marginal likelihood)
+    pays an Occam factor for every extra GP, and the start, transition and
+    end counts have a symmetric Dirichlet(``eps = 0.1``) prior, integrated
+    out (Dirichlet-multinomial): a sparse prior under which every distinct
+    transition into a class costs about ``log(0.1)``. Two classes that model
+    the same motion therefore score higher merged, and a merge renames one
+    to the other, leaving it empty. The moves are scored incrementally, from
+    the statistics of the classes they change; a round costs ``O(L)`` GP
+    solves for ``L`` classes in use after the first. An empty class gets
+    probability 0 in the final model (`n_classes_used_`), so its GP prior
+    never explains a frame of new data.
 
     **Complexity.** One sweep costs ``O(T K C D)`` for the forward pass and
     ``O(S K^2 C D)`` for backward sampling (T frames, S segments, D
@@ -673,14 +697,15 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         return bounds
 
     def _model_tables(self):
-        return (
-            self._gp_means,
-            self._gp_inv_var,
-            self._gp_log_norm,
-            np.log(self.start_probability_),
-            np.log(self.end_probability_),
-            np.log(self.transition_matrix_),
-        )
+        with np.errstate(divide="ignore"):  # log(0) = -inf: an empty class
+            return (
+                self._gp_means,
+                self._gp_inv_var,
+                self._gp_log_norm,
+                np.log(self.start_probability_),
+                np.log(self.end_probability_),
+                np.log(self.transition_matrix_),
+            )
 
     # -- public API -----------------------------------------------------------
     @_fit_context(prefer_skip_nested_validation=True)
@@ -787,9 +812,12 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self._gp_means = means
         self._gp_inv_var = inv_var
         self._gp_log_norm = log_norm
-        self.transition_matrix_ = np.exp(log_probs(trans))
-        self.start_probability_ = np.exp(log_probs(start))
-        self.end_probability_ = np.exp(log_probs(end))
+        # Classes left without frames are never entered (see Notes).
+        live = counts.sum(axis=1) > 0
+        self.n_classes_used_ = int(np.count_nonzero(live))
+        self.transition_matrix_ = np.exp(log_probs(trans, live))
+        self.start_probability_ = np.exp(log_probs(start, live))
+        self.end_probability_ = np.exp(log_probs(end, live))
         n_ch = self.n_channels_in_
         self.class_means_ = means[:, :, :n_ch] * self._scale + self._center
         self.class_stds_ = np.sqrt(var)[:, :, None] * self._scale

@@ -162,21 +162,28 @@ class ChainResult(NamedTuple):
     changed: float
 
 
-def log_probs(counts):
+def log_probs(counts, live=None):
     """Log of smoothed, normalised counts ``(N + eps) / (N_row + C eps)``.
 
     Parameters
     ----------
     counts : ndarray of shape (..., C)
         Start, end or transition counts; the last axis is normalised.
+    live : ndarray of shape (C,) of bool, default=None
+        Classes that may be entered; the others get ``-inf`` and ``C`` counts
+        only the live ones. ``None`` means all.
 
     Returns
     -------
     log_probs : ndarray of the shape of `counts`
         Log probabilities.
     """
-    total = counts.sum(axis=-1, keepdims=True)
-    return np.log((counts + EPS) / (total + counts.shape[-1] * EPS))
+    if live is None:
+        total = counts.sum(axis=-1, keepdims=True)
+        return np.log((counts + EPS) / (total + counts.shape[-1] * EPS))
+    out = np.full(counts.shape, -np.inf)
+    out[..., live] = log_probs(counts[..., live])
+    return out
 
 
 def length_log_prior(min_length, max_length, mean_length):
@@ -300,26 +307,37 @@ class _PackedSegments:
 
     def lengths(self, starts):
         """Lengths of the segments if they started at `starts`."""
-        following = np.r_[starts[1:], 0]
-        return np.where(self.last, self.trial_end, following) - starts
+        following = np.empty_like(starts)
+        following[:-1] = starts[1:]
+        following[self.last] = self.trial_end[self.last]
+        return following - starts
 
-    def moved(self, src, dst, delta):
+    def moved(self, src, dst, delta, lengths=None):
         """Starts, lengths and classes with class ``src`` renamed ``dst`` and moved.
 
         Every segment of class ``src`` (except a trial's first) starts
         ``delta`` frames later; a shift that would break the length bounds of
-        the segment or of its predecessor is left out. ``None`` when no
-        bound-keeping version exists.
+        the segment or of its successor is left out. ``None`` when no
+        bound-keeping version exists. `lengths` are the current lengths
+        (computed when not given).
         """
+        if lengths is None:
+            lengths = self.lengths(self.starts)
         is_src = self.classes == src
-        move = is_src & ~self.first
+        move = np.flatnonzero(is_src & ~self.first)
         for _ in range(4):
-            starts = np.where(move, self.starts + delta, self.starts)
-            lengths = self.lengths(starts)
-            bad = (lengths < self.kmin) | (lengths > self.kmax)
+            # Moving start j changes the lengths of segments j - 1 and j only.
+            new = lengths.copy()
+            new[move] -= delta
+            new[move - 1] += delta
+            bad = (new < self.kmin) | (new > self.kmax)
             if not bad.any():
-                return starts, lengths, np.where(is_src, dst, self.classes)
-            move &= ~(bad | np.r_[bad[1:], False])
+                starts = self.starts.copy()
+                starts[move] += delta
+                return starts, new, np.where(is_src, dst, self.classes)
+            bad_next = np.zeros_like(bad)
+            bad_next[:-1] = bad[1:]
+            move = move[~(bad[move] | bad_next[move])]
         return None
 
 

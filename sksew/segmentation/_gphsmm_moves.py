@@ -198,7 +198,7 @@ class MoveSearch:
         """Class statistics after a move, only for the classes it touches."""
         pk, s = self.pk, self.chain.settings
         starts, lengths, classes = moved
-        touched = np.union1d(pk.classes[changed], classes[changed])
+        touched = np.unique(np.concatenate((pk.classes[changed], classes[changed])))
         counts = self.stats.counts[touched].copy()
         sums = self.stats.sums[touched].copy()
         sumsq = self.stats.sumsq[touched].copy()
@@ -227,7 +227,7 @@ class MoveSearch:
         if key in self._shifts:
             return self._shifts[key][0]
         depends = self._depends(src, dst)
-        moved = self.pk.moved(src, dst, delta)
+        moved = self.pk.moved(src, dst, delta, self.lengths)
         if moved is None:
             gain = -np.inf
         else:
@@ -315,7 +315,7 @@ class MoveSearch:
         """
         dst, src, delta = key
         depends = self._depends(src, dst)
-        moved = self.pk.moved(src, dst, delta)
+        moved = self.pk.moved(src, dst, delta, self.lengths)
         changed = self._changed(moved)
         touched = set(self.pk.classes[changed].tolist()) | set(
             moved[2][changed].tolist()

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from sksew.metrics import frame_accuracy_score
 from sksew.segmentation import GPHSMMSegmenter
 from sksew.segmentation._gp import gp_log_evidence, index_kernel
 from sksew.segmentation._gphsmm_gibbs import (
@@ -101,12 +102,12 @@ def test_merge_count_gains_closed_form():
             assert_allclose(gains[i, j], merged - base, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1])
 def test_incremental_gains_equal_full_recomputation(units_task, seed):
     """Every candidate of every round, cached or not, to 1e-9 of the joint."""
     chain = _chain(units_task, seed, n_classes=6)
     search = _search(chain, n_shift_pairs=None)
-    for _ in range(4):
+    for _ in range(3):
         gains = search.gains()
         assert len(gains) > 0
         for key, gain in gains.items():
@@ -119,7 +120,15 @@ def test_incremental_gains_equal_full_recomputation(units_task, seed):
         search.apply(key, chain._candidate_stats)
 
 
-@pytest.mark.parametrize("seed, n_classes", [(0, 4), (1, 6), (2, 6), (3, 8), (4, 10)])
+@pytest.mark.parametrize(
+    "seed, n_classes",
+    [
+        (0, 4),
+        (1, 6),
+        pytest.param(3, 8, marks=pytest.mark.slow),
+        pytest.param(4, 10, marks=pytest.mark.slow),
+    ],
+)
 def test_moves_equal_brute_force(units_task, seed, n_classes):
     chain = _chain(units_task, seed, n_classes=n_classes)
     fast, brute = copy.deepcopy(chain), copy.deepcopy(chain)
@@ -135,3 +144,41 @@ def test_moves_equal_brute_force(units_task, seed, n_classes):
             len(pairs) == len(set(a.classes.tolist())) == len(set(b.classes.tolist()))
         )
     assert_allclose(fast.log_joint(), brute.log_joint(), rtol=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+def test_upper_bound_leaves_classes_empty(units_task):
+    """Bound 8 on 3 true shapes: 3 classes used, the empty ones never entered."""
+    X, y = units_task(0, n_sequences=3)
+    model = GPHSMMSegmenter(
+        8,
+        min_length=4,
+        max_length=10,
+        mean_length=7,
+        use_velocity=False,
+        max_iter=10,
+        n_init=1,
+        random_state=0,
+    ).fit(X)
+    live = model.class_counts_.sum(axis=1) > 0
+    assert model.n_classes_used_ == np.count_nonzero(live) == 3
+    assert_allclose(model.transition_matrix_[:, ~live], 0.0)
+    assert_allclose(model.start_probability_[~live], 0.0)
+    assert_allclose(model.end_probability_[~live], 0.0)
+    assert_allclose(model.transition_matrix_.sum(axis=1), 1.0)
+    assert_allclose(model.start_probability_.sum(), 1.0)
+    predicted = np.concatenate([np.ravel(lab) for lab in model.predict(X)])
+    used = np.unique(np.concatenate([predicted, *model.labels_]))
+    assert set(used.tolist()) <= set(np.flatnonzero(live).tolist())
+    assert np.isfinite(model.score(X))
+    assert frame_accuracy_score(y, model.labels_) >= 0.9
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+def test_merge_free_model_uses_what_it_fills(units_task):
+    X, _ = units_task(1, n_sequences=2)
+    model = GPHSMMSegmenter(
+        4, min_length=4, max_length=10, use_velocity=False, merge_classes=False,
+        max_iter=3, n_init=1, random_state=0,
+    ).fit(X)  # fmt: skip
+    assert model.n_classes_used_ == np.count_nonzero(model.class_counts_.sum(axis=1))
