@@ -31,6 +31,10 @@ fits after one warm-up fit, the classes left with frames, and the ratio of the
 two fit times::
 
     python benchmarks/bench_gphsmm.py --classes
+
+``--frames``, ``--max-length``, ``--channels`` and ``--sweeps`` change the
+case, e.g. ``--classes 5 --frames 2768 --max-length 20 --channels 2
+--sweeps 20`` for the per-sweep cost of a longer default fit.
 """
 
 import argparse
@@ -159,11 +163,13 @@ def run_case(impl, n_frames, max_length, n_classes, sweeps, repeats):
 CLASS_COUNTS = (3, 5, 10, 20, 30, 50)
 
 
-def run_classes(class_counts, sweeps, repeats, n_frames=1275, max_length=60):
+def run_classes(
+    class_counts, sweeps, repeats, n_frames=1275, max_length=60, n_channels=1
+):
     """Fit time against n_classes, with and without the class moves."""
     from sksew.segmentation import GPHSMMSegmenter
 
-    trials, _ = make_trials(n_frames, 5, max_length, n_channels=1)
+    trials, _ = make_trials(n_frames, 5, max_length, n_channels=n_channels)
 
     def fit(n_classes, merge):
         model = GPHSMMSegmenter(
@@ -274,11 +280,21 @@ def main(argv=None):
         default=None,
         help="time whole fits against n_classes (default 3 5 10 20 30 50)",
     )
+    parser.add_argument("--frames", type=int, default=1275, help="with --classes")
+    parser.add_argument("--max-length", type=int, default=60, help="with --classes")
+    parser.add_argument("--channels", type=int, default=1, help="with --classes")
     args = parser.parse_args(argv)
     if args.classes is not None:
         counts = args.classes or CLASS_COUNTS
         sweeps = 5 if args.sweeps == 3 else args.sweeps
-        run_classes(counts, sweeps, args.repeats)
+        run_classes(
+            counts,
+            sweeps,
+            args.repeats,
+            n_frames=args.frames,
+            max_length=args.max_length,
+            n_channels=args.channels,
+        )
         return
     if args.one:
         impl, *nums = args.one

@@ -22,9 +22,11 @@ changes only:
 
 Gains are cached between rounds and dropped only when a move changes a class
 they depend on. All pure merges and all pure shifts are scored every round;
-the merge-and-shift variants only for the ``max(6, L)`` pairs with the best
+the merge-and-shift variants only for the ``max(10, L)`` pairs with the best
 pure-merge gain (``L`` classes with frames; the pure-merge gain is cheap), so a
-round costs ``O(L)`` GP solves after the first, not ``O(L^3)``.
+round costs ``O(L)`` GP solves after the first, not ``O(L^3)``. With at most 5
+classes in use every pair is scored: the search is the brute force's, move for
+move (ties go to the candidate the brute-force loop meets first).
 """
 
 import numpy as np
@@ -38,7 +40,7 @@ __all__ = ["MoveSearch", "merge_count_gains"]
 # Shift offsets of the moves, in frames.
 DELTAS = (-2, -1, 1, 2)
 # Pairs (by pure-merge gain) whose merge-and-shift variants are scored exactly.
-N_SHIFT_PAIRS = 6
+N_SHIFT_PAIRS = 10
 
 
 def _pair_term(p, q, eps):
