@@ -35,10 +35,14 @@ from scipy.special import gammaln
 from sksew.segmentation._gphsmm_kernels import segment_statistics
 from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
 
-__all__ = ["MoveSearch", "merge_count_gains"]
+__all__ = ["MoveSearch", "log_evidence_stack", "merge_count_gains"]
 
 # Shift offsets of the moves, in frames.
 DELTAS = (-2, -1, 1, 2)
+# The GP evidence runs in the compiled kernel above these many indices K or
+# classes in use; below, NumPy's batched solve costs about as much and saves a
+# small first fit the kernel's compilation.
+COMPILED_ABOVE = (20, 10)
 # Pairs (by pure-merge gain) whose merge-and-shift variants are scored exactly.
 N_SHIFT_PAIRS = 10
 
@@ -120,6 +124,67 @@ def merge_count_gains(trans, start, end, active, eps):
     return gains
 
 
+def log_evidence_stack(counts, sums, sumsq, kernel, beta):
+    """GP log evidence of each of a stack of classes, in one batched solve.
+
+    Exactly :func:`~sksew.segmentation._gp.gp_log_evidence` for every row,
+    without its per-call overhead: an index without frames gets an identity
+    row and column in the Gram matrix and a zero mean, which adds nothing to
+    the log determinant or the quadratic form, so all rows share one shape
+    and one batched Cholesky factorisation.
+
+    Parameters
+    ----------
+    counts : ndarray of shape (n, K)
+        Frames at each within-segment index, one row per class.
+    sums : ndarray of shape (n, K, D)
+        Sum of those frames.
+    sumsq : ndarray of shape (n, K)
+        Sum over frames and features of the squared values.
+    kernel : ndarray of shape (K, K)
+        Kernel matrix over the indices.
+    beta : float
+        Noise precision.
+
+    Returns
+    -------
+    log_evidence : ndarray of shape (n,)
+        The evidence of every row (0 for a row without frames).
+    """
+    n, n_index = counts.shape
+    n_features = sums.shape[2]
+    out = np.zeros(n)
+    rows = np.flatnonzero(counts.sum(axis=1) > 0)
+    if rows.size == 0:
+        return out
+    counts, sums, sumsq = counts[rows], sums[rows], sumsq[rows]
+    seen = counts > 0
+    safe = np.where(seen, counts, 1.0)
+    means = np.where(seen[:, :, None], sums / safe[:, :, None], 0.0)
+    pair = seen[:, :, None] & seen[:, None, :]
+    gram = np.where(pair, kernel[None], 0.0)
+    diag = np.arange(n_index)
+    gram[:, diag, diag] += np.where(seen, 1.0 / (beta * safe), 1.0)
+    chol = np.linalg.cholesky(gram)
+    # (L^-1 m)^T (L^-1 m) = m^T G^-1 m
+    half = np.linalg.solve(chol, means)
+    quad = np.sum(half * half, axis=(1, 2))
+    log_det = 2.0 * np.sum(np.log(chol[:, diag, diag]), axis=1)
+    n_seen = seen.sum(axis=1)
+    scatter = np.maximum(sumsq - counts * np.sum(means**2, axis=2), 0.0)
+    scatter = np.where(seen, scatter, 0.0)
+    within = np.where(
+        seen,
+        -0.5 * n_features * (counts - 1.0) * np.log(2.0 * np.pi / beta)
+        - 0.5 * n_features * np.log(safe),
+        0.0,
+    ).sum(axis=1) - 0.5 * beta * scatter.sum(axis=1)
+    out[rows] = (
+        -0.5 * (quad + n_features * (log_det + n_seen * np.log(2.0 * np.pi))) + within
+    )
+    return out
+
+
 class MoveSearch:
     """Greedy search over the class moves of one chain's current sample.
 
@@ -149,12 +214,17 @@ class MoveSearch:
         self.eps = eps
         self.n_shift_pairs = n_shift_pairs
         self.n_classes = stats.counts.shape[0]
+        n_used = int(np.count_nonzero(stats.counts.sum(axis=1) > 0))
+        self.compiled = (
+            stats.counts.shape[1] > COMPILED_ABOVE[0] or n_used > COMPILED_ABOVE[1]
+        )
         self.evidence = self._evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
 
     def _evidence(self, counts, sums, sumsq):
-        return log_evidence_batch(
+        evidence = log_evidence_batch if self.compiled else log_evidence_stack
+        return evidence(
             np.ascontiguousarray(counts),
             np.ascontiguousarray(sums),
             np.ascontiguousarray(sumsq),
@@ -222,31 +292,40 @@ class MoveSearch:
         sumsq[empty] = 0.0
         return touched, counts, sums, sumsq
 
-    def _shift_gain(self, dst, src, delta):
-        """Gain, without the count term, of moving ``src`` onto ``dst`` by
-        ``delta`` (cached); ``-inf`` when no bound-keeping version exists."""
-        key = (dst, src, delta)
-        if key in self._shifts:
-            return self._shifts[key][0]
-        depends = self._depends(src, dst)
-        moved = self.pk.moved(src, dst, delta, self.lengths)
-        if moved is None:
-            gain = -np.inf
-        else:
+    def _shift_gains(self, keys):
+        """Gains, without the count term, of the moves ``(dst, src, delta)``
+        with a shift (cached); ``-inf`` when no bound-keeping version exists.
+        The GP evidence of all the classes they touch is one batched call."""
+        log_len = self.chain.log_len
+        pending, blocks = [], []
+        for key in keys:
+            if key in self._shifts or key in pending:
+                continue
+            dst, src, delta = key
+            depends = self._depends(src, dst)
+            moved = self.pk.moved(src, dst, delta, self.lengths)
+            if moved is None:
+                self._shifts[key] = (-np.inf, depends)
+                continue
             changed = self._changed(moved)
             touched, counts, sums, sumsq = self._moved_statistics(moved, changed)
-            gain = float(
-                np.sum(self._evidence(counts, sums, sumsq))
-                - np.sum(self.evidence[touched])
-            )
             free = changed & self.pk.free
-            log_len = self.chain.log_len
-            gain += float(
+            length_gain = float(
                 np.sum(log_len[moved[1][free]]) - np.sum(log_len[self.lengths[free]])
             )
-            depends = depends | frozenset(touched.tolist())
-        self._shifts[key] = (gain, depends)
-        return gain
+            base = length_gain - float(np.sum(self.evidence[touched]))
+            pending.append(key)
+            blocks.append((counts, sums, sumsq, base, depends | set(touched.tolist())))
+        if pending:
+            values = self._evidence(
+                np.concatenate([b[0] for b in blocks]),
+                np.concatenate([b[1] for b in blocks]),
+                np.concatenate([b[2] for b in blocks]),
+            )
+            split = np.cumsum([len(b[0]) for b in blocks])[:-1]
+            for key, part, block in zip(pending, np.split(values, split), blocks):
+                self._shifts[key] = (float(np.sum(part)) + block[3], block[4])
+        return [self._shifts[k][0] for k in keys]
 
     def gains(self):
         """Gain of every candidate scored this round.
@@ -274,19 +353,21 @@ class MoveSearch:
                 # Both names give the same joint; the lower one is kept.
                 out[(int(x), int(y), 0)] = g
                 pairs.append((g, i, j))
-        for x in active:
-            for delta in DELTAS:
-                out[(int(x), int(x), delta)] = self._shift_gain(int(x), int(x), delta)
+        shifts = [(int(x), int(x), delta) for x in active for delta in DELTAS]
         pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
         if self.n_shift_pairs is not None:
             pairs = pairs[: max(self.n_shift_pairs, len(active))]
+        counted = []
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
-                dst, src = int(active[a]), int(active[b])
                 for delta in DELTAS:
-                    out[(dst, src, delta)] = (
-                        self._shift_gain(dst, src, delta) + count_gain[a, b]
-                    )
+                    shifts.append((int(active[a]), int(active[b]), delta))
+                    counted.append(count_gain[a, b])
+        values = self._shift_gains(shifts)
+        n_pure = len(shifts) - len(counted)
+        counted = [0.0] * n_pure + counted
+        for key, value, extra in zip(shifts, values, counted):
+            out[key] = value + extra
         return out
 
     def best(self, threshold):

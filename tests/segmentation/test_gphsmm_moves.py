@@ -16,8 +16,11 @@ from sksew.segmentation._gphsmm_gibbs import (
     _count_log_prob,
     _relabel_counts,
 )
-from sksew.segmentation._gphsmm_moves import MoveSearch, merge_count_gains
-from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+from sksew.segmentation._gphsmm_moves import (
+    MoveSearch,
+    log_evidence_stack,
+    merge_count_gains,
+)
 
 
 def _chain(units_task, seed, n_classes, n_sequences=2, sweeps=1):
@@ -69,14 +72,14 @@ def _full_gain(chain, search, key):
     return value - current, current
 
 
-def test_log_evidence_batch_equals_gp_log_evidence():
+def test_log_evidence_stack_equals_gp_log_evidence():
     rng = np.random.default_rng(0)
     kernel = index_kernel(12, [1.0, 1.0, 0.0, 16.0 / 144])
     counts = rng.integers(0, 4, size=(5, 12)).astype(float)
     counts[0] = 0.0  # an empty class
     sums = rng.normal(size=(5, 12, 3)) * counts[:, :, None]
     sumsq = (sums**2).sum(axis=2) / np.maximum(counts, 1) + counts
-    got = log_evidence_batch(counts, sums, sumsq, kernel, 7.0)
+    got = log_evidence_stack(counts, sums, sumsq, kernel, 7.0)
     want = [
         gp_log_evidence(c, s, q, kernel, 7.0) for c, s, q in zip(counts, sums, sumsq)
     ]
