@@ -101,7 +101,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     Parameters
     ----------
     n_classes : int, default=5
-        Most motion classes C: an upper bound. The class moves (see
+        Largest number of motion classes C, an upper bound. The moves (see
         `merge_classes` and Notes) empty the classes the data does not need;
         the classes kept are `n_classes_used_`. The cost of a sweep grows
         linearly with C, that of the class moves about linearly with the
