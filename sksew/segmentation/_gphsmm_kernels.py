@@ -75,7 +75,6 @@ def _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax):
         ring[slot, c, k] = cum + log_len[k] + g
 
 
-@njit(cache=True, nogil=True)
 def forward_filter(
     Y, means, inv_var, log_norm, log_len, kmin, kmax, log_start, log_end, log_trans
 ):
@@ -119,20 +118,79 @@ def forward_filter(
     """
     T = Y.shape[0]
     C = means.shape[0]
-    kmax = min(kmax, T)
-    n_slots = kmax + 1
-    ring = np.empty((n_slots, C, kmax + 1))
+    kmax_t = min(int(kmax), T)
+    ring = np.empty((kmax_t + 1, C, kmax_t + 1))
     alpha_sum = np.full((T + 1, C), -np.inf)
     start_msg = np.full((T, C), -np.inf)
+    back = np.empty((2, 1, 1), dtype=np.int64)  # unused when summing
+    log_marginal, _ = _forward_pass(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax_t,
+        log_start,
+        log_end,
+        log_trans,
+        False,
+        ring,
+        alpha_sum,
+        start_msg,
+        back,
+    )
+    return alpha_sum, start_msg, log_marginal
+
+
+@njit(cache=True, nogil=True)
+def _forward_pass(
+    Y,
+    means,
+    inv_var,
+    log_norm,
+    log_len,
+    kmin,
+    kmax,
+    log_start,
+    log_end,
+    log_trans,
+    maximise,
+    ring,
+    table,
+    start_msg,
+    back,
+):
+    """The forward recursion shared by :func:`forward_filter` and :func:`viterbi`.
+
+    One kernel for both (one compilation on a cold cache): sums over segment
+    lengths and previous classes in log space, or with ``maximise`` takes
+    their maxima and records the arguments in ``back[0]`` (best length of the
+    segment ending at ``t`` with class ``c``) and ``back[1]`` (best class
+    before a segment of class ``c`` starting at ``s``). ``kmax <= T``;
+    ``table`` (T + 1, C) and ``start_msg`` (T, C) come filled with ``-inf``,
+    ``back`` (2, T + 1, C) with ``0`` and ``-1``. Returns the log marginal (or
+    the log joint probability of the best segmentation) and the last
+    segment's best class (``-1`` when not maximising or when impossible).
+    """
+    T = Y.shape[0]
+    C = means.shape[0]
+    n_slots = kmax + 1
     for s in range(T + 1):
         if s > 0:
             k_hi = min(kmax, s)
             row = ring[s % n_slots]
             for c in range(C):
                 m = -np.inf
+                arg = 0
                 for k in range(kmin, k_hi + 1):
                     if row[c, k] > m:
                         m = row[c, k]
+                        arg = k
+                if maximise:
+                    table[s, c] = m
+                    back[0, s, c] = arg
+                    continue
                 if m == -np.inf:
                     continue
                 acc = 0.0
@@ -140,25 +198,27 @@ def forward_filter(
                     d = row[c, k] - m
                     if d > _NEGLIGIBLE:  # exp(-50) < 2e-22: below float64 eps
                         acc += np.exp(d)
-                alpha_sum[s, c] = m + np.log(acc)
+                table[s, c] = m + np.log(acc)
         if s == T:
             break
-        if s == 0:
-            for c in range(C):
+        for c in range(C):
+            if s == 0:
                 start_msg[0, c] = log_start[c]
-        else:
-            for c in range(C):
-                m = -np.inf
-                for cp in range(C):
-                    v = alpha_sum[s, cp] + log_trans[cp, c]
-                    if v > m:
-                        m = v
-                if m == -np.inf:
-                    continue
-                acc = 0.0
-                for cp in range(C):
-                    acc += np.exp(alpha_sum[s, cp] + log_trans[cp, c] - m)
-                start_msg[s, c] = m + np.log(acc)
+                continue
+            m = -np.inf
+            for cp in range(C):
+                v = table[s, cp] + log_trans[cp, c]
+                if v > m:
+                    m = v
+                    if maximise:
+                        back[1, s, c] = cp
+            if m == -np.inf or maximise:
+                start_msg[s, c] = m
+                continue
+            acc = 0.0
+            for cp in range(C):
+                acc += np.exp(table[s, cp] + log_trans[cp, c] - m)
+            start_msg[s, c] = m + np.log(acc)
         for c in range(C):
             _fill_ring(
                 ring,
@@ -173,19 +233,20 @@ def forward_filter(
                 kmax,
             )
     m = -np.inf
+    arg = -1
     for c in range(C):
-        v = alpha_sum[T, c] + log_end[c]
+        v = table[T, c] + log_end[c]
         if v > m:
             m = v
-    if m == -np.inf:
-        return alpha_sum, start_msg, -np.inf
+            arg = c
+    if m == -np.inf or maximise:
+        return m, arg
     acc = 0.0
     for c in range(C):
-        acc += np.exp(alpha_sum[T, c] + log_end[c] - m)
-    return alpha_sum, start_msg, m + np.log(acc)
+        acc += np.exp(table[T, c] + log_end[c] - m)
+    return m + np.log(acc), -1
 
 
-@njit(cache=True, nogil=True)
 def backward_sample(
     Y,
     means,
@@ -233,12 +294,51 @@ def backward_sample(
     """
     T = Y.shape[0]
     C = means.shape[0]
-    kmax = min(kmax, T)
-    n_max = T // kmin + 1
-    starts = np.empty(n_max, dtype=np.int64)
-    lengths = np.empty(n_max, dtype=np.int64)
-    classes = np.empty(n_max, dtype=np.int64)
-    w = np.empty((kmax - kmin + 1) * C)
+    kmax_t = min(int(kmax), T)
+    segs = np.empty((3, T // kmin + 1), dtype=np.int64)
+    w = np.empty((kmax_t - kmin + 1) * C)
+    n = _backward_sample(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax_t,
+        start_msg,
+        log_end,
+        log_trans,
+        rng,
+        segs,
+        w,
+    )
+    out = segs[:, :n][:, ::-1].copy()
+    return out[0], out[1], out[2]
+
+
+@njit(cache=True, nogil=True)
+def _backward_sample(
+    Y,
+    means,
+    inv_var,
+    log_norm,
+    log_len,
+    kmin,
+    kmax,
+    start_msg,
+    log_end,
+    log_trans,
+    rng,
+    segs,
+    w,
+):
+    """:func:`backward_sample` into ``segs`` (starts, lengths, classes), last first.
+
+    ``kmax <= T``; ``w`` holds ``(kmax - kmin + 1) * C`` floats. Returns the
+    number of segments drawn.
+    """
+    T = Y.shape[0]
+    C = means.shape[0]
     t = T
     nxt = -1
     n = 0
@@ -280,16 +380,15 @@ def backward_sample(
                 break
         k = kmin + pick // C
         c = pick % C
-        starts[n] = t - k
-        lengths[n] = k
-        classes[n] = c
+        segs[0, n] = t - k
+        segs[1, n] = k
+        segs[2, n] = c
         n += 1
         t -= k
         nxt = c
-    return starts[:n][::-1].copy(), lengths[:n][::-1].copy(), classes[:n][::-1].copy()
+    return n
 
 
-@njit(cache=True, nogil=True)
 def viterbi(
     Y, means, inv_var, log_norm, log_len, kmin, kmax, log_start, log_end, log_trans
 ):
@@ -328,72 +427,47 @@ def viterbi(
     """
     T = Y.shape[0]
     C = means.shape[0]
-    kmax = min(kmax, T)
-    n_slots = kmax + 1
-    ring = np.empty((n_slots, C, kmax + 1))
+    kmax_t = min(int(kmax), T)
+    ring = np.empty((kmax_t + 1, C, kmax_t + 1))
     best = np.full((T + 1, C), -np.inf)
-    best_k = np.zeros((T + 1, C), dtype=np.int64)
-    best_prev = np.full((T, C), -1, dtype=np.int64)
-    for s in range(T + 1):
-        if s > 0:
-            k_hi = min(kmax, s)
-            row = ring[s % n_slots]
-            for c in range(C):
-                m = -np.inf
-                arg = 0
-                for k in range(kmin, k_hi + 1):
-                    v = row[c, k]
-                    if v > m:
-                        m = v
-                        arg = k
-                best[s, c] = m
-                best_k[s, c] = arg
-        if s == T:
-            break
-        for c in range(C):
-            if s == 0:
-                g = log_start[c]
-            else:
-                g = -np.inf
-                for cp in range(C):
-                    v = best[s, cp] + log_trans[cp, c]
-                    if v > g:
-                        g = v
-                        best_prev[s, c] = cp
-            _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax)
-    log_prob = -np.inf
-    c = 0
-    for cc in range(C):
-        v = best[T, cc] + log_end[cc]
-        if v > log_prob:
-            log_prob = v
-            c = cc
-    n_max = T // kmin + 1
-    starts = np.empty(n_max, dtype=np.int64)
-    lengths = np.empty(n_max, dtype=np.int64)
-    classes = np.empty(n_max, dtype=np.int64)
-    if log_prob == -np.inf:
-        return starts[:0], lengths[:0], classes[:0], log_prob
-    t = T
-    n = 0
+    start_msg = np.full((T, C), -np.inf)
+    back = np.zeros((2, T + 1, C), dtype=np.int64)
+    back[1] = -1
+    log_prob, c = _forward_pass(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax_t,
+        log_start,
+        log_end,
+        log_trans,
+        True,
+        ring,
+        best,
+        start_msg,
+        back,
+    )
+    # back along the best path: a loop over segments, not frames, in Python
+    # (a kernel of its own would cost a compilation on a cold cache)
+    best_k, best_prev = back[0].tolist(), back[1].tolist()
+    starts, lengths, classes = [], [], []
+    t = T if log_prob > -np.inf else 0
+    c = int(c)
     while t > 0:
-        k = best_k[t, c]
-        starts[n] = t - k
-        lengths[n] = k
-        classes[n] = c
-        n += 1
+        k = best_k[t][c]
+        starts.append(t - k)
+        lengths.append(k)
+        classes.append(c)
         t -= k
         if t > 0:
-            c = best_prev[t, c]
-    return (
-        starts[:n][::-1].copy(),
-        lengths[:n][::-1].copy(),
-        classes[:n][::-1].copy(),
-        log_prob,
-    )
+            c = best_prev[t][c]
+    segs = np.array([starts[::-1], lengths[::-1], classes[::-1]], dtype=np.int64)
+    return segs[0], segs[1], segs[2], log_prob
 
 
-@njit(cache=True, nogil=True)
 def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
     """Per-class, per-index counts and sums of the frames of some segments.
 
@@ -415,10 +489,17 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
     sumsq : ndarray of shape (C, K)
         Sum of their squared values over frames and features.
     """
-    D = Y.shape[1]
     counts = np.zeros((n_classes, n_index))
-    sums = np.zeros((n_classes, n_index, D))
+    sums = np.zeros((n_classes, n_index, Y.shape[1]))
     sumsq = np.zeros((n_classes, n_index))
+    _segment_statistics(Y, starts, lengths, classes, counts, sums, sumsq)
+    return counts, sums, sumsq
+
+
+@njit(cache=True, nogil=True)
+def _segment_statistics(Y, starts, lengths, classes, counts, sums, sumsq):
+    """:func:`segment_statistics` added into zeroed ``counts, sums, sumsq``."""
+    D = Y.shape[1]
     for j in range(starts.shape[0]):
         c = classes[j]
         s = starts[j]
@@ -428,10 +509,8 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
                 v = Y[s + i, d]
                 sums[c, i, d] += v
                 sumsq[c, i] += v * v
-    return counts, sums, sumsq
 
 
-@njit(cache=True, nogil=True)
 def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classes):
     """Emission log-likelihood of each given segment.
 
@@ -454,6 +533,15 @@ def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classe
         ``sum_i log N(Y[start + i] | class GP at index i)``.
     """
     out = np.zeros(starts.shape[0])
+    _segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classes, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _segment_log_likelihoods(
+    Y, means, inv_var, log_norm, starts, lengths, classes, out
+):
+    """:func:`segment_log_likelihoods` into ``out``."""
     for j in range(starts.shape[0]):
         acc = 0.0
         for i in range(lengths[j]):
@@ -461,4 +549,3 @@ def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classe
                 Y, starts[j] + i, means, inv_var, log_norm, classes[j], i
             )
         out[j] = acc
-    return out

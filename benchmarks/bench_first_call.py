@@ -1,0 +1,254 @@
+"""Time of the first call after ``pip install``: imports and first fits.
+
+Every case runs in a fresh Python process, with numba's cache in a new
+temporary directory (``NUMBA_CACHE_DIR``), so nothing compiled by an earlier
+run or by the test suite is reused:
+
+* ``import sksew`` and each subpackage (``sksew.io``, ``.preprocessing``,
+  ``.segmentation``, ``.neighbors``, ``.metrics``, ``.datasets``,
+  ``.plotting``), and the import of each subpackage's public names
+  (``from sksew.neighbors import *``), warm: one untimed process first fills
+  the numba cache and the OS file cache;
+* the first GP-HSMM fit: ``GPHSMMSegmenter(n_classes=3, min_length=5,
+  max_length=20)`` (every other setting at its default) on two 2-D trials of
+  300 frames;
+* the first DTW fit + predict: ``DTWNearestTemplate()`` fitted on 10 trials
+  of 20 to 40 frames (2 channels) and predicting them, then the same with
+  ``n_neighbors=3`` (as ``bench_dtw.py``'s first-call line).
+
+Each fit case runs cold (empty cache: numba compiles every kernel the call
+needs) and then warm (a second process that loads the kernels the cold run
+cached). The time reported is the wall time of the call itself
+(``time.perf_counter`` around it); the import of the estimator's module and
+the making of the data are timed apart and shown in their own column. Each
+figure is the median over ``--repeats`` rounds (each with a new cache
+directory); the machine's load (``os.getloadavg``) is printed with them.
+
+Usage::
+
+    python benchmarks/bench_first_call.py               # all cases, 3 rounds
+    python benchmarks/bench_first_call.py --repeats 5 --cases gphsmm dtw
+    python benchmarks/bench_first_call.py --cases imports --importtime 15
+
+``--importtime N`` also prints, for each subpackage, the ``N`` modules with the
+largest own import time (``python -X importtime``, warm) and the same summed by
+top-level package, which is where a slow import is found. ``--signatures``
+prints, after the warm GP-HSMM fit and DTW fit + predict, how many
+specialisations each numba kernel holds (each one is a compilation on a cold
+cache; more than one per kernel means a call site passes other types).
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from collections import Counter
+
+SUBPACKAGES = (
+    "sksew",
+    "sksew.io",
+    "sksew.preprocessing",
+    "sksew.segmentation",
+    "sksew.neighbors",
+    "sksew.metrics",
+    "sksew.datasets",
+    "sksew.plotting",
+)
+
+# Each snippet prints one JSON object: {"import": s, "call": s, ...}.
+_IMPORT = """
+import json, time
+t0 = time.perf_counter()
+import {mod}
+t1 = time.perf_counter()
+from {mod} import *
+t2 = time.perf_counter()
+print(json.dumps({{"import": t1 - t0, "names": t2 - t0}}))
+"""
+
+_SIGNATURES = """
+import importlib
+from numba.core.registry import CPUDispatcher
+sigs = {}
+for name in ("sksew.segmentation._gphsmm_kernels", "sksew.metrics._dtw_kernels",
+             "sksew.segmentation._regime_kernels"):
+    mod = importlib.import_module(name)
+    for attr, obj in vars(mod).items():
+        if isinstance(obj, CPUDispatcher) and obj.signatures:
+            sigs[name.rsplit(".", 1)[1] + "." + attr] = [str(s) for s in obj.signatures]
+out["signatures"] = sigs
+"""
+
+_GPHSMM = """
+import json, time, warnings
+t0 = time.perf_counter()
+import numpy as np
+from sksew.segmentation import GPHSMMSegmenter
+rng = np.random.default_rng(0)
+t = np.arange(300) / 30.0
+X = [np.column_stack([np.sin(2.0 * t + p), np.cos(3.0 * t + p)])
+     + 0.05 * rng.normal(size=(300, 2)) for p in (0.0, 1.0)]
+t1 = time.perf_counter()
+warnings.simplefilter("ignore")
+GPHSMMSegmenter(n_classes=3, min_length=5, max_length=20, random_state=0).fit(X)
+t2 = time.perf_counter()
+out = {{"import": t1 - t0, "call": t2 - t1}}
+{signatures}
+print(json.dumps(out))
+"""
+
+_DTW = """
+import json, time
+t0 = time.perf_counter()
+import numpy as np
+from sksew.neighbors import DTWNearestTemplate
+rng = np.random.default_rng(0)
+X = [rng.normal(size=(int(n), 2)) for n in rng.integers(20, 40, 10)]
+t1 = time.perf_counter()
+DTWNearestTemplate().fit(X, [0, 1] * 5).predict(X)
+DTWNearestTemplate(n_neighbors=3).fit(X, [0, 1] * 5).predict(X)
+t2 = time.perf_counter()
+out = {{"import": t1 - t0, "call": t2 - t1}}
+{signatures}
+print(json.dumps(out))
+"""
+
+
+def run(code, cache_dir, *args):
+    """Run ``code`` in a fresh interpreter with numba's cache in ``cache_dir``."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    env.pop("NUMBA_DISABLE_JIT", None)
+    out = subprocess.run(
+        [sys.executable, *args, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if out.returncode:
+        raise RuntimeError(f"case failed:\n{code}\n{out.stderr}")
+    return out
+
+
+def time_imports(repeats):
+    """Median warm import times per subpackage: {mod: (import, names)}."""
+    results = {}
+    with tempfile.TemporaryDirectory() as cache:
+        for mod in SUBPACKAGES:
+            code = _IMPORT.format(mod=mod)
+            run(code, cache)  # fills numba's cache and the file cache
+            runs = [json.loads(run(code, cache).stdout) for _ in range(repeats)]
+            results[mod] = (
+                statistics.median(r["import"] for r in runs),
+                statistics.median(r["names"] for r in runs),
+            )
+    return results
+
+
+def import_offenders(mod, top):
+    """The ``top`` largest own import times (ms) of ``import mod``, and by package."""
+    with tempfile.TemporaryDirectory() as cache:
+        code = f"from {mod} import *"
+        run(code, cache)
+        err = run(code, cache, "-X", "importtime").stderr
+    own, by_package = [], Counter()
+    for line in err.splitlines():
+        if not line.startswith("import time:") or "self [us]" in line:
+            continue
+        self_us, _, name = line[len("import time:") :].split("|")
+        name = name.strip()
+        own.append((int(self_us) / 1000, name))
+        parts = name.split(".")
+        by_package[".".join(parts[:2]) if parts[0] == "sksew" else parts[0]] += (
+            int(self_us) / 1000
+        )
+    own.sort(reverse=True)
+    return own[:top], by_package.most_common(top)
+
+
+def time_fit(template, repeats, signatures):
+    """Median cold and warm times of a fit case; warm run's kernel signatures."""
+    cold, warm, sigs = [], [], None
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            cold.append(json.loads(run(template.format(signatures=""), cache).stdout))
+            code = template.format(signatures=_SIGNATURES if signatures else "")
+            res = json.loads(run(code, cache).stdout)
+            sigs = res.pop("signatures", None)
+            warm.append(res)
+    med = {
+        f"{state} {key}": statistics.median(r[key] for r in runs)
+        for state, runs in (("cold", cold), ("warm", warm))
+        for key in ("import", "call")
+    }
+    return med, sigs
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--cases",
+        nargs="+",
+        choices=("imports", "gphsmm", "dtw"),
+        default=["imports", "gphsmm", "dtw"],
+    )
+    parser.add_argument(
+        "--importtime",
+        type=int,
+        default=0,
+        metavar="N",
+        help="print the N slowest modules of each subpackage's import",
+    )
+    parser.add_argument(
+        "--signatures",
+        action="store_true",
+        help="print the numba specialisations each fit case compiles",
+    )
+    args = parser.parse_args(argv)
+    print(f"python {sys.version.split()[0]}, load average {os.getloadavg()}")
+
+    if "imports" in args.cases:
+        print(f"\nwarm imports, median of {args.repeats} (s)")
+        print(f"{'module':<22} {'import mod':>10} {'from mod import *':>18}")
+        for mod, (imp, names) in time_imports(args.repeats).items():
+            print(f"{mod:<22} {imp:>10.3f} {names:>18.3f}")
+        if args.importtime:
+            for mod in SUBPACKAGES:
+                own, by_package = import_offenders(mod, args.importtime)
+                print(f"\nfrom {mod} import *: own import time (ms)")
+                for ms, name in own:
+                    print(f"  {ms:8.1f}  {name}")
+                print("  by package: " + ", ".join(f"{p} {ms:.0f}" for p, ms in by_package))
+
+    cases = {"gphsmm": ("first GP-HSMM fit", _GPHSMM), "dtw": ("first DTW fit+predict", _DTW)}
+    rows = []
+    for key in ("gphsmm", "dtw"):
+        if key in args.cases:
+            label, template = cases[key]
+            med, sigs = time_fit(template, args.repeats, args.signatures)
+            rows.append((label, med))
+            if sigs is not None:
+                print(f"\n{label}: numba specialisations after the fit")
+                for name, s in sorted(sigs.items()):
+                    print(f"  {len(s)}  {name}")
+                    if len(s) > 1:
+                        for one in s:
+                            print(f"       {one}")
+    if rows:
+        print(f"\nfirst calls in fresh processes, median of {args.repeats} (s)")
+        print(f"{'case':<24} {'cold call':>9} {'warm call':>9} {'import+data':>12}")
+        for label, med in rows:
+            print(
+                f"{label:<24} {med['cold call']:>9.3f} {med['warm call']:>9.3f} "
+                f"{med['warm import']:>12.3f}"
+            )
+    print(f"load average at the end {os.getloadavg()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
