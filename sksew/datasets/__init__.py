@@ -1,12 +1,6 @@
 """Simulated sewing recordings with ground truth."""
 
-from sksew.datasets._calibration import (
-    NOMINAL_GAIN,
-    calibration_parameters,
-    make_calibration_sweep,
-)
-from sksew.datasets._pickup import PICKUP_FINGERS, make_pickup_trials
-from sksew.datasets._sewing import SEWING_MARKERS, make_sewing_session
+from sksew._lazy import attach
 
 __all__ = [
     "NOMINAL_GAIN",
@@ -17,3 +11,17 @@ __all__ = [
     "make_pickup_trials",
     "make_sewing_session",
 ]
+
+# Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "sksew.datasets._calibration": [
+            "NOMINAL_GAIN",
+            "calibration_parameters",
+            "make_calibration_sweep",
+        ],
+        "sksew.datasets._pickup": ["PICKUP_FINGERS", "make_pickup_trials"],
+        "sksew.datasets._sewing": ["SEWING_MARKERS", "make_sewing_session"],
+    },
+)

@@ -1,19 +1,6 @@
 """Device readers and writers, and the bridge to trial collections."""
 
-from sksew.exceptions import FormatError
-from sksew.io._c3d import read_c3d, write_c3d
-from sksew.io._model import load_model, save_model
-from sksew.io._motive_read import read_motive
-from sksew.io._motive_write import write_motive
-from sksew.io._shokac import read_shokac, write_shokac
-from sksew.io._shokac_serial import (
-    ShokacSerialReader,
-    read_shokac_serial,
-    stream_shokac,
-)
-from sksew.io._split import split_trials
-from sksew.io._tidy import from_trials, labels_to_frame, to_trials
-from sksew.utils._trial_list import Trials
+from sksew._lazy import attach
 
 __all__ = [
     "FormatError",
@@ -34,3 +21,25 @@ __all__ = [
     "write_motive",
     "write_shokac",
 ]
+
+# Names are imported on first use (sksew/_lazy.py): a reader imports only what
+# it needs, and importing the package is cheap.
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "sksew.exceptions": ["FormatError"],
+        "sksew.io._c3d": ["read_c3d", "write_c3d"],
+        "sksew.io._model": ["load_model", "save_model"],
+        "sksew.io._motive_read": ["read_motive"],
+        "sksew.io._motive_write": ["write_motive"],
+        "sksew.io._shokac": ["read_shokac", "write_shokac"],
+        "sksew.io._shokac_serial": [
+            "ShokacSerialReader",
+            "read_shokac_serial",
+            "stream_shokac",
+        ],
+        "sksew.io._split": ["split_trials"],
+        "sksew.io._tidy": ["from_trials", "labels_to_frame", "to_trials"],
+        "sksew.utils._trial_list": ["Trials"],
+    },
+)

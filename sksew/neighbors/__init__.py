@@ -1,5 +1,10 @@
 """Classification of trials by their nearest templates."""
 
-from sksew.neighbors._dtw_template import DTWNearestTemplate
+from sksew._lazy import attach
 
 __all__ = ["DTWNearestTemplate"]
+
+# Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
+__getattr__, __dir__ = attach(
+    __name__, {"sksew.neighbors._dtw_template": ["DTWNearestTemplate"]}
+)

@@ -6,12 +6,7 @@ extra ``plot`` (``pip install "sksew[plot]"``); it is imported only when a
 figure is drawn.
 """
 
-from sksew.plotting._force import plot_calibration, plot_force_traces
-from sksew.plotting._segmentation import (
-    plot_hand_paths,
-    plot_motion_primitives,
-    plot_segmentation,
-)
+from sksew._lazy import attach
 
 __all__ = [
     "plot_calibration",
@@ -20,3 +15,16 @@ __all__ = [
     "plot_motion_primitives",
     "plot_segmentation",
 ]
+
+# Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "sksew.plotting._force": ["plot_calibration", "plot_force_traces"],
+        "sksew.plotting._segmentation": [
+            "plot_hand_paths",
+            "plot_motion_primitives",
+            "plot_segmentation",
+        ],
+    },
+)

@@ -1,13 +1,6 @@
 """Conditioning of force and marker signals before segmentation and classification."""
 
-from sksew.preprocessing._calibration import (
-    FingerWidthCalibrator,
-    calibration_rmse,
-    combine_calibrators,
-)
-from sksew.preprocessing._filter import LowPassFilter
-from sksew.preprocessing._gaps import GapFiller, gap_table
-from sksew.preprocessing._projection import PlanarProjector
+from sksew._lazy import attach
 
 __all__ = [
     "FingerWidthCalibrator",
@@ -18,3 +11,18 @@ __all__ = [
     "combine_calibrators",
     "gap_table",
 ]
+
+# Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "sksew.preprocessing._calibration": [
+            "FingerWidthCalibrator",
+            "calibration_rmse",
+            "combine_calibrators",
+        ],
+        "sksew.preprocessing._filter": ["LowPassFilter"],
+        "sksew.preprocessing._gaps": ["GapFiller", "gap_table"],
+        "sksew.preprocessing._projection": ["PlanarProjector"],
+    },
+)

@@ -1,6 +1,14 @@
 """Unsupervised segmentation of motion trials into recurring classes and regimes."""
 
-from sksew.segmentation._gphsmm import GPHSMMSegmenter
-from sksew.segmentation._regime import RegimeSegmenter
+from sksew._lazy import attach
 
 __all__ = ["GPHSMMSegmenter", "RegimeSegmenter"]
+
+# Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "sksew.segmentation._gphsmm": ["GPHSMMSegmenter"],
+        "sksew.segmentation._regime": ["RegimeSegmenter"],
+    },
+)

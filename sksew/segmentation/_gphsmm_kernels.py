@@ -20,10 +20,19 @@ features):
 Nothing here stores a (T, K, C) table: the forward pass keeps the ``W`` of the
 last ``K`` starts in a ring buffer, and backward sampling recomputes the few
 ``W`` it needs, so memory is O(T C + K**2 C).
+
+A quick first call (issue 11): each compiled kernel costs a compilation on a
+cold numba cache, so the public functions are plain Python that allocate the
+outputs and call few compiled kernels (``_forward_pass`` serves both
+:func:`forward_filter` and :func:`viterbi`; no kernel allocates, since every
+NumPy allocation routine is a compilation of its own), all with one dtype
+and layout (float64 and int64, C-contiguous). numba itself is imported when a
+public function first runs, not when the estimator is imported.
 """
 
+import threading
+
 import numpy as np
-from numba import njit
 
 __all__ = [
     "backward_sample",
@@ -38,8 +47,39 @@ __all__ = [
 # than 2e-22 relative, far below float64 resolution even summed over K terms.
 _NEGLIGIBLE = -50.0
 
+_KERNELS = []  # names of the functions marked @_kernel
+_JIT_LOCK = threading.Lock()
+_JIT_DONE = False
 
-@njit(cache=True, nogil=True)
+
+def _kernel(func):
+    """Mark ``func`` to become ``njit(cache=True, nogil=True)`` at :func:`_jit`."""
+    _KERNELS.append(func.__name__)
+    return func
+
+
+def _jit():
+    """Import numba and replace every marked function here by its dispatcher.
+
+    Runs once, on the first call of a public function. Kernels call each other
+    through this module's globals, so once replaced they call the compiled
+    versions; numba compiles each one lazily, on its first call, and caches it
+    (``cache=True``) beside this file or in ``NUMBA_CACHE_DIR``.
+    """
+    global _JIT_DONE
+    if _JIT_DONE:
+        return
+    with _JIT_LOCK:
+        if not _JIT_DONE:
+            from numba import njit
+
+            namespace = globals()
+            for name in _KERNELS:
+                namespace[name] = njit(cache=True, nogil=True)(namespace[name])
+            _JIT_DONE = True
+
+
+@_kernel
 def _frame_log_density(Y, t, means, inv_var, log_norm, c, i):
     sq = 0.0
     for d in range(Y.shape[1]):
@@ -48,7 +88,7 @@ def _frame_log_density(Y, t, means, inv_var, log_norm, c, i):
     return log_norm[c, i] - 0.5 * inv_var[c, i] * sq
 
 
-@njit(cache=True, nogil=True)
+@_kernel
 def _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax):
     """Write ``W(s, k, c)`` for ``k = 1..min(kmax, T - s)`` into ``ring``.
 
@@ -116,6 +156,7 @@ def forward_filter(
     log_marginal : float
         ``log p(Y)``, summed over all segmentations and classes.
     """
+    _jit()
     T = Y.shape[0]
     C = means.shape[0]
     kmax_t = min(int(kmax), T)
@@ -143,7 +184,7 @@ def forward_filter(
     return alpha_sum, start_msg, log_marginal
 
 
-@njit(cache=True, nogil=True)
+@_kernel
 def _forward_pass(
     Y,
     means,
@@ -292,6 +333,7 @@ def backward_sample(
     starts, lengths, classes : ndarray of shape (n_segments,)
         Int64 segments in time order; ``lengths`` sum to ``T``.
     """
+    _jit()
     T = Y.shape[0]
     C = means.shape[0]
     kmax_t = min(int(kmax), T)
@@ -316,7 +358,7 @@ def backward_sample(
     return out[0], out[1], out[2]
 
 
-@njit(cache=True, nogil=True)
+@_kernel
 def _backward_sample(
     Y,
     means,
@@ -425,6 +467,7 @@ def viterbi(
         Log joint probability of ``Y`` and the returned segmentation
         (``-inf`` when no segmentation of ``T`` frames is possible).
     """
+    _jit()
     T = Y.shape[0]
     C = means.shape[0]
     kmax_t = min(int(kmax), T)
@@ -489,6 +532,7 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
     sumsq : ndarray of shape (C, K)
         Sum of their squared values over frames and features.
     """
+    _jit()
     counts = np.zeros((n_classes, n_index))
     sums = np.zeros((n_classes, n_index, Y.shape[1]))
     sumsq = np.zeros((n_classes, n_index))
@@ -496,7 +540,7 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
     return counts, sums, sumsq
 
 
-@njit(cache=True, nogil=True)
+@_kernel
 def _segment_statistics(Y, starts, lengths, classes, counts, sums, sumsq):
     """:func:`segment_statistics` added into zeroed ``counts, sums, sumsq``."""
     D = Y.shape[1]
@@ -532,12 +576,13 @@ def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classe
     log_lik : ndarray of shape (n_segments,)
         ``sum_i log N(Y[start + i] | class GP at index i)``.
     """
+    _jit()
     out = np.zeros(starts.shape[0])
     _segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classes, out)
     return out
 
 
-@njit(cache=True, nogil=True)
+@_kernel
 def _segment_log_likelihoods(
     Y, means, inv_var, log_norm, starts, lengths, classes, out
 ):

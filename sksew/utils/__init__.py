@@ -1,5 +1,11 @@
 """Utilities shared by sksew estimators."""
 
-from sksew.utils.discovery import all_estimators
+from sksew._lazy import attach
 
 __all__ = ["all_estimators"]
+
+# Names are imported on first use (sksew/_lazy.py): the private helpers
+# (sksew.utils._trials, ...) import without scikit-learn's estimator checks.
+__getattr__, __dir__ = attach(
+    __name__, {"sksew.utils.discovery": ["all_estimators"]}, submodules=("discovery",)
+)
