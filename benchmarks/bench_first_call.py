@@ -222,9 +222,13 @@ def main(argv=None):
                 print(f"\nfrom {mod} import *: own import time (ms)")
                 for ms, name in own:
                     print(f"  {ms:8.1f}  {name}")
-                print("  by package: " + ", ".join(f"{p} {ms:.0f}" for p, ms in by_package))
+                packages = ", ".join(f"{p} {ms:.0f}" for p, ms in by_package)
+                print(f"  by package: {packages}")
 
-    cases = {"gphsmm": ("first GP-HSMM fit", _GPHSMM), "dtw": ("first DTW fit+predict", _DTW)}
+    cases = {
+        "gphsmm": ("first GP-HSMM fit", _GPHSMM),
+        "dtw": ("first DTW fit+predict", _DTW),
+    }
     rows = []
     for key in ("gphsmm", "dtw"):
         if key in args.cases:
