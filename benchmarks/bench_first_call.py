@@ -33,7 +33,7 @@ Usage::
 ``--importtime N`` also prints, for each subpackage, the ``N`` modules with the
 largest own import time (``python -X importtime``, warm) and the same summed by
 top-level package, which is where a slow import is found. ``--signatures``
-prints, after the warm GP-HSMM fit and DTW fit + predict, how many
+prints, after the cold GP-HSMM fit and DTW fit + predict, how many
 specialisations each numba kernel holds (each one is a compilation on a cold
 cache; more than one per kernel means a call site passes other types).
 """
@@ -170,15 +170,15 @@ def import_offenders(mod, top):
 
 
 def time_fit(template, repeats, signatures):
-    """Median cold and warm times of a fit case; warm run's kernel signatures."""
+    """Median cold and warm times of a fit case; cold run's kernel signatures."""
     cold, warm, sigs = [], [], None
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as cache:
-            cold.append(json.loads(run(template.format(signatures=""), cache).stdout))
             code = template.format(signatures=_SIGNATURES if signatures else "")
             res = json.loads(run(code, cache).stdout)
-            sigs = res.pop("signatures", None)
-            warm.append(res)
+            sigs = res.pop("signatures", None)  # all compiled, callees too
+            cold.append(res)
+            warm.append(json.loads(run(template.format(signatures=""), cache).stdout))
     med = {
         f"{state} {key}": statistics.median(r[key] for r in runs)
         for state, runs in (("cold", cold), ("warm", warm))
@@ -236,7 +236,7 @@ def main(argv=None):
             med, sigs = time_fit(template, args.repeats, args.signatures)
             rows.append((label, med))
             if sigs is not None:
-                print(f"\n{label}: numba specialisations after the fit")
+                print(f"\n{label}: numba specialisations after the cold call")
                 for name, s in sorted(sigs.items()):
                     print(f"  {len(s)}  {name}")
                     if len(s) > 1:

@@ -576,21 +576,20 @@ def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classe
     log_lik : ndarray of shape (n_segments,)
         ``sum_i log N(Y[start + i] | class GP at index i)``.
     """
-    _jit()
-    out = np.zeros(starts.shape[0])
-    _segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classes, out)
-    return out
-
-
-@_kernel
-def _segment_log_likelihoods(
-    Y, means, inv_var, log_norm, starts, lengths, classes, out
-):
-    """:func:`segment_log_likelihoods` into ``out``."""
-    for j in range(starts.shape[0]):
-        acc = 0.0
-        for i in range(lengths[j]):
-            acc += _frame_log_density(
-                Y, starts[j] + i, means, inv_var, log_norm, classes[j], i
-            )
-        out[j] = acc
+    # Vectorised NumPy, not a kernel: it runs once per fit (the segment table),
+    # and a kernel would cost a compilation on a cold cache. Every sum runs in
+    # the kernels' order (features, then frames in order), so the result is
+    # the one _frame_log_density's sums give, to the last bit.
+    lengths = np.asarray(lengths, dtype=np.int64)
+    seg = np.repeat(np.arange(lengths.shape[0]), lengths)
+    first = np.cumsum(lengths) - lengths
+    index = np.arange(seg.shape[0]) - first[seg]
+    frame = np.asarray(starts, dtype=np.int64)[seg] + index
+    c = np.asarray(classes, dtype=np.int64)[seg]
+    resid = Y[frame] - means[c, index]
+    sq = np.zeros(seg.shape[0])
+    for d in range(Y.shape[1]):
+        sq += resid[:, d] * resid[:, d]
+    dens = log_norm[c, index] - 0.5 * inv_var[c, index] * sq
+    out = np.bincount(seg, weights=dens, minlength=lengths.shape[0])
+    return out.astype(np.float64, copy=False)  # int64 when there is no segment

@@ -246,7 +246,7 @@ def test_kernels_do_not_write_into_inputs():
     )
 
 
-def test_fit_compiles_each_kernel_once():
+def test_fit_compiles_each_kernel_once(monkeypatch):
     # a second specialisation of a kernel (int32 lengths, a float kmax, an
     # A-layout array...) is a second compilation on a cold cache
     from sksew.segmentation import GPHSMMSegmenter
@@ -254,14 +254,19 @@ def test_fit_compiles_each_kernel_once():
 
     if os.environ.get("NUMBA_DISABLE_JIT", "0") != "0":
         pytest.skip("no specialisations without the JIT")
+    from numba import njit
+
+    kernels._jit()
+    fresh = {}  # new dispatchers, without the other tests' specialisations
+    for name in kernels._KERNELS:
+        fresh[name] = njit(cache=True, nogil=True)(getattr(kernels, name).py_func)
+        monkeypatch.setattr(kernels, name, fresh[name])
     rng = np.random.default_rng(0)
     t = np.arange(120) / 12.0
     X = [np.column_stack([np.sin(t), np.cos(2 * t)]) + 0.05 * rng.normal(size=(120, 2))]
     model = GPHSMMSegmenter(n_classes=3, min_length=3, max_length=10, n_init=2)
     model.set_params(random_state=0).fit(X + [x[::-1].copy() for x in X])
     model.predict(X)
-    compiled = {name: getattr(kernels, name) for name in kernels._KERNELS}
-    assert all(hasattr(d, "signatures") for d in compiled.values())
-    used = {name: d.signatures for name, d in compiled.items() if d.signatures}
+    used = {name: d.signatures for name, d in fresh.items() if d.signatures}
     assert {"_forward_pass", "_backward_sample", "_segment_statistics"} <= set(used)
     assert {name: len(s) for name, s in used.items()} == dict.fromkeys(used, 1)
