@@ -19,7 +19,9 @@ run or by the test suite is reused:
 Each fit case runs cold (empty cache: numba compiles every kernel the call
 needs) and then warm (a second process that loads the kernels the cold run
 cached). The time reported is the wall time of the call itself
-(``time.perf_counter`` around it); the import of the estimator's module and
+(``time.perf_counter`` around it), with the process's CPU time beside it
+(``time.process_time``: on a loaded machine it stays near the quiet wall
+time while the wall time grows); the import of the estimator's module and
 the making of the data are timed apart and shown in their own column. Each
 figure is the median over ``--repeats`` rounds (each with a new cache
 directory); the machine's load (``os.getloadavg``) is printed with them.
@@ -61,12 +63,12 @@ SUBPACKAGES = (
 # Each snippet prints one JSON object: {"import": s, "call": s, ...}.
 _IMPORT = """
 import json, time
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 import {mod}
 t1 = time.perf_counter()
 from {mod} import *
-t2 = time.perf_counter()
-print(json.dumps({{"import": t1 - t0, "names": t2 - t0}}))
+t2, c2 = time.perf_counter(), time.process_time()
+print(json.dumps({{"import": t1 - t0, "names": t2 - t0, "names cpu": c2 - c0}}))
 """
 
 _SIGNATURES = """
@@ -91,11 +93,11 @@ rng = np.random.default_rng(0)
 t = np.arange(300) / 30.0
 X = [np.column_stack([np.sin(2.0 * t + p), np.cos(3.0 * t + p)])
      + 0.05 * rng.normal(size=(300, 2)) for p in (0.0, 1.0)]
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 warnings.simplefilter("ignore")
 GPHSMMSegmenter(n_classes=3, min_length=5, max_length=20, random_state=0).fit(X)
-t2 = time.perf_counter()
-out = {{"import": t1 - t0, "call": t2 - t1}}
+t2, c2 = time.perf_counter(), time.process_time()
+out = {{"import": t1 - t0, "call": t2 - t1, "call cpu": c2 - c1}}
 {signatures}
 print(json.dumps(out))
 """
@@ -107,11 +109,11 @@ import numpy as np
 from sksew.neighbors import DTWNearestTemplate
 rng = np.random.default_rng(0)
 X = [rng.normal(size=(int(n), 2)) for n in rng.integers(20, 40, 10)]
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 DTWNearestTemplate().fit(X, [0, 1] * 5).predict(X)
 DTWNearestTemplate(n_neighbors=3).fit(X, [0, 1] * 5).predict(X)
-t2 = time.perf_counter()
-out = {{"import": t1 - t0, "call": t2 - t1}}
+t2, c2 = time.perf_counter(), time.process_time()
+out = {{"import": t1 - t0, "call": t2 - t1, "call cpu": c2 - c1}}
 {signatures}
 print(json.dumps(out))
 """
@@ -141,9 +143,9 @@ def time_imports(repeats):
             code = _IMPORT.format(mod=mod)
             run(code, cache)  # fills numba's cache and the file cache
             runs = [json.loads(run(code, cache).stdout) for _ in range(repeats)]
-            results[mod] = (
-                statistics.median(r["import"] for r in runs),
-                statistics.median(r["names"] for r in runs),
+            results[mod] = tuple(
+                statistics.median(r[key] for r in runs)
+                for key in ("import", "names", "names cpu")
             )
     return results
 
@@ -182,7 +184,7 @@ def time_fit(template, repeats, signatures):
     med = {
         f"{state} {key}": statistics.median(r[key] for r in runs)
         for state, runs in (("cold", cold), ("warm", warm))
-        for key in ("import", "call")
+        for key in ("import", "call", "call cpu")
     }
     return med, sigs
 
@@ -213,9 +215,11 @@ def main(argv=None):
 
     if "imports" in args.cases:
         print(f"\nwarm imports, median of {args.repeats} (s)")
-        print(f"{'module':<22} {'import mod':>10} {'from mod import *':>18}")
-        for mod, (imp, names) in time_imports(args.repeats).items():
-            print(f"{mod:<22} {imp:>10.3f} {names:>18.3f}")
+        print(
+            f"{'module':<22} {'import mod':>10} {'from mod import *':>18} {'(cpu)':>7}"
+        )
+        for mod, (imp, names, cpu) in time_imports(args.repeats).items():
+            print(f"{mod:<22} {imp:>10.3f} {names:>18.3f} {cpu:>7.3f}")
         if args.importtime:
             for mod in SUBPACKAGES:
                 own, by_package = import_offenders(mod, args.importtime)
@@ -244,10 +248,14 @@ def main(argv=None):
                             print(f"       {one}")
     if rows:
         print(f"\nfirst calls in fresh processes, median of {args.repeats} (s)")
-        print(f"{'case':<24} {'cold call':>9} {'warm call':>9} {'import+data':>12}")
+        print(
+            f"{'case':<24} {'cold call':>9} {'(cpu)':>7} {'warm call':>9} "
+            f"{'(cpu)':>7} {'import+data':>12}"
+        )
         for label, med in rows:
             print(
-                f"{label:<24} {med['cold call']:>9.3f} {med['warm call']:>9.3f} "
+                f"{label:<24} {med['cold call']:>9.3f} {med['cold call cpu']:>7.3f} "
+                f"{med['warm call']:>9.3f} {med['warm call cpu']:>7.3f} "
                 f"{med['warm import']:>12.3f}"
             )
     print(f"load average at the end {os.getloadavg()}")
