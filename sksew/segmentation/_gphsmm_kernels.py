@@ -20,10 +20,19 @@ features):
 Nothing here stores a (T, K, C) table: the forward pass keeps the ``W`` of the
 last ``K`` starts in a ring buffer, and backward sampling recomputes the few
 ``W`` it needs, so memory is O(T C + K**2 C).
+
+A quick first call (issue 11): each compiled kernel costs a compilation on a
+cold numba cache, so the public functions are plain Python that allocate the
+outputs and call few compiled kernels (``_forward_pass`` serves both
+:func:`forward_filter` and :func:`viterbi`; no kernel allocates, since every
+NumPy allocation routine is a compilation of its own), all with one dtype
+and layout (float64 and int64, C-contiguous). numba itself is imported when a
+public function first runs, not when the estimator is imported.
 """
 
+import threading
+
 import numpy as np
-from numba import njit
 
 __all__ = [
     "backward_sample",
@@ -38,8 +47,39 @@ __all__ = [
 # than 2e-22 relative, far below float64 resolution even summed over K terms.
 _NEGLIGIBLE = -50.0
 
+_KERNELS = []  # names of the functions marked @_kernel
+_JIT_LOCK = threading.Lock()
+_JIT_DONE = False
 
-@njit(cache=True, nogil=True)
+
+def _kernel(func):
+    """Mark ``func`` to become ``njit(cache=True, nogil=True)`` at :func:`_jit`."""
+    _KERNELS.append(func.__name__)
+    return func
+
+
+def _jit():
+    """Import numba and replace every marked function here by its dispatcher.
+
+    Runs once, on the first call of a public function. Kernels call each other
+    through this module's globals, so once replaced they call the compiled
+    versions; numba compiles each one lazily, on its first call, and caches it
+    (``cache=True``) beside this file or in ``NUMBA_CACHE_DIR``.
+    """
+    global _JIT_DONE
+    if _JIT_DONE:
+        return
+    with _JIT_LOCK:
+        if not _JIT_DONE:
+            from numba import njit
+
+            namespace = globals()
+            for name in _KERNELS:
+                namespace[name] = njit(cache=True, nogil=True)(namespace[name])
+            _JIT_DONE = True
+
+
+@_kernel
 def _frame_log_density(Y, t, means, inv_var, log_norm, c, i):
     sq = 0.0
     for d in range(Y.shape[1]):
@@ -48,7 +88,7 @@ def _frame_log_density(Y, t, means, inv_var, log_norm, c, i):
     return log_norm[c, i] - 0.5 * inv_var[c, i] * sq
 
 
-@njit(cache=True, nogil=True)
+@_kernel
 def _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax):
     """Write ``W(s, k, c)`` for ``k = 1..min(kmax, T - s)`` into ``ring``.
 
@@ -75,7 +115,6 @@ def _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax):
         ring[slot, c, k] = cum + log_len[k] + g
 
 
-@njit(cache=True, nogil=True)
 def forward_filter(
     Y, means, inv_var, log_norm, log_len, kmin, kmax, log_start, log_end, log_trans
 ):
@@ -117,22 +156,82 @@ def forward_filter(
     log_marginal : float
         ``log p(Y)``, summed over all segmentations and classes.
     """
+    _jit()
     T = Y.shape[0]
     C = means.shape[0]
-    kmax = min(kmax, T)
-    n_slots = kmax + 1
-    ring = np.empty((n_slots, C, kmax + 1))
+    kmax_t = min(int(kmax), T)
+    ring = np.empty((kmax_t + 1, C, kmax_t + 1))
     alpha_sum = np.full((T + 1, C), -np.inf)
     start_msg = np.full((T, C), -np.inf)
+    back = np.empty((2, 1, 1), dtype=np.int64)  # unused when summing
+    log_marginal, _ = _forward_pass(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax_t,
+        log_start,
+        log_end,
+        log_trans,
+        False,
+        ring,
+        alpha_sum,
+        start_msg,
+        back,
+    )
+    return alpha_sum, start_msg, log_marginal
+
+
+@_kernel
+def _forward_pass(
+    Y,
+    means,
+    inv_var,
+    log_norm,
+    log_len,
+    kmin,
+    kmax,
+    log_start,
+    log_end,
+    log_trans,
+    maximise,
+    ring,
+    table,
+    start_msg,
+    back,
+):
+    """The forward recursion shared by :func:`forward_filter` and :func:`viterbi`.
+
+    One kernel for both (one compilation on a cold cache): sums over segment
+    lengths and previous classes in log space, or with ``maximise`` takes
+    their maxima and records the arguments in ``back[0]`` (best length of the
+    segment ending at ``t`` with class ``c``) and ``back[1]`` (best class
+    before a segment of class ``c`` starting at ``s``). ``kmax <= T``;
+    ``table`` (T + 1, C) and ``start_msg`` (T, C) come filled with ``-inf``,
+    ``back`` (2, T + 1, C) with ``0`` and ``-1``. Returns the log marginal (or
+    the log joint probability of the best segmentation) and the last
+    segment's best class (``-1`` when not maximising or when impossible).
+    """
+    T = Y.shape[0]
+    C = means.shape[0]
+    n_slots = kmax + 1
     for s in range(T + 1):
         if s > 0:
             k_hi = min(kmax, s)
             row = ring[s % n_slots]
             for c in range(C):
                 m = -np.inf
+                arg = 0
                 for k in range(kmin, k_hi + 1):
                     if row[c, k] > m:
                         m = row[c, k]
+                        arg = k
+                if maximise:
+                    table[s, c] = m
+                    back[0, s, c] = arg
+                    continue
                 if m == -np.inf:
                     continue
                 acc = 0.0
@@ -140,25 +239,27 @@ def forward_filter(
                     d = row[c, k] - m
                     if d > _NEGLIGIBLE:  # exp(-50) < 2e-22: below float64 eps
                         acc += np.exp(d)
-                alpha_sum[s, c] = m + np.log(acc)
+                table[s, c] = m + np.log(acc)
         if s == T:
             break
-        if s == 0:
-            for c in range(C):
+        for c in range(C):
+            if s == 0:
                 start_msg[0, c] = log_start[c]
-        else:
-            for c in range(C):
-                m = -np.inf
-                for cp in range(C):
-                    v = alpha_sum[s, cp] + log_trans[cp, c]
-                    if v > m:
-                        m = v
-                if m == -np.inf:
-                    continue
-                acc = 0.0
-                for cp in range(C):
-                    acc += np.exp(alpha_sum[s, cp] + log_trans[cp, c] - m)
-                start_msg[s, c] = m + np.log(acc)
+                continue
+            m = -np.inf
+            for cp in range(C):
+                v = table[s, cp] + log_trans[cp, c]
+                if v > m:
+                    m = v
+                    if maximise:
+                        back[1, s, c] = cp
+            if m == -np.inf or maximise:
+                start_msg[s, c] = m
+                continue
+            acc = 0.0
+            for cp in range(C):
+                acc += np.exp(table[s, cp] + log_trans[cp, c] - m)
+            start_msg[s, c] = m + np.log(acc)
         for c in range(C):
             _fill_ring(
                 ring,
@@ -173,19 +274,20 @@ def forward_filter(
                 kmax,
             )
     m = -np.inf
+    arg = -1
     for c in range(C):
-        v = alpha_sum[T, c] + log_end[c]
+        v = table[T, c] + log_end[c]
         if v > m:
             m = v
-    if m == -np.inf:
-        return alpha_sum, start_msg, -np.inf
+            arg = c
+    if m == -np.inf or maximise:
+        return m, arg
     acc = 0.0
     for c in range(C):
-        acc += np.exp(alpha_sum[T, c] + log_end[c] - m)
-    return alpha_sum, start_msg, m + np.log(acc)
+        acc += np.exp(table[T, c] + log_end[c] - m)
+    return m + np.log(acc), -1
 
 
-@njit(cache=True, nogil=True)
 def backward_sample(
     Y,
     means,
@@ -231,14 +333,54 @@ def backward_sample(
     starts, lengths, classes : ndarray of shape (n_segments,)
         Int64 segments in time order; ``lengths`` sum to ``T``.
     """
+    _jit()
     T = Y.shape[0]
     C = means.shape[0]
-    kmax = min(kmax, T)
-    n_max = T // kmin + 1
-    starts = np.empty(n_max, dtype=np.int64)
-    lengths = np.empty(n_max, dtype=np.int64)
-    classes = np.empty(n_max, dtype=np.int64)
-    w = np.empty((kmax - kmin + 1) * C)
+    kmax_t = min(int(kmax), T)
+    segs = np.empty((3, T // kmin + 1), dtype=np.int64)
+    w = np.empty((kmax_t - kmin + 1) * C)
+    n = _backward_sample(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax_t,
+        start_msg,
+        log_end,
+        log_trans,
+        rng,
+        segs,
+        w,
+    )
+    out = segs[:, :n][:, ::-1].copy()
+    return out[0], out[1], out[2]
+
+
+@_kernel
+def _backward_sample(
+    Y,
+    means,
+    inv_var,
+    log_norm,
+    log_len,
+    kmin,
+    kmax,
+    start_msg,
+    log_end,
+    log_trans,
+    rng,
+    segs,
+    w,
+):
+    """:func:`backward_sample` into ``segs`` (starts, lengths, classes), last first.
+
+    ``kmax <= T``; ``w`` holds ``(kmax - kmin + 1) * C`` floats. Returns the
+    number of segments drawn.
+    """
+    T = Y.shape[0]
+    C = means.shape[0]
     t = T
     nxt = -1
     n = 0
@@ -280,16 +422,15 @@ def backward_sample(
                 break
         k = kmin + pick // C
         c = pick % C
-        starts[n] = t - k
-        lengths[n] = k
-        classes[n] = c
+        segs[0, n] = t - k
+        segs[1, n] = k
+        segs[2, n] = c
         n += 1
         t -= k
         nxt = c
-    return starts[:n][::-1].copy(), lengths[:n][::-1].copy(), classes[:n][::-1].copy()
+    return n
 
 
-@njit(cache=True, nogil=True)
 def viterbi(
     Y, means, inv_var, log_norm, log_len, kmin, kmax, log_start, log_end, log_trans
 ):
@@ -326,74 +467,50 @@ def viterbi(
         Log joint probability of ``Y`` and the returned segmentation
         (``-inf`` when no segmentation of ``T`` frames is possible).
     """
+    _jit()
     T = Y.shape[0]
     C = means.shape[0]
-    kmax = min(kmax, T)
-    n_slots = kmax + 1
-    ring = np.empty((n_slots, C, kmax + 1))
+    kmax_t = min(int(kmax), T)
+    ring = np.empty((kmax_t + 1, C, kmax_t + 1))
     best = np.full((T + 1, C), -np.inf)
-    best_k = np.zeros((T + 1, C), dtype=np.int64)
-    best_prev = np.full((T, C), -1, dtype=np.int64)
-    for s in range(T + 1):
-        if s > 0:
-            k_hi = min(kmax, s)
-            row = ring[s % n_slots]
-            for c in range(C):
-                m = -np.inf
-                arg = 0
-                for k in range(kmin, k_hi + 1):
-                    v = row[c, k]
-                    if v > m:
-                        m = v
-                        arg = k
-                best[s, c] = m
-                best_k[s, c] = arg
-        if s == T:
-            break
-        for c in range(C):
-            if s == 0:
-                g = log_start[c]
-            else:
-                g = -np.inf
-                for cp in range(C):
-                    v = best[s, cp] + log_trans[cp, c]
-                    if v > g:
-                        g = v
-                        best_prev[s, c] = cp
-            _fill_ring(ring, Y, s, g, c, means, inv_var, log_norm, log_len, kmax)
-    log_prob = -np.inf
-    c = 0
-    for cc in range(C):
-        v = best[T, cc] + log_end[cc]
-        if v > log_prob:
-            log_prob = v
-            c = cc
-    n_max = T // kmin + 1
-    starts = np.empty(n_max, dtype=np.int64)
-    lengths = np.empty(n_max, dtype=np.int64)
-    classes = np.empty(n_max, dtype=np.int64)
-    if log_prob == -np.inf:
-        return starts[:0], lengths[:0], classes[:0], log_prob
-    t = T
-    n = 0
+    start_msg = np.full((T, C), -np.inf)
+    back = np.zeros((2, T + 1, C), dtype=np.int64)
+    back[1] = -1
+    log_prob, c = _forward_pass(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax_t,
+        log_start,
+        log_end,
+        log_trans,
+        True,
+        ring,
+        best,
+        start_msg,
+        back,
+    )
+    # back along the best path: a loop over segments, not frames, in Python
+    # (a kernel of its own would cost a compilation on a cold cache)
+    best_k, best_prev = back[0].tolist(), back[1].tolist()
+    starts, lengths, classes = [], [], []
+    t = T if log_prob > -np.inf else 0
+    c = int(c)
     while t > 0:
-        k = best_k[t, c]
-        starts[n] = t - k
-        lengths[n] = k
-        classes[n] = c
-        n += 1
+        k = best_k[t][c]
+        starts.append(t - k)
+        lengths.append(k)
+        classes.append(c)
         t -= k
         if t > 0:
-            c = best_prev[t, c]
-    return (
-        starts[:n][::-1].copy(),
-        lengths[:n][::-1].copy(),
-        classes[:n][::-1].copy(),
-        log_prob,
-    )
+            c = best_prev[t][c]
+    segs = np.array([starts[::-1], lengths[::-1], classes[::-1]], dtype=np.int64)
+    return segs[0], segs[1], segs[2], log_prob
 
 
-@njit(cache=True, nogil=True)
 def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
     """Per-class, per-index counts and sums of the frames of some segments.
 
@@ -415,10 +532,18 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
     sumsq : ndarray of shape (C, K)
         Sum of their squared values over frames and features.
     """
-    D = Y.shape[1]
+    _jit()
     counts = np.zeros((n_classes, n_index))
-    sums = np.zeros((n_classes, n_index, D))
+    sums = np.zeros((n_classes, n_index, Y.shape[1]))
     sumsq = np.zeros((n_classes, n_index))
+    _segment_statistics(Y, starts, lengths, classes, counts, sums, sumsq)
+    return counts, sums, sumsq
+
+
+@_kernel
+def _segment_statistics(Y, starts, lengths, classes, counts, sums, sumsq):
+    """:func:`segment_statistics` added into zeroed ``counts, sums, sumsq``."""
+    D = Y.shape[1]
     for j in range(starts.shape[0]):
         c = classes[j]
         s = starts[j]
@@ -428,10 +553,8 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
                 v = Y[s + i, d]
                 sums[c, i, d] += v
                 sumsq[c, i] += v * v
-    return counts, sums, sumsq
 
 
-@njit(cache=True, nogil=True)
 def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classes):
     """Emission log-likelihood of each given segment.
 
@@ -453,12 +576,20 @@ def segment_log_likelihoods(Y, means, inv_var, log_norm, starts, lengths, classe
     log_lik : ndarray of shape (n_segments,)
         ``sum_i log N(Y[start + i] | class GP at index i)``.
     """
-    out = np.zeros(starts.shape[0])
-    for j in range(starts.shape[0]):
-        acc = 0.0
-        for i in range(lengths[j]):
-            acc += _frame_log_density(
-                Y, starts[j] + i, means, inv_var, log_norm, classes[j], i
-            )
-        out[j] = acc
-    return out
+    # Vectorised NumPy, not a kernel: it runs once per fit (the segment table),
+    # and a kernel would cost a compilation on a cold cache. Every sum runs in
+    # the kernels' order (features, then frames in order), so the result is
+    # the one _frame_log_density's sums give, to the last bit.
+    lengths = np.asarray(lengths, dtype=np.int64)
+    seg = np.repeat(np.arange(lengths.shape[0]), lengths)
+    first = np.cumsum(lengths) - lengths
+    index = np.arange(seg.shape[0]) - first[seg]
+    frame = np.asarray(starts, dtype=np.int64)[seg] + index
+    c = np.asarray(classes, dtype=np.int64)[seg]
+    resid = Y[frame] - means[c, index]
+    sq = np.zeros(seg.shape[0])
+    for d in range(Y.shape[1]):
+        sq += resid[:, d] * resid[:, d]
+    dens = log_norm[c, index] - 0.5 * inv_var[c, index] * sq
+    out = np.bincount(seg, weights=dens, minlength=lengths.shape[0])
+    return out.astype(np.float64, copy=False)  # int64 when there is no segment
