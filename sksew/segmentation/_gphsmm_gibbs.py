@@ -22,6 +22,7 @@ from sksew.segmentation._gphsmm_kernels import (
     forward_filter,
     segment_statistics,
 )
+from sksew.segmentation._gphsmm_moves import MoveSearch
 from sksew.utils._trials import pack_trials
 
 __all__ = [
@@ -161,21 +162,28 @@ class ChainResult(NamedTuple):
     changed: float
 
 
-def log_probs(counts):
+def log_probs(counts, live=None):
     """Log of smoothed, normalised counts ``(N + eps) / (N_row + C eps)``.
 
     Parameters
     ----------
     counts : ndarray of shape (..., C)
         Start, end or transition counts; the last axis is normalised.
+    live : ndarray of shape (C,) of bool, default=None
+        Classes that may be entered; the others get ``-inf`` and ``C`` counts
+        only the live ones. ``None`` means all.
 
     Returns
     -------
     log_probs : ndarray of the shape of `counts`
         Log probabilities.
     """
-    total = counts.sum(axis=-1, keepdims=True)
-    return np.log((counts + EPS) / (total + counts.shape[-1] * EPS))
+    if live is None:
+        total = counts.sum(axis=-1, keepdims=True)
+        return np.log((counts + EPS) / (total + counts.shape[-1] * EPS))
+    out = np.full(counts.shape, -np.inf)
+    out[..., live] = log_probs(counts[..., live])
+    return out
 
 
 def length_log_prior(min_length, max_length, mean_length):
@@ -299,26 +307,37 @@ class _PackedSegments:
 
     def lengths(self, starts):
         """Lengths of the segments if they started at `starts`."""
-        following = np.r_[starts[1:], 0]
-        return np.where(self.last, self.trial_end, following) - starts
+        following = np.empty_like(starts)
+        following[:-1] = starts[1:]
+        following[self.last] = self.trial_end[self.last]
+        return following - starts
 
-    def moved(self, src, dst, delta):
+    def moved(self, src, dst, delta, lengths=None):
         """Starts, lengths and classes with class ``src`` renamed ``dst`` and moved.
 
         Every segment of class ``src`` (except a trial's first) starts
         ``delta`` frames later; a shift that would break the length bounds of
-        the segment or of its predecessor is left out. ``None`` when no
-        bound-keeping version exists.
+        the segment or of its successor is left out. ``None`` when no
+        bound-keeping version exists. `lengths` are the current lengths
+        (computed when not given).
         """
+        if lengths is None:
+            lengths = self.lengths(self.starts)
         is_src = self.classes == src
-        move = is_src & ~self.first
+        move = np.flatnonzero(is_src & ~self.first)
         for _ in range(4):
-            starts = np.where(move, self.starts + delta, self.starts)
-            lengths = self.lengths(starts)
-            bad = (lengths < self.kmin) | (lengths > self.kmax)
+            # Moving start j changes the lengths of segments j - 1 and j only.
+            new = lengths.copy()
+            new[move] -= delta
+            new[move - 1] += delta
+            bad = (new < self.kmin) | (new > self.kmax)
             if not bad.any():
-                return starts, lengths, np.where(is_src, dst, self.classes)
-            move &= ~(bad | np.r_[bad[1:], False])
+                starts = self.starts.copy()
+                starts[move] += delta
+                return starts, new, np.where(is_src, dst, self.classes)
+            bad_next = np.zeros_like(bad)
+            bad_next[:-1] = bad[1:]
+            move = move[~(bad[move] | bad_next[move])]
         return None
 
 
@@ -544,7 +563,53 @@ class GibbsChain:
 
         A candidate renames class ``b`` to ``a`` (or keeps ``a = b``) and moves
         the starts of its segments by ``delta`` frames in ``-2..2``; the best
-        candidate is taken while it raises ``log p(X, segmentation)``.
+        candidate is taken while it raises ``log p(X, segmentation)``. The
+        candidates are scored by their change of the joint, from the
+        statistics of the classes they touch
+        (:class:`~sksew.segmentation._gphsmm_moves.MoveSearch`); all merges
+        and shifts are scored, the merge-and-shift variants for the best-ranked
+        pairs.
+
+        Returns
+        -------
+        n_moves : int
+            Number of moves made.
+        """
+        pk = self._packed_segments()
+        lengths = pk.lengths(pk.starts)
+        stats = self._packed_stats(pk, pk.starts, lengths, pk.classes)
+        current, _ = self._log_joint_of(pk, lengths, stats)
+        search = MoveSearch(self, pk, lengths, stats, EPS)
+        n_moves = 0
+        for _ in range(self.settings.n_classes * 2):
+            key, gain = search.best(1e-9 * max(1.0, abs(current)))
+            if key is None:
+                break
+            search.apply(key, self._candidate_stats)
+            current += gain
+            n_moves += 1
+        if n_moves:
+            self._set_moved(search.pk, search.lengths, search.stats)
+        return n_moves
+
+    def _set_moved(self, pk, lengths, stats):
+        (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end) = stats
+        split = np.cumsum(pk.n_per_trial)[:-1]
+        self.segs = [
+            Segments(st - off, ln, cl)
+            for st, ln, cl, off in zip(
+                np.split(pk.starts, split),
+                np.split(lengths, split),
+                np.split(pk.classes, split),
+                self.offsets[:-1],
+            )
+        ]
+
+    def merge_classes_exhaustive(self):
+        """The moves of :meth:`merge_classes` by brute force (a reference).
+
+        Every candidate's joint is recomputed from its statistics: ``O(C^3)``
+        GP solves per move. The tests check :meth:`merge_classes` against it.
 
         Returns
         -------
@@ -581,19 +646,7 @@ class GibbsChain:
             current = best
             n_moves += 1
         if n_moves:
-            (self.counts, self.sums, self.sumsq, self.trans, self.start, self.end) = (
-                stats
-            )
-            split = np.cumsum(pk.n_per_trial)[:-1]
-            self.segs = [
-                Segments(st - off, ln, cl)
-                for st, ln, cl, off in zip(
-                    np.split(pk.starts, split),
-                    np.split(lengths, split),
-                    np.split(pk.classes, split),
-                    self.offsets[:-1],
-                )
-            ]
+            self._set_moved(pk, lengths, stats)
         return n_moves
 
     # -- initialisation -------------------------------------------------------
