@@ -26,12 +26,14 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "LANES",
     "cdist_block",
     "dtw_accumulated_matrix",
     "dtw_pair",
     "envelope",
     "lb_keogh_pair",
     "nearest_template",
+    "pack_lanes",
 ]
 
 # Relative slack of the pruning threshold. Cells are pruned only when they
@@ -137,9 +139,10 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
     m = b.shape[0]
     inf = np.inf
     # Row 0: only the path along the row.
-    hi = _row_band(0, n, m, radius)[1]
+    zero = n - n  # an int64, not a literal (one specialisation per kernel)
+    hi = _row_band(zero, n, m, radius)[1]
     thr = ub - tail[1]
-    _row_costs(a, 0, b, 0, hi + 1, c0, c1, cbuf)
+    _row_costs(a, zero, b, zero, hi + 1, c0, c1, cbuf)
     v = cbuf[0]
     if v > thr:
         return inf
@@ -235,7 +238,7 @@ def dtw_pair(a, b, radius, frac, independent):
     cbuf = np.empty(m)
     tail = np.zeros(n + 1)
     if not independent:
-        return _dtw_rows(a, b, 0, a.shape[1], r, np.inf, tail, prev, curr, cbuf)
+        return _dtw_rows(a, b, n - n, a.shape[1], r, np.inf, tail, prev, curr, cbuf)
     total = 0.0
     for k in range(a.shape[1]):
         total += _dtw_rows(a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
@@ -243,8 +246,213 @@ def dtw_pair(a, b, radius, frac, independent):
 
 
 @njit(cache=True, nogil=True)
+def _argsort(keys):
+    """Stable argsort of float64 keys (bottom-up merge sort).
+
+    Compiles in a fraction of the time of ``np.argsort(kind="mergesort")``.
+    """
+    n = keys.shape[0]
+    idx = np.arange(n)
+    tmp = np.empty(n, dtype=np.int64)
+    width = 1
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid = min(lo + width, n)
+            hi = min(lo + 2 * width, n)
+            i = lo
+            j = mid
+            k = lo
+            while i < mid and j < hi:
+                if keys[idx[j]] < keys[idx[i]]:
+                    tmp[k] = idx[j]
+                    j += 1
+                else:
+                    tmp[k] = idx[i]
+                    i += 1
+                k += 1
+            while i < mid:
+                tmp[k] = idx[i]
+                i += 1
+                k += 1
+            while j < hi:
+                tmp[k] = idx[j]
+                j += 1
+                k += 1
+        idx, tmp = tmp, idx
+        width *= 2
+    return idx
+
+
+# Number of pairs the lane kernel computes at once: two AVX-512 (four AVX2)
+# vectors of float64, so that two independent recurrences hide the latency
+# of the add and min of each cell.
+LANES = 16
+
+
+@njit(cache=True, nogil=True)
+def pack_lanes(yv, yo, order):
+    """Lane-major copy of a packed collection, ``LANES`` trials per chunk.
+
+    Parameters
+    ----------
+    yv, yo : ndarray
+        Packed values ``(n_frames_total, d)`` and offsets.
+    order : ndarray of shape (n_trials,)
+        Int64 trial order; chunk ``c`` holds ``order[c * LANES:(c + 1) * LANES]``
+        (trials of similar lengths should be adjacent).
+
+    Returns
+    -------
+    values : ndarray of shape (n_chunks, d, max_len * LANES)
+        ``values[c, k, j * LANES + l]``: frame ``j``, channel ``k`` of the
+        trial in lane ``l`` of chunk ``c``, zero beyond its length; channel
+        by channel, so that the local costs of a row are long contiguous
+        loops. The lanes after the last trial repeat it.
+    lengths : ndarray of shape (n_chunks, LANES)
+        Int64 length of the trial in each lane.
+    index : ndarray of shape (n_chunks, LANES)
+        Int64 trial index of each lane, ``-1`` for a repeated lane.
+    """
+    ny = len(order)
+    d = yv.shape[1]
+    nc = (ny + LANES - 1) // LANES
+    max_len = 1
+    for t in range(ny):
+        max_len = max(max_len, yo[t + 1] - yo[t])
+    values = np.zeros((nc, d, max_len * LANES))
+    lengths = np.empty((nc, LANES), dtype=np.int64)
+    index = np.empty((nc, LANES), dtype=np.int64)
+    for c in range(nc):
+        for lane in range(LANES):
+            p = c * LANES + lane
+            index[c, lane] = order[p] if p < ny else -1
+            t = order[min(p, ny - 1)]
+            m = yo[t + 1] - yo[t]
+            lengths[c, lane] = m
+            for j in range(m):
+                for k in range(d):
+                    values[c, k, j * LANES + lane] = yv[yo[t] + j, k]
+    return values, lengths, index
+
+
+@njit(cache=True, nogil=True)
+def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
+    """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
+
+    The recursion of every lane runs in one pass, the lane being the
+    innermost (vectorised) axis. Each lane does the arithmetic of
+    :func:`_dtw_rows` with no threshold, in the same order, so the costs are
+    bitwise equal to the scalar kernel's: a cell outside the band of its
+    lane (lanes of different lengths share the union of their bands) costs
+    inf, and inf cells take no part in the minima.
+
+    Parameters
+    ----------
+    a : ndarray of shape (n, d)
+        Query.
+    bl : ndarray of shape (d, max_len * LANES)
+        One chunk of :func:`pack_lanes`.
+    mlen, rad : ndarray of shape (LANES,)
+        Int64 length and band radius (``< 0``: none) of each lane.
+    c0, c1 : int
+        Channels ``c0 <= k < c1`` enter the local cost.
+    prev, curr : ndarray of shape (>= max_len + 1, LANES)
+        Work rows; index ``j + 1`` holds column ``j``, index 0 is column -1.
+    cb : ndarray of shape (>= max_len * LANES,)
+        Local costs of one row, ``cb[j * LANES + l]``.
+    lo, hi : ndarray of shape (LANES,)
+        Int64 work buffers (band of each lane in the current row).
+    out : ndarray of shape (LANES,)
+        Receives the accumulated cost of each lane.
+    """
+    n = a.shape[0]
+    width = 0
+    uniform = True
+    for lane in range(LANES):
+        width = max(width, mlen[lane])
+        if mlen[lane] != mlen[0] or rad[lane] != rad[0]:
+            uniform = False
+    inf = np.inf
+    for j in range(width + 1):
+        for lane in range(LANES):
+            prev[j, lane] = inf
+            curr[j, lane] = inf
+    for lane in range(LANES):
+        prev[0, lane] = 0.0  # cell (0, 0) starts from a cost of zero
+    for i in range(n):
+        if uniform:
+            band_lo, band_hi = _row_band(i, n, mlen[0], rad[0])
+        else:
+            band_lo = width
+            band_hi = 0
+            for lane in range(LANES):
+                x0, x1 = _row_band(i, n, mlen[lane], rad[lane])
+                lo[lane] = x0
+                hi[lane] = x1
+                band_lo = min(band_lo, x0)
+                band_hi = max(band_hi, x1)
+        # Local costs, channel by channel over the whole row (the first
+        # channel's term is the sum's first value, as 0.0 + e * e).
+        # Slices and loops from 0 let LLVM vectorise (several times faster
+        # than indexing from q0 with several channels).
+        q0 = band_lo * LANES
+        q1 = (band_hi + 1) * LANES
+        w = q1 - q0
+        out_row = cb[q0:q1]
+        x = a[i, c0]
+        row = bl[c0, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            out_row[q] = e * e
+        # Two channels per pass (half the loads and stores of the row), the
+        # terms still added one at a time in channel order.
+        k = c0 + 1
+        while k + 1 < c1:
+            x = a[i, k]
+            x2 = a[i, k + 1]
+            row = bl[k, q0:q1]
+            row2 = bl[k + 1, q0:q1]
+            for q in range(w):
+                e = x - row[q]
+                e2 = x2 - row2[q]
+                out_row[q] = (out_row[q] + e * e) + e2 * e2
+            k += 2
+        if k < c1:
+            x = a[i, k]
+            row = bl[k, q0:q1]
+            for q in range(w):
+                e = x - row[q]
+                out_row[q] += e * e
+        if not uniform:
+            for j in range(band_lo, band_hi + 1):
+                for lane in range(LANES):
+                    if j < lo[lane] or j > hi[lane]:
+                        cb[j * LANES + lane] = inf
+        # Column band_lo - 1 of this row: outside the band.
+        for lane in range(LANES):
+            curr[band_lo, lane] = inf
+        for j in range(band_lo, band_hi + 1):
+            for lane in range(LANES):
+                up = prev[j + 1, lane]
+                diag = prev[j, lane]
+                best = up if up < diag else diag
+                left = curr[j, lane]
+                best = left if left < best else best
+                curr[j + 1, lane] = cb[j * LANES + lane] + best
+        prev, curr = curr, prev
+        if i == 0:
+            for lane in range(LANES):
+                curr[0, lane] = inf
+    for lane in range(LANES):
+        out[lane] = prev[mlen[lane], lane]
+
+
+@njit(cache=True, nogil=True)
 def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y.
+
+    Y is computed ``LANES`` trials at a time (:func:`_dtw_lanes`), by
+    increasing length; the costs are bitwise those of :func:`dtw_pair`.
 
     Parameters
     ----------
@@ -261,7 +469,8 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     row0, row1 : int
         Rows of X to compute.
     upper : bool
-        Compute only columns ``j > i`` (X is Y; the rest is left at 0).
+        Compute only columns ``j > i`` (X is Y; the rest is left at 0). The
+        chunks then follow the given order, so sort X by length first.
 
     Returns
     -------
@@ -270,30 +479,106 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     """
     ny = len(yo) - 1
     d = xv.shape[1]
-    maxm = 1
-    for j in range(ny):
-        maxm = max(maxm, yo[j + 1] - yo[j])
-    prev = np.empty(maxm)
-    curr = np.empty(maxm)
-    cbuf = np.empty(maxm)
     out = np.zeros((row1 - row0, ny))
+    if ny == 0 or row1 <= row0:
+        return out
+    ylen = np.empty(ny, dtype=np.int64)
+    for j in range(ny):
+        ylen[j] = yo[j + 1] - yo[j]
+    if upper:
+        order = np.arange(ny)
+    else:
+        order = _argsort(ylen.astype(np.float64))
+    values, lengths, index = pack_lanes(yv, yo, order)
+    width = values.shape[2] // LANES
+    prev = np.empty((width + 1, LANES))
+    curr = np.empty((width + 1, LANES))
+    cb = np.empty(width * LANES)
+    lo = np.empty(LANES, dtype=np.int64)
+    hi = np.empty(LANES, dtype=np.int64)
+    rad = np.empty(LANES, dtype=np.int64)
+    part = np.empty(LANES)
+    total = np.empty(LANES)
+    # One-pair buffers, for chunks with few pairs to compute.
+    prev1 = np.empty(width)
+    curr1 = np.empty(width)
+    cbuf1 = np.empty(width)
+    max_n = 1
+    for i in range(row0, row1):
+        max_n = max(max_n, xo[i + 1] - xo[i])
+    tail = np.zeros(max_n + 1)
     for i in range(row0, row1):
         a = xv[xo[i] : xo[i + 1]]
         n = a.shape[0]
-        tail = np.zeros(n + 1)
-        jstart = i + 1 if upper else 0
-        for j in range(jstart, ny):
-            b = yv[yo[j] : yo[j + 1]]
-            r = pair_radius(n, b.shape[0], radius, frac)
+        first = (i + 1) // LANES if upper else 0
+        for c in range(first, values.shape[0]):
+            wanted = 0
+            for lane in range(LANES):
+                j = index[c, lane]
+                if j >= 0 and (not upper or j > i):
+                    wanted += 1
+            if wanted <= LANES // 4:
+                # A chunk costs about as much as four single pairs: compute
+                # the few wanted pairs one by one (same values, bitwise).
+                for lane in range(LANES):
+                    j = index[c, lane]
+                    if j < 0 or (upper and j <= i):
+                        continue
+                    b = yv[yo[j] : yo[j + 1]]
+                    r = pair_radius(n, b.shape[0], radius, frac)
+                    if independent:
+                        cost = 0.0
+                        for k in range(d):
+                            cost += _dtw_rows(
+                                a, b, k, k + 1, r, np.inf, tail, prev1, curr1, cbuf1
+                            )
+                    else:
+                        cost = _dtw_rows(
+                            a, b, d - d, d, r, np.inf, tail, prev1, curr1, cbuf1
+                        )
+                    out[i - row0, j] = cost
+                continue
+            for lane in range(LANES):
+                rad[lane] = pair_radius(n, lengths[c, lane], radius, frac)
             if independent:
-                total = 0.0
+                for lane in range(LANES):
+                    total[lane] = 0.0
                 for k in range(d):
-                    total += _dtw_rows(
-                        a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf
+                    _dtw_lanes(
+                        a,
+                        values[c],
+                        lengths[c],
+                        rad,
+                        k,
+                        k + 1,
+                        prev,
+                        curr,
+                        cb,
+                        lo,
+                        hi,
+                        part,
                     )
+                    for lane in range(LANES):
+                        total[lane] += part[lane]
             else:
-                total = _dtw_rows(a, b, 0, d, r, np.inf, tail, prev, curr, cbuf)
-            out[i - row0, j] = total
+                _dtw_lanes(
+                    a,
+                    values[c],
+                    lengths[c],
+                    rad,
+                    d - d,
+                    d,
+                    prev,
+                    curr,
+                    cb,
+                    lo,
+                    hi,
+                    total,
+                )
+            for lane in range(LANES):
+                j = index[c, lane]
+                if j >= 0 and (not upper or j > i):
+                    out[i - row0, j] = total[lane]
     return out
 
 
@@ -321,7 +606,7 @@ def dtw_accumulated_matrix(a, b, radius):
     for i in range(n):
         lo, hi = _row_band(i, n, m, radius)
         for j in range(lo, hi + 1):
-            c = _cell_cost(a, i, b, j, 0, d)
+            c = _cell_cost(a, i, b, j, n - n, d)
             if i == 0 and j == 0:
                 acc[i, j] = c
                 continue
@@ -445,7 +730,7 @@ def envelope(t, n, radius):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop=np.inf):
+def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop):
     """LB_Keogh terms against a constant envelope (no band), into ``out``.
 
     Stops (returning the partial sum, already above ``stop``) once the sum
@@ -471,7 +756,7 @@ def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop=np.inf):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms(q, lower, upper, out, c0=0, c1=-1, stop=np.inf):
+def _keogh_terms(q, lower, upper, out, c0, c1, stop):
     """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
 
     Only the first ``len(q)`` rows of the envelope are read; ``c1 < 0`` means
@@ -516,7 +801,7 @@ def lb_keogh_pair(q, lower, upper):
         Lower bound of the accumulated DTW cost (squared scale).
     """
     terms = np.empty(q.shape[0])
-    return _keogh_terms(q, lower, upper, terms)
+    return _keogh_terms(q, lower, upper, terms, 0, q.shape[1], np.inf)
 
 
 @njit(cache=True, nogil=True)
@@ -525,10 +810,11 @@ def _lb_kim(a, b):
     n = a.shape[0]
     m = b.shape[0]
     d = a.shape[1]
-    first = _cell_cost(a, 0, b, 0, 0, d)
+    zero = n - n
+    first = _cell_cost(a, zero, b, zero, zero, d)
     if n == 1 and m == 1:
         return first
-    return first + _cell_cost(a, n - 1, b, m - 1, 0, d)
+    return first + _cell_cost(a, n - 1, b, m - 1, zero, d)
 
 
 # Largest envelope cache of nearest_template, in float64 values per side
@@ -584,7 +870,9 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     qlen = np.empty(nq, dtype=np.int64)
     for q in range(nq):
         qlen[q] = qo[row0 + q + 1] - qo[row0 + q]
-    maxn = max(1, qlen.max()) if nq > 0 else 1
+    maxn = 1
+    for q in range(nq):
+        maxn = max(maxn, qlen[q])
     prev = np.empty(maxm)
     curr = np.empty(maxm)
     cbuf = np.empty(maxm)
@@ -607,11 +895,17 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     for t in range(nt):
         b = tv[to[t] : to[t + 1]]
         for k in range(d):
-            gmin[t, k] = b[:, k].min()
-            gmax[t, k] = b[:, k].max()
+            lo_v = b[0, k]
+            hi_v = b[0, k]
+            for j in range(1, b.shape[0]):
+                lo_v = min(lo_v, b[j, k])
+                hi_v = max(hi_v, b[j, k])
+            gmin[t, k] = lo_v
+            gmax[t, k] = hi_v
     out_idx = np.full(nq, -1, dtype=np.int64)
     out_cost = np.full(nq, np.inf)
-    for qq in np.argsort(qlen, kind="mergesort"):
+    zero = nt - nt
+    for qq in _argsort(qlen.astype(np.float64)):
         q = row0 + qq
         a = qv[qo[q] : qo[q + 1]]
         n = a.shape[0]
@@ -629,7 +923,7 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                 lbs[t] = np.inf
                 continue
             lbs[t] = _lb_kim(a, tv[to[t] : to[t + 1]])
-        order = np.argsort(lbs, kind="mergesort")
+        order = _argsort(lbs)
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
@@ -651,19 +945,23 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                 keogh = 0.0
                 for k in range(d):
                     if full_band:
-                        lk = _keogh_terms_global(a, k, k + 1, gmin[t], gmax[t], terms)
+                        lk = _keogh_terms_global(
+                            a, k, k + 1, gmin[t], gmax[t], terms, np.inf
+                        )
                     else:
                         lk = _keogh_terms(
-                            a, env_lo[slot], env_up[slot], terms, k, k + 1
+                            a, env_lo[slot], env_up[slot], terms, k, k + 1, np.inf
                         )
                     lbch[k] = lk
                     keogh += lk
             else:
                 if full_band:
-                    keogh = _keogh_terms_global(a, 0, d, gmin[t], gmax[t], terms, thr)
+                    keogh = _keogh_terms_global(
+                        a, zero, d, gmin[t], gmax[t], terms, thr
+                    )
                 else:
                     keogh = _keogh_terms(
-                        a, env_lo[slot], env_up[slot], terms, 0, d, thr
+                        a, env_lo[slot], env_up[slot], terms, zero, d, thr
                     )
                 if keogh > thr:
                     continue
@@ -696,7 +994,7 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                         cost = np.inf
                         break
             else:
-                cost = _dtw_rows(a, b, 0, d, r, thr, tail, prev, curr, cbuf)
+                cost = _dtw_rows(a, b, zero, d, r, thr, tail, prev, curr, cbuf)
             if cost == np.inf:
                 continue
             dist = np.sqrt(cost)
