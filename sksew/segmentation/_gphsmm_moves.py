@@ -33,7 +33,6 @@ import numpy as np
 from scipy.special import gammaln
 
 from sksew.segmentation._gphsmm_kernels import segment_statistics
-from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
 
 __all__ = ["MoveSearch", "log_evidence_stack", "merge_count_gains"]
 
@@ -223,7 +222,13 @@ class MoveSearch:
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
 
     def _evidence(self, counts, sums, sumsq):
-        evidence = log_evidence_batch if self.compiled else log_evidence_stack
+        if self.compiled:
+            # numba is imported with the first compiled batch, not with the estimator
+            from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+
+            evidence = log_evidence_batch
+        else:
+            evidence = log_evidence_stack
         return evidence(
             np.ascontiguousarray(counts),
             np.ascontiguousarray(sums),

@@ -87,6 +87,27 @@ def test_log_evidence_stack_equals_gp_log_evidence():
     assert_allclose(got, want, rtol=1e-12)
 
 
+@pytest.mark.kernels
+def test_compiled_evidence_batch_equals_gp_log_evidence():
+    from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+
+    rng = np.random.default_rng(1)
+    kernel = index_kernel(25, [1.0, 1.0, 0.0, 16.0 / 625])
+    counts = rng.integers(0, 4, size=(4, 25)).astype(float)
+    counts[2] = 0.0  # an empty class
+    sums = rng.normal(size=(4, 25, 2)) * counts[:, :, None]
+    sumsq = (sums**2).sum(axis=2) / np.maximum(counts, 1) + counts
+    got = log_evidence_batch(counts, sums, sumsq, kernel, 3.0)
+    want = [
+        gp_log_evidence(c, s, q, kernel, 3.0) for c, s, q in zip(counts, sums, sumsq)
+    ]
+    assert got[2] == 0.0
+    assert_allclose(got, want, rtol=1e-12)
+    assert_allclose(
+        got, log_evidence_stack(counts, sums, sumsq, kernel, 3.0), rtol=1e-12
+    )
+
+
 def test_merge_count_gains_closed_form():
     rng = np.random.default_rng(1)
     trans = rng.integers(0, 5, size=(6, 6)).astype(float)
