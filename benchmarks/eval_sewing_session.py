@@ -9,6 +9,7 @@ reaches).
 
     python benchmarks/eval_sewing_session.py              # seeds 0-4, 120 and 100 Hz
     python benchmarks/eval_sewing_session.py --n-init 8   # another setting
+    python benchmarks/eval_sewing_session.py --coarse-factor 1   # full rate
 """
 
 import argparse
@@ -60,16 +61,24 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--n-init", type=int, default=None)
+    parser.add_argument(
+        "--coarse-factor", default=None, help="'auto' or frames per coarse frame"
+    )
+    parser.add_argument("--n-jobs", type=int, default=None)
     parser.add_argument("--random-state", type=int, default=0)
     args = parser.parse_args()
-    params = {"random_state": args.random_state}
+    params = {"random_state": args.random_state, "n_jobs": args.n_jobs}
     if args.n_init is not None:
         params["n_init"] = args.n_init
+    if args.coarse_factor is not None:
+        cf = args.coarse_factor
+        params["coarse_factor"] = cf if cf == "auto" else int(cf)
+    print(f"settings: {params}", flush=True)
     rows = []
     for fs in (120.0, 100.0):
         for seed in range(args.seeds):
             acc, ok, worst, elapsed = evaluate(seed, fs, **params)
-            rows.append((acc, ok))
+            rows.append((acc, ok, elapsed))
             print(
                 f"fs={fs:5.0f}  session {seed}  accuracy {acc:.3f}  "
                 f"boundaries within 0.25 s: {'yes' if ok else 'no '}  "
@@ -80,7 +89,8 @@ def main():
     print(
         f"median accuracy {np.median(acc):.3f}, min {acc.min():.3f}; "
         f"sessions with every boundary within 0.25 s: "
-        f"{sum(r[1] for r in rows)}/{len(rows)}"
+        f"{sum(r[1] for r in rows)}/{len(rows)}; "
+        f"median fit {np.median([r[2] for r in rows]):.1f} s"
     )
 
 

@@ -9,7 +9,6 @@ from numbers import Integral, Real
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
@@ -18,6 +17,7 @@ from sklearn.utils.validation import check_is_fitted
 from sksew.preprocessing._filter import butter_sos, default_padlen, filtfilt
 from sksew.segmentation._boundaries import refine_boundaries
 from sksew.segmentation._gp import index_kernel
+from sksew.segmentation._gphsmm_coarse import auto_coarse_factor, fit_chains
 from sksew.segmentation._gphsmm_gibbs import (
     LengthBounds,
     SamplerSettings,
@@ -25,7 +25,6 @@ from sksew.segmentation._gphsmm_gibbs import (
     emission_tables,
     length_log_prior,
     log_probs,
-    run_chain,
 )
 from sksew.segmentation._gphsmm_kernels import (
     forward_filter,
@@ -50,6 +49,11 @@ __all__ = ["GPHSMMSegmenter"]
 # and boundaries moved within 0.75 s (docs/segmentation.rst, settings guide).
 _AUTO_SMOOTHING = 6.0
 _AUTO_WINDOW = 0.75
+# Restarts of n_init=None: with lengths in frames (the original work's
+# setting) and with durations, where coarse-to-fine makes restarts cheap
+# (docs/segmentation.rst, settings guide).
+_AUTO_N_INIT = 3
+_AUTO_N_INIT_TIMED = 8
 _SEGMENT_COLUMNS = {
     "trial": np.int64,
     "start": np.int64,
@@ -385,7 +389,11 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         "variance_as_std": ["boolean"],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, 1, closed="both")],
-        "n_init": [Interval(Integral, 1, None, closed="left")],
+        "n_init": [Interval(Integral, 1, None, closed="left"), None],
+        "coarse_factor": [
+            Interval(Integral, 1, None, closed="left"),
+            StrOptions({"auto"}),
+        ],
         "block_length": [
             Interval(Integral, 1, None, closed="left"),
             *DURATION_TYPES,
@@ -423,7 +431,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         variance_as_std=False,
         max_iter=20,
         tol=1e-3,
-        n_init=3,
+        n_init=None,
+        coarse_factor="auto",
         block_length=None,
         merge_classes=True,
         merge_adjacent=True,
@@ -447,6 +456,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.max_iter = max_iter
         self.tol = tol
         self.n_init = n_init
+        self.coarse_factor = coarse_factor
         self.block_length = block_length
         self.merge_classes = merge_classes
         self.merge_adjacent = merge_adjacent
@@ -532,6 +542,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.boundary_window_ = boundary_window
         self.smoothing_ = smoothing
         self._beta = beta
+        if self.n_init is None:
+            self._n_init = _AUTO_N_INIT_TIMED if timed else _AUTO_N_INIT
+        else:
+            self._n_init = int(self.n_init)
+        if self.coarse_factor == "auto":
+            self._coarse_factor = auto_coarse_factor(min_length, max_length)
+        else:
+            self._coarse_factor = int(self.coarse_factor)
         self._block_length = duration_frames(
             self.block_length, fs, "block_length", who=who, low=1
         )
@@ -735,12 +753,16 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             merge_classes=bool(self.merge_classes),
         )
         rng = check_random_state(self.random_state)
-        seeds = rng.randint(np.iinfo(np.int32).max, size=self.n_init)
-        results = Parallel(n_jobs=self.n_jobs)(
-            delayed(run_chain)(features, bounds, settings, seed, r, self.verbose)
-            for r, seed in enumerate(seeds)
+        seeds = rng.randint(np.iinfo(np.int32).max, size=self._n_init)
+        best, self.coarse_factor_ = fit_chains(
+            features,
+            bounds,
+            settings,
+            seeds,
+            self._coarse_factor,
+            self.n_jobs,
+            self.verbose,
         )
-        best = results[int(np.argmax([res.log_likelihood[-1] for res in results]))]
         self.beta_ = best.beta
         if not best.converged:
             rise = np.diff(best.log_likelihood[-2:])

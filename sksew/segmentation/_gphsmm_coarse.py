@@ -1,0 +1,369 @@
+"""Coarse-to-fine GP-HSMM: sample at a reduced rate, refine at the input rate.
+
+At high frame rates the segment lengths span hundreds of frames (0.5-3.5 s is
+60-420 frames at 120 Hz) and a sweep costs ``O(T K C D)`` with K the longest
+segment. The restarts of :class:`GPHSMMSegmenter` therefore run on block means
+of ``factor`` frames, with every length divided by the factor, so that the
+coarse K is about `COARSE_INDICES`; the best coarse restart's segmentation is
+put back on the input frames and refined there by a few full-rate Gibbs sweeps
+(:func:`refine_chain`), after which the estimator fits its final model and its
+Viterbi segmentation at the input rate as usual.
+"""
+
+import os
+
+import numpy as np
+from joblib import Parallel, delayed
+from threadpoolctl import threadpool_limits
+
+from sksew.segmentation._gphsmm_gibbs import (
+    ChainResult,
+    GibbsChain,
+    LengthBounds,
+    SamplerSettings,
+    Segments,
+    length_log_prior,
+    log_probs,
+    run_chain,
+)
+from sksew.segmentation._gphsmm_kernels import viterbi
+
+__all__ = [
+    "COARSE_INDICES",
+    "CoarseProblem",
+    "auto_coarse_factor",
+    "block_means",
+    "coarse_problem",
+    "fit_chains",
+    "refine_chain",
+    "upsample",
+]
+
+# Target number of GP indices (the coarse max_length) of coarse_factor="auto".
+COARSE_INDICES = 64
+# Fewest coarse frames of the shortest segment under coarse_factor="auto".
+MIN_COARSE_LENGTH = 5
+# Full-rate Gibbs sweeps, then most Viterbi passes, after the coarse restarts.
+REFINE_SWEEPS = int(os.environ.get("SKSEW_RS", 2))
+REFINE_PASSES = int(os.environ.get("SKSEW_RP", 3))
+
+
+def auto_coarse_factor(min_length, max_length):
+    """The factor of ``coarse_factor="auto"``.
+
+    ``max_length // COARSE_INDICES`` (so that the coarse K is 64 to 127
+    indices), at most ``min_length // MIN_COARSE_LENGTH`` (the shortest
+    segment keeps at least 5 coarse frames), and at least 1 (no coarsening):
+    6 for lengths of 60-420 frames (0.5-3.5 s at 120 Hz), 5 at 100 Hz, 1 when
+    ``max_length < 128``.
+
+    Parameters
+    ----------
+    min_length, max_length : int
+        The length bounds in frames.
+
+    Returns
+    -------
+    factor : int
+        Frames per coarse frame.
+    """
+    return max(1, min(max_length // COARSE_INDICES, min_length // MIN_COARSE_LENGTH))
+
+
+def block_means(Y, factor):
+    """Means of consecutive blocks of ``factor`` frames.
+
+    The last block also takes the ``n % factor`` frames left over (a trial
+    shorter than ``factor`` is one block).
+
+    Parameters
+    ----------
+    Y : ndarray of shape (n_frames, n_features)
+        Features of one trial.
+    factor : int
+        Frames per block.
+
+    Returns
+    -------
+    coarse : ndarray of shape (max(1, n_frames // factor), n_features)
+        The block means.
+    """
+    n = Y.shape[0]
+    n_coarse = max(1, n // factor)
+    edges = np.arange(n_coarse) * factor
+    sizes = np.diff(np.r_[edges, n])
+    return np.ascontiguousarray(np.add.reduceat(Y, edges, axis=0) / sizes[:, None])
+
+
+def upsample(segments, n_frames, factor):
+    """Put a coarse segmentation back on the input frames.
+
+    Coarse frame ``t`` covers input frames ``[t * factor, (t + 1) * factor)``;
+    the last segment also takes the frames the last block took (see
+    :func:`block_means`).
+
+    Parameters
+    ----------
+    segments : Segments
+        Segmentation of the coarse trial.
+    n_frames : int
+        Frames of the input trial.
+    factor : int
+        Frames per coarse frame.
+
+    Returns
+    -------
+    segments : Segments
+        The segmentation of the input trial.
+    """
+    starts = segments.starts * factor
+    lengths = np.diff(np.r_[starts, n_frames]).astype(np.int64)
+    return Segments(starts.astype(np.int64), lengths, segments.classes.copy())
+
+
+class CoarseProblem:
+    """The coarse features, bounds and settings of a fit.
+
+    Parameters
+    ----------
+    features : list of ndarray
+        Block means of the input features.
+    bounds : list of LengthBounds
+        The coarse length bounds of each trial.
+    settings : SamplerSettings
+        The settings with lengths in coarse frames.
+    factor : int
+        Frames per coarse frame.
+    """
+
+    def __init__(self, features, bounds, settings, factor):
+        self.features = features
+        self.bounds = bounds
+        self.settings = settings
+        self.factor = factor
+
+
+def coarse_problem(features, bounds, settings, factor):
+    """The coarse version of a fit, or ``None`` where it cannot be built.
+
+    Coarse lengths run from ``ceil(min_length / factor)`` to
+    ``(max_length - factor + 1) // factor`` coarse frames, so that every
+    segment put back on the input frames (the last one with up to
+    ``factor - 1`` extra frames) stays within the input bounds; the mean and
+    `block_length` are divided by the factor. ``None`` (fit at the input
+    rate) when the factor is 1, when the coarse range is empty, or when a
+    trial cannot be split into coarse segments.
+
+    Parameters
+    ----------
+    features : list of ndarray of shape (n_frames_i, n_features)
+        Standardised features at the input rate.
+    bounds : list of LengthBounds
+        The length bounds of each trial at the input rate.
+    settings : SamplerSettings
+        The settings at the input rate.
+    factor : int
+        Frames per coarse frame.
+
+    Returns
+    -------
+    problem : CoarseProblem or None
+        The coarse features, bounds and settings.
+    """
+    if factor <= 1:
+        return None
+    kmin = -(-settings.min_length // factor)
+    kmax = (settings.max_length - factor + 1) // factor
+    if kmax < max(kmin, 2):
+        return None
+    mean = settings.mean_length / factor
+    log_len = length_log_prior(kmin, kmax, mean)
+    coarse_features, coarse_bounds = [], []
+    for Y, (lo, hi, _) in zip(features, bounds):
+        Yc = block_means(Y, factor)
+        n = Yc.shape[0]
+        if lo == hi and Y.shape[0] < settings.min_length:
+            # A trial shorter than min_length is one segment at both rates.
+            table = np.full(kmax + 1, -np.inf)
+            table[n] = 0.0
+            coarse_bounds.append(LengthBounds(n, n, table))
+        elif n < kmin or -(-n // kmax) > n // kmin:
+            return None
+        else:
+            coarse_bounds.append(LengthBounds(kmin, kmax, log_len))
+        coarse_features.append(Yc)
+    coarse_settings = SamplerSettings(
+        n_classes=settings.n_classes,
+        min_length=kmin,
+        max_length=kmax,
+        mean_length=mean,
+        theta=settings.theta,
+        beta=settings.beta,
+        variance_as_std=settings.variance_as_std,
+        max_iter=settings.max_iter,
+        tol=settings.tol,
+        block_length=max(settings.block_length // factor, 2 * kmax),
+        merge_classes=settings.merge_classes,
+    )
+    return CoarseProblem(coarse_features, coarse_bounds, coarse_settings, factor)
+
+
+def _map_pass(chain):
+    """Replace every trial's segments by its Viterbi segmentation under the
+    chain's current model (a hard-EM step); whether any label changed."""
+    means, inv_var, log_norm = chain._tables()
+    log_trans = log_probs(chain.trans)
+    log_start, log_end = log_probs(chain.start), log_probs(chain.end)
+    changed = False
+    new_segs = []
+    for Y, (kmin, kmax, log_len), seg in zip(chain.features, chain.bounds, chain.segs):
+        starts, lengths, classes, _ = viterbi(
+            Y,
+            means,
+            inv_var,
+            log_norm,
+            log_len,
+            kmin,
+            kmax,
+            log_start,
+            log_end,
+            log_trans,
+        )
+        if len(starts) == 0:  # every emission underflows: keep the sample
+            new_segs.append(seg)
+            continue
+        new = Segments(starts, lengths, classes)
+        changed |= not np.array_equal(new.labels(), seg.labels())
+        new_segs.append(new)
+    for trial, (old, new) in enumerate(zip(chain.segs, new_segs)):
+        chain._update(trial, old, -1, -1, -1.0)
+        chain._update(trial, new, -1, -1, 1.0)
+    chain.segs = new_segs
+    return changed
+
+
+def refine_chain(features, bounds, settings, segments, beta, seed, n_sweeps, n_map):
+    """Full-rate sweeps started from a given segmentation.
+
+    First `n_sweeps` Gibbs sweeps (without class moves), then up to `n_map`
+    hard-EM passes: every trial takes its Viterbi segmentation under the
+    model of the current segmentation, until no label changes. The passes
+    make the result a fixed point of the estimator's final Viterbi step.
+
+    Parameters
+    ----------
+    features : list of ndarray of shape (n_frames_i, n_features)
+        Standardised features at the input rate.
+    bounds : list of LengthBounds
+        The length bounds of each trial at the input rate.
+    settings : SamplerSettings
+        The settings at the input rate.
+    segments : list of Segments
+        The starting segmentation (within `bounds`).
+    beta : float
+        The starting noise precision (the coarse chain's, when learnt).
+    seed : int or sequence of int
+        Seed of the chain.
+    n_sweeps : int
+        Number of Gibbs sweeps.
+    n_map : int
+        Most Viterbi passes.
+
+    Returns
+    -------
+    segments : list of Segments
+        The refined segmentation.
+    log_likelihood : ndarray of shape (n_sweeps + n_passes,)
+        Joint log probability after every sweep and pass.
+    beta : float
+        Noise precision of the refined segmentation.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        chain = GibbsChain(features, bounds, settings, seed)
+        if settings.learn_beta:
+            chain.beta = beta
+        for trial, seg in enumerate(segments):
+            chain.segs.append(seg)
+            chain._update(trial, seg, -1, -1, 1.0)
+        history = []
+        for _ in range(n_sweeps):
+            chain.sweep()
+            if settings.learn_beta:
+                chain.update_beta()
+            history.append(chain.log_joint())
+        for _ in range(n_map):
+            changed = _map_pass(chain)
+            if settings.learn_beta:
+                chain.update_beta()
+            history.append(chain.log_joint())
+            if not changed:
+                break
+    return chain.segs, np.asarray(history, dtype=np.float64), chain.beta
+
+
+def fit_chains(features, bounds, settings, seeds, factor, n_jobs, verbose):
+    """Run the restarts (coarse when the factor allows) and keep the best.
+
+    Parameters
+    ----------
+    features : list of ndarray of shape (n_frames_i, n_features)
+        Standardised features at the input rate.
+    bounds : list of LengthBounds
+        The length bounds of each trial at the input rate.
+    settings : SamplerSettings
+        The settings at the input rate.
+    seeds : ndarray of int
+        One seed per restart.
+    factor : int
+        Frames per coarse frame; 1 samples at the input rate.
+    n_jobs : int or None
+        Restarts run in parallel through joblib.
+    verbose : int
+        Print one line per sweep when positive.
+
+    Returns
+    -------
+    result : ChainResult
+        The best restart (highest final joint log probability), at the input
+        rate: with a coarse problem, its segments are put back on the input
+        frames and refined at the input rate (:func:`refine_chain`), and its
+        `log_likelihood` holds the coarse sweeps' values followed by the
+        full-rate ones.
+    factor : int
+        The factor used (1 when no coarse problem could be built).
+    """
+    problem = coarse_problem(features, bounds, settings, factor)
+    if problem is None:
+        factor = 1
+        feats, bnds, sets = features, bounds, settings
+    else:
+        feats, bnds, sets = problem.features, problem.bounds, problem.settings
+    results = Parallel(n_jobs=n_jobs)(
+        delayed(run_chain)(feats, bnds, sets, seed, r, verbose)
+        for r, seed in enumerate(seeds)
+    )
+    pick = int(np.argmax([res.log_likelihood[-1] for res in results]))
+    best = results[pick]
+    if problem is None:
+        return best, factor
+    start = [
+        upsample(seg, Y.shape[0], factor) for seg, Y in zip(best.segments, features)
+    ]
+    segs, history, beta = refine_chain(
+        features,
+        bounds,
+        settings,
+        start,
+        best.beta,
+        [int(seeds[pick]), factor],
+        REFINE_SWEEPS,
+        REFINE_PASSES,
+    )
+    result = ChainResult(
+        segs,
+        np.r_[best.log_likelihood, history],
+        best.converged,
+        beta,
+        best.changed,
+    )
+    return result, factor
