@@ -164,9 +164,26 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         of its last 3 sweeps is no higher than that of the 3 before (with no
         class move in those 6), since a Gibbs sampler at its stationary
         distribution keeps moving boundaries by a frame or two.
-    n_init : int, default=3
+    n_init : int or None, default=None
         Number of restarts from different random segmentations; the one with
         the highest final joint log probability (`log_likelihood_`) is kept.
+        ``None`` means 8 when the lengths are durations (motion capture, where
+        coarse-to-fine makes restarts cheap and the restart with the highest
+        joint is the right one; see the :ref:`settings guide
+        <gphsmm-settings>`) and 3 when they are frames.
+    coarse_factor : int or "auto", default="auto"
+        Coarse-to-fine: the restarts run on the means of blocks of
+        `coarse_factor` frames, with every length divided by it; each
+        restart's segmentation is put back on the input frames and scored by
+        its joint probability there, and the best is refined at the input
+        rate by Viterbi (hard-EM) passes before the final model is fitted.
+        `labels_`, the model and :meth:`predict` are at the input rate. ``1``
+        samples at the input rate. ``"auto"`` means
+        ``max(1, min(max_length_ // 64, min_length_ // 5))`` when the lengths
+        are durations (6 for 0.5-3.5 s at 120 Hz: a coarse K of 70) and 1
+        when they are frames. A factor the lengths or a trial cannot take
+        (fewer than 2 coarse frames per segment) falls back to 1; the value
+        used is `coarse_factor_`.
     block_length : int or str, default=None
         About how many frames (or how long, ``"30s"``) one Gibbs step
         resamples. Trials longer than this are resampled in stretches that
@@ -269,9 +286,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         ``log p(X, segmentation)`` of the standardised features and the
         sampled segmentation: GP evidence of every class's frames, length
         prior of every segment, and Dirichlet-multinomial probability of the
-        start, transition and end counts.
+        start, transition and end counts. With coarse-to-fine
+        (``coarse_factor_ > 1``), the coarse sweeps' values (of the block
+        means) followed by one value per full-rate refinement pass.
     n_iter_ : int
-        Number of sweeps run by the best restart.
+        Number of sweeps run by the best restart (with coarse-to-fine, its
+        coarse sweeps plus the full-rate passes).
+    coarse_factor_ : int
+        Frames per coarse frame used by the restarts (1: the input rate).
     n_channels_in_ : int
         Number of channels per frame seen during :term:`fit`.
     n_features_in_ : int
@@ -547,7 +569,10 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         else:
             self._n_init = int(self.n_init)
         if self.coarse_factor == "auto":
-            self._coarse_factor = auto_coarse_factor(min_length, max_length)
+            # Measured as accurate as the input rate only on motion capture.
+            self._coarse_factor = (
+                auto_coarse_factor(min_length, max_length) if timed else 1
+            )
         else:
             self._coarse_factor = int(self.coarse_factor)
         self._block_length = duration_frames(

@@ -2,15 +2,14 @@
 
 At high frame rates the segment lengths span hundreds of frames (0.5-3.5 s is
 60-420 frames at 120 Hz) and a sweep costs ``O(T K C D)`` with K the longest
-segment. The restarts of :class:`GPHSMMSegmenter` therefore run on block means
-of ``factor`` frames, with every length divided by the factor, so that the
-coarse K is about `COARSE_INDICES`; the best coarse restart's segmentation is
-put back on the input frames and refined there by a few full-rate Gibbs sweeps
-(:func:`refine_chain`), after which the estimator fits its final model and its
-Viterbi segmentation at the input rate as usual.
+segment. The restarts of :class:`GPHSMMSegmenter` then run on block means of
+``factor`` frames, with every length divided by the factor, so that the coarse
+K is about `COARSE_INDICES`. Each restart's segmentation is put back on the
+input frames and scored there (:func:`full_rate_joint`); the best one is
+refined by hard-EM (Viterbi) passes at the input rate (:func:`refine_chain`),
+after which the estimator fits its final model and its Viterbi segmentation at
+the input rate as usual.
 """
-
-import os
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -35,6 +34,7 @@ __all__ = [
     "block_means",
     "coarse_problem",
     "fit_chains",
+    "full_rate_joint",
     "refine_chain",
     "upsample",
 ]
@@ -43,9 +43,8 @@ __all__ = [
 COARSE_INDICES = 64
 # Fewest coarse frames of the shortest segment under coarse_factor="auto".
 MIN_COARSE_LENGTH = 5
-# Full-rate Gibbs sweeps, then most Viterbi passes, after the coarse restarts.
-REFINE_SWEEPS = int(os.environ.get("SKSEW_RS", 2))
-REFINE_PASSES = int(os.environ.get("SKSEW_RP", 3))
+# Most full-rate Viterbi (hard-EM) passes after the coarse restarts.
+REFINE_PASSES = 3
 
 
 def auto_coarse_factor(min_length, max_length):
@@ -242,13 +241,48 @@ def _map_pass(chain):
     return changed
 
 
-def refine_chain(features, bounds, settings, segments, beta, seed, n_sweeps, n_map):
-    """Full-rate sweeps started from a given segmentation.
+def _loaded_chain(features, bounds, settings, segments, beta, seed):
+    chain = GibbsChain(features, bounds, settings, seed)
+    if settings.learn_beta:
+        chain.beta = beta
+    for trial, seg in enumerate(segments):
+        chain.segs.append(seg)
+        chain._update(trial, seg, -1, -1, 1.0)
+    return chain
 
-    First `n_sweeps` Gibbs sweeps (without class moves), then up to `n_map`
-    hard-EM passes: every trial takes its Viterbi segmentation under the
-    model of the current segmentation, until no label changes. The passes
-    make the result a fixed point of the estimator's final Viterbi step.
+
+def full_rate_joint(features, bounds, settings, segments, beta):
+    """``log p(X, segmentation)`` of a segmentation of the input frames.
+
+    Parameters
+    ----------
+    features : list of ndarray of shape (n_frames_i, n_features)
+        Standardised features at the input rate.
+    bounds : list of LengthBounds
+        The length bounds of each trial at the input rate.
+    settings : SamplerSettings
+        The settings at the input rate.
+    segments : list of Segments
+        A segmentation within `bounds`.
+    beta : float
+        The noise precision, when learnt.
+
+    Returns
+    -------
+    log_joint : float
+        The joint log probability, as in the chains' histories.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _loaded_chain(features, bounds, settings, segments, beta, 0).log_joint()
+
+
+def refine_chain(features, bounds, settings, segments, beta, n_passes):
+    """Hard-EM passes at the input rate, started from a given segmentation.
+
+    Every pass gives each trial its Viterbi segmentation under the model (GPs
+    and tables) of the current segmentation, until no label changes or after
+    `n_passes` passes; the result is then a fixed point of the estimator's
+    final Viterbi step. Deterministic.
 
     Parameters
     ----------
@@ -262,36 +296,22 @@ def refine_chain(features, bounds, settings, segments, beta, seed, n_sweeps, n_m
         The starting segmentation (within `bounds`).
     beta : float
         The starting noise precision (the coarse chain's, when learnt).
-    seed : int or sequence of int
-        Seed of the chain.
-    n_sweeps : int
-        Number of Gibbs sweeps.
-    n_map : int
+    n_passes : int
         Most Viterbi passes.
 
     Returns
     -------
     segments : list of Segments
         The refined segmentation.
-    log_likelihood : ndarray of shape (n_sweeps + n_passes,)
-        Joint log probability after every sweep and pass.
+    log_likelihood : ndarray of shape (n_done,)
+        Joint log probability after every pass.
     beta : float
         Noise precision of the refined segmentation.
     """
     with threadpool_limits(limits=1, user_api="blas"):
-        chain = GibbsChain(features, bounds, settings, seed)
-        if settings.learn_beta:
-            chain.beta = beta
-        for trial, seg in enumerate(segments):
-            chain.segs.append(seg)
-            chain._update(trial, seg, -1, -1, 1.0)
+        chain = _loaded_chain(features, bounds, settings, segments, beta, 0)
         history = []
-        for _ in range(n_sweeps):
-            chain.sweep()
-            if settings.learn_beta:
-                chain.update_beta()
-            history.append(chain.log_joint())
-        for _ in range(n_map):
+        for _ in range(n_passes):
             changed = _map_pass(chain)
             if settings.learn_beta:
                 chain.update_beta()
@@ -342,21 +362,27 @@ def fit_chains(features, bounds, settings, seeds, factor, n_jobs, verbose):
         delayed(run_chain)(feats, bnds, sets, seed, r, verbose)
         for r, seed in enumerate(seeds)
     )
-    pick = int(np.argmax([res.log_likelihood[-1] for res in results]))
-    best = results[pick]
     if problem is None:
-        return best, factor
-    start = [
-        upsample(seg, Y.shape[0], factor) for seg, Y in zip(best.segments, features)
+        pick = int(np.argmax([res.log_likelihood[-1] for res in results]))
+        return results[pick], factor
+    # The coarse joints weigh the data f times less against the class counts;
+    # the restarts are ranked by the joint of their segmentation at full rate.
+    starts = [
+        [upsample(seg, Y.shape[0], factor) for seg, Y in zip(res.segments, features)]
+        for res in results
     ]
+    joints = [
+        full_rate_joint(features, bounds, settings, segs, res.beta)
+        for segs, res in zip(starts, results)
+    ]
+    pick = int(np.argmax(joints))
+    best, start = results[pick], starts[pick]
     segs, history, beta = refine_chain(
         features,
         bounds,
         settings,
         start,
         best.beta,
-        [int(seeds[pick]), factor],
-        REFINE_SWEEPS,
         REFINE_PASSES,
     )
     result = ChainResult(

@@ -144,6 +144,21 @@ def test_no_coarse_problem_when_the_range_or_a_trial_does_not_allow_it():
     assert model.coarse_factor_ == 1
 
 
+def test_auto_coarsens_only_lengths_given_as_durations():
+    X, _ = _piecewise(1)
+    frames = _model(min_length=60, max_length=420, max_iter=1, n_init=1).fit(X)
+    assert frames.coarse_factor_ == 1
+    timed = _model(
+        fs=120.0,
+        min_length="0.5s",
+        max_length="3.5s",
+        mean_length="2s",
+        max_iter=1,
+        n_init=1,
+    ).fit(X)
+    assert timed.coarse_factor_ == 6
+
+
 def test_factor_one_and_auto_at_low_rates_are_the_input_rate_fit():
     X, _ = _piecewise(2, lo=8, hi=16)
     params = dict(min_length=6, max_length=20, mean_length=12)
