@@ -64,12 +64,15 @@ def main():
     parser.add_argument(
         "--coarse-factor", default=None, help="'auto' or frames per coarse frame"
     )
+    parser.add_argument("--beta", type=float, default=None)
     parser.add_argument("--n-jobs", type=int, default=None)
     parser.add_argument("--random-state", type=int, default=0)
     args = parser.parse_args()
     params = {"random_state": args.random_state, "n_jobs": args.n_jobs}
     if args.n_init is not None:
         params["n_init"] = args.n_init
+    if args.beta is not None:
+        params["beta"] = args.beta
     if args.coarse_factor is not None:
         cf = args.coarse_factor
         params["coarse_factor"] = cf if cf == "auto" else int(cf)
