@@ -206,3 +206,13 @@ def test_n_init_none_depends_on_the_length_units():
         2, fs=10.0, min_length="0.6s", max_length="2s", max_iter=1
     ).fit(X)
     assert timed._n_init == 8
+
+
+def test_a_trial_shorter_than_min_length_stays_one_segment():
+    X, _ = _piecewise(2, seed=4)
+    X = [*X, X[0][:20]]  # shorter than min_length=30 (and a coarse block of 3)
+    with pytest.warns(UserWarning, match="shorter than min_length"):
+        model = _model(coarse_factor=3).fit(X)
+    assert model.coarse_factor_ == 3
+    assert [len(lab) for lab in model.labels_] == [len(t) for t in X]
+    assert len(np.unique(model.labels_[-1])) == 1
