@@ -174,9 +174,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     coarse_factor : int or "auto", default="auto"
         Coarse-to-fine: the restarts run on the means of blocks of
         `coarse_factor` frames, with every length divided by it; each
-        restart's segmentation is put back on the input frames and scored by
-        its joint probability there, and the best is refined at the input
-        rate by Viterbi (hard-EM) passes before the final model is fitted.
+        restart's segmentation is put back on the input frames and refined
+        there by Viterbi (hard-EM) passes, and the restart with the highest
+        joint probability at the input rate is kept.
         `labels_`, the model and :meth:`predict` are at the input rate. ``1``
         samples at the input rate. ``"auto"`` means
         ``max(1, min(max_length_ // 64, min_length_ // 5))`` when the lengths

@@ -5,10 +5,10 @@ At high frame rates the segment lengths span hundreds of frames (0.5-3.5 s is
 segment. The restarts of :class:`GPHSMMSegmenter` then run on block means of
 ``factor`` frames, with every length divided by the factor, so that the coarse
 K is about `COARSE_INDICES`. Each restart's segmentation is put back on the
-input frames and scored there (:func:`full_rate_joint`); the best one is
-refined by hard-EM (Viterbi) passes at the input rate (:func:`refine_chain`),
-after which the estimator fits its final model and its Viterbi segmentation at
-the input rate as usual.
+input frames and refined there by hard-EM (Viterbi) passes
+(:func:`coarse_restart`, :func:`refine_chain`); the restart with the highest
+joint at the input rate is kept, and the estimator fits its final model and
+its Viterbi segmentation at the input rate as usual.
 """
 
 import numpy as np
@@ -33,6 +33,7 @@ __all__ = [
     "auto_coarse_factor",
     "block_means",
     "coarse_problem",
+    "coarse_restart",
     "fit_chains",
     "full_rate_joint",
     "refine_chain",
@@ -321,6 +322,47 @@ def refine_chain(features, bounds, settings, segments, beta, n_passes):
     return chain.segs, np.asarray(history, dtype=np.float64), chain.beta
 
 
+def coarse_restart(problem, features, bounds, settings, seed, r, verbose):
+    """One coarse restart, put back on the input frames and refined there.
+
+    Parameters
+    ----------
+    problem : CoarseProblem
+        The coarse features and bounds.
+    features, bounds, settings
+        The fit at the input rate.
+    seed : int
+        Seed of the coarse chain.
+    r : int
+        Number of the restart, for the progress lines.
+    verbose : int
+        Print one line per sweep when positive.
+
+    Returns
+    -------
+    result : ChainResult
+        Segments at the input rate after :func:`refine_chain`; the
+        `log_likelihood` holds the coarse sweeps' joints, then one per
+        full-rate pass (the last is the refined segmentation's joint at the
+        input rate).
+    """
+    res = run_chain(
+        problem.features, problem.bounds, problem.settings, seed, r, verbose
+    )
+    start = [
+        upsample(seg, Y.shape[0], problem.factor)
+        for seg, Y in zip(res.segments, features)
+    ]
+    segs, history, beta = refine_chain(
+        features, bounds, settings, start, res.beta, REFINE_PASSES
+    )
+    if not len(history):  # no pass: score the start
+        history = np.array([full_rate_joint(features, bounds, settings, segs, beta)])
+    return ChainResult(
+        segs, np.r_[res.log_likelihood, history], res.converged, beta, res.changed
+    )
+
+
 def fit_chains(features, bounds, settings, seeds, factor, n_jobs, verbose):
     """Run the restarts (coarse when the factor allows) and keep the best.
 
@@ -355,41 +397,19 @@ def fit_chains(features, bounds, settings, seeds, factor, n_jobs, verbose):
     problem = coarse_problem(features, bounds, settings, factor)
     if problem is None:
         factor = 1
-        feats, bnds, sets = features, bounds, settings
+        results = Parallel(n_jobs=n_jobs)(
+            delayed(run_chain)(features, bounds, settings, seed, r, verbose)
+            for r, seed in enumerate(seeds)
+        )
     else:
-        feats, bnds, sets = problem.features, problem.bounds, problem.settings
-    results = Parallel(n_jobs=n_jobs)(
-        delayed(run_chain)(feats, bnds, sets, seed, r, verbose)
-        for r, seed in enumerate(seeds)
-    )
-    if problem is None:
-        pick = int(np.argmax([res.log_likelihood[-1] for res in results]))
-        return results[pick], factor
-    # The coarse joints weigh the data f times less against the class counts;
-    # the restarts are ranked by the joint of their segmentation at full rate.
-    starts = [
-        [upsample(seg, Y.shape[0], factor) for seg, Y in zip(res.segments, features)]
-        for res in results
-    ]
-    joints = [
-        full_rate_joint(features, bounds, settings, segs, res.beta)
-        for segs, res in zip(starts, results)
-    ]
-    pick = int(np.argmax(joints))
-    best, start = results[pick], starts[pick]
-    segs, history, beta = refine_chain(
-        features,
-        bounds,
-        settings,
-        start,
-        best.beta,
-        REFINE_PASSES,
-    )
-    result = ChainResult(
-        segs,
-        np.r_[best.log_likelihood, history],
-        best.converged,
-        beta,
-        best.changed,
-    )
-    return result, factor
+        results = Parallel(n_jobs=n_jobs)(
+            delayed(coarse_restart)(
+                problem, features, bounds, settings, seed, r, verbose
+            )
+            for r, seed in enumerate(seeds)
+        )
+    # With coarse-to-fine the final joints are those of the refined
+    # segmentations at the input rate: the coarse joints weigh the data f
+    # times less against the count terms and can prefer a wrong restart.
+    pick = int(np.argmax([res.log_likelihood[-1] for res in results]))
+    return results[pick], factor
