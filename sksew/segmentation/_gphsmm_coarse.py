@@ -5,10 +5,10 @@ At high frame rates the segment lengths span hundreds of frames (0.5-3.5 s is
 segment. The restarts of :class:`GPHSMMSegmenter` then run on block means of
 ``factor`` frames, with every length divided by the factor, so that the coarse
 K is about `COARSE_INDICES`. Each restart's segmentation is put back on the
-input frames and refined there by hard-EM (Viterbi) passes
-(:func:`coarse_restart`, :func:`refine_chain`); the restart with the highest
-joint at the input rate is kept, and the estimator fits its final model and
-its Viterbi segmentation at the input rate as usual.
+input frames and scored there (:func:`coarse_restart`); the best is refined
+by hard-EM (Viterbi) passes at the input rate (:func:`refine_chain`), and the
+estimator fits its final model and its Viterbi segmentation at the input rate
+as usual.
 """
 
 import numpy as np
@@ -323,12 +323,12 @@ def refine_chain(features, bounds, settings, segments, beta, n_passes):
 
 
 def coarse_restart(problem, features, bounds, settings, seed, r, verbose):
-    """One coarse restart, put back on the input frames and refined there.
+    """One coarse restart, put back on the input frames and scored there.
 
     Parameters
     ----------
     problem : CoarseProblem
-        The coarse features and bounds.
+        The coarse features, bounds and settings.
     features, bounds, settings
         The fit at the input rate.
     seed : int
@@ -341,26 +341,20 @@ def coarse_restart(problem, features, bounds, settings, seed, r, verbose):
     Returns
     -------
     result : ChainResult
-        Segments at the input rate after :func:`refine_chain`; the
-        `log_likelihood` holds the coarse sweeps' joints, then one per
-        full-rate pass (the last is the refined segmentation's joint at the
-        input rate).
+        The coarse chain's result.
+    segments : list of Segments
+        Its last sample put back on the input frames (:func:`upsample`).
+    joint : float
+        The joint log probability of `segments` at the input rate.
     """
     res = run_chain(
         problem.features, problem.bounds, problem.settings, seed, r, verbose
     )
-    start = [
+    segs = [
         upsample(seg, Y.shape[0], problem.factor)
         for seg, Y in zip(res.segments, features)
     ]
-    segs, history, beta = refine_chain(
-        features, bounds, settings, start, res.beta, REFINE_PASSES
-    )
-    if not len(history):  # no pass: score the start
-        history = np.array([full_rate_joint(features, bounds, settings, segs, beta)])
-    return ChainResult(
-        segs, np.r_[res.log_likelihood, history], res.converged, beta, res.changed
-    )
+    return res, segs, full_rate_joint(features, bounds, settings, segs, res.beta)
 
 
 def fit_chains(features, bounds, settings, seeds, factor, n_jobs, verbose):
@@ -401,15 +395,20 @@ def fit_chains(features, bounds, settings, seeds, factor, n_jobs, verbose):
             delayed(run_chain)(features, bounds, settings, seed, r, verbose)
             for r, seed in enumerate(seeds)
         )
-    else:
-        results = Parallel(n_jobs=n_jobs)(
-            delayed(coarse_restart)(
-                problem, features, bounds, settings, seed, r, verbose
-            )
-            for r, seed in enumerate(seeds)
-        )
-    # With coarse-to-fine the final joints are those of the refined
-    # segmentations at the input rate: the coarse joints weigh the data f
-    # times less against the count terms and can prefer a wrong restart.
-    pick = int(np.argmax([res.log_likelihood[-1] for res in results]))
-    return results[pick], factor
+        pick = int(np.argmax([res.log_likelihood[-1] for res in results]))
+        return results[pick], factor
+    results = Parallel(n_jobs=n_jobs)(
+        delayed(coarse_restart)(problem, features, bounds, settings, seed, r, verbose)
+        for r, seed in enumerate(seeds)
+    )
+    # Ranked at the input rate: the coarse joints weigh the data f times less
+    # against the count terms and preferred a two-class restart on a session
+    # whose input-rate joint prefers three.
+    best, start, _ = results[int(np.argmax([joint for *_, joint in results]))]
+    segs, history, beta = refine_chain(
+        features, bounds, settings, start, best.beta, REFINE_PASSES
+    )
+    result = ChainResult(
+        segs, np.r_[best.log_likelihood, history], best.converged, beta, best.changed
+    )
+    return result, factor
