@@ -209,13 +209,11 @@ def _segmentation_section(planar, segments, fs, seed, out, progress):
         mean_length="2s",
         n_init=8,
         interpolate_gaps=True,
-        n_jobs=-1,  # restarts in parallel through joblib
+        # Coarse-to-fine restarts take a fraction of a second each: in one
+        # process they finish before a pool of workers would have started.
         random_state=seed,
     )
-    progress(
-        f"segmenting the session: {model.n_init} GP-HSMM restarts in parallel "
-        "(joblib reports each as a task)"
-    )
+    progress(f"segmenting the session: {model.n_init} coarse-to-fine GP-HSMM restarts")
     tic = time.perf_counter()
     with (
         warnings.catch_warnings(record=True) as caught,
