@@ -71,7 +71,7 @@ def auto_coarse_factor(min_length, max_length):
 
 
 def block_means(Y, factor):
-    """Means of consecutive blocks of ``factor`` frames.
+    """Average consecutive blocks of ``factor`` frames.
 
     The last block also takes the ``n % factor`` frames left over (a trial
     shorter than ``factor`` is one block).
@@ -329,8 +329,12 @@ def coarse_restart(problem, features, bounds, settings, seed, r, verbose):
     ----------
     problem : CoarseProblem
         The coarse features, bounds and settings.
-    features, bounds, settings
-        The fit at the input rate.
+    features : list of ndarray of shape (n_frames_i, n_features)
+        Standardised features at the input rate.
+    bounds : list of LengthBounds
+        The length bounds of each trial at the input rate.
+    settings : SamplerSettings
+        The settings at the input rate.
     seed : int
         Seed of the coarse chain.
     r : int
