@@ -9,7 +9,6 @@ from numbers import Integral, Real
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
@@ -18,6 +17,7 @@ from sklearn.utils.validation import check_is_fitted
 from sksew.preprocessing._filter import butter_sos, default_padlen, filtfilt
 from sksew.segmentation._boundaries import refine_boundaries
 from sksew.segmentation._gp import index_kernel
+from sksew.segmentation._gphsmm_coarse import auto_coarse_factor, fit_chains
 from sksew.segmentation._gphsmm_gibbs import (
     LengthBounds,
     SamplerSettings,
@@ -25,7 +25,6 @@ from sksew.segmentation._gphsmm_gibbs import (
     emission_tables,
     length_log_prior,
     log_probs,
-    run_chain,
 )
 from sksew.segmentation._gphsmm_kernels import (
     forward_filter,
@@ -50,6 +49,11 @@ __all__ = ["GPHSMMSegmenter"]
 # and boundaries moved within 0.75 s (docs/segmentation.rst, settings guide).
 _AUTO_SMOOTHING = 6.0
 _AUTO_WINDOW = 0.75
+# Restarts of n_init=None: with lengths in frames (the original work's
+# setting) and with durations, where coarse-to-fine makes restarts cheap
+# (docs/segmentation.rst, settings guide).
+_AUTO_N_INIT = 3
+_AUTO_N_INIT_TIMED = 8
 _SEGMENT_COLUMNS = {
     "trial": np.int64,
     "start": np.int64,
@@ -163,9 +167,26 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         of its last 3 sweeps is no higher than that of the 3 before (with no
         class move in those 6), since a Gibbs sampler at its stationary
         distribution keeps moving boundaries by a frame or two.
-    n_init : int, default=3
+    n_init : int or None, default=None
         Number of restarts from different random segmentations; the one with
         the highest final joint log probability (`log_likelihood_`) is kept.
+        ``None`` means 8 when the lengths are durations (motion capture, where
+        coarse-to-fine makes restarts cheap and the restart with the highest
+        joint is the right one; see the :ref:`settings guide
+        <gphsmm-settings>`) and 3 when they are frames.
+    coarse_factor : int or "auto", default="auto"
+        Coarse-to-fine: the restarts run on the means of blocks of
+        `coarse_factor` frames, with every length divided by it; each
+        restart's segmentation is put back on the input frames and refined
+        there by Viterbi (hard-EM) passes, and the restart with the highest
+        joint probability at the input rate is kept.
+        `labels_`, the model and :meth:`predict` are at the input rate. ``1``
+        samples at the input rate. ``"auto"`` means
+        ``max(1, min(max_length_ // 64, min_length_ // 5))`` when the lengths
+        are durations (6 for 0.5-3.5 s at 120 Hz: a coarse K of 70) and 1
+        when they are frames. A factor the lengths or a trial cannot take
+        (fewer than 2 coarse frames per segment) falls back to 1; the value
+        used is `coarse_factor_`.
     block_length : int or str, default=None
         About how many frames (or how long, ``"30s"``) one Gibbs step
         resamples. Trials longer than this are resampled in stretches that
@@ -275,9 +296,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         ``log p(X, segmentation)`` of the standardised features and the
         sampled segmentation: GP evidence of every class's frames, length
         prior of every segment, and Dirichlet-multinomial probability of the
-        start, transition and end counts.
+        start, transition and end counts. With coarse-to-fine
+        (``coarse_factor_ > 1``), the coarse sweeps' values (of the block
+        means) followed by one value per full-rate refinement pass.
     n_iter_ : int
-        Number of sweeps run by the best restart.
+        Number of sweeps run by the best restart (with coarse-to-fine, its
+        coarse sweeps plus the full-rate passes).
+    coarse_factor_ : int
+        Frames per coarse frame used by the restarts (1: the input rate).
     n_channels_in_ : int
         Number of channels per frame seen during :term:`fit`.
     n_features_in_ : int
@@ -409,7 +435,11 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         "variance_as_std": ["boolean"],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, 1, closed="both")],
-        "n_init": [Interval(Integral, 1, None, closed="left")],
+        "n_init": [Interval(Integral, 1, None, closed="left"), None],
+        "coarse_factor": [
+            Interval(Integral, 1, None, closed="left"),
+            StrOptions({"auto"}),
+        ],
         "block_length": [
             Interval(Integral, 1, None, closed="left"),
             *DURATION_TYPES,
@@ -447,7 +477,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         variance_as_std=False,
         max_iter=20,
         tol=1e-3,
-        n_init=3,
+        n_init=None,
+        coarse_factor="auto",
         block_length=None,
         merge_classes=True,
         merge_adjacent=True,
@@ -471,6 +502,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.max_iter = max_iter
         self.tol = tol
         self.n_init = n_init
+        self.coarse_factor = coarse_factor
         self.block_length = block_length
         self.merge_classes = merge_classes
         self.merge_adjacent = merge_adjacent
@@ -556,6 +588,17 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.boundary_window_ = boundary_window
         self.smoothing_ = smoothing
         self._beta = beta
+        if self.n_init is None:
+            self._n_init = _AUTO_N_INIT_TIMED if timed else _AUTO_N_INIT
+        else:
+            self._n_init = int(self.n_init)
+        if self.coarse_factor == "auto":
+            # Measured as accurate as the input rate only on motion capture.
+            self._coarse_factor = (
+                auto_coarse_factor(min_length, max_length) if timed else 1
+            )
+        else:
+            self._coarse_factor = int(self.coarse_factor)
         self._block_length = duration_frames(
             self.block_length, fs, "block_length", who=who, low=1
         )
@@ -760,12 +803,16 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             merge_classes=bool(self.merge_classes),
         )
         rng = check_random_state(self.random_state)
-        seeds = rng.randint(np.iinfo(np.int32).max, size=self.n_init)
-        results = Parallel(n_jobs=self.n_jobs)(
-            delayed(run_chain)(features, bounds, settings, seed, r, self.verbose)
-            for r, seed in enumerate(seeds)
+        seeds = rng.randint(np.iinfo(np.int32).max, size=self._n_init)
+        best, self.coarse_factor_ = fit_chains(
+            features,
+            bounds,
+            settings,
+            seeds,
+            self._coarse_factor,
+            self.n_jobs,
+            self.verbose,
         )
-        best = results[int(np.argmax([res.log_likelihood[-1] for res in results]))]
         self.beta_ = best.beta
         if not best.converged:
             rise = np.diff(best.log_likelihood[-2:])
