@@ -5,9 +5,15 @@ Everything sksew runs in parallel goes through joblib, so
 workloads in one process, then on a LocalCluster of N single-threaded worker
 processes on loopback, and prints the median wall time of each (3 runs):
 
-* GP-HSMM restarts: ``GPHSMMSegmenter(n_init=4)`` on a simulated sewing session;
+* GP-HSMM restarts: ``GPHSMMSegmenter(n_init=4)`` on a simulated 10-minute
+  sewing session at 120 Hz (107 tasks, about 70,000 frames, the defaults),
+  and on the demo's 5-task session at the input rate (``coarse_factor=1``),
+  where each restart is seconds of work;
 * model selection: ``GridSearchCV`` over a LowPassFilter + DTWNearestTemplate
-  pipeline on pick-up force trials (8 candidates x 5 folds).
+  pipeline on 120 pick-up force trials (8 candidates x 5 folds).
+
+Small work (a restart or a fit of well under a second) gains nothing from a
+cluster: each task pays for shipping the estimator and the data.
 
     python benchmarks/bench_dask.py --workers 2
 """
@@ -27,8 +33,8 @@ from sksew.preprocessing import GapFiller, LowPassFilter, PlanarProjector
 from sksew.segmentation import GPHSMMSegmenter
 
 
-def _gphsmm():
-    markers, _ = make_sewing_session(5, fs=120.0, random_state=0)
+def _gphsmm(n_tasks=107, **params):
+    markers, _ = make_sewing_session(n_tasks, fs=120.0, random_state=0)
     X = to_trials(markers, names=["left_hand", "right_hand"])
     X = PlanarProjector("y").fit_transform(GapFiller(warn=False).fit_transform(X))
     model = GPHSMMSegmenter(
@@ -37,15 +43,15 @@ def _gphsmm():
         max_length="3.5s",
         mean_length="2s",
         n_init=4,
-        max_iter=10,
         random_state=0,
+        **params,
         n_jobs=-1,
     )
     return lambda: model.fit(X)
 
 
 def _grid():
-    force, labels = make_pickup_trials(n_per_class=20, random_state=0)
+    force, labels = make_pickup_trials(n_per_class=40, random_state=0)
     X = to_trials(force, names=["thumb", "index"], channels=["fz"])
     grid = GridSearchCV(
         make_pipeline(LowPassFilter(4.0, fs=force.attrs["fs"]), DTWNearestTemplate()),
@@ -76,7 +82,11 @@ def main():
     import joblib
 
     warnings.simplefilter("ignore")
-    workloads = {"GP-HSMM n_init=4": _gphsmm(), "GridSearchCV DTW": _grid()}
+    workloads = {
+        "GP-HSMM n_init=4": _gphsmm(),
+        "GP-HSMM full rate": _gphsmm(5, coarse_factor=1),
+        "GridSearchCV DTW": _grid(),
+    }
     local = {}
     for name, run in workloads.items():
         run()  # compile and warm up

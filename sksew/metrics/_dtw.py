@@ -4,7 +4,7 @@ from concurrent.futures import ThreadPoolExecutor
 from numbers import Integral, Real
 
 import numpy as np
-from joblib import Parallel, delayed, effective_n_jobs
+from joblib import cpu_count, effective_n_jobs
 from joblib.parallel import get_active_backend
 
 from sksew.metrics import _dtw_kernels as _k
@@ -97,13 +97,32 @@ def _same_channels(d_a, d_b, name_a, name_b):
         )
 
 
+def _n_threads(n_jobs):
+    """Number of local threads for the DTW blocks.
+
+    The kernels release the GIL, so the blocks run in threads of this
+    process. A block takes milliseconds, too little to be worth sending to
+    another process or machine. Under joblib's own backends ``n_jobs`` counts
+    as usual. Under another backend's context (dask's, ray's), whose tasks are
+    the outer level of parallelism, ``None`` means one thread and an int that
+    many threads here, so that a ``GridSearchCV`` on a cluster does not send
+    each fit's query blocks back to the scheduler.
+    """
+    backend, _ = get_active_backend()
+    if type(backend).__module__ == "joblib._parallel_backends":
+        return effective_n_jobs(n_jobs)
+    if n_jobs is None:
+        return 1
+    return n_jobs if n_jobs > 0 else max(1, cpu_count() + 1 + n_jobs)
+
+
 def _split_rows(n_rows, n_jobs, weights=None, per_worker=4):
     """Row blocks for ``n_jobs`` workers (``per_worker`` each, for balance).
 
     With ``weights`` (the cost of each row), the blocks hold equal shares of
     the total cost instead of equal numbers of rows.
     """
-    n_workers = effective_n_jobs(n_jobs)
+    n_workers = _n_threads(n_jobs)
     n_blocks = 1 if n_workers == 1 else min(n_rows, per_worker * n_workers)
     if weights is None or n_blocks == 1:
         bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
@@ -122,22 +141,15 @@ def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4):
 
     ``weights``: cost of each row, to balance the blocks (see
     :func:`_split_rows`). The pool hands the next block to the first idle
-    thread, so blocks of uneven cost still share out.
-
-    The kernels release the GIL, so threads run them in parallel. Under
-    joblib's own backends a plain thread pool runs the blocks (a joblib
-    ``Parallel`` call costs milliseconds, as much as a whole small search);
-    under another backend context (e.g. dask's or ray's) the blocks go
-    through joblib to that backend.
+    thread, so blocks of uneven cost still share out. The threads are local
+    under every joblib backend (see :func:`_n_threads`): a joblib ``Parallel``
+    call costs milliseconds, as much as a whole small search.
     """
     n_workers, blocks = _split_rows(n_rows, n_jobs, weights, per_worker)
     if n_workers == 1 or len(blocks) == 1:
         return [func(lo, hi) for lo, hi in blocks]
-    backend, _ = get_active_backend()
-    if type(backend).__module__ == "joblib._parallel_backends":
-        with ThreadPoolExecutor(max_workers=n_workers) as pool:
-            return list(pool.map(lambda block: func(*block), blocks))
-    return Parallel(n_jobs=n_workers)(delayed(func)(lo, hi) for lo, hi in blocks)
+    with ThreadPoolExecutor(max_workers=n_workers) as pool:
+        return list(pool.map(lambda block: func(*block), blocks))
 
 
 def _row_weights(xo, yo, symmetric):
@@ -251,7 +263,7 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
     """
     nq = len(queries)
     tv, to = pack_trials(templates)
-    n_workers = effective_n_jobs(n_jobs)
+    n_workers = _n_threads(n_jobs)
     qlen = np.array([q.shape[0] for q in queries], dtype=np.int64)
     if n_workers > 1 and nq > 1:
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
@@ -442,8 +454,8 @@ def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
     n_jobs : int, default=None
         Number of threads computing blocks of rows (the kernels release the
         GIL). ``None`` means 1 unless in a :obj:`joblib.parallel_backend`
-        context; ``-1`` means all processors. Under a backend other than
-        joblib's own (e.g. dask's), the blocks go to that backend.
+        context; ``-1`` means all processors. The threads are always local:
+        under another backend's context (e.g. dask's), ``None`` means 1.
 
     Returns
     -------

@@ -79,7 +79,9 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         Number of threads sharing the queries and the DTW distance matrices
         of template construction (the DTW kernels release the GIL). ``None``
         means 1 unless in a :obj:`joblib.parallel_backend` context; ``-1``
-        means all processors. Results do not depend on it.
+        means all processors. The threads are always local: under another
+        backend's context (e.g. dask's, where the cross-validation folds are
+        the tasks), ``None`` means 1. Results do not depend on it.
 
     Attributes
     ----------

@@ -483,9 +483,13 @@ def test_lb_envelope_bad_n_frames_raises():
         lb_envelope(np.zeros(5), n_frames=0)
 
 
-def test_cdist_dtw_blocks_go_to_a_foreign_joblib_backend():
+def test_dtw_blocks_stay_local_under_a_foreign_joblib_backend():
+    # Under dask's or ray's context the folds are the tasks; the millisecond
+    # DTW blocks run in local threads instead of going back to the scheduler.
     import joblib
     from joblib._parallel_backends import ThreadingBackend
+
+    from sksew.metrics._dtw import _n_threads
 
     calls = []
 
@@ -497,7 +501,10 @@ def test_cdist_dtw_blocks_go_to_a_foreign_joblib_backend():
     joblib.register_parallel_backend("sksew-recording", RecordingBackend)
     rng = np.random.default_rng(28)
     X = rng.normal(size=(8, 20))
-    with joblib.parallel_backend("sksew-recording", n_jobs=2):
+    with joblib.parallel_backend("sksew-recording", n_jobs=-1):
+        assert _n_threads(None) == 1
+        assert _n_threads(3) == 3
+        assert _n_threads(-1) == joblib.cpu_count()
         got = cdist_dtw(X, n_jobs=2)
-    assert calls
+    assert calls == []
     assert_array_equal(got, cdist_dtw(X))
