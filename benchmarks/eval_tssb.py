@@ -41,8 +41,13 @@ uses Hungarian matching of classes (``normalized_hamming_distance``).
 Usage::
 
     NUMBA_NUM_THREADS=1 python benchmarks/eval_tssb.py \\
-        --data /work/shared/data/segmentation/tssb
+        --data ../shared/data/segmentation/tssb
     NUMBA_NUM_THREADS=1 python benchmarks/eval_tssb.py --regimes
+    NUMBA_NUM_THREADS=1 python benchmarks/eval_tssb.py --class-bound 2
+
+``--class-bound B`` gives the model ``n_classes = B`` times the true count, as an
+upper bound (the moves leave unneeded classes empty); the table then shows the
+classes it used (``used``).
 """
 
 import argparse
@@ -60,6 +65,9 @@ from sksew.metrics import (
     covering_score,
     normalized_hamming_distance,
 )
+
+# The TSSB checkout of ../shared/ beside the repository.
+DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared/data/segmentation/tssb"
 
 RECURRING = [
     "Crop",
@@ -202,13 +210,14 @@ def evaluate(
     variance_as_std=False,
     regimes=False,
     unit_models=5,
+    class_bound=1,
 ):
     """Fit one series and score it; return a dict of results."""
     from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 
     values, labels = item["values"], item["labels"]
     n_classes = int(np.unique(labels).size)
-    factor, params = hyper_parameters(values, n_classes, max_frames)
+    factor, params = hyper_parameters(values, class_bound * n_classes, max_frames)
     x = downsample(values, factor)[:, np.newaxis]
     if regimes:
         # No linear kernel term: with K of tens to hundreds of indices its prior
@@ -241,6 +250,7 @@ def evaluate(
         "n": values.size,
         "f": factor,
         "C": n_classes,
+        "used": getattr(model, "n_classes_used_", n_classes),
         "K": params["max_length"],
         "covering": covering_score(item["change_points"], pred_cps, values.size),
         "nhd": normalized_hamming_distance(labels, pred),
@@ -271,7 +281,15 @@ def rst_table(df, columns, headers):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument(
-        "--data", default="/work/shared/data/segmentation/tssb", help="tssb folder"
+        "--data",
+        default=str(DEFAULT_DATA),
+        help="tssb folder (default: ../shared/data/segmentation/tssb)",
+    )
+    parser.add_argument(
+        "--class-bound",
+        type=int,
+        default=1,
+        help="n_classes = this times the true count, as an upper bound",
     )
     parser.add_argument("--max-frames", type=int, default=25_000)
     parser.add_argument("--max-iter", type=int, default=50)
@@ -321,6 +339,7 @@ def main(argv=None):
             variance_as_std=args.variance_as_std,
             regimes=args.regimes,
             unit_models=args.unit_models,
+            class_bound=args.class_bound,
         )
         for kind in ("known", "unknown"):
             res[f"ClaSP_{kind}"] = float(published[kind].loc[name, "ClaSP"])
@@ -334,7 +353,8 @@ def main(argv=None):
         )
         rows.append(res)
         print(
-            f"{name:32s} n={res['n']:6d} f={res['f']} C={res['C']} K={res['K']:3d} "
+            f"{name:32s} n={res['n']:6d} f={res['f']} C={res['C']} used={res['used']} "
+            f"K={res['K']:3d} "
             f"cov={res['covering']:.3f} nhd={res['nhd']:.3f} "
             f"cps={res['n_cps_pred']}/{res['n_cps_true']} "
             f"ClaSP={res['ClaSP_known']:.3f} BinSeg={res['BinSeg_known']:.3f} "
@@ -344,12 +364,12 @@ def main(argv=None):
     df = pd.DataFrame(rows)
     total = time.perf_counter() - tic
     columns = [
-        "series", "n", "f", "C", "K", "n_cps_pred", "covering", "nhd",
+        "series", "n", "f", "C", "used", "K", "n_cps_pred", "covering", "nhd",
         "covering_none", "nhd_none",
         "ClaSP_known", "BinSeg_known", "ClaSP_unknown", "BinSeg_unknown",
     ]  # fmt: skip
     headers = [
-        "series", "n", "f", "C", "K", "CPs", "Covering", "NHD",
+        "series", "n", "f", "C", "used", "K", "CPs", "Covering", "NHD",
         "Cov. 1-seg", "NHD 1-seg",
         "ClaSP (k)", "BinSeg (k)", "ClaSP (u)", "BinSeg (u)",
     ]  # fmt: skip
@@ -359,8 +379,8 @@ def main(argv=None):
     ]
     for group in groups:
         sub = df[df.group == group]
-        mean = {c: sub[c].mean() for c in columns[6:]}
-        mean.update(series=f"mean ({group})", n="", f="", C="", K="")
+        mean = {c: sub[c].mean() for c in columns[7:]}
+        mean.update(series=f"mean ({group})", n="", f="", C="", used="", K="")
         mean["n_cps_pred"] = ""
         means.append(mean)
     table = pd.concat([df, pd.DataFrame(means)], ignore_index=True)
