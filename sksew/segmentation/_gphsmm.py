@@ -21,16 +21,15 @@ from sksew.segmentation._gphsmm_coarse import auto_coarse_factor, fit_chains
 from sksew.segmentation._gphsmm_gibbs import (
     LengthBounds,
     SamplerSettings,
-    Segments,
     emission_tables,
     length_log_prior,
     log_probs,
+    viterbi_segments,
 )
 from sksew.segmentation._gphsmm_kernels import (
     forward_filter,
     segment_log_likelihoods,
     segment_statistics,
-    viterbi,
 )
 from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
 from sksew.utils._time import DURATION_TYPES, duration_frames, is_duration, resolve_rate
@@ -986,27 +985,14 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         return segs, form
 
     def _viterbi(self, Y, bounds):
-        kmin, kmax, log_len = bounds
-        means, inv_var, log_norm, log_start, log_end, log_trans = self._model_tables()
-        starts, lengths, classes, _ = viterbi(
-            Y,
-            means,
-            inv_var,
-            log_norm,
-            log_len,
-            kmin,
-            kmax,
-            log_start,
-            log_end,
-            log_trans,
-        )
-        if len(starts) == 0:
+        segments = viterbi_segments(Y, self._model_tables(), bounds)
+        if segments is None:
             raise ValueError(
                 f"No segmentation of a trial of {Y.shape[0]} frames has a finite "
                 "probability under the fitted model (every emission underflows). "
                 "Check the units of X against the training data."
             )
-        return Segments(starts, lengths, classes)
+        return segments
 
     def predict_segments(self, X):
         """Segment trials and return the segments as a table.

@@ -11,6 +11,8 @@ estimator fits its final model and its Viterbi segmentation at the input rate
 as usual.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 from joblib import Parallel, delayed
 from threadpoolctl import threadpool_limits
@@ -22,10 +24,8 @@ from sksew.segmentation._gphsmm_gibbs import (
     SamplerSettings,
     Segments,
     length_log_prior,
-    log_probs,
     run_chain,
 )
-from sksew.segmentation._gphsmm_kernels import viterbi
 
 __all__ = [
     "COARSE_INDICES",
@@ -121,26 +121,17 @@ def upsample(segments, n_frames, factor):
     return Segments(starts.astype(np.int64), lengths, segments.classes.copy())
 
 
-class CoarseProblem:
-    """The coarse features, bounds and settings of a fit.
+class CoarseProblem(NamedTuple):
+    """The coarse features, bounds and settings of a fit."""
 
-    Parameters
-    ----------
-    features : list of ndarray
-        Block means of the input features.
-    bounds : list of LengthBounds
-        The coarse length bounds of each trial.
-    settings : SamplerSettings
-        The settings with lengths in coarse frames.
-    factor : int
-        Frames per coarse frame.
-    """
-
-    def __init__(self, features, bounds, settings, factor):
-        self.features = features
-        self.bounds = bounds
-        self.settings = settings
-        self.factor = factor
+    features: list
+    """Block means of the input features, one array per trial."""
+    bounds: list
+    """The coarse length bounds of each trial (LengthBounds)."""
+    settings: SamplerSettings
+    """The settings with lengths in coarse frames."""
+    factor: int
+    """Frames per coarse frame."""
 
 
 def coarse_problem(features, bounds, settings, factor):
@@ -208,47 +199,11 @@ def coarse_problem(features, bounds, settings, factor):
     return CoarseProblem(coarse_features, coarse_bounds, coarse_settings, factor)
 
 
-def _map_pass(chain):
-    """Replace every trial's segments by its Viterbi segmentation under the
-    chain's current model (a hard-EM step); whether any label changed."""
-    means, inv_var, log_norm = chain._tables()
-    log_trans = log_probs(chain.trans)
-    log_start, log_end = log_probs(chain.start), log_probs(chain.end)
-    changed = False
-    new_segs = []
-    for Y, (kmin, kmax, log_len), seg in zip(chain.features, chain.bounds, chain.segs):
-        starts, lengths, classes, _ = viterbi(
-            Y,
-            means,
-            inv_var,
-            log_norm,
-            log_len,
-            kmin,
-            kmax,
-            log_start,
-            log_end,
-            log_trans,
-        )
-        if len(starts) == 0:  # every emission underflows: keep the sample
-            new_segs.append(seg)
-            continue
-        new = Segments(starts, lengths, classes)
-        changed |= not np.array_equal(new.labels(), seg.labels())
-        new_segs.append(new)
-    for trial, (old, new) in enumerate(zip(chain.segs, new_segs)):
-        chain._update(trial, old, -1, -1, -1.0)
-        chain._update(trial, new, -1, -1, 1.0)
-    chain.segs = new_segs
-    return changed
-
-
-def _loaded_chain(features, bounds, settings, segments, beta, seed):
-    chain = GibbsChain(features, bounds, settings, seed)
+def _loaded_chain(features, bounds, settings, segments, beta):
+    chain = GibbsChain(features, bounds, settings, 0)
     if settings.learn_beta:
         chain.beta = beta
-    for trial, seg in enumerate(segments):
-        chain.segs.append(seg)
-        chain._update(trial, seg, -1, -1, 1.0)
+    chain.load(segments)
     return chain
 
 
@@ -274,7 +229,7 @@ def full_rate_joint(features, bounds, settings, segments, beta):
         The joint log probability, as in the chains' histories.
     """
     with threadpool_limits(limits=1, user_api="blas"):
-        return _loaded_chain(features, bounds, settings, segments, beta, 0).log_joint()
+        return _loaded_chain(features, bounds, settings, segments, beta).log_joint()
 
 
 def refine_chain(features, bounds, settings, segments, beta, n_passes):
@@ -310,10 +265,10 @@ def refine_chain(features, bounds, settings, segments, beta, n_passes):
         Noise precision of the refined segmentation.
     """
     with threadpool_limits(limits=1, user_api="blas"):
-        chain = _loaded_chain(features, bounds, settings, segments, beta, 0)
+        chain = _loaded_chain(features, bounds, settings, segments, beta)
         history = []
         for _ in range(n_passes):
-            changed = _map_pass(chain)
+            changed = chain.viterbi_pass()
             if settings.learn_beta:
                 chain.update_beta()
             history.append(chain.log_joint())

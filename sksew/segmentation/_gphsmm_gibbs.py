@@ -21,6 +21,7 @@ from sksew.segmentation._gphsmm_kernels import (
     backward_sample,
     forward_filter,
     segment_statistics,
+    viterbi,
 )
 from sksew.segmentation._gphsmm_moves import MoveSearch
 from sksew.utils._trials import pack_trials
@@ -35,6 +36,7 @@ __all__ = [
     "length_log_prior",
     "log_probs",
     "run_chain",
+    "viterbi_segments",
 ]
 
 # Smoothing of the start, transition and end counts (Nakamura et al. 2017).
@@ -184,6 +186,44 @@ def log_probs(counts, live=None):
     out = np.full(counts.shape, -np.inf)
     out[..., live] = log_probs(counts[..., live])
     return out
+
+
+def viterbi_segments(Y, tables, bounds):
+    """The most probable segmentation of one trial under a model.
+
+    Parameters
+    ----------
+    Y : ndarray of shape (n_frames, n_features)
+        Features of the trial.
+    tables : tuple
+        ``(means, inv_var, log_norm, log_start, log_end, log_trans)``: the GP
+        emission tables and the log start, end and transition probabilities.
+    bounds : LengthBounds
+        The trial's length bounds.
+
+    Returns
+    -------
+    segments : Segments or None
+        ``None`` when no segmentation has a finite probability (every
+        emission underflows).
+    """
+    means, inv_var, log_norm, log_start, log_end, log_trans = tables
+    kmin, kmax, log_len = bounds
+    starts, lengths, classes, _ = viterbi(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax,
+        log_start,
+        log_end,
+        log_trans,
+    )
+    if len(starts) == 0:
+        return None
+    return Segments(starts, lengths, classes)
 
 
 def length_log_prior(min_length, max_length, mean_length):
@@ -650,6 +690,13 @@ class GibbsChain:
         return n_moves
 
     # -- initialisation -------------------------------------------------------
+    def load(self, segments):
+        """Start from given segmentations, one per trial, within the bounds."""
+        self.segs = []
+        for trial, seg in enumerate(segments):
+            self.segs.append(seg)
+            self._update(trial, seg, -1, -1, 1.0)
+
     def initialise(self):
         """Random segmentation from the length prior, random classes."""
         n_classes, n_index = self.settings.n_classes, self.settings.max_length
@@ -666,6 +713,38 @@ class GibbsChain:
             seg = Segments(*backward_sample(*tables, msg, flat, flat_trans, self.rng))
             self.segs.append(seg)
             self._update(trial, seg, -1, -1, 1.0)
+
+    # -- hard-EM step ---------------------------------------------------------
+    def viterbi_pass(self):
+        """Give every trial its Viterbi segmentation under the current model.
+
+        A hard-EM step: the GPs and count tables of the current segmentation
+        give each trial its most probable segmentation, which replaces it
+        (a trial whose emissions all underflow keeps its own).
+
+        Returns
+        -------
+        changed : bool
+            Whether any frame's label changed.
+        """
+        tables = (
+            *self._tables(),
+            log_probs(self.start),
+            log_probs(self.end),
+            log_probs(self.trans),
+        )
+        changed = False
+        for trial, (Y, bounds, old) in enumerate(
+            zip(self.features, self.bounds, list(self.segs))
+        ):
+            new = viterbi_segments(Y, tables, bounds)
+            if new is None:
+                continue
+            changed |= not np.array_equal(new.labels(), old.labels())
+            self._update(trial, old, -1, -1, -1.0)
+            self._update(trial, new, -1, -1, 1.0)
+            self.segs[trial] = new
+        return changed
 
     # -- one sweep ------------------------------------------------------------
     def _blocks(self, trial, block_length):
