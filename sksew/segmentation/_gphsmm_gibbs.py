@@ -645,50 +645,6 @@ class GibbsChain:
             )
         ]
 
-    def merge_classes_exhaustive(self):
-        """The moves of :meth:`merge_classes` by brute force (a reference).
-
-        Every candidate's joint is recomputed from its statistics: ``O(C^3)``
-        GP solves per move. The tests check :meth:`merge_classes` against it.
-
-        Returns
-        -------
-        n_moves : int
-            Number of moves made.
-        """
-        pk = self._packed_segments()
-        lengths = pk.lengths(pk.starts)
-        stats = self._packed_stats(pk, pk.starts, lengths, pk.classes)
-        current, evidence = self._log_joint_of(pk, lengths, stats)
-        n_moves = 0
-        for _ in range(self.settings.n_classes * 2):
-            reference = (stats, evidence)
-            active = np.flatnonzero(stats.counts.sum(axis=1) > 0)
-            best, chosen = current + 1e-9 * max(1.0, abs(current)), None
-            for a in active:
-                for b in active:
-                    for delta in range(-2, 3):
-                        if a == b and delta == 0:
-                            continue
-                        moved = pk.moved(b, a, delta)
-                        if moved is None:
-                            continue
-                        cand = self._candidate_stats(pk, lengths, stats, moved, b, a)
-                        value, cand_ev = self._log_joint_of(
-                            pk, moved[1], cand, reference
-                        )
-                        if value > best:
-                            best, chosen = value, (moved, cand, cand_ev)
-            if chosen is None:
-                break
-            (starts, lengths, classes), stats, evidence = chosen
-            pk.starts, pk.classes = starts, classes
-            current = best
-            n_moves += 1
-        if n_moves:
-            self._set_moved(pk, lengths, stats)
-        return n_moves
-
     # -- initialisation -------------------------------------------------------
     def load(self, segments):
         """Start from given segmentations, one per trial, within the bounds."""

@@ -2,9 +2,9 @@
 
 A candidate move renames class ``src`` to ``dst`` (``src == dst`` keeps the
 name) and moves the starts of the ``src`` segments by ``delta`` frames
-(:meth:`~sksew.segmentation._gphsmm_gibbs._PackedSegments.moved`). The
-brute-force search (``GibbsChain.merge_classes_exhaustive``) recomputes the
-whole joint for every ``(dst, src, delta)``: ``O(C^3)`` GP solves per move.
+(:meth:`~sksew.segmentation._gphsmm_gibbs._PackedSegments.moved`). A
+brute-force search (the tests' reference) recomputes the whole joint for every
+``(dst, src, delta)``: ``O(C^3)`` GP solves per move.
 Here a candidate is scored by its *gain*, the change of the joint, from what it
 changes only:
 

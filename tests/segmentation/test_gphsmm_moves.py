@@ -23,6 +23,44 @@ from sksew.segmentation._gphsmm_moves import (
 )
 
 
+def _brute_force_moves(chain):
+    """The moves of ``GibbsChain.merge_classes`` by brute force (the reference).
+
+    Every candidate's joint is recomputed from its statistics: ``O(C^3)`` GP
+    solves per move. Returns the number of moves made.
+    """
+    pk = chain._packed_segments()
+    lengths = pk.lengths(pk.starts)
+    stats = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
+    current, evidence = chain._log_joint_of(pk, lengths, stats)
+    n_moves = 0
+    for _ in range(chain.settings.n_classes * 2):
+        reference = (stats, evidence)
+        active = np.flatnonzero(stats.counts.sum(axis=1) > 0)
+        best, chosen = current + 1e-9 * max(1.0, abs(current)), None
+        for a in active:
+            for b in active:
+                for delta in range(-2, 3):
+                    if a == b and delta == 0:
+                        continue
+                    moved = pk.moved(b, a, delta)
+                    if moved is None:
+                        continue
+                    cand = chain._candidate_stats(pk, lengths, stats, moved, b, a)
+                    value, cand_ev = chain._log_joint_of(pk, moved[1], cand, reference)
+                    if value > best:
+                        best, chosen = value, (moved, cand, cand_ev)
+        if chosen is None:
+            break
+        (starts, lengths, classes), stats, evidence = chosen
+        pk.starts, pk.classes = starts, classes
+        current = best
+        n_moves += 1
+    if n_moves:
+        chain._set_moved(pk, lengths, stats)
+    return n_moves
+
+
 def _chain(units_task, seed, n_classes, n_sequences=2, sweeps=1):
     X, _ = units_task(seed, n_sequences=n_sequences)
     model = GPHSMMSegmenter(
@@ -157,7 +195,7 @@ def test_moves_equal_brute_force(units_task, seed, n_classes):
     chain = _chain(units_task, seed, n_classes=n_classes)
     fast, brute = copy.deepcopy(chain), copy.deepcopy(chain)
     n_fast = fast.merge_classes()
-    n_brute = brute.merge_classes_exhaustive()
+    n_brute = _brute_force_moves(brute)
     assert n_fast == n_brute > 0
     for a, b in zip(fast.segs, brute.segs):
         assert_allclose(a.starts, b.starts)
