@@ -35,6 +35,8 @@ def attach(package, where, *, submodules=()):
     -------
     __getattr__, __dir__ : callable
         The module-level functions the package binds.
+    __all__ : list of str
+        The public names of `where`, sorted.
     """
     origin = {name: module for module, names in where.items() for name in names}
     submodules = frozenset(submodules)
@@ -52,4 +54,4 @@ def attach(package, where, *, submodules=()):
     def __dir__():
         return sorted(set(vars(sys.modules[package])) | set(origin) | submodules)
 
-    return __getattr__, __dir__
+    return __getattr__, __dir__, sorted(origin)

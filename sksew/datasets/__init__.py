@@ -2,18 +2,8 @@
 
 from sksew._lazy import attach
 
-__all__ = [
-    "NOMINAL_GAIN",
-    "PICKUP_FINGERS",
-    "SEWING_MARKERS",
-    "calibration_parameters",
-    "make_calibration_sweep",
-    "make_pickup_trials",
-    "make_sewing_session",
-]
-
 # Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
-__getattr__, __dir__ = attach(
+__getattr__, __dir__, __all__ = attach(
     __name__,
     {
         "sksew.datasets._calibration": [

@@ -2,29 +2,9 @@
 
 from sksew._lazy import attach
 
-__all__ = [
-    "FormatError",
-    "ShokacSerialReader",
-    "Trials",
-    "from_trials",
-    "labels_to_frame",
-    "load_model",
-    "read_c3d",
-    "read_motive",
-    "read_shokac",
-    "read_shokac_serial",
-    "save_model",
-    "split_trials",
-    "stream_shokac",
-    "to_trials",
-    "write_c3d",
-    "write_motive",
-    "write_shokac",
-]
-
 # Names are imported on first use (sksew/_lazy.py): a reader imports only what
 # it needs, and importing the package is cheap.
-__getattr__, __dir__ = attach(
+__getattr__, __dir__, __all__ = attach(
     __name__,
     {
         "sksew.exceptions": ["FormatError"],

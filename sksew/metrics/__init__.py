@@ -2,25 +2,9 @@
 
 from sksew._lazy import attach
 
-__all__ = [
-    # DTW (issue 5)
-    "cdist_dtw",
-    "dtw",
-    "dtw_path",
-    "lb_envelope",
-    "lb_keogh",
-    # segmentation scores (issue 4)
-    "adjusted_rand_score",
-    "boundaries_from_labels",
-    "boundary_precision_recall_f1",
-    "covering_score",
-    "frame_accuracy_score",
-    "normalized_hamming_distance",
-]
-
 # Names are imported on first use (sksew/_lazy.py): the segmentation scores do
 # not import numba, and importing the package is cheap.
-__getattr__, __dir__ = attach(
+__getattr__, __dir__, __all__ = attach(
     __name__,
     {
         # --- DTW (issue 5) ---

@@ -2,9 +2,7 @@
 
 from sksew._lazy import attach
 
-__all__ = ["DTWNearestTemplate"]
-
 # Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
-__getattr__, __dir__ = attach(
+__getattr__, __dir__, __all__ = attach(
     __name__, {"sksew.neighbors._dtw_template": ["DTWNearestTemplate"]}
 )

@@ -8,16 +8,8 @@ figure is drawn.
 
 from sksew._lazy import attach
 
-__all__ = [
-    "plot_calibration",
-    "plot_force_traces",
-    "plot_hand_paths",
-    "plot_motion_primitives",
-    "plot_segmentation",
-]
-
 # Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
-__getattr__, __dir__ = attach(
+__getattr__, __dir__, __all__ = attach(
     __name__,
     {
         "sksew.plotting._force": ["plot_calibration", "plot_force_traces"],

@@ -2,18 +2,8 @@
 
 from sksew._lazy import attach
 
-__all__ = [
-    "FingerWidthCalibrator",
-    "GapFiller",
-    "LowPassFilter",
-    "PlanarProjector",
-    "calibration_rmse",
-    "combine_calibrators",
-    "gap_table",
-]
-
 # Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
-__getattr__, __dir__ = attach(
+__getattr__, __dir__, __all__ = attach(
     __name__,
     {
         "sksew.preprocessing._calibration": [

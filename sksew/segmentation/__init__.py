@@ -2,10 +2,8 @@
 
 from sksew._lazy import attach
 
-__all__ = ["GPHSMMSegmenter", "RegimeSegmenter"]
-
 # Names are imported on first use (sksew/_lazy.py): importing the package is cheap.
-__getattr__, __dir__ = attach(
+__getattr__, __dir__, __all__ = attach(
     __name__,
     {
         "sksew.segmentation._gphsmm": ["GPHSMMSegmenter"],
