@@ -1,10 +1,11 @@
-"""Boundary refinement: move class changes to where the hands stand still."""
+"""Boundary refinement: class changes to where the hands stand still, regime
+changes to the best kernel change point nearby."""
 
 import numpy as np
 
 from sksew.segmentation._gphsmm_gibbs import Segments
 
-__all__ = ["refine_boundaries", "stillness"]
+__all__ = ["kernel_split", "refine_boundaries", "refine_change_points", "stillness"]
 
 
 def stillness(positions, half):
@@ -77,3 +78,88 @@ def refine_boundaries(segments, positions, bounds, window):
         if lo <= hi:
             edges[j] = lo + int(np.argmin(score[lo : hi + 1]))
     return Segments(edges[:-1].copy(), np.diff(edges), classes)
+
+
+def kernel_split(Z, lo, hi, first, last):
+    """Best single change point of ``Z[lo:hi]`` under the Gaussian-kernel cost.
+
+    The cost of a segment ``S`` is ``sum_{i in S} ||phi(z_i) - mean_S
+    phi||²`` in the feature space of the kernel ``k(z, z') = exp(-γ ||z -
+    z'||²)`` (the ``"rbf"`` cost of kernel change-point detection, as in
+    ruptures), i.e. ``|S| - (1 / |S|) sum_{i, j in S} k(z_i, z_j)``; ``γ`` is
+    the inverse median of the squared distances between the frames of
+    ``Z[lo:hi]`` (the median heuristic). The split ``t`` in ``[first, last]``
+    minimises the cost of ``Z[lo:t]`` plus that of ``Z[t:hi]``: it maximises
+    ``W(lo, t) / (t - lo) + W(t, hi) / (hi - t)`` with ``W`` the block sums
+    of the Gram matrix, read from its 2-D cumulative sum.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (n_frames, n_features)
+        Frames of one trial.
+    lo, hi : int
+        The stretch compared, ``0 <= lo < hi <= n_frames``.
+    first, last : int
+        Range of the split, ``lo < first <= last < hi``.
+
+    Returns
+    -------
+    t : int
+        The best split (the first of equal ones).
+    gain : float
+        Cost of ``Z[lo:hi]`` as one segment minus the cost of the two.
+    """
+    W = Z[lo:hi]
+    sq = np.sum(W * W, axis=1)
+    d2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * (W @ W.T), 0.0)
+    n = hi - lo
+    median = np.median(d2[np.triu_indices(n, 1)]) if n > 1 else 0.0
+    gram = np.exp(-d2 / median) if median > 0 else np.ones((n, n))
+    cum = np.zeros((n + 1, n + 1))
+    cum[1:, 1:] = gram.cumsum(axis=0).cumsum(axis=1)
+    t = np.arange(first, last + 1) - lo
+    left = cum[t, t] / t
+    right = (cum[n, n] - 2.0 * cum[t, n] + cum[t, t]) / (n - t)
+    score = left + right
+    best = int(np.argmax(score))
+    return int(t[best] + lo), float(score[best] - cum[n, n] / n)
+
+
+def refine_change_points(Z, edges, window, min_size):
+    """Move every change point to the best split of its neighbourhood.
+
+    The change points ``edges[1:-1]`` are visited from the first; each moves
+    by at most `window` frames to the split of :func:`kernel_split` between
+    ``edges[j] - 2 window`` and ``edges[j] + 2 window`` (clipped to the
+    previous, already refined, and the next change point), keeping at least
+    `min_size` frames on either side.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (n_frames, n_features)
+        Frames of one trial.
+    edges : ndarray of shape (n_runs + 1,)
+        Sorted frame indices: ``0``, the change points, ``n_frames``.
+    window : int
+        Largest move in frames; ``0`` changes nothing.
+    min_size : int
+        Fewest frames left between two change points (at least 1).
+
+    Returns
+    -------
+    edges : ndarray of shape (n_runs + 1,)
+        The refined edges (a new array).
+    """
+    edges = np.array(edges, dtype=np.int64)
+    min_size = max(1, int(min_size))
+    if window <= 0:
+        return edges
+    for j in range(1, edges.size - 1):
+        b = int(edges[j])
+        lo = max(int(edges[j - 1]), b - 2 * window)
+        hi = min(int(edges[j + 1]), b + 2 * window)
+        first = max(b - window, int(edges[j - 1]) + min_size)
+        last = min(b + window, int(edges[j + 1]) - min_size)
+        if first <= last:
+            edges[j] = kernel_split(Z, lo, hi, first, last)[0]
+    return edges

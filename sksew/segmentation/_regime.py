@@ -11,9 +11,11 @@ from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
 from sksew.metrics import adjusted_rand_score
+from sksew.segmentation._boundaries import refine_change_points
 from sksew.segmentation._gphsmm import GPHSMMSegmenter
 from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
 from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
+from sksew.utils._time import DURATION_TYPES, duration_frames
 from sksew.utils._trials import restore_labels
 from sksew.utils._warnings import warn
 
@@ -179,6 +181,14 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     tol : float, default=1e-6
         Stop a restart when the log-likelihood rises by at most this fraction
         of its magnitude.
+    boundary_window : int, str or "auto", default="auto"
+        Largest move, in frames or as a duration (``"2s"``), of a regime
+        boundary from the unit boundary where the regime model puts it to the
+        best change point of the frames around it (a kernel change-point
+        search, see Notes), in `labels_`, `segments_` and :meth:`predict`.
+        ``"auto"`` means the unit model's `max_length_` (a regime change can
+        fall anywhere inside the unit next to it); ``0`` keeps the unit
+        boundaries. Regimes, their order and the unit model are unchanged.
     random_state : int, RandomState instance or None, default=None
         Seeds the regime restarts and, when its own is ``None``, the unit
         models. Pass an int for reproducible output across calls.
@@ -200,6 +210,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         Probability of each regime for the first unit of a trial.
     transition_matrix_ : ndarray of shape (n_regimes, n_regimes)
         ``p(r | r')`` at ``[r', r]`` between consecutive units.
+    boundary_window_ : int
+        Largest move of a regime boundary by the refinement, in frames.
     unit_model_agreement_ : ndarray of shape (n_unit_models,)
         Mean adjusted Rand index of each unit model's regime labelling with
         the others' (``[1.0]`` for a single model); `segmenter_` is the one
@@ -238,6 +250,22 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     Units, not frames, are the observations: a long unit counts once, so the
     evidence for a regime grows with the number of primitives seen, not with
     the frame rate.
+
+    **Boundaries.** The regime model puts a regime change at a unit
+    boundary, and the unit next to the change is often the transition
+    between two activities, claimed by either side: the change can be off
+    by up to a unit. With `boundary_window` ``w > 0`` each regime boundary
+    ``b`` (in order, the earlier ones already moved) is moved to the single
+    change point ``t``, ``|t - b| <= w``, that best splits the unit model's
+    features (standardised, smoothed positions, and velocities if used) of
+    the frames from ``b - 2w`` to ``b + 2w`` (clipped to the neighbouring
+    regime boundaries) into two segments under the Gaussian-kernel cost of
+    kernel change-point detection: each segment costs ``sum ||phi(z_i) -
+    mean phi||²`` in the kernel's feature space, the kernel width set by the
+    median heuristic on those frames. Every regime keeps at least the unit
+    model's `min_length_` frames. The cost compares the distributions of the
+    frames on the two sides, which is how change-point search places
+    boundaries well; the regime model decides which changes there are.
 
     **When to use it.** :class:`GPHSMMSegmenter` alone finds primitives; a
     recording of several activities, each a long run of many primitives
@@ -279,6 +307,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         "n_init": [Interval(Integral, 1, None, closed="left")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
+        "boundary_window": [
+            Interval(Integral, 0, None, closed="left"),
+            *DURATION_TYPES,
+        ],
         "random_state": ["random_state"],
     }
 
@@ -293,6 +325,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         n_init=10,
         max_iter=100,
         tol=1e-6,
+        boundary_window="auto",
         random_state=None,
     ):
         self.n_regimes = n_regimes
@@ -303,6 +336,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         self.n_init = n_init
         self.max_iter = max_iter
         self.tol = tol
+        self.boundary_window = boundary_window
         self.random_state = random_state
 
     @_fit_context(prefer_skip_nested_validation=False)
@@ -358,9 +392,40 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
                 delattr(self, name)
         self.unit_model_agreement_ = agreement
         self._set_regime_model(em, history)
+        self.boundary_window_ = self._resolve_window(segmenter)
+        segs, _ = segmenter._unit_segments()
+        trials, _ = segmenter._check_input(X, reset=False)
+        features = segmenter._features(segmenter._prepare(trials))
+        self._edges = self._regime_edges(segs, regimes, features)
         self._regimes = regimes
-        self.labels_ = labels
+        self.labels_ = self._frame_labels(self._edges, regimes)
         return self
+
+    def _resolve_window(self, segmenter):
+        if self.boundary_window == "auto":
+            return int(segmenter.max_length_)
+        return duration_frames(
+            self.boundary_window,
+            segmenter.fs_,
+            "boundary_window",
+            who="RegimeSegmenter",
+        )
+
+    def _regime_edges(self, segs, regimes, features):
+        """First frame of every regime run and the trial's end, refined."""
+        out = []
+        for (starts, lengths, _), reg, Z in zip(segs, regimes, features):
+            first = np.flatnonzero(np.r_[True, reg[1:] != reg[:-1]])
+            edges = np.r_[starts[first], starts[-1] + lengths[-1]].astype(np.int64)
+            out.append(
+                refine_change_points(
+                    Z,
+                    edges,
+                    self.boundary_window_,
+                    self.segmenter_.min_length_,
+                )
+            )
+        return out
 
     def _fit_one(self, segmenter, X, rng):
         """Fit one unit model and the best of `n_init` regime restarts on it."""
@@ -384,7 +449,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             viterbi_path(u, em.log_emission, em.log_start, em.log_trans)[0]
             for u in units
         ]
-        labels = self._frame_labels(segs, regimes)
+        # The consensus compares the unit-level regime labellings.
+        labels = [np.repeat(reg, seg.lengths) for seg, reg in zip(segs, regimes)]
         return segmenter, best, regimes, labels
 
     def _set_regime_model(self, em, history):
@@ -403,16 +469,21 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         )
 
     @staticmethod
-    def _frame_labels(segs, regimes):
-        return [np.repeat(reg, seg.lengths) for seg, reg in zip(segs, regimes)]
+    def _frame_labels(edges, regimes):
+        labels = []
+        for e, reg in zip(edges, regimes):
+            first = np.flatnonzero(np.r_[True, reg[1:] != reg[:-1]])
+            labels.append(np.repeat(reg[first], np.diff(e)))
+        return labels
 
     def _units(self, X):
+        check_is_fitted(self)
         with warnings.catch_warnings(record=True) as records:
             warnings.simplefilter("always")
-            segs, form = self.segmenter_._unit_segments(X)
+            segs, features, form = self.segmenter_._segment(X)
         _forward_warnings([records])
         units = [np.ascontiguousarray(seg.classes, dtype=np.int64) for seg in segs]
-        return segs, units, form
+        return segs, units, features, form
 
     def predict(self, X):
         """Regime of every frame of new trials.
@@ -429,10 +500,11 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             when `X` is a 2-D array).
         """
         check_is_fitted(self)
-        segs, units, form = self._units(X)
+        segs, units, features, form = self._units(X)
         params = self._log_params()
         regimes = [viterbi_path(u, *params)[0] for u in units]
-        return restore_labels(self._frame_labels(segs, regimes), form)
+        edges = self._regime_edges(segs, regimes, features)
+        return restore_labels(self._frame_labels(edges, regimes), form)
 
     def score(self, X, y=None):
         """Log-likelihood of the trials' unit-class sequences.
@@ -454,7 +526,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             Log-likelihood, higher is better.
         """
         check_is_fitted(self)
-        _, units, _ = self._units(X)
+        _, units, _, _ = self._units(X)
         params = self._log_params()
         return float(sum(forward_backward(u, *params)[2] for u in units))
 
@@ -471,17 +543,14 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         """
         check_is_fitted(self)
         rows = []
-        for trial, ((starts, lengths, _), regimes) in enumerate(
-            zip(self.segmenter_._unit_segments()[0], self._regimes)
-        ):
+        for trial, (edges, regimes) in enumerate(zip(self._edges, self._regimes)):
             first = np.flatnonzero(np.r_[True, regimes[1:] != regimes[:-1]])
-            last = np.r_[first[1:], len(regimes)] - 1
             rows.append(
                 pd.DataFrame(
                     {
                         "trial": np.full(first.size, trial, dtype=np.int64),
-                        "start": starts[first].astype(np.int64),
-                        "stop": (starts[last] + lengths[last]).astype(np.int64),
+                        "start": edges[:-1].astype(np.int64),
+                        "stop": edges[1:].astype(np.int64),
                         "regime": regimes[first].astype(np.int64),
                         "n_units": np.diff(np.r_[first, len(regimes)]).astype(np.int64),
                     }

@@ -2,6 +2,7 @@
 
 import copy
 import itertools
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -285,3 +286,63 @@ def test_predict_warnings_point_at_the_caller():
         with pytest.warns(UserWarning, match="Filled 1 frame") as records:
             method(X_gap)
         assert [w.filename for w in records] == [__file__]
+
+
+def _step_trials():
+    """A level change at frame 102 and 114, inside 12-frame units."""
+    rng = np.random.default_rng(0)
+    return [
+        np.r_[np.zeros(change), np.ones(240 - change)] + 0.1 * rng.normal(size=240)
+        for change in (102, 114)
+    ]
+
+
+def _fixed_units():
+    return GPHSMMSegmenter(
+        2, min_length=12, max_length=12, mean_length=12, use_velocity=False
+    )
+
+
+def test_regime_boundaries_move_from_the_unit_boundary_to_the_change():
+    X = _step_trials()
+    model = RegimeSegmenter(2, segmenter=_fixed_units(), random_state=0).fit(X)
+    assert model.boundary_window_ == model.segmenter_.max_length_ == 12
+    assert [boundaries_from_labels(lab)[0].tolist() for lab in model.labels_] == [
+        [102],
+        [114],
+    ]
+    for a, b in zip(model.predict(X), model.labels_, strict=True):
+        assert_array_equal(a, b)
+    seg = model.segments_
+    assert seg.start.tolist() == [0, 102, 0, 114]
+    assert seg.n_units.tolist() == [9, 11, 9, 11]  # the units are unchanged
+
+
+def test_zero_boundary_window_keeps_the_unit_boundaries():
+    X = _step_trials()
+    model = RegimeSegmenter(
+        2, segmenter=_fixed_units(), boundary_window=0, random_state=0
+    ).fit(X)
+    assert model.boundary_window_ == 0
+    # Every regime change is a unit boundary (a multiple of 12 frames here).
+    for lab, (starts, _, _) in zip(
+        model.labels_, model.segmenter_._unit_segments()[0], strict=True
+    ):
+        assert set(boundaries_from_labels(lab)[0]) <= set(starts)
+        assert boundaries_from_labels(lab)[0].size == 1
+
+
+def test_boundary_window_as_a_duration_and_pickling():
+    X = _step_trials()
+    units = _fixed_units().set_params(fs=60.0)
+    model = RegimeSegmenter(
+        2, segmenter=units, boundary_window="0.1s", random_state=0
+    ).fit(X)
+    assert model.boundary_window_ == 6
+    restored = pickle.loads(pickle.dumps(model))
+    for a, b in zip(restored.predict(X), model.labels_, strict=True):
+        assert_array_equal(a, b)
+    # 6 frames cannot reach frame 114 from the unit boundary at 108 or 120,
+    # nor 102 from 96 or 108: the boundaries stay 6 frames short or on it.
+    for lab, change in zip(model.labels_, (102, 114)):
+        assert abs(int(boundaries_from_labels(lab)[0][0]) - change) <= 6
