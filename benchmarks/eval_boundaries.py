@@ -7,11 +7,11 @@ Two kinds of data:
   from the minimum-jerk primitives of :mod:`sksew.datasets` (see
   :func:`make_activity_sequences`);
 * ``tssb``: the TSSB motion series (``benchmarks/eval_tssb.py``: loading,
-  the period rule ``P`` and the unit-model settings). The tolerance is
-  ``ceil(P / 2)`` points: a true change point of TSSB lies between two
-  instances of about ``P`` points, so half a period is the largest tolerance
-  under which a boundary one instance away is a miss (on human motion, 1 s
-  is about half to one primitive, so this is the stricter of the two).
+  the period rule ``P`` and the unit-model settings). The tolerance is ``P``
+  points, one period: ``P`` is the length of a primitive by the same rule
+  that sets the unit lengths (``mean_length = P``), as 1 s is about one
+  primitive of human motion (a stride, a reach), so a boundary one unit off
+  is a hit and two units off a miss, on both kinds of data.
 
 Methods, with the settings the docs recommend for that kind of data:
 
@@ -306,7 +306,7 @@ def tssb_cases(args):
         if factor != 1:
             raise ValueError(f"{name} would be downsampled; not supported here.")
         p = int(params["mean_length"])
-        tol = int(math.ceil(p / 2))
+        tol = p
         params = {k: params[k] for k in ("min_length", "max_length", "mean_length")}
         cases.append(
             {

@@ -80,7 +80,18 @@ def refine_boundaries(segments, positions, bounds, window):
     return Segments(edges[:-1].copy(), np.diff(edges), classes)
 
 
-def kernel_split(Z, lo, hi, first, last):
+# Frames per block of Gram rows, and most frames in the median heuristic:
+# memory stays O(n) per split whatever the stretch's length.
+_BLOCK = 512
+_MEDIAN_FRAMES = 1000
+
+
+def _sq_dists(A, B):
+    sa, sb = np.sum(A * A, axis=1), np.sum(B * B, axis=1)
+    return np.maximum(sa[:, None] + sb[None, :] - 2.0 * (A @ B.T), 0.0)
+
+
+def kernel_split(Z, lo, hi, first, last, *, all_splits=False):
     """Best single change point of ``Z[lo:hi]`` under the Gaussian-kernel cost.
 
     The cost of a segment ``S`` is ``sum_{i in S} ||phi(z_i) - mean_S
@@ -88,10 +99,12 @@ def kernel_split(Z, lo, hi, first, last):
     z'||²)`` (the ``"rbf"`` cost of kernel change-point detection, as in
     ruptures), i.e. ``|S| - (1 / |S|) sum_{i, j in S} k(z_i, z_j)``; ``γ`` is
     the inverse median of the squared distances between the frames of
-    ``Z[lo:hi]`` (the median heuristic). The split ``t`` in ``[first, last]``
-    minimises the cost of ``Z[lo:t]`` plus that of ``Z[t:hi]``: it maximises
-    ``W(lo, t) / (t - lo) + W(t, hi) / (hi - t)`` with ``W`` the block sums
-    of the Gram matrix, read from its 2-D cumulative sum.
+    ``Z[lo:hi]`` (the median heuristic; on every ``ceil(n / 1000)``-th frame
+    of a longer stretch). The split ``t`` in ``[first, last]`` minimises the
+    cost of ``Z[lo:t]`` plus that of ``Z[t:hi]``: it maximises ``W(lo, t) /
+    (t - lo) + W(t, hi) / (hi - t)`` with ``W`` the sums of the Gram matrix
+    over the two blocks, accumulated from its rows in blocks of 512 (time
+    ``O(n² d)``, memory ``O(n)`` for ``n = hi - lo`` frames).
 
     Parameters
     ----------
@@ -101,6 +114,8 @@ def kernel_split(Z, lo, hi, first, last):
         The stretch compared, ``0 <= lo < hi <= n_frames``.
     first, last : int
         Range of the split, ``lo < first <= last < hi``.
+    all_splits : bool, default=False
+        Return the gain of every split in ``[first, last]`` instead.
 
     Returns
     -------
@@ -108,31 +123,47 @@ def kernel_split(Z, lo, hi, first, last):
         The best split (the first of equal ones).
     gain : float
         Cost of ``Z[lo:hi]`` as one segment minus the cost of the two.
+    gains : ndarray of shape (last - first + 1,)
+        Only with `all_splits`: the gain of every split, in place of ``t``
+        and ``gain``.
     """
     W = Z[lo:hi]
-    sq = np.sum(W * W, axis=1)
-    d2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * (W @ W.T), 0.0)
     n = hi - lo
-    median = np.median(d2[np.triu_indices(n, 1)]) if n > 1 else 0.0
-    gram = np.exp(-d2 / median) if median > 0 else np.ones((n, n))
-    cum = np.zeros((n + 1, n + 1))
-    cum[1:, 1:] = gram.cumsum(axis=0).cumsum(axis=1)
+    step = -(-n // _MEDIAN_FRAMES)
+    sample = W[::step]
+    d2 = _sq_dists(sample, sample)
+    median = np.median(d2[np.triu_indices(sample.shape[0], 1)]) if n > 1 else 0.0
+    gamma = 1.0 / median if median > 0 else 0.0
+    # below[u] = sum_{i < u} k(z_i, z_u), above[u] = sum_{j > u} k(z_u, z_j)
+    below, above = np.zeros(n), np.zeros(n)
+    for a in range(0, n, _BLOCK):
+        b = min(a + _BLOCK, n)
+        rows = np.exp(-gamma * _sq_dists(W[a:b], W[a:]))
+        inner = np.triu(rows[:, : b - a], 1)
+        below[a:b] += inner.sum(axis=0)
+        above[a:b] += inner.sum(axis=1) + rows[:, b - a :].sum(axis=1)
+        below[b:] += rows[:, b - a :].sum(axis=0)
+    # sums over the blocks [0, t) and [t, n), the diagonal k(z, z) = 1
+    left = np.r_[0.0, np.cumsum(2.0 * below + 1.0)]
+    right = np.r_[np.cumsum((2.0 * above + 1.0)[::-1])[::-1], 0.0]
     t = np.arange(first, last + 1) - lo
-    left = cum[t, t] / t
-    right = (cum[n, n] - 2.0 * cum[t, n] + cum[t, t]) / (n - t)
-    score = left + right
-    best = int(np.argmax(score))
-    return int(t[best] + lo), float(score[best] - cum[n, n] / n)
+    gains = left[t] / t + right[t] / (n - t) - left[n] / n
+    if all_splits:
+        return gains
+    best = int(np.argmax(gains))
+    return int(t[best] + lo), float(gains[best])
 
 
-def refine_change_points(Z, edges, window, min_size):
+def refine_change_points(Z, edges, window, min_size, min_gain=0.0):
     """Move every change point to the best split of its neighbourhood.
 
     The change points ``edges[1:-1]`` are visited from the first; each moves
     by at most `window` frames to the split of :func:`kernel_split` between
     ``edges[j] - 2 window`` and ``edges[j] + 2 window`` (clipped to the
     previous, already refined, and the next change point), keeping at least
-    `min_size` frames on either side.
+    `min_size` frames on either side, if that split lowers the kernel cost of
+    the stretch by more than `min_gain` below the cost of the split where
+    the change point is.
 
     Parameters
     ----------
@@ -144,6 +175,8 @@ def refine_change_points(Z, edges, window, min_size):
         Largest move in frames; ``0`` changes nothing.
     min_size : int
         Fewest frames left between two change points (at least 1).
+    min_gain : float, default=0.0
+        Least decrease of the kernel cost that moves a change point.
 
     Returns
     -------
@@ -160,6 +193,11 @@ def refine_change_points(Z, edges, window, min_size):
         hi = min(int(edges[j + 1]), b + 2 * window)
         first = max(b - window, int(edges[j - 1]) + min_size)
         last = min(b + window, int(edges[j + 1]) - min_size)
-        if first <= last:
-            edges[j] = kernel_split(Z, lo, hi, first, last)[0]
+        if first > last:
+            continue
+        gains = kernel_split(Z, lo, hi, first, last, all_splits=True)
+        best = int(np.argmax(gains))
+        here = gains[b - first] if first <= b <= last else -np.inf
+        if gains[best] - here > min_gain:
+            edges[j] = first + best
     return edges

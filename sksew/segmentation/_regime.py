@@ -414,17 +414,19 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     def _regime_edges(self, segs, regimes, features):
         """First frame of every regime run and the trial's end, refined."""
         out = []
+        width = self.segmenter_.min_length_
         for (starts, lengths, _), reg, Z in zip(segs, regimes, features):
             first = np.flatnonzero(np.r_[True, reg[1:] != reg[:-1]])
             edges = np.r_[starts[first], starts[-1] + lengths[-1]].astype(np.int64)
-            out.append(
-                refine_change_points(
+            if first.size > 1 and self.boundary_window_:
+                edges = refine_change_points(
                     Z,
                     edges,
                     self.boundary_window_,
-                    self.segmenter_.min_length_,
+                    width,
+                    min_gain=np.log(Z.shape[0]),
                 )
-            )
+            out.append(edges)
         return out
 
     def _fit_one(self, segmenter, X, rng):

@@ -80,3 +80,32 @@ def test_refine_leaves_its_input_alone_and_is_deterministic():
     b = refine_change_points(Z, edges, 20, 5)
     assert_array_equal(edges, [0, 40, 90, 150])
     assert_array_equal(a, b)
+
+
+def test_kernel_split_in_blocks_matches_the_full_gram_matrix():
+    # 700 frames: two blocks of Gram rows; the reference holds the whole matrix.
+    rng = np.random.default_rng(4)
+    Z = rng.normal(size=(700, 2))
+    Z[430:] *= 2.0
+    d2 = ((Z[:, None, :] - Z[None, :, :]) ** 2).sum(-1)
+    gram = np.exp(-d2 / np.median(d2[np.triu_indices(700, 1)]))
+    cum = np.zeros((701, 701))
+    cum[1:, 1:] = gram.cumsum(0).cumsum(1)
+    t = np.arange(10, 691)
+    score = cum[t, t] / t + (cum[700, 700] - 2 * cum[t, 700] + cum[t, t]) / (700 - t)
+    split, gain = kernel_split(Z, 0, 700, 10, 690)
+    assert split == t[np.argmax(score)]
+    assert_allclose(gain, score.max() - cum[700, 700] / 700, rtol=1e-10)
+    assert abs(split - 430) <= 10
+
+
+def test_refine_keeps_a_change_point_the_frames_do_not_place():
+    # No change in the frames: the best split gains little over the given one,
+    # so with the price of a move (log n) the change point stays.
+    rng = np.random.default_rng(5)
+    Z = rng.normal(size=(200, 2))
+    assert_array_equal(
+        refine_change_points(Z, [0, 100, 200], 40, 5, np.log(200)), [0, 100, 200]
+    )
+    moved = refine_change_points(Z, [0, 100, 200], 40, 5)
+    assert moved[1] != 100  # without the price it chases noise
