@@ -34,7 +34,9 @@ Methods, with the settings the docs recommend for that kind of data:
 Boundaries are the frames where the label changes (classes do not matter),
 matched one to one within the tolerance
 (:func:`sksew.metrics.boundary_precision_recall_f1`); counts are pooled
-over trials and series. For every method the script also prints the signed
+over trials and series; ``F1(tol/2)`` is F1 at half the tolerance (how
+well the matched boundaries are placed). For every method the script also
+prints the signed
 offsets (predicted minus true, in tolerances) of the matched boundaries and
 of the nearest true boundary of each unmatched prediction, and the number of
 predicted segments shorter than the tolerance.
@@ -226,7 +228,7 @@ def _fit_sksew(method, X, unit_params, n_classes, args, seed):
         model = GPHSMMSegmenter(n_classes, **unit_params, random_state=seed)
     else:
         unit = GPHSMMSegmenter(
-            n_classes,
+            args.unit_classes * n_classes,
             **unit_params,
             use_velocity=False,
             variance_as_std=True,
@@ -328,12 +330,14 @@ def tssb_cases(args):
 
 def diagnose(true_labels, pred_labels, tol):
     """Counts, hits and signed offsets (pred - true) of predicted boundaries."""
-    out = {"n_true": 0, "n_pred": 0, "hits": 0, "offsets": [], "far": [], "short": 0}
+    out = {"n_true": 0, "n_pred": 0, "hits": 0, "hits_half": 0}
+    out.update(offsets=[], far=[], short=0)
     for t, p in zip(true_labels, pred_labels):
         tb, pb = boundaries_from_labels([t, p])
         out["n_true"] += tb.size
         out["n_pred"] += pb.size
         out["hits"] += _count_matches(tb, pb, tol)
+        out["hits_half"] += _count_matches(tb, pb, tol // 2)
         lengths = np.diff(np.r_[0, pb, t.size])
         out["short"] += int((lengths < tol).sum())
         if tb.size == 0:
@@ -344,8 +348,8 @@ def diagnose(true_labels, pred_labels, tol):
     return out
 
 
-def summary(stats):
-    n_true, n_pred, hits = stats["n_true"], stats["n_pred"], stats["hits"]
+def summary(stats, hits="hits"):
+    n_true, n_pred, hits = stats["n_true"], stats["n_pred"], stats[hits]
     prec = hits / n_pred if n_pred else 0.0
     rec = hits / n_true if n_true else 0.0
     f1 = 2 * prec * rec / (prec + rec) if prec + rec else 0.0
@@ -360,6 +364,12 @@ def main(argv=None):
     )
     parser.add_argument("--seeds", nargs="*", type=int, default=[0])
     parser.add_argument("--unit-models", type=int, default=5)
+    parser.add_argument(
+        "--unit-classes",
+        type=int,
+        default=1,
+        help="regimes: the unit model's n_classes is this times n_regimes",
+    )
     parser.add_argument(
         "--regime-window",
         default=None,
@@ -399,19 +409,21 @@ def main(argv=None):
                 )
     print()
     print(
-        "method    P      R      F1     pred/true  short  matched offset/tol "
-        "(q10 q50 q90)  unmatched |offset|/tol (q50)"
+        "method    P      R      F1     F1(tol/2)  pred/true  short  "
+        "matched offset/tol (q10 q50 q90)  unmatched |offset|/tol (q50)"
     )
     for method, stats in totals.items():
-        pooled = {k: sum(s[k] for s in stats) for k in ("n_true", "n_pred", "hits")}
+        keys = ("n_true", "n_pred", "hits", "hits_half")
+        pooled = {k: sum(s[k] for s in stats) for k in keys}
         pooled["short"] = sum(s["short"] for s in stats)
         offsets = np.concatenate([s["offsets"] for s in stats] + [[]])
         far = np.abs(np.concatenate([s["far"] for s in stats] + [[]]))
         prec, rec, f1 = summary(pooled)
+        f1_half = summary(pooled, "hits_half")[2]
         q = np.quantile(offsets, [0.1, 0.5, 0.9]) if offsets.size else [np.nan] * 3
         fq = np.median(far) if far.size else np.nan
         print(
-            f"{method:8s}  {prec:.3f}  {rec:.3f}  {f1:.3f}  "
+            f"{method:8s}  {prec:.3f}  {rec:.3f}  {f1:.3f}  {f1_half:.3f}      "
             f"{pooled['n_pred']:4d}/{pooled['n_true']:<4d}  {pooled['short']:5d}  "
             f"{q[0]:+.2f} {q[1]:+.2f} {q[2]:+.2f}                 {fq:.1f}"
         )
