@@ -185,10 +185,12 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         Largest move, in frames or as a duration (``"2s"``), of a regime
         boundary from the unit boundary where the regime model puts it to the
         best change point of the frames around it (a kernel change-point
-        search, see Notes), in `labels_`, `segments_` and :meth:`predict`.
-        ``"auto"`` means the unit model's `max_length_` (a regime change can
-        fall anywhere inside the unit next to it); ``0`` keeps the unit
-        boundaries. Regimes, their order and the unit model are unchanged.
+        search, see Notes), in `labels_`, `segments_` and :meth:`predict`,
+        where that lowers the kernel cost of the frames by more than
+        ``log n``. ``"auto"`` means the unit model's `max_length_` (a regime
+        change can fall anywhere inside the unit next to it); ``0`` keeps the
+        unit boundaries. Regimes, their order and the unit model are
+        unchanged.
     random_state : int, RandomState instance or None, default=None
         Seeds the regime restarts and, when its own is ``None``, the unit
         models. Pass an int for reproducible output across calls.
@@ -262,10 +264,15 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     regime boundaries) into two segments under the Gaussian-kernel cost of
     kernel change-point detection: each segment costs ``sum ||phi(z_i) -
     mean phi||²`` in the kernel's feature space, the kernel width set by the
-    median heuristic on those frames. Every regime keeps at least the unit
-    model's `min_length_` frames. The cost compares the distributions of the
-    frames on the two sides, which is how change-point search places
-    boundaries well; the regime model decides which changes there are.
+    median heuristic on those frames. The move is made only if it lowers the
+    cost by more than ``log n`` (``n`` frames in the trial) below that of the
+    split at the unit boundary, a BIC-style price for the one parameter the
+    frames estimate: where the frames do not show the change, the unit
+    boundary stays. Every regime keeps at least the unit model's
+    `min_length_` frames. The cost compares the distributions of the frames
+    on the two sides, which is how change-point search places boundaries
+    well; the regime model decides which changes there are (see the user
+    guide, :ref:`regime-boundaries`).
 
     **When to use it.** :class:`GPHSMMSegmenter` alone finds primitives; a
     recording of several activities, each a long run of many primitives
