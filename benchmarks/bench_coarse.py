@@ -47,14 +47,14 @@ def session(n_tasks, seed=0, fs=120.0):
     return X, y, fs
 
 
-def fit_once(X, y, fs, **params):
+def fit_once(X, y, fs, random_state=0, **params):
     model = GPHSMMSegmenter(
         3,
         fs=fs,
         min_length="0.5s",
         max_length="3.5s",
         mean_length="2s",
-        random_state=0,
+        random_state=random_state,
         **params,
     )
     tic = time.perf_counter()

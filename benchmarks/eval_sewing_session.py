@@ -10,6 +10,8 @@ reaches).
     python benchmarks/eval_sewing_session.py              # seeds 0-4, 120 and 100 Hz
     python benchmarks/eval_sewing_session.py --n-init 8   # another setting
     python benchmarks/eval_sewing_session.py --coarse-factor 1   # full rate
+    python benchmarks/eval_sewing_session.py --length-cv poisson  # the original prior
+    python benchmarks/eval_sewing_session.py --rates 60 240       # other rates
 """
 
 import argparse
@@ -65,6 +67,12 @@ def main():
         "--coarse-factor", default=None, help="'auto' or frames per coarse frame"
     )
     parser.add_argument("--beta", type=float, default=None)
+    parser.add_argument(
+        "--length-cv", default=None, help="'auto', 'poisson' or a number"
+    )
+    parser.add_argument(
+        "--rates", type=float, nargs="+", default=[120.0, 100.0], help="rates in Hz"
+    )
     parser.add_argument("--n-jobs", type=int, default=None)
     parser.add_argument("--random-state", type=int, default=0)
     args = parser.parse_args()
@@ -73,12 +81,15 @@ def main():
         params["n_init"] = args.n_init
     if args.beta is not None:
         params["beta"] = args.beta
+    if args.length_cv is not None:
+        cv = args.length_cv
+        params["length_cv"] = cv if cv in ("auto", "poisson") else float(cv)
     if args.coarse_factor is not None:
         cf = args.coarse_factor
         params["coarse_factor"] = cf if cf == "auto" else int(cf)
     print(f"settings: {params}", flush=True)
     rows = []
-    for fs in (120.0, 100.0):
+    for fs in args.rates:
         for seed in range(args.seeds):
             acc, ok, worst, elapsed = evaluate(seed, fs, **params)
             rows.append((acc, ok, elapsed))

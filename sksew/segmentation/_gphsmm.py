@@ -53,6 +53,9 @@ _AUTO_WINDOW = 0.75
 # (docs/segmentation.rst, settings guide).
 _AUTO_N_INIT = 3
 _AUTO_N_INIT_TIMED = 8
+# Coefficient of variation of the segment durations under length_cv="auto"
+# when the lengths are durations (docs/segmentation.rst, settings guide).
+_AUTO_LENGTH_CV = 0.1
 _SEGMENT_COLUMNS = {
     "trial": np.int64,
     "start": np.int64,
@@ -124,11 +127,22 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         duration (``"3.5s"``); capped by each trial's length. The cost of a
         sweep grows linearly with it.
     mean_length : float or str, default=None
-        Mean of the Poisson prior on segment lengths, in frames or as a
-        duration (``"2s"``, the typical motion). ``None`` means the midpoint
-        of `min_length` and `max_length`. The prior's standard deviation is
-        ``sqrt(mean_length)`` frames, a narrow preference at high frame rates
-        (about 0.13 s for a 2 s mean at 120 Hz).
+        Mean of the prior on segment lengths, in frames or as a duration
+        (``"2s"``, the typical motion). ``None`` means the midpoint of
+        `min_length` and `max_length`.
+    length_cv : float, "auto" or "poisson", default="auto"
+        Spread of the prior on segment lengths, as its coefficient of
+        variation (standard deviation over mean): a number gives a gamma
+        prior with mean `mean_length` and that coefficient of variation,
+        truncated to ``[min_length, max_length]``, the same prior in seconds
+        at any frame rate. ``"poisson"`` is the original work's Poisson prior
+        in frames, whose standard deviation is ``sqrt(mean_length)`` frames:
+        its width in seconds shrinks as the rate grows (about 0.13 s for a
+        2 s mean at 120 Hz, far narrower than human motions vary).
+        ``"auto"`` means ``0.5`` when the lengths are durations (motion
+        capture: the durations of the different motions of a task, and of
+        one motion between repetitions and people, see the :ref:`settings
+        guide <gphsmm-settings>`) and ``"poisson"`` when they are frames.
     use_velocity : bool, default=True
         Whether every frame also carries its velocity ``a_i = s_{i+1} - s_i``
         as extra GP outputs (the sewing paper's Eq. 2, see Notes).
@@ -286,6 +300,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         `min_length` and `max_length` in frames.
     mean_length_ : float
         Mean of the length prior in frames.
+    length_cv_ : float or None
+        Coefficient of variation of the gamma length prior (``None``: the
+        Poisson prior in frames).
     boundary_window_ : int
         Half-width of the boundary refinement in frames.
     smoothing_ : float or None
@@ -322,8 +339,10 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     ``i`` has the same kernel row, the exact posterior follows from the count
     ``n_i`` and the mean of the class's frames at each index, observed with
     noise variance ``(1 / beta) / n_i``: an ``O(K^3)`` solve per class,
-    whatever the amount of data. Segment lengths have a Poisson prior with
-    mean `mean_length`, truncated to ``[min_length, max_length]``;
+    whatever the amount of data. Segment lengths have a gamma prior with
+    mean `mean_length` and coefficient of variation `length_cv` (or the
+    original work's Poisson prior in frames), truncated to
+    ``[min_length, max_length]``;
     transitions are ``p(c | c') = (N_c'c + eps) / (N_c' + C eps)`` with
     ``eps = 0.1`` (the row-normalised Eq. 3), and the first and last classes
     of a trial have tables of the same form.
@@ -427,6 +446,10 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             *DURATION_TYPES,
             None,
         ],
+        "length_cv": [
+            Interval(Real, 0, None, closed="neither"),
+            StrOptions({"auto", "poisson"}),
+        ],
         "use_velocity": ["boolean"],
         "velocity_scale": [Interval(Real, 0, 1e6, closed="both")],
         "theta": ["array-like"],
@@ -469,6 +492,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         min_length=3,
         max_length=20,
         mean_length=None,
+        length_cv="auto",
         use_velocity=True,
         velocity_scale=1.0,
         theta=(1.0, 1.0, 0.0, 16.0),
@@ -493,6 +517,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.min_length = min_length
         self.max_length = max_length
         self.mean_length = mean_length
+        self.length_cv = length_cv
         self.use_velocity = use_velocity
         self.velocity_scale = velocity_scale
         self.theta = theta
@@ -525,7 +550,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     def _resolve_settings(self, carried_fs):
         """Turn every duration into frames and every "auto" into a value.
 
-        Sets `fs_`, `min_length_`, `max_length_`, `mean_length_`,
+        Sets `fs_`, `min_length_`, `max_length_`, `mean_length_`, `length_cv_`,
         `boundary_window_`, `smoothing_` and the private `_beta` and
         `_block_length`. Lengths given as durations mean motion capture: the
         "auto" settings are then those of the settings guide.
@@ -584,6 +609,12 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.min_length_ = min_length
         self.max_length_ = max_length
         self.mean_length_ = float(mean_length)
+        if self.length_cv == "auto":
+            self.length_cv_ = _AUTO_LENGTH_CV if timed else None
+        elif self.length_cv == "poisson":
+            self.length_cv_ = None
+        else:
+            self.length_cv_ = float(self.length_cv)
         self.boundary_window_ = boundary_window
         self.smoothing_ = smoothing
         self._beta = beta
@@ -707,7 +738,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
     def _bounds(self, trials):
         """Per-trial length bounds; warns/raises on odd lengths."""
         min_length, max_length = self.min_length_, self.max_length_
-        log_len = length_log_prior(min_length, max_length, self.mean_length_)
+        log_len = length_log_prior(
+            min_length, max_length, self.mean_length_, self.length_cv_
+        )
         bounds = []
         short = []
         for i, trial in enumerate(trials):
@@ -800,6 +833,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             max_iter=self.max_iter,
             tol=float(self.tol),
             merge_classes=bool(self.merge_classes),
+            length_cv=self.length_cv_,
         )
         rng = check_random_state(self.random_state)
         seeds = rng.randint(np.iinfo(np.int32).max, size=self._n_init)

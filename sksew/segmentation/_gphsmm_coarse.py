@@ -168,7 +168,7 @@ def coarse_problem(features, bounds, settings, factor):
     if kmax < max(kmin, 2):
         return None
     mean = settings.mean_length / factor
-    log_len = length_log_prior(kmin, kmax, mean)
+    log_len = length_log_prior(kmin, kmax, mean, settings.length_cv)
     coarse_features, coarse_bounds = [], []
     for Y, (lo, hi, _) in zip(features, bounds):
         Yc = block_means(Y, factor)
@@ -195,6 +195,7 @@ def coarse_problem(features, bounds, settings, factor):
         tol=settings.tol,
         block_length=max(settings.block_length // factor, 2 * kmax),
         merge_classes=settings.merge_classes,
+        length_cv=settings.length_cv,
     )
     return CoarseProblem(coarse_features, coarse_bounds, coarse_settings, factor)
 

@@ -103,7 +103,7 @@ class SamplerSettings:
     min_length, max_length : int
         Length bounds in frames (``max_length`` is K, the number of GP indices).
     mean_length : float
-        Mean of the Poisson length prior, in frames.
+        Mean of the length prior, in frames.
     theta : ndarray of shape (4,)
         Kernel parameters of the class GPs.
     beta : float or None
@@ -119,6 +119,9 @@ class SamplerSettings:
         About how many frames one Gibbs step resamples.
     merge_classes : bool
         Whether scheduled sweeps end with class-merge and boundary-shift moves.
+    length_cv : float or None
+        Coefficient of variation of the gamma length prior; ``None`` is the
+        Poisson prior in frames (see :func:`length_log_prior`).
     """
 
     n_classes: int
@@ -132,6 +135,7 @@ class SamplerSettings:
     tol: float
     block_length: int
     merge_classes: bool
+    length_cv: float | None = None
 
     @property
     def learn_beta(self):
@@ -226,15 +230,27 @@ def viterbi_segments(Y, tables, bounds):
     return Segments(starts, lengths, classes)
 
 
-def length_log_prior(min_length, max_length, mean_length):
-    """Poisson log prior of the lengths, normalised over the allowed range.
+def length_log_prior(min_length, max_length, mean_length, length_cv=None):
+    """Log prior of the segment lengths, normalised over the allowed range.
+
+    ``length_cv=None`` is the original work's Poisson prior in frames, whose
+    standard deviation is ``sqrt(mean_length)`` frames: its width in seconds
+    depends on the frame rate. A number is a gamma prior with that coefficient
+    of variation (standard deviation over mean), evaluated at every allowed
+    length and normalised over them: ``log p(k) = (a - 1) log k - a k / m +
+    const`` with shape ``a = 1 / length_cv**2`` and mean ``m = mean_length``.
+    Its shape does not depend on the unit of the lengths, so the same
+    durations give the same prior in seconds at any frame rate, and at the
+    coarse rate of coarse-to-fine.
 
     Parameters
     ----------
     min_length, max_length : int
         The allowed lengths, in frames.
     mean_length : float
-        The Poisson mean, in frames.
+        The mean of the prior (before truncation), in frames.
+    length_cv : float or None, default=None
+        Coefficient of variation of the gamma prior; ``None`` for Poisson.
 
     Returns
     -------
@@ -243,7 +259,11 @@ def length_log_prior(min_length, max_length, mean_length):
     """
     table = np.full(max_length + 1, -np.inf)
     k = np.arange(min_length, max_length + 1, dtype=np.float64)
-    logp = k * np.log(mean_length) - mean_length - gammaln(k + 1)
+    if length_cv is None:
+        logp = k * np.log(mean_length) - mean_length - gammaln(k + 1)
+    else:
+        shape = 1.0 / (length_cv * length_cv)
+        logp = (shape - 1.0) * np.log(k) - shape * k / mean_length
     table[min_length:] = logp - np.logaddexp.reduce(logp)
     return table
 
@@ -406,7 +426,7 @@ class GibbsChain:
         n_features = features[0].shape[1]
         self.kernel = index_kernel(n_index, settings.theta)
         self.log_len = length_log_prior(
-            settings.min_length, n_index, settings.mean_length
+            settings.min_length, n_index, settings.mean_length, settings.length_cv
         )
         self.packed, self.offsets = pack_trials(features)
         self.counts = np.zeros((n_classes, n_index))

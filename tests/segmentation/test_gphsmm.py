@@ -403,3 +403,25 @@ def test_sewing_session_motions_recovered(random_state, fs):
         true = truth.loc[truth["trial"] == trial, "start"].to_numpy()[1:]
         assert len(found) == len(true), (trial, found, true)
         assert np.abs(found - true).max() <= 0.25 * fs, (trial, found, true)
+
+
+def test_length_log_prior_poisson_and_gamma():
+    from scipy.stats import poisson
+
+    from sksew.segmentation._gphsmm_gibbs import length_log_prior
+
+    # None: the original work's Poisson prior in frames, truncated.
+    table = length_log_prior(3, 20, 7.0)
+    assert np.isneginf(table[:3]).all()
+    logp = poisson.logpmf(np.arange(3, 21), 7.0)
+    assert_allclose(table[3:], logp - np.logaddexp.reduce(logp))
+    # A coefficient of variation: a gamma prior with that mean and spread
+    # (here hardly truncated), normalised over the allowed lengths.
+    for cv in (0.1, 0.3):
+        table = length_log_prior(1, 2000, 200.0, cv)
+        p = np.exp(table[1:])
+        k = np.arange(1, 2001)
+        assert_allclose(p.sum(), 1.0)
+        mean = (p * k).sum()
+        assert_allclose(mean, 200.0, rtol=1e-3)
+        assert_allclose(np.sqrt((p * (k - mean) ** 2).sum()) / mean, cv, rtol=1e-2)

@@ -216,3 +216,42 @@ def test_a_trial_shorter_than_min_length_stays_one_segment():
     assert model.coarse_factor_ == 3
     assert [len(lab) for lab in model.labels_] == [len(t) for t in X]
     assert len(np.unique(model.labels_[-1])) == 1
+
+
+@pytest.mark.parametrize("length_cv", [None, 0.1])
+def test_coarse_prior_has_the_input_rate_spread(length_cv):
+    # The coarse chain's length prior is the input rate's with every length
+    # divided by the factor: with a coefficient of variation the same
+    # distribution of durations (Poisson is wider at the coarse rate).
+    settings = SamplerSettings(
+        n_classes=2,
+        min_length=60,
+        max_length=420,
+        mean_length=240.0,
+        theta=np.array([1.0, 1.0, 0.0, 16.0]),
+        beta=1.0,
+        variance_as_std=False,
+        max_iter=2,
+        tol=1e-3,
+        block_length=4000,
+        merge_classes=True,
+        length_cv=length_cv,
+    )
+    fine = length_log_prior(60, 420, 240.0, length_cv)
+    features = [np.random.default_rng(0).normal(size=(1200, 1))]
+    problem = coarse_problem(features, [LengthBounds(60, 420, fine)], settings, 6)
+    assert problem.settings.length_cv == length_cv
+    kmin, kmax, coarse = problem.bounds[0]
+    assert_allclose(coarse, length_log_prior(kmin, kmax, 40.0, length_cv))
+
+    def spread(table, scale):
+        k = np.flatnonzero(np.isfinite(table))
+        p = np.exp(table[k])
+        mean = (p * k).sum()
+        return np.sqrt((p * (k - mean) ** 2).sum()) * scale
+
+    ratio = spread(coarse, 6) / spread(fine, 1)
+    if length_cv is None:
+        assert ratio > 2.0  # sqrt(6): the Poisson prior is not rate-invariant
+    else:
+        assert abs(ratio - 1.0) < 0.05

@@ -41,6 +41,7 @@ def test_durations_become_frames_at_the_carried_rate():
     # Lengths in seconds mean motion capture: the settings guide's values.
     assert model.smoothing_ == 6.0 and model.boundary_window_ == 75
     assert model.beta_ == 1.0
+    assert model.length_cv_ == 0.1
     assert model.class_means_.shape == (2, 120, 1)
 
 
@@ -51,6 +52,7 @@ def test_the_same_model_in_frames_and_in_seconds():
         min_length=30,
         max_length=120,
         mean_length=75.0,
+        length_cv=0.1,
         beta=1.0,
         smoothing=6.0,
         boundary_window=75,
@@ -78,6 +80,7 @@ def test_frames_keep_the_original_settings():
     model.fit(_steps(100.0))
     assert model.fs_ is None and model.smoothing_ is None
     assert model.boundary_window_ == 0 and model.beta_ == 10.0
+    assert model.length_cv_ is None  # the original work's Poisson prior
 
 
 def test_durations_without_a_rate_say_how_to_give_it():
@@ -144,3 +147,45 @@ def test_trial_far_off_the_training_scale_is_a_clear_error():
         model.predict([X[0][:60] * 1e160])
     with pytest.raises(ValueError, match=r"'velocity_scale' parameter"):
         GPHSMMSegmenter(velocity_scale=1e160).fit(X)
+
+
+def _prior_in_seconds(fs, length_cv):
+    """P(duration <= d) of the length prior of 0.5-3.5 s, mean 2 s, at rate fs."""
+    from sksew.segmentation._gphsmm_gibbs import length_log_prior
+
+    table = length_log_prior(int(0.5 * fs), int(3.5 * fs), 2.0 * fs, length_cv)
+    cdf = np.cumsum(np.exp(table[np.isfinite(table)]))
+    k = np.arange(int(0.5 * fs), int(3.5 * fs) + 1)
+    return np.interp([1.6, 1.8, 2.0, 2.2, 2.4], k / fs, cdf)
+
+
+def test_the_gamma_length_prior_is_the_same_in_seconds_at_any_rate():
+    # The same durations give the same prior at 60-240 Hz (up to the
+    # discretisation); the Poisson prior in frames narrows as the rate grows.
+    ref = _prior_in_seconds(120.0, 0.1)
+    for fs in (60.0, 100.0, 240.0):
+        assert_allclose(_prior_in_seconds(fs, 0.1), ref, atol=0.01)
+    slow, fast = _prior_in_seconds(60.0, None), _prior_in_seconds(240.0, None)
+    assert np.abs(slow - fast).max() > 0.05
+
+
+def test_length_cv_poisson_keeps_the_frames_prior_with_durations():
+    X = Trials(_steps(100.0), fs=100.0)
+    kw = dict(min_length="0.3s", max_length="1.2s", n_init=1, max_iter=2)
+    poisson = GPHSMMSegmenter(2, length_cv="poisson", random_state=0, **kw).fit(X)
+    assert poisson.length_cv_ is None
+    gamma = GPHSMMSegmenter(2, length_cv=0.3, random_state=0, **kw).fit(X)
+    assert gamma.length_cv_ == 0.3
+    # A number also applies to lengths in frames.
+    frames = GPHSMMSegmenter(
+        2, min_length=30, max_length=120, length_cv=0.3, n_init=1, max_iter=2
+    ).fit(_steps(100.0))
+    assert frames.length_cv_ == 0.3
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.1, "gamma"])
+def test_length_cv_must_be_positive_or_named(bad):
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError, match="length_cv"):
+        GPHSMMSegmenter(2, length_cv=bad).fit(_steps(100.0))
