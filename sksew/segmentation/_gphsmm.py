@@ -53,9 +53,6 @@ _AUTO_WINDOW = 0.75
 # (docs/segmentation.rst, settings guide).
 _AUTO_N_INIT = 3
 _AUTO_N_INIT_TIMED = 8
-# Coefficient of variation of the segment durations under length_cv="auto"
-# when the lengths are durations (docs/segmentation.rst, settings guide).
-_AUTO_LENGTH_CV = 0.1
 _SEGMENT_COLUMNS = {
     "trial": np.int64,
     "start": np.int64,
@@ -130,19 +127,20 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         Mean of the prior on segment lengths, in frames or as a duration
         (``"2s"``, the typical motion). ``None`` means the midpoint of
         `min_length` and `max_length`.
-    length_cv : float, "auto" or "poisson", default="auto"
-        Spread of the prior on segment lengths, as its coefficient of
-        variation (standard deviation over mean): a number gives a gamma
-        prior with mean `mean_length` and that coefficient of variation,
-        truncated to ``[min_length, max_length]``, the same prior in seconds
-        at any frame rate. ``"poisson"`` is the original work's Poisson prior
-        in frames, whose standard deviation is ``sqrt(mean_length)`` frames:
-        its width in seconds shrinks as the rate grows (about 0.13 s for a
-        2 s mean at 120 Hz, far narrower than human motions vary).
-        ``"auto"`` means ``0.5`` when the lengths are durations (motion
-        capture: the durations of the different motions of a task, and of
-        one motion between repetitions and people, see the :ref:`settings
-        guide <gphsmm-settings>`) and ``"poisson"`` when they are frames.
+    length_cv : float or "poisson", default="poisson"
+        Spread of the prior on segment lengths. ``"poisson"`` is the original
+        work's Poisson prior in frames, whose standard deviation is
+        ``sqrt(mean_length)`` frames: its width in seconds shrinks as the rate
+        grows (for a 2 s mean, 0.18 s at 60 Hz, 0.13 s at 120 Hz, 0.09 s at
+        240 Hz). A number is the coefficient of variation (standard deviation
+        over mean) of a gamma prior with mean `mean_length`, truncated to
+        ``[min_length, max_length]``: the same prior in seconds at any frame
+        rate and at the coarse rate of `coarse_factor`. The prior is shared
+        by all classes, and it is what keeps a motion from being split in
+        two; ``0.1`` (the spread of a repeated human motion's duration) kept
+        the motions of a 10-minute simulated session apart where the Poisson
+        prior did not, but did no better on short sessions, and wider priors
+        segmented worse (see the :ref:`settings guide <gphsmm-settings>`).
     use_velocity : bool, default=True
         Whether every frame also carries its velocity ``a_i = s_{i+1} - s_i``
         as extra GP outputs (the sewing paper's Eq. 2, see Notes).
@@ -448,7 +446,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         ],
         "length_cv": [
             Interval(Real, 0, None, closed="neither"),
-            StrOptions({"auto", "poisson"}),
+            StrOptions({"poisson"}),
         ],
         "use_velocity": ["boolean"],
         "velocity_scale": [Interval(Real, 0, 1e6, closed="both")],
@@ -492,7 +490,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         min_length=3,
         max_length=20,
         mean_length=None,
-        length_cv="auto",
+        length_cv="poisson",
         use_velocity=True,
         velocity_scale=1.0,
         theta=(1.0, 1.0, 0.0, 16.0),
@@ -609,9 +607,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.min_length_ = min_length
         self.max_length_ = max_length
         self.mean_length_ = float(mean_length)
-        if self.length_cv == "auto":
-            self.length_cv_ = _AUTO_LENGTH_CV if timed else None
-        elif self.length_cv == "poisson":
+        if self.length_cv == "poisson":
             self.length_cv_ = None
         else:
             self.length_cv_ = float(self.length_cv)

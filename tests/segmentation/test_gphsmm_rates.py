@@ -41,7 +41,7 @@ def test_durations_become_frames_at_the_carried_rate():
     # Lengths in seconds mean motion capture: the settings guide's values.
     assert model.smoothing_ == 6.0 and model.boundary_window_ == 75
     assert model.beta_ == 1.0
-    assert model.length_cv_ == 0.1
+    assert model.length_cv_ is None  # the Poisson prior unless asked
     assert model.class_means_.shape == (2, 120, 1)
 
 
@@ -66,6 +66,7 @@ def test_the_same_model_in_frames_and_in_seconds():
         min_length="0.3s",
         max_length="1.2s",
         mean_length="0.75s",
+        length_cv=0.1,
         fs=100.0,
         n_init=1,
         max_iter=3,
@@ -169,13 +170,14 @@ def test_the_gamma_length_prior_is_the_same_in_seconds_at_any_rate():
     assert np.abs(slow - fast).max() > 0.05
 
 
-def test_length_cv_poisson_keeps_the_frames_prior_with_durations():
+def test_length_cv_gives_a_gamma_prior_with_durations_and_frames():
     X = Trials(_steps(100.0), fs=100.0)
     kw = dict(min_length="0.3s", max_length="1.2s", n_init=1, max_iter=2)
-    poisson = GPHSMMSegmenter(2, length_cv="poisson", random_state=0, **kw).fit(X)
-    assert poisson.length_cv_ is None
+    poisson = GPHSMMSegmenter(2, random_state=0, **kw).fit(X)
     gamma = GPHSMMSegmenter(2, length_cv=0.3, random_state=0, **kw).fit(X)
-    assert gamma.length_cv_ == 0.3
+    assert poisson.length_cv_ is None and gamma.length_cv_ == 0.3
+    # The prior enters the joint: the same labels score differently.
+    assert poisson.log_likelihood_[0] != gamma.log_likelihood_[0]
     # A number also applies to lengths in frames.
     frames = GPHSMMSegmenter(
         2, min_length=30, max_length=120, length_cv=0.3, n_init=1, max_iter=2
@@ -183,7 +185,7 @@ def test_length_cv_poisson_keeps_the_frames_prior_with_durations():
     assert frames.length_cv_ == 0.3
 
 
-@pytest.mark.parametrize("bad", [0.0, -0.1, "gamma"])
+@pytest.mark.parametrize("bad", [0.0, -0.1, "gamma", "auto"])
 def test_length_cv_must_be_positive_or_named(bad):
     from sklearn.utils._param_validation import InvalidParameterError
 
