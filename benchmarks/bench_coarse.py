@@ -16,6 +16,7 @@ factor used. ``--full`` adds the same fit at the input rate
 
     python benchmarks/bench_coarse.py                 # both cases, coarse only
     python benchmarks/bench_coarse.py --case demo --full --repeat 3
+    python benchmarks/bench_coarse.py --case long --length-cv 0.1 --random-state 1
 """
 
 import argparse
@@ -75,7 +76,13 @@ def main():
     parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--full", action="store_true")
     parser.add_argument("--n-jobs", type=int, default=-1)
+    parser.add_argument("--random-state", type=int, default=0)
+    parser.add_argument(
+        "--length-cv", default="poisson", help="'poisson' or a number (length_cv)"
+    )
     args = parser.parse_args()
+    cv = args.length_cv
+    extra = {"length_cv": cv if cv == "poisson" else float(cv)}
     print(f"load average {os.getloadavg()[0]:.1f}, {os.cpu_count()} cores", flush=True)
     X, y, fs = session(2, seed=1)
     fit_once(X[:1], y[:1], fs, n_init=1, max_iter=2)  # compile
@@ -99,6 +106,8 @@ def main():
                     n_init=case["n_init"],
                     coarse_factor=factor,
                     n_jobs=args.n_jobs,
+                    random_state=args.random_state,
+                    **extra,
                 )
                 for _ in range(args.repeat)
             ]
