@@ -68,7 +68,7 @@ def main():
     )
     parser.add_argument("--beta", type=float, default=None)
     parser.add_argument(
-        "--length-cv", default=None, help="'auto', 'poisson' or a number"
+        "--length-cv", default=None, help="'poisson' or a number (length_cv)"
     )
     parser.add_argument(
         "--rates", type=float, nargs="+", default=[120.0, 100.0], help="rates in Hz"
@@ -83,7 +83,7 @@ def main():
         params["beta"] = args.beta
     if args.length_cv is not None:
         cv = args.length_cv
-        params["length_cv"] = cv if cv in ("auto", "poisson") else float(cv)
+        params["length_cv"] = cv if cv == "poisson" else float(cv)
     if args.coarse_factor is not None:
         cf = args.coarse_factor
         params["coarse_factor"] = cf if cf == "auto" else int(cf)
