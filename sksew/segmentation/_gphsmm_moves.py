@@ -297,39 +297,110 @@ class MoveSearch:
         sumsq[empty] = 0.0
         return touched, counts, sums, sumsq
 
+    def _base_shift(self, src, delta):
+        """The shift ``(src, src, delta)`` that every ``(dst, src, delta)``
+        shares: ``None`` when no bound-keeping version exists, else its length
+        gain, the classes whose statistics it changes (``src`` first, always
+        included), their statistics after the shift and the classes it reads.
+
+        A merge-and-shift onto ``dst`` moves the same segments: its statistics
+        are the shift's, with those of ``src`` added to ``dst``.
+        """
+        moved = self.pk.moved(src, src, delta, self.lengths)
+        if moved is None:
+            return None
+        changed = self._changed(moved)
+        touched, counts, sums, sumsq = self._moved_statistics(moved, changed)
+        order = np.argsort(touched != src, kind="stable")
+        if touched.size == 0 or touched[order[0]] != src:
+            # Nothing of `src` moves: its statistics stay as they are.
+            st = self.stats
+            touched = np.concatenate(([src], touched))
+            counts = np.concatenate((st.counts[src][None], counts))
+            sums = np.concatenate((st.sums[src][None], sums))
+            sumsq = np.concatenate((st.sumsq[src][None], sumsq))
+        else:
+            touched, counts, sums, sumsq = (
+                touched[order], counts[order], sums[order], sumsq[order]
+            )
+        free = changed & self.pk.free
+        length_gain = float(
+            np.sum(self.chain.log_len[moved[1][free]])
+            - np.sum(self.chain.log_len[self.lengths[free]])
+        )
+        depends = self._depends(src, src) | set(touched.tolist())
+        return length_gain, touched, counts, sums, sumsq, depends
+
     def _shift_gains(self, keys):
         """Gains, without the count term, of the moves ``(dst, src, delta)``
         with a shift (cached); ``-inf`` when no bound-keeping version exists.
-        The GP evidence of all the classes they touch is one batched call."""
-        log_len = self.chain.log_len
-        pending, blocks = [], []
-        for key in keys:
-            if key in self._shifts or key in pending:
-                continue
+
+        The moved statistics are computed once per ``(src, delta)``; the GP
+        evidence of all the classes the candidates touch is one batched call.
+        """
+        st = self.stats
+        pending = [k for k in dict.fromkeys(keys) if k not in self._shifts]
+        bases = {}
+        for _, src, delta in pending:
+            if (src, delta) not in bases:
+                bases[(src, delta)] = self._base_shift(src, delta)
+        # Rows: the touched classes of every base shift, then one pooled row
+        # (shifted `src` plus `dst`) per merge-and-shift candidate.
+        rows_c, rows_s, rows_q, offset = [], [], [], {}
+        n_rows = 0
+        for sd, base in bases.items():
+            if base is not None:
+                offset[sd] = n_rows
+                rows_c.append(base[2])
+                rows_s.append(base[3])
+                rows_q.append(base[4])
+                n_rows += len(base[1])
+        pooled = {}
+        for key in pending:
             dst, src, delta = key
-            depends = self._depends(src, dst)
-            moved = self.pk.moved(src, dst, delta, self.lengths)
-            if moved is None:
-                self._shifts[key] = (-np.inf, depends)
+            base = bases[(src, delta)]
+            if base is None or dst == src:
                 continue
-            changed = self._changed(moved)
-            touched, counts, sums, sumsq = self._moved_statistics(moved, changed)
-            free = changed & self.pk.free
-            length_gain = float(
-                np.sum(log_len[moved[1][free]]) - np.sum(log_len[self.lengths[free]])
+            touched, counts, sums, sumsq = base[1:5]
+            hit = np.flatnonzero(touched == dst)
+            if hit.size:
+                c, sm, q = counts[hit[0]], sums[hit[0]], sumsq[hit[0]]
+            else:
+                c, sm, q = st.counts[dst], st.sums[dst], st.sumsq[dst]
+            pooled[key] = n_rows
+            rows_c.append((counts[0] + c)[None])
+            rows_s.append((sums[0] + sm)[None])
+            rows_q.append((sumsq[0] + q)[None])
+            n_rows += 1
+        values = (
+            self._evidence(
+                np.concatenate(rows_c), np.concatenate(rows_s), np.concatenate(rows_q)
             )
-            base = length_gain - float(np.sum(self.evidence[touched]))
-            pending.append(key)
-            blocks.append((counts, sums, sumsq, base, depends | set(touched.tolist())))
-        if pending:
-            values = self._evidence(
-                np.concatenate([b[0] for b in blocks]),
-                np.concatenate([b[1] for b in blocks]),
-                np.concatenate([b[2] for b in blocks]),
-            )
-            split = np.cumsum([len(b[0]) for b in blocks])[:-1]
-            for key, part, block in zip(pending, np.split(values, split), blocks):
-                self._shifts[key] = (float(np.sum(part)) + block[3], block[4])
+            if n_rows
+            else np.zeros(0)
+        )
+        for key in pending:
+            dst, src, delta = key
+            base = bases[(src, delta)]
+            if base is None:
+                self._shifts[key] = (-np.inf, self._depends(src, dst))
+                continue
+            length_gain, touched = base[0], base[1]
+            new = values[offset[(src, delta)] : offset[(src, delta)] + len(touched)]
+            old = self.evidence[touched]
+            if dst == src:
+                gain = length_gain + float(np.sum(new) - np.sum(old))
+            else:
+                # `src` empties into `dst`; the other touched classes as shifted.
+                keep = (touched != src) & (touched != dst)
+                gain = (
+                    length_gain
+                    + float(np.sum(new[keep]) - np.sum(old[keep]))
+                    + float(values[pooled[key]])
+                    - float(self.evidence[src])
+                    - float(self.evidence[dst])
+                )
+            self._shifts[key] = (gain, base[5] | {int(dst)})
         return [self._shifts[k][0] for k in keys]
 
     def gains(self):
