@@ -271,137 +271,147 @@ class MoveSearch:
             (starts != pk.starts) | (lengths != self.lengths) | (classes != pk.classes)
         )
 
-    def _moved_statistics(self, moved, changed):
-        """Class statistics after a move, only for the classes it touches."""
-        pk, s = self.pk, self.chain.settings
-        starts, lengths, classes = moved
-        touched = np.unique(np.concatenate((pk.classes[changed], classes[changed])))
-        counts = self.stats.counts[touched].copy()
-        sums = self.stats.sums[touched].copy()
-        sumsq = self.stats.sumsq[touched].copy()
-        for seg, sign in (
-            ((pk.starts, self.lengths, pk.classes), -1.0),
-            ((starts, lengths, classes), 1.0),
-        ):
-            part = segment_statistics(
-                self.chain.packed,
-                *(np.ascontiguousarray(arr[changed]) for arr in seg),
-                s.n_classes,
-                s.max_length,
-            )
-            counts += sign * part[0][touched]
-            sums += sign * part[1][touched]
-            sumsq += sign * part[2][touched]
-        empty = counts <= 0.5
-        sums[empty] = 0.0
-        sumsq[empty] = 0.0
-        return touched, counts, sums, sumsq
-
-    def _base_shift(self, src, delta):
-        """The shift ``(src, src, delta)`` that every ``(dst, src, delta)``
-        shares: ``None`` when no bound-keeping version exists, else its length
-        gain, the classes whose statistics it changes (``src`` first, always
-        included), their statistics after the shift and the classes it reads.
-
-        A merge-and-shift onto ``dst`` moves the same segments: its statistics
-        are the shift's, with those of ``src`` added to ``dst``.
-        """
-        moved = self.pk.moved(src, src, delta, self.lengths)
-        if moved is None:
-            return None
-        changed = self._changed(moved)
-        touched, counts, sums, sumsq = self._moved_statistics(moved, changed)
-        order = np.argsort(touched != src, kind="stable")
-        if touched.size == 0 or touched[order[0]] != src:
-            # Nothing of `src` moves: its statistics stay as they are.
-            st = self.stats
-            touched = np.concatenate(([src], touched))
-            counts = np.concatenate((st.counts[src][None], counts))
-            sums = np.concatenate((st.sums[src][None], sums))
-            sumsq = np.concatenate((st.sumsq[src][None], sumsq))
-        else:
-            touched, counts, sums, sumsq = (
-                touched[order], counts[order], sums[order], sumsq[order]
-            )
-        free = changed & self.pk.free
-        length_gain = float(
-            np.sum(self.chain.log_len[moved[1][free]])
-            - np.sum(self.chain.log_len[self.lengths[free]])
-        )
-        depends = self._depends(src, src) | set(touched.tolist())
-        return length_gain, touched, counts, sums, sumsq, depends
+    def _moved_all(self, srcs, deltas):
+        """:meth:`_PackedSegments.moved` for many shifts ``(src, src, delta)``
+        at once: starts and lengths of shape (n, n_segments) and whether a
+        bound-keeping version exists, row by row as ``moved`` decides it."""
+        pk, lengths = self.pk, self.lengths
+        deltas = deltas[:, None]
+        move = (pk.classes[None, :] == srcs[:, None]) & ~pk.first[None, :]
+        found = np.zeros(len(srcs), dtype=bool)
+        new_lengths = np.repeat(lengths[None, :], len(srcs), axis=0)
+        new_move = np.zeros_like(move)
+        for _ in range(4):
+            # Moving start j changes the lengths of segments j - 1 and j only.
+            before = np.zeros_like(move)
+            before[:, :-1] = move[:, 1:]
+            new = lengths[None, :] - deltas * move + deltas * before
+            bad = (new < pk.kmin) | (new > pk.kmax)
+            ok = ~found & ~bad.any(axis=1)
+            new_lengths[ok] = new[ok]
+            new_move[ok] = move[ok]
+            found |= ok
+            bad_next = np.zeros_like(bad)
+            bad_next[:, :-1] = bad[:, 1:]
+            move &= ~(bad | bad_next)
+        starts = pk.starts[None, :] + deltas * new_move
+        return starts, new_lengths, found
 
     def _shift_gains(self, keys):
         """Gains, without the count term, of the moves ``(dst, src, delta)``
         with a shift (cached); ``-inf`` when no bound-keeping version exists.
 
-        The moved statistics are computed once per ``(src, delta)``; the GP
-        evidence of all the classes the candidates touch is one batched call.
+        A merge-and-shift onto ``dst`` moves the segments of the shift
+        ``(src, src, delta)``: its statistics are the shift's, with those of
+        ``src`` added to ``dst``. So the moved statistics are computed once
+        per ``(src, delta)``, for all of them together (one statistics pass
+        with a row per shift and class it touches), and every candidate adds
+        one pooled row at most; the GP evidence of all rows is one batched
+        call.
         """
-        st = self.stats
         pending = [k for k in dict.fromkeys(keys) if k not in self._shifts]
-        bases = {}
-        for _, src, delta in pending:
-            if (src, delta) not in bases:
-                bases[(src, delta)] = self._base_shift(src, delta)
-        # Rows: the touched classes of every base shift, then one pooled row
-        # (shifted `src` plus `dst`) per merge-and-shift candidate.
-        rows_c, rows_s, rows_q, offset = [], [], [], {}
-        n_rows = 0
-        for sd, base in bases.items():
-            if base is not None:
-                offset[sd] = n_rows
-                rows_c.append(base[2])
-                rows_s.append(base[3])
-                rows_q.append(base[4])
-                n_rows += len(base[1])
-        pooled = {}
-        for key in pending:
-            dst, src, delta = key
-            base = bases[(src, delta)]
-            if base is None or dst == src:
-                continue
-            touched, counts, sums, sumsq = base[1:5]
-            hit = np.flatnonzero(touched == dst)
-            if hit.size:
-                c, sm, q = counts[hit[0]], sums[hit[0]], sumsq[hit[0]]
-            else:
-                c, sm, q = st.counts[dst], st.sums[dst], st.sumsq[dst]
-            pooled[key] = n_rows
-            rows_c.append((counts[0] + c)[None])
-            rows_s.append((sums[0] + sm)[None])
-            rows_q.append((sumsq[0] + q)[None])
-            n_rows += 1
-        values = (
-            self._evidence(
-                np.concatenate(rows_c), np.concatenate(rows_s), np.concatenate(rows_q)
-            )
-            if n_rows
-            else np.zeros(0)
-        )
-        for key in pending:
-            dst, src, delta = key
-            base = bases[(src, delta)]
-            if base is None:
-                self._shifts[key] = (-np.inf, self._depends(src, dst))
-                continue
-            length_gain, touched = base[0], base[1]
-            new = values[offset[(src, delta)] : offset[(src, delta)] + len(touched)]
-            old = self.evidence[touched]
-            if dst == src:
-                gain = length_gain + float(np.sum(new) - np.sum(old))
-            else:
-                # `src` empties into `dst`; the other touched classes as shifted.
-                keep = (touched != src) & (touched != dst)
-                gain = (
-                    length_gain
-                    + float(np.sum(new[keep]) - np.sum(old[keep]))
-                    + float(values[pooled[key]])
-                    - float(self.evidence[src])
-                    - float(self.evidence[dst])
-                )
-            self._shifts[key] = (gain, base[5] | {int(dst)})
+        if pending:
+            self._score(pending)
         return [self._shifts[k][0] for k in keys]
+
+    def _score(self, pending):
+        pk, st, s = self.pk, self.stats, self.chain.settings
+        n_classes = self.n_classes
+        base_of = {}
+        for _, src, delta in pending:
+            base_of.setdefault((src, delta), len(base_of))
+        srcs = np.array([b[0] for b in base_of], dtype=np.int64)
+        deltas = np.array([b[1] for b in base_of], dtype=np.int64)
+        starts, lengths, found = self._moved_all(srcs, deltas)
+        changed = (starts != pk.starts) | (lengths != self.lengths)
+        changed &= found[:, None]
+        # Rows: (shift, class) for the classes a shift changes and its `src`.
+        touched = np.zeros((len(srcs), n_classes), dtype=bool)
+        b_idx, seg = np.nonzero(changed)
+        touched[b_idx, pk.classes[seg]] = True
+        touched[np.arange(len(srcs)), srcs] = True
+        touched &= found[:, None]
+        row_base, row_class = np.nonzero(touched)
+        row_of = np.full(touched.shape, -1)
+        row_of[row_base, row_class] = np.arange(len(row_base))
+        seg_rows = row_of[b_idx, pk.classes[seg]]
+        counts = st.counts[row_class]
+        sums = st.sums[row_class]
+        sumsq = st.sumsq[row_class]
+        for seg_starts, seg_lengths, sign in (
+            (pk.starts[seg], self.lengths[seg], -1.0),
+            (starts[b_idx, seg], lengths[b_idx, seg], 1.0),
+        ):
+            part = segment_statistics(
+                self.chain.packed,
+                np.ascontiguousarray(seg_starts),
+                np.ascontiguousarray(seg_lengths),
+                np.ascontiguousarray(seg_rows),
+                len(row_base),
+                s.max_length,
+            )
+            counts += sign * part[0]
+            sums += sign * part[1]
+            sumsq += sign * part[2]
+        empty = counts <= 0.5
+        sums[empty] = 0.0
+        sumsq[empty] = 0.0
+        log_len = self.chain.log_len
+        free = changed & pk.free[None, :]
+        length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
+        length_gain = length_gain.sum(axis=1)
+        # Pooled rows of the merge-and-shift candidates.
+        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
+        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
+        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
+        src_row = row_of[m_base, srcs[m_base]]
+        dst_row = row_of[m_base, m_dst]
+        has = dst_row >= 0
+        pooled = (
+            counts[src_row] + np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
+            sums[src_row]
+            + np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
+            sumsq[src_row] + np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
+        )
+        values = self._evidence(
+            np.concatenate((counts, pooled[0])),
+            np.concatenate((sums, pooled[1])),
+            np.concatenate((sumsq, pooled[2])),
+        )
+        change = values[: len(row_base)] - self.evidence[row_class]
+        shift_gain = length_gain + np.bincount(
+            row_base, weights=change, minlength=len(srcs)
+        )
+        # `src` empties into `dst`; the other touched classes as shifted.
+        merge_gain = (
+            shift_gain[m_base]
+            - change[src_row]
+            - np.where(has, change[np.maximum(dst_row, 0)], 0.0)
+            + values[len(row_base) :]
+            - self.evidence[srcs[m_base]]
+            - self.evidence[m_dst]
+        )
+        merge_gain = dict(zip(merges, merge_gain.tolist()))
+        # The classes a shift reads: `src`, those of the segments just before
+        # the moving ones, and those it changes.
+        reads = {}
+        for b, (src, delta) in enumerate(base_of):
+            if src not in reads:
+                reads[src] = self._depends(src, src)
+            base_of[(src, delta)] = (
+                b,
+                reads[src] | set(np.flatnonzero(touched[b]).tolist()),
+            )
+        for key in pending:
+            dst, src, delta = key
+            b, depends = base_of[(src, delta)]
+            if not found[b]:
+                gain = -np.inf
+            elif dst == src:
+                gain = float(shift_gain[b])
+            else:
+                gain = merge_gain[key]
+            self._shifts[key] = (gain, depends | {int(dst)})
 
     def gains(self):
         """Gain of every candidate scored this round.
