@@ -20,13 +20,23 @@ changes only:
   the class sequence, so its count gain is 0.
 * **Lengths.** Only the segments whose length changes enter.
 
+A merge-and-shift ``(dst, src, delta)`` moves the segments of the shift
+``(src, src, delta)``; its statistics are the shift's with those of ``src``
+added to ``dst``. So a round computes the moved statistics once per
+``(src, delta)``, for all of them in one vectorised pass (the bounds check of
+``moved`` on a row per shift, one statistics pass with a row per shift and
+class it changes), and each merge-and-shift variant adds one pooled row; the
+GP evidence of every row is one batched call. What is left per candidate in
+Python is a few dictionary operations.
+
 Gains are cached between rounds and dropped only when a move changes a class
 they depend on. All pure merges and all pure shifts are scored every round;
 the merge-and-shift variants only for the ``max(10, L)`` pairs with the best
 pure-merge gain (``L`` classes with frames; the pure-merge gain is cheap), so a
 round costs ``O(L)`` GP solves after the first, not ``O(L^3)``. With at most 5
 classes in use every pair is scored: the search is the brute force's, move for
-move (ties go to the candidate the brute-force loop meets first).
+move (ties go to the candidate the brute-force loop meets first). Every gain
+is exact (the tests compare each with a full recomputation).
 """
 
 import numpy as np
@@ -369,8 +379,7 @@ class MoveSearch:
         has = dst_row >= 0
         pooled = (
             counts[src_row] + np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
-            sums[src_row]
-            + np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
+            sums[src_row] + np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
             sumsq[src_row] + np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
         )
         values = self._evidence(

@@ -244,3 +244,60 @@ def test_merge_free_model_uses_what_it_fills(units_task):
         max_iter=3, n_init=1, random_state=0,
     ).fit(X)  # fmt: skip
     assert model.n_classes_used_ == np.count_nonzero(model.class_counts_.sum(axis=1))
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_vectorised_shifts_equal_moved(units_task, seed):
+    """Every shift of every class at once, row by row as ``moved`` has it:
+    the bound-keeping version (segments dropped included) or none."""
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain)
+    pk, lengths = search.pk, search.lengths
+    classes = np.unique(pk.classes)
+    srcs = np.repeat(classes, 5)
+    deltas = np.tile(np.arange(-2, 3), len(classes))
+    starts, new_lengths, found = search._moved_all(srcs, deltas)
+    n_dropped = 0
+    for row, (src, delta) in enumerate(zip(srcs, deltas)):
+        moved = pk.moved(src, src, delta, lengths)
+        assert found[row] == (moved is not None), (src, delta)
+        if moved is None:
+            assert_allclose(starts[row], pk.starts)
+            assert_allclose(new_lengths[row], lengths)
+            continue
+        assert_allclose(starts[row], moved[0])
+        assert_allclose(new_lengths[row], moved[1])
+        movable = np.count_nonzero((pk.classes == src) & ~pk.first)
+        n_dropped += delta != 0 and np.count_nonzero(moved[0] != pk.starts) < movable
+    # The case exercises the bounds: some shifts drop segments.
+    assert n_dropped > 0
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_merge_and_shift_gains_from_the_shared_shift(units_task, seed):
+    """Every merge-and-shift gain, built from its ``(src, delta)`` shift, to
+    1e-9 of a full recomputation; ``dst`` both among the classes the shift
+    changes and not."""
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain)
+    pk, lengths = search.pk, search.lengths
+    active = np.flatnonzero(search.stats.counts.sum(axis=1) > 0)
+    keys = [(int(a), int(b), d) for a in active for b in active for d in (-2, -1, 1, 2)]
+    gains = search._shift_gains(keys)  # without the count term
+    st = search.stats
+    base = _count_log_prob(st.trans, st.start, st.end)
+    kinds = set()
+    for key, gain in zip(keys, gains):
+        full, current = _full_gain(chain, search, key)
+        if np.isinf(full):
+            assert gain == -np.inf, key
+            continue
+        dst, src, delta = key
+        if dst != src:
+            gain += _count_log_prob(*_relabel_counts(*st[3:], src, dst)) - base
+        assert abs(gain - full) <= 1e-9 * max(1.0, abs(current)), key
+        if dst != src:
+            shift = pk.moved(src, src, delta, lengths)
+            changed = (shift[0] != pk.starts) | (shift[1] != lengths)
+            kinds.add(bool(np.any(pk.classes[changed] == dst)))
+    assert kinds == {True, False}
