@@ -27,8 +27,11 @@ frames of 1-D data (5 true shapes, trials of at most 1,100 frames), K = 60,
 ``min_length = 15``, ``mean_length = 30``, 5 sweeps (``tol=0``, one restart),
 for ``n_classes`` from 3 to 50, with the default class moves and with
 ``merge_classes=False``; it reports the median fit time over ``--repeats``
-fits after one warm-up fit, the classes left with frames, and the ratio of the
-two fit times::
+fits after one warm-up fit (default and merge-free fits alternate, so that a
+change of the shared machine's load falls on both), the classes left with
+frames, and the ratio of the two fit times, in wall-clock and in process CPU
+time (the fit runs on one thread, so CPU time is the wall time without the
+other processes' share of the cores)::
 
     python benchmarks/bench_gphsmm.py --classes
 
@@ -185,32 +188,41 @@ def run_classes(
         )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            tic = time.perf_counter()
+            tic, cpu = time.perf_counter(), time.process_time()
             model.fit(trials)
             elapsed = time.perf_counter() - tic
+            cpu = time.process_time() - cpu
         used = int(np.count_nonzero(model.class_counts_.sum(axis=1) > 0))
-        return elapsed, used
+        return elapsed, cpu, used
 
     fit(3, True)  # compile the kernels
     rows = []
     for n_classes in class_counts:
         row = {"C": n_classes}
-        for merge in (True, False):
-            runs = [fit(n_classes, merge) for _ in range(repeats)]
-            row["default" if merge else "merge_free"] = statistics.median(
-                r[0] for r in runs
-            )
-            row["used" if merge else "used_merge_free"] = runs[0][1]
+        # Default and merge-free fits alternate, so that a change of the
+        # machine's load falls on both.
+        runs = {True: [], False: []}
+        for _ in range(repeats):
+            for merge in (True, False):
+                runs[merge].append(fit(n_classes, merge))
+        for merge, name in ((True, "default"), (False, "merge_free")):
+            row[name] = statistics.median(r[0] for r in runs[merge])
+            row[name + "_cpu"] = statistics.median(r[1] for r in runs[merge])
+        row["used"] = runs[True][0][2]
+        row["used_merge_free"] = runs[False][0][2]
         row["ratio"] = row["default"] / row["merge_free"]
+        row["ratio_cpu"] = row["default_cpu"] / row["merge_free_cpu"]
         rows.append(row)
         print(
             f"C={n_classes:2d} default {row['default']:.3f} s "
             f"({row['used']} classes used) | merge-free {row['merge_free']:.3f} s "
-            f"({row['used_merge_free']} used) | ratio {row['ratio']:.2f}",
+            f"({row['used_merge_free']} used) | ratio {row['ratio']:.2f} "
+            f"(CPU time {row['ratio_cpu']:.2f})",
             flush=True,
         )
     headers = ["n_classes", "default fit s", "classes used", "merge-free fit s",
-               "classes used (merge-free)", "default / merge-free"]  # fmt: skip
+               "classes used (merge-free)", "default / merge-free",
+               "same, CPU time"]  # fmt: skip
     cells = [headers] + [
         [
             str(r["C"]),
@@ -219,6 +231,7 @@ def run_classes(
             f"{r['merge_free']:.3f}",
             str(r["used_merge_free"]),
             f"{r['ratio']:.2f}",
+            f"{r['ratio_cpu']:.2f}",
         ]  # fmt: skip
         for r in rows
     ]

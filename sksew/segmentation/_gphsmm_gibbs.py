@@ -618,8 +618,9 @@ class GibbsChain:
         pk = self._packed_segments()
         lengths = pk.lengths(pk.starts)
         stats = self._packed_stats(pk, pk.starts, lengths, pk.classes)
-        current, _ = self._log_joint_of(pk, lengths, stats)
         search = MoveSearch(self, pk, lengths, stats, EPS)
+        # The search has every class's evidence; no GP solve is repeated here.
+        current, _ = self._log_joint_of(pk, lengths, stats, (stats, search.evidence))
         n_moves = 0
         for _ in range(self.settings.n_classes * 2):
             key, gain = search.best(1e-9 * max(1.0, abs(current)))
