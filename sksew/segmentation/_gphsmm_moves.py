@@ -96,41 +96,39 @@ def merge_count_gains(trans, start, end, active, eps):
     n = len(active)
     rows = _row_term(T, n_columns, eps)
     row_sums = T.sum(axis=1)
-    gains = np.zeros((n, n))
-    for x in range(n):
-        ys = np.arange(x + 1, n)
-        if ys.size == 0:
-            break
-        # Every row r: columns x and y pool (rows x and y handled below).
-        col = _pair_term(T[:, x][:, None], T[:, ys], eps)  # (r, y)
-        other = col.sum(axis=0) - col[x] - col[ys, np.arange(ys.size)]
-        # Rows x and y pool into one row whose columns x and y pool as well.
-        merged = T[x][None, :] + T[ys]  # (y, c)
-        pooled = merged[:, x] + merged[np.arange(ys.size), ys]
-        cells = gammaln(merged + eps) - gammaln(eps)
-        cell_sum = (
-            cells.sum(axis=1)
-            - cells[:, x]
-            - cells[np.arange(ys.size), ys]
-            + gammaln(pooled + eps)
-            - gammaln(eps)
-        )
-        merged_row = (
-            gammaln(n_columns * eps)
-            - gammaln(row_sums[x] + row_sums[ys] + n_columns * eps)
-            + cell_sum
-        )
-        g = (
-            other
-            + merged_row
-            - rows[x]
-            - rows[ys]
-            + _pair_term(s[x], s[ys], eps)
-            + _pair_term(e[x], e[ys], eps)
-        )
-        gains[x, ys] = g
-        gains[ys, x] = g
-    return gains
+    # Every pair (x, y) at once: arrays indexed [x, y] or [r, x, y].
+    X, Y = np.arange(n)[:, None], np.arange(n)[None, :]
+    # col[r, x, y]: columns x and y of row r pool.
+    col = _pair_term(T[:, :, None], T[:, None, :], eps)
+    # Every row r but x and y (those two pool into one row, below).
+    other = col.sum(axis=0) - col[X, X, Y] - col[Y, X, Y]
+    # Rows x and y pool into one row whose columns x and y pool as well.
+    merged = T[:, None, :] + T[None, :, :]  # (x, y, c)
+    at_x, at_y = merged[X, Y, X], merged[X, Y, Y]
+    cells = gammaln(merged + eps) - gammaln(eps)
+    cell_sum = (
+        cells.sum(axis=2)
+        - cells[X, Y, X]
+        - cells[X, Y, Y]
+        + gammaln(at_x + at_y + eps)
+        - gammaln(eps)
+    )
+    merged_row = (
+        gammaln(n_columns * eps)
+        - gammaln(row_sums[:, None] + row_sums[None, :] + n_columns * eps)
+        + cell_sum
+    )
+    g = (
+        other
+        + merged_row
+        - rows[:, None]
+        - rows[None, :]
+        + _pair_term(s[:, None], s[None, :], eps)
+        + _pair_term(e[:, None], e[None, :], eps)
+    )
+    # The upper triangle, mirrored: both names give the same counts.
+    upper = np.triu(g, k=1)
+    return upper + upper.T
 
 
 def log_evidence_stack(counts, sums, sumsq, kernel, beta):
@@ -301,6 +299,8 @@ class MoveSearch:
             new_lengths[ok] = new[ok]
             new_move[ok] = move[ok]
             found |= ok
+            if found.all():
+                break
             bad_next = np.zeros_like(bad)
             bad_next[:, :-1] = bad[:, 1:]
             move &= ~(bad | bad_next)
@@ -403,14 +403,14 @@ class MoveSearch:
         merge_gain = dict(zip(merges, merge_gain.tolist()))
         # The classes a shift reads: `src`, those of the segments just before
         # the moving ones, and those it changes.
+        changes = [set() for _ in base_of]
+        for b, c in zip(row_base.tolist(), row_class.tolist()):
+            changes[b].add(c)
         reads = {}
         for b, (src, delta) in enumerate(base_of):
             if src not in reads:
                 reads[src] = self._depends(src, src)
-            base_of[(src, delta)] = (
-                b,
-                reads[src] | set(np.flatnonzero(touched[b]).tolist()),
-            )
+            base_of[(src, delta)] = (b, reads[src] | changes[b])
         for key in pending:
             dst, src, delta = key
             b, depends = base_of[(src, delta)]
