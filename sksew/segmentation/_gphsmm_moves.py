@@ -238,7 +238,6 @@ class MoveSearch:
         self.evidence = self._evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
-        self._bounds = {}  # the same for the bounds of unscored candidates
 
     def _evidence(self, counts, sums, sumsq, weights=False):
         """GP evidence of each row (and its weights ``G^-1 m`` if asked)."""
@@ -317,7 +316,7 @@ class MoveSearch:
         starts = pk.starts[None, :] + deltas * new_move
         return starts, new_lengths, found
 
-    def _shift_gains(self, keys, floor=None, extra=None):
+    def _shift_gains(self, keys):
         """Gains, without the count term, of the moves ``(dst, src, delta)``
         with a shift (cached); ``-inf`` when no bound-keeping version exists.
 
@@ -328,29 +327,13 @@ class MoveSearch:
         with a row per shift and class it touches), and every candidate adds
         one pooled row at most; the GP evidence of all rows is one batched
         call.
-
-        With `floor` (and `extra`, the count gain of each merge-and-shift
-        key), a merge-and-shift whose upper bound plus count gain is below
-        `floor` is not scored (:meth:`_merge_shift_bound`): its gain is
-        ``None``. Pure shifts are always scored.
         """
-        pending = []
-        for key in dict.fromkeys(keys):
-            if key in self._shifts:
-                continue
-            if floor is not None and key in self._bounds:
-                if self._bounds[key][0] + extra[key] < floor - self._margin():
-                    continue
-            pending.append(key)
+        pending = [k for k in dict.fromkeys(keys) if k not in self._shifts]
         if pending:
-            self._score(pending, floor, extra)
-        return [self._shifts[k][0] if k in self._shifts else None for k in keys]
+            self._score(pending)
+        return [self._shifts[k][0] for k in keys]
 
-    def _margin(self):
-        """Rounding allowance of the bounds: far below any real gap."""
-        return 1e-8 * (1.0 + float(np.abs(self.evidence).sum()))
-
-    def _score(self, pending, floor, extra):
+    def _score(self, pending):
         pk, st, s = self.pk, self.stats, self.chain.settings
         n_classes = self.n_classes
         base_of = {}
@@ -396,140 +379,60 @@ class MoveSearch:
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
         length_gain = length_gain.sum(axis=1)
+        # Pooled rows of the merge-and-shift candidates.
+        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
+        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
+        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
+        src_row = row_of[m_base, srcs[m_base]]
+        dst_row = row_of[m_base, m_dst]
+        has = dst_row >= 0
+        pooled = (
+            counts[src_row] + np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
+            sums[src_row] + np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
+            sumsq[src_row] + np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
+        )
+        values = self._evidence(
+            np.concatenate((counts, pooled[0])),
+            np.concatenate((sums, pooled[1])),
+            np.concatenate((sumsq, pooled[2])),
+        )
+        change = values[: len(row_base)] - self.evidence[row_class]
+        shift_gain = length_gain + np.bincount(
+            row_base, weights=change, minlength=len(srcs)
+        )
+        # `src` empties into `dst`; the other touched classes as shifted.
+        merge_gain = (
+            shift_gain[m_base]
+            - change[src_row]
+            - np.where(has, change[np.maximum(dst_row, 0)], 0.0)
+            + values[len(row_base) :]
+            - self.evidence[srcs[m_base]]
+            - self.evidence[m_dst]
+        )
+        merge_gain = dict(zip(merges, merge_gain.tolist()))
         # The classes a shift reads: `src`, those of the segments just before
         # the moving ones, and those it changes.
         changes = [set() for _ in base_of]
         for b, c in zip(row_base.tolist(), row_class.tolist()):
             changes[b].add(c)
         reads = {}
-        depends = []
-        for src, _ in base_of:
+        for b, (src, delta) in enumerate(base_of):
             if src not in reads:
                 reads[src] = self._depends(src, src)
-            depends.append(reads[src] | changes[len(depends)])
-        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
-        prune = floor is not None and len(merges) > 0
-        if prune:
-            values, weights = self._evidence(counts, sums, sumsq, weights=True)
-        else:
-            values = self._evidence(counts, sums, sumsq)
-        change = values - self.evidence[row_class]
-        shift_gain = length_gain + np.bincount(
-            row_base, weights=change, minlength=len(srcs)
-        )
+            base_of[(src, delta)] = (b, reads[src] | changes[b])
         for key in pending:
             dst, src, delta = key
-            b = base_of[(src, delta)]
+            b, depends = base_of[(src, delta)]
             if not found[b]:
-                self._shifts[key] = (-np.inf, depends[b] | {int(dst)})
+                gain = -np.inf
             elif dst == src:
-                self._shifts[key] = (float(shift_gain[b]), depends[b])
-        if not merges:
-            return
-        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
-        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
-        src_row = row_of[m_base, srcs[m_base]]
-        dst_row = row_of[m_base, m_dst]
-        has = dst_row >= 0
-        dst_counts = np.where(has[:, None], counts[dst_row], st.counts[m_dst])
-        dst_sums = np.where(has[:, None, None], sums[dst_row], st.sums[m_dst])
-        dst_sumsq = np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst])
-        # `src` empties into `dst`; the other touched classes as shifted.
-        rest = (
-            shift_gain[m_base]
-            - change[src_row]
-            - np.where(has, change[np.maximum(dst_row, 0)], 0.0)
-            - self.evidence[srcs[m_base]]
-            - self.evidence[m_dst]
-        )
-        if prune:
-            # A's posterior mean, once per shifted `src` (one matrix product).
-            a_rows, a_of = np.unique(src_row, return_inverse=True)
-            w = weights[a_rows]
-            n_index, n_features = w.shape[1:]
-            mu = self.chain.kernel @ w.transpose(1, 0, 2).reshape(n_index, -1)
-            mu = mu.reshape(n_index, len(a_rows), n_features).transpose(1, 0, 2)
-            bound = rest + self._merge_shift_bound(
-                values[src_row],
-                counts[src_row],
-                mu[a_of],
-                dst_counts,
-                dst_sums,
-                dst_sumsq,
-            )
-            floor = max(
-                [floor]
-                + [
-                    self._shifts[k][0]
-                    for k in pending
-                    if k[0] == k[1] and k in self._shifts
-                ]
-            )
-            cut = floor - self._margin()
-            scored = []
-            for i, key in enumerate(merges):
-                if bound[i] + extra[key] < cut:
-                    self._bounds[key] = (float(bound[i]), depends[m_base[i]] | {key[0]})
-                else:
-                    scored.append(i)
-            scored = np.array(scored, dtype=np.int64)
-        else:
-            scored = np.arange(len(merges))
-        if scored.size == 0:
-            return
-        sel = src_row[scored]
-        pooled = self._evidence(
-            counts[sel] + dst_counts[scored],
-            sums[sel] + dst_sums[scored],
-            sumsq[sel] + dst_sumsq[scored],
-        )
-        for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
-            key = merges[i]
-            self._bounds.pop(key, None)
-            self._shifts[key] = (value, depends[m_base[i]] | {key[0]})
+                gain = float(shift_gain[b])
+            else:
+                gain = merge_gain[key]
+            self._shifts[key] = (gain, depends | {int(dst)})
 
-    def _merge_shift_bound(self, evidence_a, counts_a, mu, counts_b, sums_b, sumsq_b):
-        """Upper bound on the evidence of classes A and B pooled, cheap.
-
-        The pooled evidence is ``E(A) + log p(Y_B | Y_A)``. Given A's data the
-        GP is ``N(mu, S)`` (``mu`` its posterior mean); B's frames at index
-        k, ``n_k`` of them with mean ``m_k``, give
-        ``log p(Y_B | Y_A) = L_B - 0.5 D log|I + S P| - 0.5 sum_d r_d^T (S +
-        P^-1)^-1 r_d`` with ``L_B`` the likelihood of B at its own means,
-        ``P = diag(beta n)`` and ``r = m - mu``. The log determinant is at
-        least 0, and on the indices both classes hold ``S`` is at most
-        ``diag(1 / (beta n_A))`` (A's data alone at those indices, prior
-        dropped), which bounds the quadratic form from below by
-        ``sum_k beta n_A n_B / (n_A + n_B) |r_k|^2`` (fewer indices only
-        lower it). Every step only raises the value: an upper bound.
-        """
-        beta = float(self.chain.beta)
-        n_features = sums_b.shape[2]
-        seen_b = counts_b > 0
-        safe_b = np.where(seen_b, counts_b, 1.0)
-        means_b = sums_b / safe_b[:, :, None]
-        both = seen_b & (counts_a > 0)
-        w = np.where(both, beta * counts_a * counts_b, 0.0) / np.where(
-            both, counts_a + counts_b, 1.0
-        )
-        misfit = 0.5 * np.sum(w * np.sum((means_b - mu) ** 2, axis=2), axis=1)
-        scatter = np.where(
-            seen_b, np.maximum(sumsq_b - np.sum(sums_b**2, axis=2) / safe_b, 0.0), 0.0
-        )
-        own = -0.5 * n_features * np.log(2.0 * np.pi / beta) * counts_b.sum(
-            axis=1
-        ) - 0.5 * beta * scatter.sum(axis=1)
-        return evidence_a + own - misfit
-
-    def gains(self, floor=None):
+    def gains(self):
         """Gain of every candidate scored this round.
-
-        Parameters
-        ----------
-        floor : float or None
-            Leave out the merge-and-shift candidates whose upper bound is
-            below ``max(floor, every scored gain)``: they cannot be the best
-            candidate nor exceed `floor`. ``None`` scores every candidate.
 
         Returns
         -------
@@ -558,19 +461,17 @@ class MoveSearch:
         pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
         if self.n_shift_pairs is not None:
             pairs = pairs[: max(self.n_shift_pairs, len(active))]
-        extra = dict.fromkeys(shifts, 0.0)
+        counted = []
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
                 for delta in DELTAS:
-                    extra[(int(active[a]), int(active[b]), delta)] = count_gain[a, b]
-        if floor is not None:
-            known = [v for v in out.values()]
-            known += [self._shifts[k][0] + extra[k] for k in extra if k in self._shifts]
-            floor = max([floor] + known)
-        keys = list(extra)
-        for key, value in zip(keys, self._shift_gains(keys, floor, extra)):
-            if value is not None:
-                out[key] = value + extra[key]
+                    shifts.append((int(active[a]), int(active[b]), delta))
+                    counted.append(count_gain[a, b])
+        values = self._shift_gains(shifts)
+        n_pure = len(shifts) - len(counted)
+        counted = [0.0] * n_pure + counted
+        for key, value, extra in zip(shifts, values, counted):
+            out[key] = value + extra
         return out
 
     def best(self, threshold):
@@ -579,7 +480,7 @@ class MoveSearch:
         Ties go to the candidate the brute-force loop meets first (lowest
         ``dst``, then ``src``, then ``delta``).
         """
-        gains = self.gains(floor=threshold)
+        gains = self.gains()
         if not gains:
             return None, None
         key = max(gains, key=lambda k: (gains[k], -k[0], -k[1], -k[2]))
@@ -617,4 +518,3 @@ class MoveSearch:
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.
         self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & touched)}
-        self._bounds = {k: v for k, v in self._bounds.items() if not (v[1] & touched)}
