@@ -131,7 +131,7 @@ def merge_count_gains(trans, start, end, active, eps):
     return upper + upper.T
 
 
-def log_evidence_stack(counts, sums, sumsq, kernel, beta, weights=False):
+def log_evidence_stack(counts, sums, sumsq, kernel, beta):
     """GP log evidence of each of a stack of classes, in one batched solve.
 
     Exactly :func:`~sksew.segmentation._gp.gp_log_evidence` for every row,
@@ -152,25 +152,18 @@ def log_evidence_stack(counts, sums, sumsq, kernel, beta, weights=False):
         Kernel matrix over the indices.
     beta : float
         Noise precision.
-    weights : bool, default=False
-        Also return ``G^-1 m`` of every row (``G`` its Gram matrix, ``m``
-        its per-index means, 0 at the indices without frames): the
-        posterior mean of the class is ``kernel @ weights``.
 
     Returns
     -------
     log_evidence : ndarray of shape (n,)
         The evidence of every row (0 for a row without frames).
-    weights : ndarray of shape (n, K, D)
-        With ``weights=True`` only.
     """
     n, n_index = counts.shape
     n_features = sums.shape[2]
     out = np.zeros(n)
-    alpha = np.zeros((n, n_index, n_features))
     rows = np.flatnonzero(counts.sum(axis=1) > 0)
     if rows.size == 0:
-        return (out, alpha) if weights else out
+        return out
     counts, sums, sumsq = counts[rows], sums[rows], sumsq[rows]
     seen = counts > 0
     safe = np.where(seen, counts, 1.0)
@@ -196,10 +189,7 @@ def log_evidence_stack(counts, sums, sumsq, kernel, beta, weights=False):
     out[rows] = (
         -0.5 * (quad + n_features * (log_det + n_seen * np.log(2.0 * np.pi))) + within
     )
-    if not weights:
-        return out
-    alpha[rows] = np.linalg.solve(np.swapaxes(chol, 1, 2), half)
-    return out, alpha
+    return out
 
 
 class MoveSearch:
@@ -239,20 +229,21 @@ class MoveSearch:
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
 
-    def _evidence(self, counts, sums, sumsq, weights=False):
-        """GP evidence of each row (and its weights ``G^-1 m`` if asked)."""
-        counts = np.ascontiguousarray(counts)
-        sums = np.ascontiguousarray(sums)
-        sumsq = np.ascontiguousarray(sumsq)
-        kernel, beta = self.chain.kernel, float(self.chain.beta)
-        if not self.compiled:
-            return log_evidence_stack(counts, sums, sumsq, kernel, beta, weights)
-        # numba is imported with the first compiled batch, not with the estimator
-        from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+    def _evidence(self, counts, sums, sumsq):
+        if self.compiled:
+            # numba is imported with the first compiled batch, not with the estimator
+            from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
 
-        alpha = np.zeros(sums.shape if weights else (0,) + sums.shape[1:])
-        out = log_evidence_batch(counts, sums, sumsq, kernel, beta, alpha)
-        return (out, alpha) if weights else out
+            evidence = log_evidence_batch
+        else:
+            evidence = log_evidence_stack
+        return evidence(
+            np.ascontiguousarray(counts),
+            np.ascontiguousarray(sums),
+            np.ascontiguousarray(sumsq),
+            self.chain.kernel,
+            float(self.chain.beta),
+        )
 
     # -- candidates -------------------------------------------------------------
     def _merge_evidence(self, active):

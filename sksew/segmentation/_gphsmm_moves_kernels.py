@@ -14,7 +14,7 @@ __all__ = ["log_evidence_batch"]
 
 
 @njit(cache=True, nogil=True)
-def log_evidence_batch(counts, sums, sumsq, kernel, beta, weights):
+def log_evidence_batch(counts, sums, sumsq, kernel, beta):
     """GP log evidence of each of a stack of classes.
 
     Parameters
@@ -29,11 +29,6 @@ def log_evidence_batch(counts, sums, sumsq, kernel, beta, weights):
         Kernel matrix over the indices.
     beta : float
         Noise precision.
-    weights : ndarray of shape (n, K, D) or (0, K, D)
-        Zeros, filled with ``G^-1 m`` of every row (``G`` its Gram matrix,
-        ``m`` its per-index means; 0 stays at the indices without frames):
-        the posterior mean is ``kernel @ weights``. An empty array skips
-        them.
 
     Returns
     -------
@@ -49,7 +44,6 @@ def log_evidence_batch(counts, sums, sumsq, kernel, beta, weights):
     z = np.empty(K)
     log_2pi = np.log(2.0 * np.pi)
     log_noise = np.log(2.0 * np.pi / beta)
-    want_weights = weights.shape[0] > 0
     for j in range(n):
         m = 0
         for i in range(K):
@@ -90,14 +84,6 @@ def log_evidence_batch(counts, sums, sumsq, kernel, beta, weights):
                     s -= chol[u, t] * z[t]
                 z[u] = s / chol[u, u]
                 quad += z[u] * z[u]
-            if want_weights:
-                # G^-1 m = L^-T (L^-1 m), back substitution in place
-                for u in range(m - 1, -1, -1):
-                    s = z[u]
-                    for t in range(u + 1, m):
-                        s -= chol[t, u] * z[t]
-                    z[u] = s / chol[u, u]
-                    weights[j, idx[u], d] = z[u]
         within = 0.0
         scatter = 0.0
         for u in range(m):

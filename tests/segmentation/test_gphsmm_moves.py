@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 from sksew.metrics import frame_accuracy_score
 from sksew.segmentation import GPHSMMSegmenter
-from sksew.segmentation._gp import gp_log_evidence, gp_predictive, index_kernel
+from sksew.segmentation._gp import gp_log_evidence, index_kernel
 from sksew.segmentation._gphsmm_gibbs import (
     EPS,
     GibbsChain,
@@ -135,25 +135,14 @@ def test_compiled_evidence_batch_equals_gp_log_evidence():
     counts[2] = 0.0  # an empty class
     sums = rng.normal(size=(4, 25, 2)) * counts[:, :, None]
     sumsq = (sums**2).sum(axis=2) / np.maximum(counts, 1) + counts
-    weights = np.zeros_like(sums)
-    got = log_evidence_batch(counts, sums, sumsq, kernel, 3.0, weights)
+    got = log_evidence_batch(counts, sums, sumsq, kernel, 3.0)
     want = [
         gp_log_evidence(c, s, q, kernel, 3.0) for c, s, q in zip(counts, sums, sumsq)
     ]
     assert got[2] == 0.0
     assert_allclose(got, want, rtol=1e-12)
-    stack, stack_weights = log_evidence_stack(
-        counts, sums, sumsq, kernel, 3.0, weights=True
-    )
-    assert_allclose(got, stack, rtol=1e-12)
-    # The weights give the posterior mean; 0 where a row has no frames.
-    for c, s, w in zip(counts, sums, weights):
-        assert_allclose(kernel @ w, gp_predictive(c, s, kernel, 3.0)[0], atol=1e-9)
-        assert np.all(w[c == 0] == 0.0)
-    assert_allclose(weights, stack_weights, atol=1e-9)
-    skipped = np.zeros((0,) + sums.shape[1:])
     assert_allclose(
-        log_evidence_batch(counts, sums, sumsq, kernel, 3.0, skipped), got, rtol=0
+        got, log_evidence_stack(counts, sums, sumsq, kernel, 3.0), rtol=1e-12
     )
 
 
