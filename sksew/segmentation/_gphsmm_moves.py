@@ -228,6 +228,7 @@ class MoveSearch:
         self.evidence = self._evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
+        self._count_gain = None  # (active classes, merge_count_gains of them)
 
     def _evidence(self, counts, sums, sumsq):
         if self.compiled:
@@ -268,9 +269,9 @@ class MoveSearch:
     def _depends(self, src, dst):
         """Classes a move of ``src`` onto ``dst`` reads: both and the classes
         of the segments just before the ``src`` segments."""
-        pk = self.pk
-        is_src = np.flatnonzero((pk.classes == src) & ~pk.first)
-        return frozenset({int(src), int(dst), *pk.classes[is_src - 1].tolist()})
+        # The transition counts into `src`, by the class before (rows).
+        before = np.flatnonzero(self.stats.trans[:, src] > 0)
+        return frozenset({int(src), int(dst), *before.tolist()})
 
     def _changed(self, moved):
         starts, lengths, classes = moved
@@ -432,7 +433,13 @@ class MoveSearch:
         """
         st = self.stats
         active = np.flatnonzero(st.counts.sum(axis=1) > 0)
-        count_gain = merge_count_gains(st.trans, st.start, st.end, active, self.eps)
+        # A shift keeps the class sequence: the count gains stay until a merge.
+        if self._count_gain is None or not np.array_equal(self._count_gain[0], active):
+            self._count_gain = (
+                active,
+                merge_count_gains(st.trans, st.start, st.end, active, self.eps),
+            )
+        count_gain = self._count_gain[1]
         merged = self._merge_evidence(active)
         out = {}
         pairs = []
@@ -509,3 +516,5 @@ class MoveSearch:
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.
         self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & touched)}
+        if src != dst:
+            self._count_gain = None
