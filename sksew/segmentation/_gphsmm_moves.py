@@ -29,6 +29,17 @@ class it changes), and each merge-and-shift variant adds one pooled row; the
 GP evidence of every row is one batched call. What is left per candidate in
 Python is a few dictionary operations.
 
+A merge-and-shift's pooled row is solved only if it can win: its gain is at
+most the same sum with the pooled evidence replaced by
+:func:`pooled_evidence_bound` (the likelihood at the per-index means, which
+the scatter between two different motions' means brings far down), from the
+statistics alone. When that bound, plus the count gain, is below both the
+acceptance threshold and the best gain scored (the pure merges and shifts are
+always scored), the candidate is left out; its bound is cached like a gain.
+So the move taken is the exhaustive search's (tests check the bound against
+every exact gain and the pruned search against the exhaustive one, round by
+round).
+
 Gains are cached between rounds and dropped only when a move changes a class
 they depend on. All pure merges and all pure shifts are scored every round;
 the merge-and-shift variants only for the ``max(10, L)`` pairs with the best
@@ -44,7 +55,12 @@ from scipy.special import gammaln
 
 from sksew.segmentation._gphsmm_kernels import segment_statistics
 
-__all__ = ["MoveSearch", "log_evidence_stack", "merge_count_gains"]
+__all__ = [
+    "MoveSearch",
+    "log_evidence_stack",
+    "merge_count_gains",
+    "pooled_evidence_bound",
+]
 
 # Shift offsets of the moves, in frames.
 DELTAS = (-2, -1, 1, 2)
@@ -129,6 +145,59 @@ def merge_count_gains(trans, start, end, active, eps):
     # The upper triangle, mirrored: both names give the same counts.
     upper = np.triu(g, k=1)
     return upper + upper.T
+
+
+def pooled_evidence_bound(counts_a, sums_a, sumsq_a, counts_b, sums_b, sumsq_b, beta):
+    """Upper bound on the GP evidence of classes A and B pooled, per pair.
+
+    The evidence ``log p(Y)`` of a class is at most ``log p(Y | f)`` at the
+    best ``f`` (``p(Y) = E_prior[p(Y | f)]``), i.e. the likelihood at the
+    per-index means. For the pooled frames that is the sum over both classes
+    minus ``0.5 beta sum_k n_A n_B / (n_A + n_B) |m_A - m_B|^2`` (the scatter
+    between the two means at index k). A bound, computed from the
+    per-index statistics alone in ``O(K D)``: it lets the moves skip the
+    solve of a pooled class that cannot win. Two different motions pooled
+    pay the scatter between their means, which the bound sees; the GP's
+    Occam factor, which it leaves out, is its slack.
+
+    Parameters
+    ----------
+    counts_a, sums_a, sumsq_a : ndarray of shape (n, K), (n, K, D), (n, K)
+        Statistics of A, one row per pair (as :func:`log_evidence_stack`).
+    counts_b, sums_b, sumsq_b : ndarray
+        The same for B.
+    beta : float
+        Noise precision.
+
+    Returns
+    -------
+    bound : ndarray of shape (n,)
+        At least the evidence of every pooled pair.
+    """
+    n_features = sums_a.shape[2]
+    total = 0.0
+    means = []
+    for counts, sums, sumsq in (
+        (counts_a, sums_a, sumsq_a),
+        (counts_b, sums_b, sumsq_b),
+    ):
+        seen = counts > 0
+        safe = np.where(seen, counts, 1.0)
+        mean = sums / safe[:, :, None]
+        scatter = np.where(
+            seen, np.maximum(sumsq - counts * np.sum(mean**2, axis=2), 0.0), 0.0
+        )
+        total = total + (
+            -0.5 * n_features * np.log(2.0 * np.pi / beta) * counts.sum(axis=1)
+            - 0.5 * beta * scatter.sum(axis=1)
+        )
+        means.append(mean)
+    both = (counts_a > 0) & (counts_b > 0)
+    weight = np.where(both, counts_a * counts_b, 0.0) / np.where(
+        both, counts_a + counts_b, 1.0
+    )
+    between = np.sum(weight * np.sum((means[0] - means[1]) ** 2, axis=2), axis=1)
+    return total - 0.5 * beta * between
 
 
 def log_evidence_stack(counts, sums, sumsq, kernel, beta):
@@ -228,6 +297,7 @@ class MoveSearch:
         self.evidence = self._evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
+        self._bounds = {}  # the same for the upper bounds of unscored ones
         self._count_gain = None  # (active classes, merge_count_gains of them)
 
     def _evidence(self, counts, sums, sumsq):
@@ -308,7 +378,7 @@ class MoveSearch:
         starts = pk.starts[None, :] + deltas * new_move
         return starts, new_lengths, found
 
-    def _shift_gains(self, keys):
+    def _shift_gains(self, keys, floor=None, extra=None):
         """Gains, without the count term, of the moves ``(dst, src, delta)``
         with a shift (cached); ``-inf`` when no bound-keeping version exists.
 
@@ -319,13 +389,30 @@ class MoveSearch:
         with a row per shift and class it touches), and every candidate adds
         one pooled row at most; the GP evidence of all rows is one batched
         call.
-        """
-        pending = [k for k in dict.fromkeys(keys) if k not in self._shifts]
-        if pending:
-            self._score(pending)
-        return [self._shifts[k][0] for k in keys]
 
-    def _score(self, pending):
+        With `floor` (and `extra`, the count gain of every key), a
+        merge-and-shift whose upper bound (:func:`pooled_evidence_bound`)
+        plus count gain is below `floor` is not scored: its gain is ``None``.
+        Pure shifts are always scored.
+        """
+        pending = []
+        cut = None if floor is None else floor - self._margin()
+        for key in dict.fromkeys(keys):
+            if key in self._shifts:
+                continue
+            if cut is not None and key in self._bounds:
+                if self._bounds[key][0] + extra[key] < cut:
+                    continue
+            pending.append(key)
+        if pending:
+            self._score(pending, cut, extra)
+        return [self._shifts[k][0] if k in self._shifts else None for k in keys]
+
+    def _margin(self):
+        """Rounding allowance of the bounds, far below any real slack."""
+        return 1e-8 * (1.0 + float(np.abs(self.evidence).sum()))
+
+    def _score(self, pending, cut, extra):
         pk, st, s = self.pk, self.stats, self.chain.settings
         n_classes = self.n_classes
         base_of = {}
@@ -371,60 +458,92 @@ class MoveSearch:
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
         length_gain = length_gain.sum(axis=1)
-        # Pooled rows of the merge-and-shift candidates.
-        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
-        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
-        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
-        src_row = row_of[m_base, srcs[m_base]]
-        dst_row = row_of[m_base, m_dst]
-        has = dst_row >= 0
-        pooled = (
-            counts[src_row] + np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
-            sums[src_row] + np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
-            sumsq[src_row] + np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
-        )
-        values = self._evidence(
-            np.concatenate((counts, pooled[0])),
-            np.concatenate((sums, pooled[1])),
-            np.concatenate((sumsq, pooled[2])),
-        )
-        change = values[: len(row_base)] - self.evidence[row_class]
+        values = self._evidence(counts, sums, sumsq)
+        change = values - self.evidence[row_class]
         shift_gain = length_gain + np.bincount(
             row_base, weights=change, minlength=len(srcs)
         )
-        # `src` empties into `dst`; the other touched classes as shifted.
-        merge_gain = (
-            shift_gain[m_base]
-            - change[src_row]
-            - np.where(has, change[np.maximum(dst_row, 0)], 0.0)
-            + values[len(row_base) :]
-            - self.evidence[srcs[m_base]]
-            - self.evidence[m_dst]
-        )
-        merge_gain = dict(zip(merges, merge_gain.tolist()))
         # The classes a shift reads: `src`, those of the segments just before
         # the moving ones, and those it changes.
         changes = [set() for _ in base_of]
         for b, c in zip(row_base.tolist(), row_class.tolist()):
             changes[b].add(c)
         reads = {}
-        for b, (src, delta) in enumerate(base_of):
+        depends = []
+        for src, _ in base_of:
             if src not in reads:
                 reads[src] = self._depends(src, src)
-            base_of[(src, delta)] = (b, reads[src] | changes[b])
+            depends.append(reads[src] | changes[len(depends)])
         for key in pending:
             dst, src, delta = key
-            b, depends = base_of[(src, delta)]
+            b = base_of[(src, delta)]
             if not found[b]:
-                gain = -np.inf
+                self._shifts[key] = (-np.inf, depends[b] | {int(dst)})
             elif dst == src:
-                gain = float(shift_gain[b])
-            else:
-                gain = merge_gain[key]
-            self._shifts[key] = (gain, depends | {int(dst)})
+                self._shifts[key] = (float(shift_gain[b]), depends[b])
+        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
+        if not merges:
+            return
+        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
+        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
+        src_row = row_of[m_base, srcs[m_base]]
+        dst_row = row_of[m_base, m_dst]
+        has = dst_row >= 0
+        dst_stats = (
+            np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
+            np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
+            np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
+        )
+        src_stats = (counts[src_row], sums[src_row], sumsq[src_row])
+        # `src` empties into `dst`; the other touched classes as shifted.
+        rest = (
+            shift_gain[m_base]
+            - change[src_row]
+            - np.where(has, change[np.maximum(dst_row, 0)], 0.0)
+            - self.evidence[srcs[m_base]]
+            - self.evidence[m_dst]
+        )
+        scored = np.arange(len(merges))
+        if cut is not None:
+            # The best shift scored so far raises the floor.
+            shift_best = [
+                self._shifts[k][0]
+                for k in pending
+                if k[0] == k[1] and k in self._shifts
+            ]
+            cut = max([cut] + [g - self._margin() for g in shift_best])
+            bound = rest + pooled_evidence_bound(
+                *src_stats, *dst_stats, float(self.chain.beta)
+            )
+            bound = bound.tolist()
+            keep = []
+            for i, key in enumerate(merges):
+                if bound[i] + extra[key] < cut:
+                    self._bounds[key] = (bound[i], depends[m_base[i]] | {key[0]})
+                else:
+                    keep.append(i)
+            scored = np.array(keep, dtype=np.int64)
+            if scored.size == 0:
+                return
+        pooled = self._evidence(
+            src_stats[0][scored] + dst_stats[0][scored],
+            src_stats[1][scored] + dst_stats[1][scored],
+            src_stats[2][scored] + dst_stats[2][scored],
+        )
+        for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
+            key = merges[i]
+            self._bounds.pop(key, None)
+            self._shifts[key] = (value, depends[m_base[i]] | {key[0]})
 
-    def gains(self):
+    def gains(self, floor=None):
         """Gain of every candidate scored this round.
+
+        Parameters
+        ----------
+        floor : float or None
+            Leave out the merge-and-shift candidates whose upper bound is
+            below ``max(floor, every gain scored)``: none of them can be the
+            best candidate or exceed `floor`. ``None`` scores them all.
 
         Returns
         -------
@@ -459,17 +578,20 @@ class MoveSearch:
         pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
         if self.n_shift_pairs is not None:
             pairs = pairs[: max(self.n_shift_pairs, len(active))]
-        counted = []
+        extra = dict.fromkeys(shifts, 0.0)
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
                 for delta in DELTAS:
-                    shifts.append((int(active[a]), int(active[b]), delta))
-                    counted.append(count_gain[a, b])
-        values = self._shift_gains(shifts)
-        n_pure = len(shifts) - len(counted)
-        counted = [0.0] * n_pure + counted
-        for key, value, extra in zip(shifts, values, counted):
-            out[key] = value + extra
+                    extra[(int(active[a]), int(active[b]), delta)] = count_gain[a, b]
+        if floor is not None:
+            floor = max(
+                [floor, *out.values()]
+                + [self._shifts[k][0] + extra[k] for k in extra if k in self._shifts]
+            )
+        keys = list(extra)
+        for key, value in zip(keys, self._shift_gains(keys, floor, extra)):
+            if value is not None:
+                out[key] = value + extra[key]
         return out
 
     def best(self, threshold):
@@ -478,7 +600,7 @@ class MoveSearch:
         Ties go to the candidate the brute-force loop meets first (lowest
         ``dst``, then ``src``, then ``delta``).
         """
-        gains = self.gains()
+        gains = self.gains(floor=threshold)
         if not gains:
             return None, None
         key = max(gains, key=lambda k: (gains[k], -k[0], -k[1], -k[2]))
@@ -516,5 +638,6 @@ class MoveSearch:
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.
         self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & touched)}
+        self._bounds = {k: v for k, v in self._bounds.items() if not (v[1] & touched)}
         if src != dst:
             self._count_gain = None

@@ -17,9 +17,11 @@ from sksew.segmentation._gphsmm_gibbs import (
     _relabel_counts,
 )
 from sksew.segmentation._gphsmm_moves import (
+    N_SHIFT_PAIRS,
     MoveSearch,
     log_evidence_stack,
     merge_count_gains,
+    pooled_evidence_bound,
 )
 
 
@@ -301,3 +303,82 @@ def test_merge_and_shift_gains_from_the_shared_shift(units_task, seed):
             changed = (shift[0] != pk.starts) | (shift[1] != lengths)
             kinds.add(bool(np.any(pk.classes[changed] == dst)))
     assert kinds == {True, False}
+
+
+def test_pooled_evidence_bound_is_an_upper_bound():
+    """At least the pooled evidence, for close and far pairs, and tight when
+    the GP has nothing left to explain (the same frames twice, noise-free)."""
+    rng = np.random.default_rng(3)
+    kernel = index_kernel(12, [1.0, 1.0, 0.0, 16.0 / 144])
+    counts = rng.integers(0, 5, size=(2, 8, 12)).astype(float)
+    counts[:, :, :4] = np.maximum(counts[:, :, :4], 1.0)
+    sums = rng.normal(size=(2, 8, 12, 2)) * counts[..., None]
+    sums[1, :4] = (
+        sums[0, :4] / np.maximum(counts[0, :4], 1)[..., None] * counts[1, :4, :, None]
+    )
+    sumsq = (sums**2).sum(axis=3) / np.maximum(counts, 1) + 0.1 * counts
+    bound = pooled_evidence_bound(
+        counts[0], sums[0], sumsq[0], counts[1], sums[1], sumsq[1], 7.0
+    )
+    pooled = log_evidence_stack(
+        counts[0] + counts[1], sums[0] + sums[1], sumsq[0] + sumsq[1], kernel, 7.0
+    )
+    assert np.all(bound >= pooled)
+    # The scatter between the two classes' means enters: far pairs bound lower.
+    far = pooled_evidence_bound(
+        counts[0], sums[0], sumsq[0], counts[1], sums[1] + 3 * counts[1][..., None],
+        sumsq[1], 7.0,
+    )  # fmt: skip
+    assert np.all(far < bound)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_bounds_of_unscored_moves_exceed_their_gains(units_task, seed):
+    """A floor above every gain leaves every merge-and-shift unscored; each
+    bound (plus count gain) is at least its exact gain."""
+    chain = _chain(units_task, seed, n_classes=6)
+    exact = _search(chain).gains()
+    search = _search(chain)
+    pruned = search.gains(floor=np.inf)
+    # (A merge-and-shift without a bound-keeping version is -inf, scored.)
+    variants = [
+        k for k in exact if k[0] != k[1] and k[2] != 0 and np.isfinite(exact[k])
+    ]
+    assert variants and not set(variants) & set(pruned)
+    st = search.stats
+    base = _count_log_prob(st.trans, st.start, st.end)
+    n_finite = 0
+    for key in variants:
+        dst, src, _ = key
+        count = _count_log_prob(*_relabel_counts(*st[3:], src, dst)) - base
+        assert search._bounds[key][0] + count >= exact[key] - 1e-9, key
+        n_finite += 1
+    assert n_finite > 0
+    # Everything else is scored, and equal to the exhaustive search.
+    for key, gain in pruned.items():
+        assert gain == pytest.approx(exact[key], rel=1e-12, abs=1e-9)
+
+
+@pytest.mark.parametrize("seed, n_classes", [(0, 6), (1, 8), (2, 5)])
+def test_pruned_search_takes_the_moves_of_the_exhaustive_one(
+    units_task, seed, n_classes
+):
+    """Round by round, ``best`` (which prunes) picks what the maximum over
+    every exactly scored candidate picks, with the same gain; some rounds
+    leave candidates unscored."""
+    chain = _chain(units_task, seed, n_classes=n_classes)
+    search = _search(chain, n_shift_pairs=N_SHIFT_PAIRS)
+    n_unscored = 0
+    for _ in range(6):
+        threshold = 1e-9
+        every = copy.deepcopy(search).gains()
+        key, gain = search.best(threshold)
+        n_unscored += len(every) - len(search.gains(floor=threshold))
+        best_key = max(every, key=lambda k: (every[k], -k[0], -k[1], -k[2]))
+        if not every[best_key] > threshold:
+            assert key is None
+            break
+        assert key == best_key
+        assert gain == pytest.approx(every[best_key], rel=1e-12, abs=1e-9)
+        search.apply(key, chain._candidate_stats)
+    assert n_unscored > 0
