@@ -358,25 +358,26 @@ class MoveSearch:
         deltas = deltas[:, None]
         move = (pk.classes[None, :] == srcs[:, None]) & ~pk.first[None, :]
         found = np.zeros(len(srcs), dtype=bool)
-        new_lengths = np.repeat(lengths[None, :], len(srcs), axis=0)
-        new_move = np.zeros_like(move)
+        taken = np.zeros_like(move)
         for _ in range(4):
             # Moving start j changes the lengths of segments j - 1 and j only.
-            before = np.zeros_like(move)
-            before[:, :-1] = move[:, 1:]
-            new = lengths[None, :] - deltas * move + deltas * before
+            shift = deltas * move
+            new = lengths - shift
+            new[:, :-1] += shift[:, 1:]
             bad = (new < pk.kmin) | (new > pk.kmax)
-            ok = ~found & ~bad.any(axis=1)
-            new_lengths[ok] = new[ok]
-            new_move[ok] = move[ok]
+            ok = ~bad.any(axis=1) & ~found
+            taken[ok] = move[ok]
             found |= ok
             if found.all():
                 break
-            bad_next = np.zeros_like(bad)
-            bad_next[:, :-1] = bad[:, 1:]
-            move &= ~(bad | bad_next)
-        starts = pk.starts[None, :] + deltas * new_move
-        return starts, new_lengths, found
+            # Drop the moves that break a bound of the segment or its predecessor.
+            drop = bad.copy()
+            drop[:, :-1] |= bad[:, 1:]
+            move &= ~drop
+        shift = deltas * taken
+        new_lengths = lengths - shift
+        new_lengths[:, :-1] += shift[:, 1:]
+        return pk.starts + shift, new_lengths, found
 
     def _shift_gains(self, keys, floor=None, extra=None):
         """Gains, without the count term, of the moves ``(dst, src, delta)``
