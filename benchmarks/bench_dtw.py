@@ -242,16 +242,56 @@ def _dtai_matrix(test, train, window=None):
     return np.asarray(D)[: len(test), len(test) :]
 
 
-def _median_times(funcs, repeats):
-    """Median time of each function, taking turns (one warm-up call each)."""
+def _median_times(funcs, repeats, cpu=False):
+    """Median time of each function, taking turns (one warm-up call each).
+
+    With ``cpu``, also the median process CPU time (``time.process_time``),
+    returned as a third item: for one-thread calls it is what the wall time
+    would be on a quiet machine, so ratios of CPU times hold under load.
+    """
     outs = {name: f() for name, f in funcs.items()}
     times = {name: [] for name in funcs}
+    cpus = {name: [] for name in funcs}
     for _ in range(repeats):
         for name, f in funcs.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             f()
             times[name].append(time.perf_counter() - t0)
-    return {n: statistics.median(t) for n, t in times.items()}, outs
+            cpus[name].append(time.process_time() - c0)
+    wall = {n: statistics.median(t) for n, t in times.items()}
+    if cpu:
+        return wall, outs, {n: statistics.median(t) for n, t in cpus.items()}
+    return wall, outs
+
+
+def nn_table(names, repeats):
+    """Pruned 1-NN (one thread) against dtaidistance's matrix + argmin."""
+    from sksew.neighbors import DTWNearestTemplate
+
+    print(
+        f"{'dataset':<17} {'queries':>7} {'templ.':>6} {'length':>7} {'ch':>3} "
+        f"{'sksew (s)':>9} {'dtai (s)':>9} {'ratio':>6} {'sksew cpu':>9} "
+        f"{'dtai cpu':>9} {'cpu ratio':>9}"
+    )
+    for name in names:
+        (train, y_train), (test, _) = load(name)
+        funcs = {
+            "nn": lambda: DTWNearestTemplate(n_jobs=1)
+            .fit(train, y_train)
+            .predict(test),
+            "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
+        }
+        t, out, c = _median_times(funcs, repeats, cpu=True)
+        assert np.array_equal(out["nn"], out["dtai"]) or name == "JapaneseVowels"
+        lens = [x.shape[0] for x in train + test]
+        length = f"{min(lens)}-{max(lens)}" if min(lens) < max(lens) else str(lens[0])
+        print(
+            f"{name:<17} {len(test):>7} {len(train):>6} {length:>7} "
+            f"{train[0].shape[1]:>3} {t['nn']:>9.4f} {t['dtai']:>9.4f} "
+            f"{t['dtai'] / t['nn']:>6.1f} {c['nn']:>9.4f} {c['dtai']:>9.4f} "
+            f"{c['dtai'] / c['nn']:>9.1f}",
+            flush=True,
+        )
 
 
 def matrix_table(names, repeats):
@@ -339,15 +379,19 @@ def main(argv=None):
     parser.add_argument(
         "--section",
         nargs="+",
-        choices=("peers", "matrix", "threads", "all"),
+        choices=("peers", "nn", "matrix", "threads", "all"),
         default=["all"],
     )
     parser.add_argument("--matrix-datasets", nargs="+", default=list(MATRIX_DATASETS))
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
-    sections = {"peers", "matrix", "threads"} if "all" in args.section else set()
+    all_sections = {"peers", "nn", "matrix", "threads"}
+    sections = all_sections if "all" in args.section else set()
     sections |= set(args.section) - {"all"}
     print(f"# load: {os.getloadavg()}", flush=True)
+    if "nn" in sections:
+        nn_table(args.matrix_datasets, args.repeats)
+        print()
     if "matrix" in sections:
         matrix_table(args.matrix_datasets, args.repeats)
         print()

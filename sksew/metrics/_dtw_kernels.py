@@ -336,6 +336,85 @@ def pack_lanes(yv, yo, order):
 
 
 @njit(cache=True, nogil=True)
+def _lane_costs(a, i, bl, c0, c1, q0, q1, cb):
+    """Local costs of frame ``i`` of ``a`` into ``cb[q0:q1]`` (lane-major).
+
+    Channel by channel over the range (the first channel's term is the
+    sum's first value, as ``0.0 + e * e``); slices and loops from 0 let LLVM
+    vectorise (several times faster than indexing from ``q0``).
+    """
+    w = q1 - q0
+    out_row = cb[q0:q1]
+    x = a[i, c0]
+    row = bl[c0, q0:q1]
+    for q in range(w):
+        e = x - row[q]
+        out_row[q] = e * e
+    # Two channels per pass (half the loads and stores of the row), the
+    # terms still added one at a time in channel order.
+    k = c0 + 1
+    while k + 1 < c1:
+        x = a[i, k]
+        x2 = a[i, k + 1]
+        row = bl[k, q0:q1]
+        row2 = bl[k + 1, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            e2 = x2 - row2[q]
+            out_row[q] = (out_row[q] + e * e) + e2 * e2
+        k += 2
+    if k < c1:
+        x = a[i, k]
+        row = bl[k, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            out_row[q] += e * e
+
+
+@njit(cache=True, nogil=True)
+def _lane_recursion(prev, curr, cb, q0, q1):
+    """DTW recursion of the cells ``q0 <= q < q1`` of a row, every lane at once.
+
+    One flat loop over (column, lane) from 0 (slices): the cell ``LANES``
+    places back is the left neighbour, so LLVM vectorises across the lanes.
+    ``curr[q0:q0 + LANES]`` must hold the left neighbours.
+    """
+    pw = prev[q0 : q1 + LANES]
+    cw = curr[q0 : q1 + LANES]
+    cbw = cb[q0:q1]
+    for q in range(q1 - q0):
+        up = pw[q + LANES]
+        diag = pw[q]
+        best = up if up < diag else diag
+        left = cw[q]
+        best = left if left < best else best
+        cw[q + LANES] = cbw[q] + best
+
+
+@njit(cache=True, nogil=True)
+def _lane_bands(i, n, mlen, rad, width, lo, hi):
+    """Band of row ``i`` in each lane into ``lo``, ``hi``; returns their union."""
+    band_lo = width
+    band_hi = 0
+    for lane in range(LANES):
+        x0, x1 = _row_band(i, n, mlen[lane], rad[lane])
+        lo[lane] = x0
+        hi[lane] = x1
+        band_lo = min(band_lo, x0)
+        band_hi = max(band_hi, x1)
+    return band_lo, band_hi
+
+
+@njit(cache=True, nogil=True)
+def _lane_mask(lo, hi, j0, j1, cb):
+    """Cells of columns ``j0..j1`` outside their lane's band cost inf."""
+    for j in range(j0, j1 + 1):
+        for lane in range(LANES):
+            if j < lo[lane] or j > hi[lane]:
+                cb[j * LANES + lane] = np.inf
+
+
+@njit(cache=True, nogil=True)
 def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
@@ -356,8 +435,9 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         Int64 length and band radius (``< 0``: none) of each lane.
     c0, c1 : int
         Channels ``c0 <= k < c1`` enter the local cost.
-    prev, curr : ndarray of shape (>= max_len + 1, LANES)
-        Work rows; index ``j + 1`` holds column ``j``, index 0 is column -1.
+    prev, curr : ndarray of shape (>= (max_len + 1) * LANES,)
+        Work rows, flat: ``[(j + 1) * LANES + lane]`` holds column ``j``,
+        ``[lane]`` column -1.
     cb : ndarray of shape (>= max_len * LANES,)
         Local costs of one row, ``cb[j * LANES + l]``.
     lo, hi : ndarray of shape (LANES,)
@@ -373,78 +453,31 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         if mlen[lane] != mlen[0] or rad[lane] != rad[0]:
             uniform = False
     inf = np.inf
-    for j in range(width + 1):
-        for lane in range(LANES):
-            prev[j, lane] = inf
-            curr[j, lane] = inf
+    for q in range((width + 1) * LANES):
+        prev[q] = inf
+        curr[q] = inf
     for lane in range(LANES):
-        prev[0, lane] = 0.0  # cell (0, 0) starts from a cost of zero
+        prev[lane] = 0.0  # cell (0, 0) starts from a cost of zero
     for i in range(n):
         if uniform:
             band_lo, band_hi = _row_band(i, n, mlen[0], rad[0])
         else:
-            band_lo = width
-            band_hi = 0
-            for lane in range(LANES):
-                x0, x1 = _row_band(i, n, mlen[lane], rad[lane])
-                lo[lane] = x0
-                hi[lane] = x1
-                band_lo = min(band_lo, x0)
-                band_hi = max(band_hi, x1)
-        # Local costs, channel by channel over the whole row (the first
-        # channel's term is the sum's first value, as 0.0 + e * e).
-        # Slices and loops from 0 let LLVM vectorise (several times faster
-        # than indexing from q0 with several channels).
+            band_lo, band_hi = _lane_bands(i, n, mlen, rad, width, lo, hi)
         q0 = band_lo * LANES
         q1 = (band_hi + 1) * LANES
-        w = q1 - q0
-        out_row = cb[q0:q1]
-        x = a[i, c0]
-        row = bl[c0, q0:q1]
-        for q in range(w):
-            e = x - row[q]
-            out_row[q] = e * e
-        # Two channels per pass (half the loads and stores of the row), the
-        # terms still added one at a time in channel order.
-        k = c0 + 1
-        while k + 1 < c1:
-            x = a[i, k]
-            x2 = a[i, k + 1]
-            row = bl[k, q0:q1]
-            row2 = bl[k + 1, q0:q1]
-            for q in range(w):
-                e = x - row[q]
-                e2 = x2 - row2[q]
-                out_row[q] = (out_row[q] + e * e) + e2 * e2
-            k += 2
-        if k < c1:
-            x = a[i, k]
-            row = bl[k, q0:q1]
-            for q in range(w):
-                e = x - row[q]
-                out_row[q] += e * e
+        _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
         if not uniform:
-            for j in range(band_lo, band_hi + 1):
-                for lane in range(LANES):
-                    if j < lo[lane] or j > hi[lane]:
-                        cb[j * LANES + lane] = inf
+            _lane_mask(lo, hi, band_lo, band_hi, cb)
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
-            curr[band_lo, lane] = inf
-        for j in range(band_lo, band_hi + 1):
-            for lane in range(LANES):
-                up = prev[j + 1, lane]
-                diag = prev[j, lane]
-                best = up if up < diag else diag
-                left = curr[j, lane]
-                best = left if left < best else best
-                curr[j + 1, lane] = cb[j * LANES + lane] + best
+            curr[q0 + lane] = inf
+        _lane_recursion(prev, curr, cb, q0, q1)
         prev, curr = curr, prev
         if i == 0:
             for lane in range(LANES):
-                curr[0, lane] = inf
+                curr[lane] = inf
     for lane in range(LANES):
-        out[lane] = prev[mlen[lane], lane]
+        out[lane] = prev[mlen[lane] * LANES + lane]
 
 
 @njit(cache=True, nogil=True)
@@ -491,8 +524,8 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
         order = _argsort(ylen.astype(np.float64))
     values, lengths, index = pack_lanes(yv, yo, order)
     width = values.shape[2] // LANES
-    prev = np.empty((width + 1, LANES))
-    curr = np.empty((width + 1, LANES))
+    prev = np.empty((width + 1) * LANES)
+    curr = np.empty((width + 1) * LANES)
     cb = np.empty(width * LANES)
     lo = np.empty(LANES, dtype=np.int64)
     hi = np.empty(LANES, dtype=np.int64)
@@ -1005,3 +1038,4 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         out_idx[qq] = best_idx
         out_cost[qq] = best_cost
     return out_idx, out_cost
+
