@@ -76,33 +76,49 @@ def _row_band(i, n, m, radius):
 
 
 @njit(cache=True, nogil=True)
-def _cell_cost(a, i, b, j, c0, c1):
+def _cell_cost(a, i, bt, j, c0, c1):
+    """Local cost of frame ``i`` of ``a`` and column ``j`` of ``bt`` (d, m)."""
     s = 0.0
     for k in range(c0, c1):
-        d = a[i, k] - b[j, k]
+        d = a[i, k] - bt[k, j]
         s += d * d
     return s
 
 
 @njit(cache=True, nogil=True)
-def _row_costs(a, i, b, j0, j1, c0, c1, out):
-    """Local costs of row ``i`` against columns ``j0 <= j < j1`` into ``out``."""
-    if c1 - c0 == 1:
-        x = a[i, c0]
-        for j in range(j0, j1):
-            e = x - b[j, c0]
-            out[j] = e * e
-    else:
-        for j in range(j0, j1):
-            s = 0.0
-            for k in range(c0, c1):
-                e = a[i, k] - b[j, k]
-                s += e * e
-            out[j] = s
+def _transposed(tv, out):
+    """``out[k, f] = tv[f, k]``: a packed collection channel-major."""
+    for f in range(tv.shape[0]):
+        for k in range(tv.shape[1]):
+            out[k, f] = tv[f, k]
 
 
 @njit(cache=True, nogil=True)
-def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
+def _row_costs(a, i, bt, off, j0, j1, c0, c1, out):
+    """Local costs of row ``i`` against columns ``j0 <= j < j1`` into ``out``.
+
+    ``bt`` is channel-major, column ``j`` of the series at ``bt[:, off + j]``.
+    Channel by channel over the columns (the sum's terms in channel order,
+    the first as ``0.0 + e * e``, so bitwise :func:`_cell_cost`); slices and
+    loops from 0 let LLVM vectorise.
+    """
+    w = j1 - j0
+    o = out[j0:j1]
+    x = a[i, c0]
+    row = bt[c0, off + j0 : off + j1]
+    for q in range(w):
+        e = x - row[q]
+        o[q] = e * e
+    for k in range(c0 + 1, c1):
+        x = a[i, k]
+        row = bt[k, off + j0 : off + j1]
+        for q in range(w):
+            e = x - row[q]
+            o[q] += e * e
+
+
+@njit(cache=True, nogil=True)
+def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
     """Accumulated DTW cost of ``a`` and ``b``, or inf once it exceeds ``ub``.
 
     Row by row over ``a``, keeping only the columns that can still lead to a
@@ -117,8 +133,13 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
 
     Parameters
     ----------
-    a, b : ndarray of shape (n, d) and (m, d)
-        Series, float64.
+    a : ndarray of shape (n, d)
+        First series, float64.
+    bt : ndarray of shape (d, n_columns)
+        Channel-major collection holding the second series, of length ``m``,
+        at columns ``off..off+m-1`` (:func:`_transposed`).
+    off, m : int
+        Where the second series starts in ``bt``, and its length.
     c0, c1 : int
         Channels ``c0 <= k < c1`` enter the local cost.
     radius : int
@@ -136,13 +157,12 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
         Accumulated cost, or ``inf`` when it exceeds ``ub``.
     """
     n = a.shape[0]
-    m = b.shape[0]
     inf = np.inf
     # Row 0: only the path along the row.
     zero = n - n  # an int64, not a literal (one specialisation per kernel)
     hi = _row_band(zero, n, m, radius)[1]
     thr = ub - tail[1]
-    _row_costs(a, zero, b, zero, hi + 1, c0, c1, cbuf)
+    _row_costs(a, zero, bt, off, zero, hi + 1, c0, c1, cbuf)
     v = cbuf[0]
     if v > thr:
         return inf
@@ -165,7 +185,7 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
         # Columns that can be reached: up to pe + 1 from above, then from
         # the left while the cells stay under the threshold.
         jmid = min(pe, hi)
-        _row_costs(a, i, b, j0, min(pe + 1, hi) + 1, c0, c1, cbuf)
+        _row_costs(a, i, bt, off, j0, min(pe + 1, hi) + 1, c0, c1, cbuf)
         # First column: no left neighbour.
         best = prev[j0] if j0 <= pe else inf
         if j0 - 1 >= ps:
@@ -196,7 +216,7 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
                 npe = j
             j += 1
         while j <= hi and left <= thr:
-            left = _cell_cost(a, i, b, j, c0, c1) + left
+            left = _cell_cost(a, i, bt, off + j, c0, c1) + left
             curr[j] = left
             if left <= thr:
                 npe = j
@@ -237,11 +257,16 @@ def dtw_pair(a, b, radius, frac, independent):
     curr = np.empty(m)
     cbuf = np.empty(m)
     tail = np.zeros(n + 1)
+    bt = np.empty((b.shape[1], m))
+    _transposed(b, bt)
+    zero = n - n
     if not independent:
-        return _dtw_rows(a, b, n - n, a.shape[1], r, np.inf, tail, prev, curr, cbuf)
+        return _dtw_rows(
+            a, bt, zero, m, zero, a.shape[1], r, np.inf, tail, prev, curr, cbuf
+        )
     total = 0.0
     for k in range(a.shape[1]):
-        total += _dtw_rows(a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
+        total += _dtw_rows(a, bt, zero, m, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
     return total
 
 
@@ -533,6 +558,8 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     part = np.empty(LANES)
     total = np.empty(LANES)
     # One-pair buffers, for chunks with few pairs to compute.
+    yt = np.empty((d, yv.shape[0]))
+    _transposed(yv, yt)
     prev1 = np.empty(width)
     curr1 = np.empty(width)
     cbuf1 = np.empty(width)
@@ -557,17 +584,40 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
                     j = index[c, lane]
                     if j < 0 or (upper and j <= i):
                         continue
-                    b = yv[yo[j] : yo[j + 1]]
-                    r = pair_radius(n, b.shape[0], radius, frac)
+                    off = yo[j]
+                    m = yo[j + 1] - off
+                    r = pair_radius(n, m, radius, frac)
                     if independent:
                         cost = 0.0
                         for k in range(d):
                             cost += _dtw_rows(
-                                a, b, k, k + 1, r, np.inf, tail, prev1, curr1, cbuf1
+                                a,
+                                yt,
+                                off,
+                                m,
+                                k,
+                                k + 1,
+                                r,
+                                np.inf,
+                                tail,
+                                prev1,
+                                curr1,
+                                cbuf1,
                             )
                     else:
                         cost = _dtw_rows(
-                            a, b, d - d, d, r, np.inf, tail, prev1, curr1, cbuf1
+                            a,
+                            yt,
+                            off,
+                            m,
+                            d - d,
+                            d,
+                            r,
+                            np.inf,
+                            tail,
+                            prev1,
+                            curr1,
+                            cbuf1,
                         )
                     out[i - row0, j] = cost
                 continue
@@ -639,7 +689,10 @@ def dtw_accumulated_matrix(a, b, radius):
     for i in range(n):
         lo, hi = _row_band(i, n, m, radius)
         for j in range(lo, hi + 1):
-            c = _cell_cost(a, i, b, j, n - n, d)
+            c = 0.0
+            for k in range(d):
+                e = a[i, k] - b[j, k]
+                c += e * e
             if i == 0 and j == 0:
                 acc[i, j] = c
                 continue
@@ -774,13 +827,14 @@ def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop):
     for i in range(n):
         s = 0.0
         for k in range(c0, c1):
+            # Branch-free (vectorised): at most one of u, v is positive,
+            # and an added 0.0 leaves the sum as it was.
             x = q[i, k]
-            if x > gmax[k]:
-                e = x - gmax[k]
-                s += e * e
-            elif x < gmin[k]:
-                e = x - gmin[k]
-                s += e * e
+            u = x - gmax[k]
+            v = gmin[k] - x
+            e = u if u > v else v
+            e = e if e > 0.0 else 0.0
+            s += e * e
         out[i] = s
         total += s
         if total > stop:
@@ -803,13 +857,14 @@ def _keogh_terms(q, lower, upper, out, c0, c1, stop):
     for i in range(n):
         s = 0.0
         for k in range(c0, c1):
+            # Branch-free (vectorised): at most one of u, v is positive,
+            # and an added 0.0 leaves the sum as it was.
             x = q[i, k]
-            if x > upper[i, k]:
-                e = x - upper[i, k]
-                s += e * e
-            elif x < lower[i, k]:
-                e = x - lower[i, k]
-                s += e * e
+            u = x - upper[i, k]
+            v = lower[i, k] - x
+            e = u if u > v else v
+            e = e if e > 0.0 else 0.0
+            s += e * e
         out[i] = s
         total += s
         if total > stop:
@@ -838,16 +893,19 @@ def lb_keogh_pair(q, lower, upper):
 
 
 @njit(cache=True, nogil=True)
-def _lb_kim(a, b):
-    """First and last frame costs: both cells lie on every warping path."""
+def _lb_kim(a, bt, off, m):
+    """First and last frame costs: both cells lie on every warping path.
+
+    The series of length ``m`` is at columns ``off..`` of channel-major
+    ``bt``.
+    """
     n = a.shape[0]
-    m = b.shape[0]
     d = a.shape[1]
     zero = n - n
-    first = _cell_cost(a, zero, b, zero, zero, d)
+    first = _cell_cost(a, zero, bt, off, zero, d)
     if n == 1 and m == 1:
         return first
-    return first + _cell_cost(a, n - 1, b, m - 1, zero, d)
+    return first + _cell_cost(a, n - 1, bt, off + m - 1, zero, d)
 
 
 # Largest envelope cache of nearest_template, in float64 values per side
@@ -922,6 +980,8 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     env_lo = np.empty((n_slots, maxn if banded else 1, d))
     env_up = np.empty((n_slots, maxn if banded else 1, d))
     env_n = -1
+    tvt = np.empty((d, tv.shape[0]))
+    _transposed(tv, tvt)
     # Envelopes of the full band: global extremes, shared by every row.
     gmin = np.empty((nt, d))
     gmax = np.empty((nt, d))
@@ -955,7 +1015,7 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
             if t == skip:
                 lbs[t] = np.inf
                 continue
-            lbs[t] = _lb_kim(a, tv[to[t] : to[t + 1]])
+            lbs[t] = _lb_kim(a, tvt, to[t], to[t + 1] - to[t])
         order = _argsort(lbs)
         best_cost = np.inf
         best_d = np.inf
@@ -1012,7 +1072,9 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                     rest -= lbch[k]
                     ck = _dtw_rows(
                         a,
-                        b,
+                        tvt,
+                        to[t],
+                        b.shape[0],
                         k,
                         k + 1,
                         r,
@@ -1027,7 +1089,9 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                         cost = np.inf
                         break
             else:
-                cost = _dtw_rows(a, b, zero, d, r, thr, tail, prev, curr, cbuf)
+                cost = _dtw_rows(
+                    a, tvt, to[t], b.shape[0], zero, d, r, thr, tail, prev, curr, cbuf
+                )
             if cost == np.inf:
                 continue
             dist = np.sqrt(cost)
@@ -1038,4 +1102,3 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         out_idx[qq] = best_idx
         out_cost[qq] = best_cost
     return out_idx, out_cost
-

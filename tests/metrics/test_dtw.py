@@ -342,7 +342,8 @@ def test_kernel_abandon_exact_below_threshold_inf_above():
         m = b.shape[0]
         buffers = np.empty(m), np.empty(m), np.empty(m)
         tail = np.zeros(a.shape[0] + 1)
-        got = K._dtw_rows(a, b, 0, a.shape[1], radius, ub, tail, *buffers)
+        bt = np.ascontiguousarray(b.T)
+        got = K._dtw_rows(a, bt, 0, m, 0, a.shape[1], radius, ub, tail, *buffers)
         if full <= ub:
             assert got == full
         else:
@@ -363,7 +364,9 @@ def test_kernel_abandon_with_keogh_tail_exact():
         ub = full * (1 + 1e-9)
         m = b.shape[0]
         buffers = np.empty(m), np.empty(m), np.empty(m)
-        assert K._dtw_rows(a, b, 0, a.shape[1], radius, ub, tail, *buffers) == full
+        bt = np.ascontiguousarray(b.T)
+        got = K._dtw_rows(a, bt, 0, m, 0, a.shape[1], radius, ub, tail, *buffers)
+        assert got == full
 
 
 @pytest.mark.kernels
