@@ -276,9 +276,9 @@ def nn_table(names, repeats):
     for name in names:
         (train, y_train), (test, _) = load(name)
         funcs = {
-            "nn": lambda: DTWNearestTemplate(n_jobs=1)
-            .fit(train, y_train)
-            .predict(test),
+            "nn": lambda: (
+                DTWNearestTemplate(n_jobs=1).fit(train, y_train).predict(test)
+            ),
             "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
         }
         t, out, c = _median_times(funcs, repeats, cpu=True)
