@@ -271,14 +271,18 @@ def dtw_pair(a, b, radius, frac, independent):
 
 
 @njit(cache=True, nogil=True)
-def _argsort(keys):
-    """Stable argsort of float64 keys (bottom-up merge sort).
+def _argsort_into(keys, idx, tmp):
+    """Stable argsort of float64 keys (bottom-up merge sort), in buffers.
 
-    Compiles in a fraction of the time of ``np.argsort(kind="mergesort")``.
+    ``idx`` and ``tmp`` are int64 buffers of at least ``len(keys)``; the
+    order is returned (a view of one of them). The merge takes the next
+    element by a select, not a branch (random keys mispredict half the
+    branches). Compiles in a fraction of the time of
+    ``np.argsort(kind="mergesort")``.
     """
     n = keys.shape[0]
-    idx = np.arange(n)
-    tmp = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        idx[i] = i
     width = 1
     while width < n:
         for lo in range(0, n, 2 * width):
@@ -288,12 +292,12 @@ def _argsort(keys):
             j = mid
             k = lo
             while i < mid and j < hi:
-                if keys[idx[j]] < keys[idx[i]]:
-                    tmp[k] = idx[j]
-                    j += 1
-                else:
-                    tmp[k] = idx[i]
-                    i += 1
+                x = idx[i]
+                y = idx[j]
+                take = 1 if keys[y] < keys[x] else 0
+                tmp[k] = y if take else x
+                j += take
+                i += 1 - take
                 k += 1
             while i < mid:
                 tmp[k] = idx[i]
@@ -305,7 +309,14 @@ def _argsort(keys):
                 k += 1
         idx, tmp = tmp, idx
         width *= 2
-    return idx
+    return idx[:n]
+
+
+@njit(cache=True, nogil=True)
+def _argsort(keys):
+    """Stable argsort of float64 keys (:func:`_argsort_into`)."""
+    n = keys.shape[0]
+    return _argsort_into(keys, np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64))
 
 
 # Number of pairs the lane kernel computes at once: two AVX-512 (four AVX2)
@@ -873,6 +884,32 @@ def _keogh_terms(q, lower, upper, out, c0, c1, stop):
 
 
 @njit(cache=True, nogil=True)
+def _keogh_reverse(bt, off, m, qlo, qhi):
+    """LB_Keogh of a template against a query's range (no band).
+
+    Every frame of the template is matched with some frame of the query, so
+    the squared distances of the template's frames to the query's range
+    ``[qlo, qhi]`` (per channel) sum to a lower bound of the DTW cost. The
+    template is at columns ``off..off+m-1`` of channel-major ``bt``.
+    """
+    total = 0.0
+    for k in range(bt.shape[0]):
+        row = bt[k, off : off + m]
+        lo_v = qlo[k]
+        hi_v = qhi[k]
+        s = 0.0
+        for j in range(m):
+            x = row[j]
+            u = x - hi_v
+            v = lo_v - x
+            e = u if u > v else v
+            e = e if e > 0.0 else 0.0
+            s += e * e
+        total += s
+    return total
+
+
+@njit(cache=True, nogil=True)
 def lb_keogh_pair(q, lower, upper):
     """LB_Keogh of query ``q`` (n, d) against a template envelope.
 
@@ -968,6 +1005,10 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     curr = np.empty(maxm)
     cbuf = np.empty(maxm)
     lbs = np.empty(nt)
+    qlo = np.empty(d)
+    qhi = np.empty(d)
+    sort_a = np.empty(nt, dtype=np.int64)
+    sort_b = np.empty(nt, dtype=np.int64)
     tail = np.zeros(maxn + 1)
     lbch = np.zeros(d)
     zero_tail = np.zeros(maxn + 1)
@@ -1010,13 +1051,21 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                 if not (r < 0 or r >= max(n, b.shape[0])):
                     _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
             env_n = n
+        for k in range(d):
+            lo_v = a[0, k]
+            hi_v = a[0, k]
+            for i in range(1, n):
+                lo_v = min(lo_v, a[i, k])
+                hi_v = max(hi_v, a[i, k])
+            qlo[k] = lo_v
+            qhi[k] = hi_v
         # Cheap pass over every template: LB_Kim orders the search.
         for t in range(nt):
             if t == skip:
                 lbs[t] = np.inf
                 continue
             lbs[t] = _lb_kim(a, tvt, to[t], to[t + 1] - to[t])
-        order = _argsort(lbs)
+        order = _argsort_into(lbs, sort_a, sort_b)
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
@@ -1057,6 +1106,8 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                         a, env_lo[slot], env_up[slot], terms, zero, d, thr
                     )
                 if keogh > thr:
+                    continue
+                if full_band and _keogh_reverse(tvt, to[t], b.shape[0], qlo, qhi) > thr:
                     continue
                 acc = 0.0
                 tail[n] = 0.0

@@ -511,3 +511,30 @@ def test_dtw_blocks_stay_local_under_a_foreign_joblib_backend():
         got = cdist_dtw(X, n_jobs=2)
     assert calls == []
     assert_array_equal(got, cdist_dtw(X))
+
+
+@pytest.mark.kernels
+def test_kernel_reverse_keogh_is_a_lower_bound_and_matches_reference():
+    rng = np.random.default_rng(27)
+    for _ in range(100):
+        a, b = random_pair(rng, max_len=15)
+        full = K.dtw_pair(a, b, -1, 0.0, False)
+        lo, hi = a.min(axis=0), a.max(axis=0)
+        bt = np.ascontiguousarray(np.vstack([b, b]).T)  # b at columns m..2m-1
+        m = b.shape[0]
+        got = K._keogh_reverse(bt, m, m, lo, hi)
+        ref = (np.maximum(np.maximum(b - hi, lo - b), 0.0) ** 2).sum()
+        assert got == pytest.approx(ref, rel=1e-12, abs=1e-300)
+        assert got <= full * (1 + 1e-12)
+
+
+@pytest.mark.kernels
+def test_kernel_argsort_is_stable_with_ties():
+    rng = np.random.default_rng(28)
+    for n in (0, 1, 2, 7, 64, 67):
+        keys = rng.integers(0, 5, n).astype(np.float64)
+        keys[rng.random(n) < 0.1] = np.inf
+        expected = np.argsort(keys, kind="stable")
+        np.testing.assert_array_equal(K._argsort(keys), expected)
+        idx, tmp = np.empty(n + 3, np.int64), np.empty(n + 3, np.int64)
+        np.testing.assert_array_equal(K._argsort_into(keys, idx, tmp), expected)
