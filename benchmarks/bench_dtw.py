@@ -371,6 +371,98 @@ def threads_table(names, repeats):
             )
 
 
+def _recorded_blocks(func, kernel_name):
+    """Call ``func()`` with the DTW kernel ``kernel_name`` timed per block.
+
+    Returns ``(process CPU time, {thread: [block CPU times]})``; the block
+    times are each block's own thread CPU time (``time.thread_time``), which
+    the machine's load does not inflate.
+    """
+    import threading
+
+    from sksew.metrics import _dtw_kernels
+
+    kernel = getattr(_dtw_kernels, kernel_name)
+    blocks = {}
+
+    def timed(*args):
+        c0 = time.thread_time()
+        out = kernel(*args)
+        cost = time.thread_time() - c0
+        # args[-2:] are the block's first and last row: the order the pool
+        # hands the blocks out in.
+        blocks.setdefault(threading.get_ident(), []).append((args[-2], cost))
+        return out
+
+    setattr(_dtw_kernels, kernel_name, timed)
+    try:
+        c0 = time.process_time()
+        func()
+        cpu = time.process_time() - c0
+    finally:
+        setattr(_dtw_kernels, kernel_name, kernel)
+    return cpu, blocks
+
+
+def balance_table(names, repeats):
+    """Work balance of the pruned 1-NN over two threads (load-insensitive).
+
+    For ``n_jobs=1`` and ``n_jobs=2``: the CPU time of each kernel block
+    (``time.thread_time``) and of the rest of the call (serial Python:
+    validation, packing). Which thread runs which block depends on the
+    machine's load (a descheduled thread takes fewer blocks), so the threads
+    are replayed: the blocks, with their measured costs, are handed in order
+    to the first idle one of two threads, as the pool does on idle cores.
+    ``imbalance`` is the busier replayed thread over the mean; the predicted
+    speed-up on two idle cores is ``cpu(n_jobs=1) / (serial + busier
+    thread)``, the serial part measured with ``n_jobs=1``.
+    """
+    from sksew.neighbors import DTWNearestTemplate
+
+    print(
+        f"{'dataset':<17} {'blocks':>6} {'thread busy (ms)':>17} {'imbalance':>9} "
+        f"{'kernel 1/2 (ms)':>15} {'serial (ms)':>11} {'predicted':>9}"
+    )
+    for name in names:
+        (train, y_train), (test, _) = load(name)
+        rows = []
+        for _ in range(repeats + 1):
+            res = {}
+            for n_jobs in (1, 2):
+                clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
+                res[n_jobs] = _recorded_blocks(
+                    lambda c=clf: c.predict(test), "nearest_template"
+                )
+            cpu1, b1 = res[1]
+            k1 = sum(c for v in b1.values() for _, c in v)
+            costs = [c for _, c in sorted(x for v in res[2][1].values() for x in v)]
+            free = [0.0, 0.0]  # replay: next block to the first idle thread
+            for c in costs:
+                free[free.index(min(free))] += c
+            busy = sorted(free, reverse=True)
+            k2 = sum(costs)
+            serial = cpu1 - k1
+            rows.append(
+                (
+                    len(costs),
+                    busy[0],
+                    busy[1],
+                    busy[0] / (k2 / 2),
+                    k1,
+                    k2,
+                    serial,
+                    cpu1 / (serial + busy[0]),
+                )
+            )
+        med = [statistics.median(r[i] for r in rows[1:]) for i in range(8)]
+        print(
+            f"{name:<17} {med[0]:>6.0f} {1e3 * med[1]:>8.2f} {1e3 * med[2]:>8.2f} "
+            f"{med[3]:>9.3f} {1e3 * med[4]:>7.1f} {1e3 * med[5]:>7.1f} "
+            f"{1e3 * med[6]:>11.2f} {med[7]:>9.2f}",
+            flush=True,
+        )
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -379,18 +471,21 @@ def main(argv=None):
     parser.add_argument(
         "--section",
         nargs="+",
-        choices=("peers", "nn", "matrix", "threads", "all"),
+        choices=("peers", "nn", "matrix", "threads", "balance", "all"),
         default=["all"],
     )
     parser.add_argument("--matrix-datasets", nargs="+", default=list(MATRIX_DATASETS))
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
-    all_sections = {"peers", "nn", "matrix", "threads"}
+    all_sections = {"peers", "nn", "matrix", "threads", "balance"}
     sections = all_sections if "all" in args.section else set()
     sections |= set(args.section) - {"all"}
     print(f"# load: {os.getloadavg()}", flush=True)
     if "nn" in sections:
         nn_table(args.matrix_datasets, args.repeats)
+        print()
+    if "balance" in sections:
+        balance_table(args.matrix_datasets, args.repeats)
         print()
     if "matrix" in sections:
         matrix_table(args.matrix_datasets, args.repeats)

@@ -117,22 +117,33 @@ def _n_threads(n_jobs):
 
 
 def _split_rows(n_rows, n_jobs, weights=None, per_worker=4):
-    """Row blocks for ``n_jobs`` workers (``per_worker`` each, for balance).
+    """Row blocks for ``n_jobs`` workers (about ``per_worker`` each).
 
-    With ``weights`` (the cost of each row), the blocks hold equal shares of
-    the total cost instead of equal numbers of rows.
+    Without ``weights``, blocks of equal numbers of rows. With ``weights``
+    (the expected cost of each row), guided blocks: each takes a quarter of
+    the remaining cost per worker, down to ``1 / (4 * per_worker)`` of a
+    worker's share, so that the first blocks are large (little overhead) and
+    the last ones small: the pool hands each block to the first idle thread,
+    and small last blocks leave little idle time when the true costs (those
+    of a pruned search) differ from the expected ones.
     """
     n_workers = _n_threads(n_jobs)
     n_blocks = 1 if n_workers == 1 else min(n_rows, per_worker * n_workers)
     if weights is None or n_blocks == 1:
         bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
-    else:
-        cum = np.concatenate([[0.0], np.cumsum(weights, dtype=np.float64)])
-        targets = np.linspace(0.0, cum[-1], n_blocks + 1)
-        bounds = np.searchsorted(cum, targets, side="left")
-        bounds[0], bounds[-1] = 0, n_rows
-        bounds = np.maximum.accumulate(np.clip(bounds, 0, n_rows))
-    blocks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
+        return n_workers, [
+            (int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo
+        ]
+    cum = np.concatenate([[0.0], np.cumsum(weights, dtype=np.float64)])
+    smallest = cum[-1] / (4 * per_worker * n_workers)
+    blocks = []
+    lo = 0
+    while lo < n_rows:
+        share = max((cum[-1] - cum[lo]) / (4 * n_workers), smallest)
+        hi = int(np.searchsorted(cum, cum[lo] + share, side="left"))
+        hi = min(max(hi, lo + 1), n_rows)
+        blocks.append((lo, hi))
+        lo = hi
     return n_workers, blocks
 
 
@@ -231,6 +242,19 @@ def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False)
     return dist
 
 
+def _template_arrays(tv, to):
+    """What every block of a pruned search shares about the templates.
+
+    Returns ``tv`` channel-major and each template's per-channel minimum and
+    maximum (its envelope with no band), computed once per search in NumPy
+    rather than once per block in the kernel.
+    """
+    tvt = np.ascontiguousarray(tv.T)
+    gmin = np.ascontiguousarray(np.minimum.reduceat(tv, to[:-1], axis=0))
+    gmax = np.ascontiguousarray(np.maximum.reduceat(tv, to[:-1], axis=0))
+    return tvt, gmin, gmax
+
+
 def _nearest_template(queries, templates, radius, frac, independent, exclude, n_jobs):
     """Exact nearest template of each query, pruned, in balanced threads.
 
@@ -273,9 +297,11 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
     ex = exclude[order]
     weights = qlen[order] * float(np.diff(to).sum())
 
+    shared = _template_arrays(tv, to)
+
     def _block(lo, hi):
         return _k.nearest_template(
-            qv, qo, tv, to, radius, frac, independent, ex, lo, hi
+            qv, qo, tv, to, *shared, radius, frac, independent, ex, lo, hi
         )
 
     parts = _run_blocks(_block, nq, n_jobs, weights, per_worker=8)
@@ -292,7 +318,17 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
         qv, qo = pack_trials([queries[i] * s for i in lost])
         tv, to = pack_trials([t * s for t in templates])
         i2, c2 = _k.nearest_template(
-            qv, qo, tv, to, radius, frac, independent, exclude[lost], 0, lost.size
+            qv,
+            qo,
+            tv,
+            to,
+            *_template_arrays(tv, to),
+            radius,
+            frac,
+            independent,
+            exclude[lost],
+            0,
+            lost.size,
         )
         idx[lost] = i2
         dist[lost] = np.sqrt(c2) / s

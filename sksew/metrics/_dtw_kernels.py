@@ -951,7 +951,9 @@ _ENVELOPE_CACHE = 4_000_000
 
 
 @njit(cache=True, nogil=True)
-def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, row1):
+def nearest_template(
+    qv, qo, tv, to, tvt, gmin, gmax, radius, frac, independent, exclude, row0, row1
+):
     """Exact nearest template of each query, with pruning.
 
     For each query, templates are visited in increasing order of LB_Kim (the
@@ -970,6 +972,11 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         Packed queries ``(n_frames_total, d)`` and offsets.
     tv, to : ndarray
         Packed templates and offsets.
+    tvt : ndarray of shape (d, n_frames_total)
+        ``tv`` channel-major (``tv.T``, C-contiguous).
+    gmin, gmax : ndarray of shape (n_templates, d)
+        Each template's smallest and largest value per channel (the envelope
+        with no band). The three are shared by every block of queries.
     radius : int
         Sakoe-Chiba radius in frames, ``< 0`` for no band.
     frac : float
@@ -1021,21 +1028,6 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     env_lo = np.empty((n_slots, maxn if banded else 1, d))
     env_up = np.empty((n_slots, maxn if banded else 1, d))
     env_n = -1
-    tvt = np.empty((d, tv.shape[0]))
-    _transposed(tv, tvt)
-    # Envelopes of the full band: global extremes, shared by every row.
-    gmin = np.empty((nt, d))
-    gmax = np.empty((nt, d))
-    for t in range(nt):
-        b = tv[to[t] : to[t + 1]]
-        for k in range(d):
-            lo_v = b[0, k]
-            hi_v = b[0, k]
-            for j in range(1, b.shape[0]):
-                lo_v = min(lo_v, b[j, k])
-                hi_v = max(hi_v, b[j, k])
-            gmin[t, k] = lo_v
-            gmax[t, k] = hi_v
     out_idx = np.full(nq, -1, dtype=np.int64)
     out_cost = np.full(nq, np.inf)
     zero = nt - nt

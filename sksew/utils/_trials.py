@@ -379,6 +379,11 @@ def _check_trials(
             f"has {channel_counts[0]}). Select the same markers and channels for "
             "every trial (sksew.io.to_trials does)."
         )
+    # One check of every value at once; the per-trial check below (which
+    # names the trial and frame) runs only when something is not finite.
+    finite = all(t.size for t in trials) and bool(
+        np.isfinite(np.concatenate([t.reshape(-1) for t in trials])).all()
+    )
     for i, trial in enumerate(trials):
         if trial.shape[0] == 0:
             raise ValueError(
@@ -389,7 +394,8 @@ def _check_trials(
                 f"Trial {i} has {trial.shape[0]} frame(s); {name} needs at least "
                 f"{min_frames} per trial."
             )
-        _check_finite(trial, i, estimator, allow_nan)
+        if not finite:
+            _check_finite(trial, i, estimator, allow_nan)
     trials = [np.ascontiguousarray(t, dtype=np.float64) for t in trials]
 
     n_channels = channel_counts[0]

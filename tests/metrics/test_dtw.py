@@ -6,6 +6,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics import cdist_dtw, dtw, dtw_path, lb_envelope, lb_keogh
+from sksew.metrics._dtw import _template_arrays
 
 tslearn_metrics = pytest.importorskip("tslearn.metrics")
 
@@ -387,7 +388,17 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
             )
             exclude = np.full(len(queries), -1, dtype=np.int64)
             idx, cost = K.nearest_template(
-                qv, qo, tv, to, radius, 0.0, independent, exclude, 0, len(queries)
+                qv,
+                qo,
+                tv,
+                to,
+                *_template_arrays(tv, to),
+                radius,
+                0.0,
+                independent,
+                exclude,
+                0,
+                len(queries),
             )
             assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
             assert_array_equal(cost, full.min(axis=1))
@@ -415,7 +426,17 @@ def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypat
                 qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
             )
             idx, cost = nearest_template(
-                qv, qo, tv, to, radius, 0.0, independent, exclude, 0, len(queries)
+                qv,
+                qo,
+                tv,
+                to,
+                *_template_arrays(tv, to),
+                radius,
+                0.0,
+                independent,
+                exclude,
+                0,
+                len(queries),
             )
             assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
             assert_array_equal(cost, full.min(axis=1))
