@@ -255,6 +255,49 @@ def _template_arrays(tv, to):
     return tvt, gmin, gmax
 
 
+def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi):
+    """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
+
+    Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`),
+    so that the kernel compiles no NumPy allocation routine.
+
+    Returns
+    -------
+    index, cost : ndarray of shape (hi - lo,)
+        Nearest template of each query and its accumulated cost.
+    """
+    nt = len(to) - 1
+    d = tv.shape[1]
+    maxm = int(np.diff(to).max())
+    maxn = int(np.diff(qo[lo : hi + 1]).max())
+    fw = np.empty(3 * maxm + nt + 3 * maxn + 2 + 3 * d)
+    iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
+    banded = radius >= 0 or frac > 0.0
+    slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1
+    env = np.empty((2, slots, maxn if banded else 1, d))
+    idx = np.empty(hi - lo, dtype=np.int64)
+    cost = np.empty(hi - lo)
+    return _k.nearest_template(
+        qv,
+        qo,
+        tv,
+        to,
+        *shared,
+        radius,
+        frac,
+        independent,
+        exclude,
+        fw,
+        iw,
+        env[0],
+        env[1],
+        idx,
+        cost,
+        lo,
+        hi,
+    )
+
+
 def _nearest_template(queries, templates, radius, frac, independent, exclude, n_jobs):
     """Exact nearest template of each query, pruned, in balanced threads.
 
@@ -292,7 +335,7 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
     if n_workers > 1 and nq > 1:
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
     else:
-        order = np.arange(nq)
+        order = np.argsort(qlen, kind="stable")
     qv, qo = pack_trials([queries[i] for i in order])
     ex = exclude[order]
     weights = qlen[order] * float(np.diff(to).sum())
@@ -300,8 +343,8 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
     shared = _template_arrays(tv, to)
 
     def _block(lo, hi):
-        return _k.nearest_template(
-            qv, qo, tv, to, *shared, radius, frac, independent, ex, lo, hi
+        return _nearest_block(
+            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi
         )
 
     parts = _run_blocks(_block, nq, n_jobs, weights, per_worker=8)
@@ -317,12 +360,12 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
         s = _pow2_scale([queries[i] for i in lost] + list(templates))
         qv, qo = pack_trials([queries[i] * s for i in lost])
         tv, to = pack_trials([t * s for t in templates])
-        i2, c2 = _k.nearest_template(
+        i2, c2 = _nearest_block(
             qv,
             qo,
             tv,
             to,
-            *_template_arrays(tv, to),
+            _template_arrays(tv, to),
             radius,
             frac,
             independent,

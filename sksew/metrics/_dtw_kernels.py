@@ -372,85 +372,6 @@ def pack_lanes(yv, yo, order):
 
 
 @njit(cache=True, nogil=True)
-def _lane_costs(a, i, bl, c0, c1, q0, q1, cb):
-    """Local costs of frame ``i`` of ``a`` into ``cb[q0:q1]`` (lane-major).
-
-    Channel by channel over the range (the first channel's term is the
-    sum's first value, as ``0.0 + e * e``); slices and loops from 0 let LLVM
-    vectorise (several times faster than indexing from ``q0``).
-    """
-    w = q1 - q0
-    out_row = cb[q0:q1]
-    x = a[i, c0]
-    row = bl[c0, q0:q1]
-    for q in range(w):
-        e = x - row[q]
-        out_row[q] = e * e
-    # Two channels per pass (half the loads and stores of the row), the
-    # terms still added one at a time in channel order.
-    k = c0 + 1
-    while k + 1 < c1:
-        x = a[i, k]
-        x2 = a[i, k + 1]
-        row = bl[k, q0:q1]
-        row2 = bl[k + 1, q0:q1]
-        for q in range(w):
-            e = x - row[q]
-            e2 = x2 - row2[q]
-            out_row[q] = (out_row[q] + e * e) + e2 * e2
-        k += 2
-    if k < c1:
-        x = a[i, k]
-        row = bl[k, q0:q1]
-        for q in range(w):
-            e = x - row[q]
-            out_row[q] += e * e
-
-
-@njit(cache=True, nogil=True)
-def _lane_recursion(prev, curr, cb, q0, q1):
-    """DTW recursion of the cells ``q0 <= q < q1`` of a row, every lane at once.
-
-    One flat loop over (column, lane) from 0 (slices): the cell ``LANES``
-    places back is the left neighbour, so LLVM vectorises across the lanes.
-    ``curr[q0:q0 + LANES]`` must hold the left neighbours.
-    """
-    pw = prev[q0 : q1 + LANES]
-    cw = curr[q0 : q1 + LANES]
-    cbw = cb[q0:q1]
-    for q in range(q1 - q0):
-        up = pw[q + LANES]
-        diag = pw[q]
-        best = up if up < diag else diag
-        left = cw[q]
-        best = left if left < best else best
-        cw[q + LANES] = cbw[q] + best
-
-
-@njit(cache=True, nogil=True)
-def _lane_bands(i, n, mlen, rad, width, lo, hi):
-    """Band of row ``i`` in each lane into ``lo``, ``hi``; returns their union."""
-    band_lo = width
-    band_hi = 0
-    for lane in range(LANES):
-        x0, x1 = _row_band(i, n, mlen[lane], rad[lane])
-        lo[lane] = x0
-        hi[lane] = x1
-        band_lo = min(band_lo, x0)
-        band_hi = max(band_hi, x1)
-    return band_lo, band_hi
-
-
-@njit(cache=True, nogil=True)
-def _lane_mask(lo, hi, j0, j1, cb):
-    """Cells of columns ``j0..j1`` outside their lane's band cost inf."""
-    for j in range(j0, j1 + 1):
-        for lane in range(LANES):
-            if j < lo[lane] or j > hi[lane]:
-                cb[j * LANES + lane] = np.inf
-
-
-@njit(cache=True, nogil=True)
 def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
@@ -498,16 +419,66 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         if uniform:
             band_lo, band_hi = _row_band(i, n, mlen[0], rad[0])
         else:
-            band_lo, band_hi = _lane_bands(i, n, mlen, rad, width, lo, hi)
+            band_lo = width
+            band_hi = 0
+            for lane in range(LANES):
+                x0, x1 = _row_band(i, n, mlen[lane], rad[lane])
+                lo[lane] = x0
+                hi[lane] = x1
+                band_lo = min(band_lo, x0)
+                band_hi = max(band_hi, x1)
+        # Local costs, channel by channel over the whole row (the first
+        # channel's term is the sum's first value, as 0.0 + e * e).
+        # Slices and loops from 0 let LLVM vectorise (several times faster
+        # than indexing from q0 with several channels).
         q0 = band_lo * LANES
         q1 = (band_hi + 1) * LANES
-        _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
+        w = q1 - q0
+        out_row = cb[q0:q1]
+        x = a[i, c0]
+        row = bl[c0, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            out_row[q] = e * e
+        # Two channels per pass (half the loads and stores of the row), the
+        # terms still added one at a time in channel order.
+        k = c0 + 1
+        while k + 1 < c1:
+            x = a[i, k]
+            x2 = a[i, k + 1]
+            row = bl[k, q0:q1]
+            row2 = bl[k + 1, q0:q1]
+            for q in range(w):
+                e = x - row[q]
+                e2 = x2 - row2[q]
+                out_row[q] = (out_row[q] + e * e) + e2 * e2
+            k += 2
+        if k < c1:
+            x = a[i, k]
+            row = bl[k, q0:q1]
+            for q in range(w):
+                e = x - row[q]
+                out_row[q] += e * e
         if not uniform:
-            _lane_mask(lo, hi, band_lo, band_hi, cb)
+            for j in range(band_lo, band_hi + 1):
+                for lane in range(LANES):
+                    if j < lo[lane] or j > hi[lane]:
+                        cb[j * LANES + lane] = inf
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
             curr[q0 + lane] = inf
-        _lane_recursion(prev, curr, cb, q0, q1)
+        # One flat loop over (column, lane) from 0 (slices): the cell LANES
+        # places back is the left neighbour, so LLVM vectorises across the
+        # lanes (a nested lane loop is unrolled into scalar code instead).
+        pw = prev[q0 : q1 + LANES]
+        cw = curr[q0 : q1 + LANES]
+        for q in range(w):
+            up = pw[q + LANES]
+            diag = pw[q]
+            best = up if up < diag else diag
+            left = cw[q]
+            best = left if left < best else best
+            cw[q + LANES] = out_row[q] + best
         prev, curr = curr, prev
         if i == 0:
             for lane in range(LANES):
@@ -952,7 +923,25 @@ _ENVELOPE_CACHE = 4_000_000
 
 @njit(cache=True, nogil=True)
 def nearest_template(
-    qv, qo, tv, to, tvt, gmin, gmax, radius, frac, independent, exclude, row0, row1
+    qv,
+    qo,
+    tv,
+    to,
+    tvt,
+    gmin,
+    gmax,
+    radius,
+    frac,
+    independent,
+    exclude,
+    fw,
+    iw,
+    env_lo,
+    env_up,
+    out_idx,
+    out_cost,
+    row0,
+    row1,
 ):
     """Exact nearest template of each query, with pruning.
 
@@ -963,8 +952,11 @@ def nearest_template(
     with the best cost as threshold, dropping cells that cannot beat it given
     the cumulative LB_Keogh of the rows still to come, and is abandoned when
     no cell is left. Among equal distances the template of lowest index wins.
-    Queries are visited by length so that band envelopes are computed once
-    per query length; each query's answer does not depend on the others.
+    Queries are visited in the given order, which should be by length: band
+    envelopes are then computed once per query length. Each query's answer
+    does not depend on the others. Every buffer comes from the caller
+    (:func:`sksew.metrics._dtw._nearest_block`), so that no NumPy allocation
+    routine is compiled (see the first-call notes in the development guide).
 
     Parameters
     ----------
@@ -985,58 +977,72 @@ def nearest_template(
         Sum of per-channel costs (``True``) or one warping (``False``).
     exclude : ndarray of shape (n_queries,)
         Int64 template index each query must skip (``-1`` for none).
+    fw : ndarray of shape (>= 3 * max_m + n_templates + 3 * max_n + 2 + 3 * d,)
+        Float64 work buffer (``max_m``, ``max_n``: longest template and query
+        of the block).
+    iw : ndarray of shape (>= 2 * n_templates + 2 * max_m,)
+        Int64 work buffer.
+    env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
+        Band envelopes: ``n_slots = n_templates`` caches them per query
+        length (a band and room for them), otherwise one slot recomputed per
+        pair; ``max_n`` rows with a band, 1 without.
+    out_idx : ndarray of shape (row1 - row0,)
+        Receives the int64 index of each query's nearest template (``-1``
+        when every template is excluded or every cost overflows).
+    out_cost : ndarray of shape (row1 - row0,)
+        Receives its accumulated cost.
     row0, row1 : int
-        Queries ``row0 <= q < row1`` are searched.
-
-    Returns
-    -------
-    index : ndarray of shape (row1 - row0,)
-        Int64 index of the nearest template (``-1`` when every template is
-        excluded).
-    cost : ndarray of shape (row1 - row0,)
-        Its accumulated cost.
+        Queries ``row0 <= q < row1`` are searched, in this order.
     """
     nt = len(to) - 1
     d = tv.shape[1]
-    nq = row1 - row0
     maxm = 1
     for t in range(nt):
         maxm = max(maxm, to[t + 1] - to[t])
-    qlen = np.empty(nq, dtype=np.int64)
-    for q in range(nq):
-        qlen[q] = qo[row0 + q + 1] - qo[row0 + q]
     maxn = 1
-    for q in range(nq):
-        maxn = max(maxn, qlen[q])
-    prev = np.empty(maxm)
-    curr = np.empty(maxm)
-    cbuf = np.empty(maxm)
-    lbs = np.empty(nt)
-    qlo = np.empty(d)
-    qhi = np.empty(d)
-    sort_a = np.empty(nt, dtype=np.int64)
-    sort_b = np.empty(nt, dtype=np.int64)
-    tail = np.zeros(maxn + 1)
-    lbch = np.zeros(d)
-    zero_tail = np.zeros(maxn + 1)
-    terms = np.empty(maxn)
-    qmax = np.empty(maxm, dtype=np.int64)
-    qmin = np.empty(maxm, dtype=np.int64)
+    for q in range(row0, row1):
+        maxn = max(maxn, qo[q + 1] - qo[q])
+    # Buffers, carved out of the caller's work arrays.
+    p = 0
+    prev = fw[p : p + maxm]
+    p += maxm
+    curr = fw[p : p + maxm]
+    p += maxm
+    cbuf = fw[p : p + maxm]
+    p += maxm
+    lbs = fw[p : p + nt]
+    p += nt
+    tail = fw[p : p + maxn + 1]
+    p += maxn + 1
+    zero_tail = fw[p : p + maxn + 1]
+    p += maxn + 1
+    terms = fw[p : p + maxn]
+    p += maxn
+    lbch = fw[p : p + d]
+    p += d
+    qlo = fw[p : p + d]
+    p += d
+    qhi = fw[p : p + d]
+    for i in range(maxn + 1):
+        tail[i] = 0.0
+        zero_tail[i] = 0.0
+    for k in range(d):
+        lbch[k] = 0.0
+    sort_a = iw[0:nt]
+    sort_b = iw[nt : 2 * nt]
+    qmax = iw[2 * nt : 2 * nt + maxm]
+    qmin = iw[2 * nt + maxm : 2 * nt + 2 * maxm]
     banded = radius >= 0 or frac > 0.0
-    cached = nt * maxn * d <= _ENVELOPE_CACHE
-    n_slots = nt if cached and banded else 1
-    env_lo = np.empty((n_slots, maxn if banded else 1, d))
-    env_up = np.empty((n_slots, maxn if banded else 1, d))
+    n_slots = env_lo.shape[0]
+    cached = banded and n_slots == nt
     env_n = -1
-    out_idx = np.full(nq, -1, dtype=np.int64)
-    out_cost = np.full(nq, np.inf)
     zero = nt - nt
-    for qq in _argsort(qlen.astype(np.float64)):
-        q = row0 + qq
+    for q in range(row0, row1):
+        qq = q - row0
         a = qv[qo[q] : qo[q + 1]]
         n = a.shape[0]
         skip = exclude[q]
-        if banded and cached and n != env_n:
+        if cached and n != env_n:
             for t in range(nt):
                 b = tv[to[t] : to[t + 1]]
                 r = pair_radius(n, b.shape[0], radius, frac)
@@ -1071,8 +1077,8 @@ def nearest_template(
             b = tv[to[t] : to[t + 1]]
             r = pair_radius(n, b.shape[0], radius, frac)
             full_band = r < 0 or r >= max(n, b.shape[0])
-            slot = t if n_slots > 1 else 0
-            if not full_band and n_slots == 1:
+            slot = t if cached else 0
+            if not full_band and not cached:
                 _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
             # LB_Keogh, per row (for early abandoning) or per channel.
             if independent:

@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics import cdist_dtw, dtw, dtw_path, lb_envelope, lb_keogh
-from sksew.metrics._dtw import _template_arrays
+from sksew.metrics._dtw import _nearest_block, _template_arrays
 
 tslearn_metrics = pytest.importorskip("tslearn.metrics")
 
@@ -387,12 +387,12 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
                 qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
             )
             exclude = np.full(len(queries), -1, dtype=np.int64)
-            idx, cost = K.nearest_template(
+            idx, cost = _nearest_block(
                 qv,
                 qo,
                 tv,
                 to,
-                *_template_arrays(tv, to),
+                _template_arrays(tv, to),
                 radius,
                 0.0,
                 independent,
@@ -406,13 +406,11 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
 
 @pytest.mark.kernels
 def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypatch):
-    # Past _ENVELOPE_CACHE values, nearest_template recomputes the template
-    # envelopes for every query. numba reads the module global once, at
-    # compile time, so the kernel's Python source runs with it set to 0.
+    # Past _ENVELOPE_CACHE values (read by the Python caller, which sizes the
+    # buffers), nearest_template recomputes the template envelopes per pair.
     from sksew.utils._trials import pack_trials
 
     monkeypatch.setattr(K, "_ENVELOPE_CACHE", 0)
-    nearest_template = getattr(K.nearest_template, "py_func", K.nearest_template)
     rng = np.random.default_rng(28)
     templates = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(4)]
     queries = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(3)]
@@ -425,12 +423,12 @@ def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypat
             full = K.cdist_block(
                 qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
             )
-            idx, cost = nearest_template(
+            idx, cost = _nearest_block(
                 qv,
                 qo,
                 tv,
                 to,
-                *_template_arrays(tv, to),
+                _template_arrays(tv, to),
                 radius,
                 0.0,
                 independent,
