@@ -13,8 +13,9 @@ run or by the test suite is reused:
   max_length=20)`` (every other setting at its default) on two 2-D trials of
   300 frames;
 * the first DTW fit + predict: ``DTWNearestTemplate()`` fitted on 10 trials
-  of 20 to 40 frames (2 channels) and predicting them, then the same with
-  ``n_neighbors=3`` (as ``bench_dtw.py``'s first-call line).
+  of 20 to 40 frames (2 channels) and predicting them (the pruned 1-NN),
+  then the same with ``n_neighbors=3`` (the full matrix, lane kernel), as
+  ``bench_dtw.py``'s first-call line; the two calls are also shown apart.
 
 Each fit case runs cold (empty cache: numba compiles every kernel the call
 needs) and then warm (a second process that loads the kernels the cold run
@@ -111,9 +112,11 @@ rng = np.random.default_rng(0)
 X = [rng.normal(size=(int(n), 2)) for n in rng.integers(20, 40, 10)]
 t1, c1 = time.perf_counter(), time.process_time()
 DTWNearestTemplate().fit(X, [0, 1] * 5).predict(X)
+tm, cm = time.perf_counter(), time.process_time()
 DTWNearestTemplate(n_neighbors=3).fit(X, [0, 1] * 5).predict(X)
 t2, c2 = time.perf_counter(), time.process_time()
-out = {{"import": t1 - t0, "call": t2 - t1, "call cpu": c2 - c1}}
+out = {{"import": t1 - t0, "call": t2 - t1, "call cpu": c2 - c1,
+        "1-NN": tm - t1, "1-NN cpu": cm - c1, "k-NN": t2 - tm, "k-NN cpu": c2 - cm}}
 {signatures}
 print(json.dumps(out))
 """
@@ -184,7 +187,7 @@ def time_fit(template, repeats, signatures):
     med = {
         f"{state} {key}": statistics.median(r[key] for r in runs)
         for state, runs in (("cold", cold), ("warm", warm))
-        for key in ("import", "call", "call cpu")
+        for key in runs[0]
     }
     return med, sigs
 
@@ -258,6 +261,13 @@ def main(argv=None):
                 f"{med['warm call']:>9.3f} {med['warm call cpu']:>7.3f} "
                 f"{med['warm import']:>12.3f}"
             )
+            for part in ("1-NN", "k-NN"):  # the DTW case's two calls
+                if f"cold {part}" in med:
+                    print(
+                        f"  of which {part:<15} {med[f'cold {part}']:>9.3f} "
+                        f"{med[f'cold {part} cpu']:>7.3f} {med[f'warm {part}']:>9.3f} "
+                        f"{med[f'warm {part} cpu']:>7.3f}"
+                    )
     print(f"load average at the end {os.getloadavg()}")
     return 0
 

@@ -798,56 +798,32 @@ def envelope(t, n, radius):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop):
-    """LB_Keogh terms against a constant envelope (no band), into ``out``.
-
-    Stops (returning the partial sum, already above ``stop``) once the sum
-    exceeds ``stop``; ``out`` is then incomplete.
-    """
-    n = q.shape[0]
-    total = 0.0
-    for i in range(n):
-        s = 0.0
-        for k in range(c0, c1):
-            # Branch-free (vectorised): at most one of u, v is positive,
-            # and an added 0.0 leaves the sum as it was.
-            x = q[i, k]
-            u = x - gmax[k]
-            v = gmin[k] - x
-            e = u if u > v else v
-            e = e if e > 0.0 else 0.0
-            s += e * e
-        out[i] = s
-        total += s
-        if total > stop:
-            return total
-    return total
-
-
-@njit(cache=True, nogil=True)
 def _keogh_terms(q, lower, upper, out, c0, c1, stop):
     """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
 
-    Only the first ``len(q)`` rows of the envelope are read; ``c1 < 0`` means
-    every channel. Stops (returning the partial sum, already above ``stop``)
-    once the sum exceeds ``stop``; ``out`` is then incomplete.
+    Only the first ``len(q)`` rows of the envelope are read; an envelope of
+    one row (a template's range, for no band) serves every row. ``c1 < 0``
+    means every channel. Stops (returning the partial sum, already above
+    ``stop``) once the sum exceeds ``stop``; ``out`` is then incomplete.
     """
     n = q.shape[0]
     if c1 < 0:
         c1 = q.shape[1]
+    rows = lower.shape[0]
     total = 0.0
-    for i in range(n):
+    for r in range(n):
+        i = r if rows > 1 else 0
         s = 0.0
         for k in range(c0, c1):
             # Branch-free (vectorised): at most one of u, v is positive,
             # and an added 0.0 leaves the sum as it was.
-            x = q[i, k]
+            x = q[r, k]
             u = x - upper[i, k]
             v = lower[i, k] - x
             e = u if u > v else v
             e = e if e > 0.0 else 0.0
             s += e * e
-        out[i] = s
+        out[r] = s
         total += s
         if total > stop:
             return total
@@ -898,22 +874,6 @@ def lb_keogh_pair(q, lower, upper):
     """
     terms = np.empty(q.shape[0])
     return _keogh_terms(q, lower, upper, terms, 0, q.shape[1], np.inf)
-
-
-@njit(cache=True, nogil=True)
-def _lb_kim(a, bt, off, m):
-    """First and last frame costs: both cells lie on every warping path.
-
-    The series of length ``m`` is at columns ``off..`` of channel-major
-    ``bt``.
-    """
-    n = a.shape[0]
-    d = a.shape[1]
-    zero = n - n
-    first = _cell_cost(a, zero, bt, off, zero, d)
-    if n == 1 and m == 1:
-        return first
-    return first + _cell_cost(a, n - 1, bt, off + m - 1, zero, d)
 
 
 # Largest envelope cache of nearest_template, in float64 values per side
@@ -1062,7 +1022,12 @@ def nearest_template(
             if t == skip:
                 lbs[t] = np.inf
                 continue
-            lbs[t] = _lb_kim(a, tvt, to[t], to[t + 1] - to[t])
+            # LB_Kim: the first and the last cells lie on every path.
+            m = to[t + 1] - to[t]
+            kim = _cell_cost(a, zero, tvt, to[t], zero, d)
+            if n > 1 or m > 1:
+                kim = kim + _cell_cost(a, n - 1, tvt, to[t] + m - 1, zero, d)
+            lbs[t] = kim
         order = _argsort_into(lbs, sort_a, sort_b)
         best_cost = np.inf
         best_d = np.inf
@@ -1085,8 +1050,8 @@ def nearest_template(
                 keogh = 0.0
                 for k in range(d):
                     if full_band:
-                        lk = _keogh_terms_global(
-                            a, k, k + 1, gmin[t], gmax[t], terms, np.inf
+                        lk = _keogh_terms(
+                            a, gmin[t : t + 1], gmax[t : t + 1], terms, k, k + 1, np.inf
                         )
                     else:
                         lk = _keogh_terms(
@@ -1096,8 +1061,8 @@ def nearest_template(
                     keogh += lk
             else:
                 if full_band:
-                    keogh = _keogh_terms_global(
-                        a, zero, d, gmin[t], gmax[t], terms, thr
+                    keogh = _keogh_terms(
+                        a, gmin[t : t + 1], gmax[t : t + 1], terms, zero, d, thr
                     )
                 else:
                     keogh = _keogh_terms(
