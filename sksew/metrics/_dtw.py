@@ -175,15 +175,75 @@ def _row_weights(xo, yo, symmetric):
     return xlen * tail[np.minimum(first, len(ylen))]
 
 
+def _lane_chunks(yv, yo, upper):
+    """Y in chunks of ``LANES`` lanes for :func:`_dtw_kernels.cdist_block`.
+
+    The trials go by increasing length (so that a chunk holds similar
+    lengths), or in their order when ``upper`` (X is Y, sorted by length).
+    Returns ``(yt, values, lengths, index)`` as the kernel takes them; made
+    once per distance matrix and shared by its row blocks.
+    """
+    lanes = _k.LANES
+    ylen = np.diff(yo)
+    ny, d = len(ylen), yv.shape[1]
+    order = np.arange(ny) if upper else np.argsort(ylen, kind="stable")
+    n_chunks = -(-ny // lanes)
+    slot = np.arange(n_chunks * lanes)
+    trial = order[np.minimum(slot, ny - 1)]  # idle lanes repeat the last
+    index = np.where(slot < ny, trial, -1).reshape(n_chunks, lanes)
+    lengths = np.ascontiguousarray(ylen[trial].reshape(n_chunks, lanes))
+    width = int(ylen.max())
+    values = np.zeros((n_chunks, d, width, lanes))
+    for p, t in enumerate(trial):
+        values[p // lanes, :, : ylen[t], p % lanes] = yv[yo[t] : yo[t + 1]].T
+    values = values.reshape(n_chunks, d, width * lanes)
+    return np.ascontiguousarray(yv.T), values, lengths, np.ascontiguousarray(index)
+
+
+def _cdist_block(xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks=None):
+    """Accumulated costs of rows ``lo <= i < hi`` of X against Y (one kernel call).
+
+    Allocates the kernel's buffers and output; ``chunks`` from
+    :func:`_lane_chunks` (made here when ``None``).
+    """
+    if chunks is None:
+        chunks = _lane_chunks(yv, yo, upper)
+    lanes = _k.LANES
+    width = chunks[1].shape[2] // lanes
+    max_n = int(np.diff(xo[lo : hi + 1]).max()) if hi > lo else 1
+    fw = np.empty((3 * width + 4) * lanes + 3 * width + max_n + 1)
+    iw = np.empty(3 * lanes, dtype=np.int64)
+    out = np.zeros((hi - lo, len(yo) - 1))
+    return _k.cdist_block(
+        xv,
+        xo,
+        yv,
+        yo,
+        *chunks,
+        radius,
+        frac,
+        independent,
+        lo,
+        hi,
+        upper,
+        fw,
+        iw,
+        out,
+    )
+
+
 def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
     """Accumulated DTW costs of packed X against packed Y, in row blocks.
 
     ``upper``: X is Y, only the columns ``j > i`` are computed (the rest is
     0). Blocks are balanced by their number of cells.
     """
+    chunks = _lane_chunks(yv, yo, upper)
 
     def _block(lo, hi):
-        return _k.cdist_block(xv, xo, yv, yo, radius, frac, independent, lo, hi, upper)
+        return _cdist_block(
+            xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks
+        )
 
     weights = _row_weights(xo, yo, upper)
     return np.concatenate(_run_blocks(_block, len(xo) - 1, n_jobs, weights), axis=0)

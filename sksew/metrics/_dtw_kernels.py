@@ -33,7 +33,6 @@ __all__ = [
     "envelope",
     "lb_keogh_pair",
     "nearest_template",
-    "pack_lanes",
 ]
 
 # Relative slack of the pruning threshold. Cells are pruned only when they
@@ -312,63 +311,10 @@ def _argsort_into(keys, idx, tmp):
     return idx[:n]
 
 
-@njit(cache=True, nogil=True)
-def _argsort(keys):
-    """Stable argsort of float64 keys (:func:`_argsort_into`)."""
-    n = keys.shape[0]
-    return _argsort_into(keys, np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64))
-
-
 # Number of pairs the lane kernel computes at once: two AVX-512 (four AVX2)
 # vectors of float64, so that two independent recurrences hide the latency
 # of the add and min of each cell.
 LANES = 16
-
-
-@njit(cache=True, nogil=True)
-def pack_lanes(yv, yo, order):
-    """Lane-major copy of a packed collection, ``LANES`` trials per chunk.
-
-    Parameters
-    ----------
-    yv, yo : ndarray
-        Packed values ``(n_frames_total, d)`` and offsets.
-    order : ndarray of shape (n_trials,)
-        Int64 trial order; chunk ``c`` holds ``order[c * LANES:(c + 1) * LANES]``
-        (trials of similar lengths should be adjacent).
-
-    Returns
-    -------
-    values : ndarray of shape (n_chunks, d, max_len * LANES)
-        ``values[c, k, j * LANES + l]``: frame ``j``, channel ``k`` of the
-        trial in lane ``l`` of chunk ``c``, zero beyond its length; channel
-        by channel, so that the local costs of a row are long contiguous
-        loops. The lanes after the last trial repeat it.
-    lengths : ndarray of shape (n_chunks, LANES)
-        Int64 length of the trial in each lane.
-    index : ndarray of shape (n_chunks, LANES)
-        Int64 trial index of each lane, ``-1`` for a repeated lane.
-    """
-    ny = len(order)
-    d = yv.shape[1]
-    nc = (ny + LANES - 1) // LANES
-    max_len = 1
-    for t in range(ny):
-        max_len = max(max_len, yo[t + 1] - yo[t])
-    values = np.zeros((nc, d, max_len * LANES))
-    lengths = np.empty((nc, LANES), dtype=np.int64)
-    index = np.empty((nc, LANES), dtype=np.int64)
-    for c in range(nc):
-        for lane in range(LANES):
-            p = c * LANES + lane
-            index[c, lane] = order[p] if p < ny else -1
-            t = order[min(p, ny - 1)]
-            m = yo[t + 1] - yo[t]
-            lengths[c, lane] = m
-            for j in range(m):
-                for k in range(d):
-                    values[c, k, j * LANES + lane] = yv[yo[t] + j, k]
-    return values, lengths, index
 
 
 @njit(cache=True, nogil=True)
@@ -387,7 +333,8 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     a : ndarray of shape (n, d)
         Query.
     bl : ndarray of shape (d, max_len * LANES)
-        One chunk of :func:`pack_lanes`.
+        One chunk of the lane-major copy of Y (``values[c]`` of
+        :func:`cdist_block`).
     mlen, rad : ndarray of shape (LANES,)
         Int64 length and band radius (``< 0``: none) of each lane.
     c0, c1 : int
@@ -488,11 +435,31 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
 
 
 @njit(cache=True, nogil=True)
-def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
+def cdist_block(
+    xv,
+    xo,
+    yv,
+    yo,
+    yt,
+    values,
+    lengths,
+    index,
+    radius,
+    frac,
+    independent,
+    row0,
+    row1,
+    upper,
+    fw,
+    iw,
+    out,
+):
     """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y.
 
     Y is computed ``LANES`` trials at a time (:func:`_dtw_lanes`), by
     increasing length; the costs are bitwise those of :func:`dtw_pair`.
+    Every array comes from the caller (:func:`sksew.metrics._dtw._cdist_block`
+    makes them), so that no NumPy allocation routine is compiled.
 
     Parameters
     ----------
@@ -500,6 +467,14 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
         Packed values ``(n_frames_total, d)`` and offsets of X.
     yv, yo : ndarray
         Packed values and offsets of Y.
+    yt : ndarray of shape (d, n_frames_total)
+        ``yv`` channel-major (for the pairs computed one at a time).
+    values, lengths, index : ndarray
+        Y in chunks of ``LANES`` lanes: ``values[c, k, j * LANES + l]`` is
+        frame ``j``, channel ``k`` of the trial in lane ``l`` of chunk ``c``
+        (zero past its length), ``lengths[c, l]`` its int64 length and
+        ``index[c, l]`` its int64 index in Y (``-1`` for an idle lane, which
+        repeats the last trial).
     radius : int
         Sakoe-Chiba radius in frames, ``< 0`` for no band.
     frac : float
@@ -509,46 +484,48 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     row0, row1 : int
         Rows of X to compute.
     upper : bool
-        Compute only columns ``j > i`` (X is Y; the rest is left at 0). The
-        chunks then follow the given order, so sort X by length first.
-
-    Returns
-    -------
-    cost : ndarray of shape (row1 - row0, n_y)
-        Accumulated costs.
+        Compute only columns ``j > i`` (X is Y, the chunks in the order of
+        Y; the rest is left as it was). Sort X by length first.
+    fw : ndarray of shape (>= (3 * width + 4) * LANES + 3 * width + max_n + 1,)
+        Float64 work buffer (``width``: the chunks' longest trial,
+        ``max_n``: the longest row of X).
+    iw : ndarray of shape (>= 3 * LANES,)
+        Int64 work buffer.
+    out : ndarray of shape (row1 - row0, n_y)
+        Receives the accumulated costs (returned).
     """
     ny = len(yo) - 1
     d = xv.shape[1]
-    out = np.zeros((row1 - row0, ny))
     if ny == 0 or row1 <= row0:
         return out
-    ylen = np.empty(ny, dtype=np.int64)
-    for j in range(ny):
-        ylen[j] = yo[j + 1] - yo[j]
-    if upper:
-        order = np.arange(ny)
-    else:
-        order = _argsort(ylen.astype(np.float64))
-    values, lengths, index = pack_lanes(yv, yo, order)
     width = values.shape[2] // LANES
-    prev = np.empty((width + 1) * LANES)
-    curr = np.empty((width + 1) * LANES)
-    cb = np.empty(width * LANES)
-    lo = np.empty(LANES, dtype=np.int64)
-    hi = np.empty(LANES, dtype=np.int64)
-    rad = np.empty(LANES, dtype=np.int64)
-    part = np.empty(LANES)
-    total = np.empty(LANES)
-    # One-pair buffers, for chunks with few pairs to compute.
-    yt = np.empty((d, yv.shape[0]))
-    _transposed(yv, yt)
-    prev1 = np.empty(width)
-    curr1 = np.empty(width)
-    cbuf1 = np.empty(width)
     max_n = 1
     for i in range(row0, row1):
         max_n = max(max_n, xo[i + 1] - xo[i])
-    tail = np.zeros(max_n + 1)
+    p = 0
+    prev = fw[p : p + (width + 1) * LANES]
+    p += (width + 1) * LANES
+    curr = fw[p : p + (width + 1) * LANES]
+    p += (width + 1) * LANES
+    cb = fw[p : p + width * LANES]
+    p += width * LANES
+    part = fw[p : p + LANES]
+    p += LANES
+    total = fw[p : p + LANES]
+    p += LANES
+    # One-pair buffers, for chunks with few pairs to compute.
+    prev1 = fw[p : p + width]
+    p += width
+    curr1 = fw[p : p + width]
+    p += width
+    cbuf1 = fw[p : p + width]
+    p += width
+    tail = fw[p : p + max_n + 1]
+    for i in range(max_n + 1):
+        tail[i] = 0.0
+    lo = iw[0:LANES]
+    hi = iw[LANES : 2 * LANES]
+    rad = iw[2 * LANES : 3 * LANES]
     for i in range(row0, row1):
         a = xv[xo[i] : xo[i + 1]]
         n = a.shape[0]

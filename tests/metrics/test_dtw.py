@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics import cdist_dtw, dtw, dtw_path, lb_envelope, lb_keogh
-from sksew.metrics._dtw import _nearest_block, _template_arrays
+from sksew.metrics._dtw import _cdist_block, _nearest_block, _template_arrays
 
 tslearn_metrics = pytest.importorskip("tslearn.metrics")
 
@@ -383,7 +383,7 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
             queries += [base[4], base[1]]  # distance-0 ties
             tv, to = pack_trials(templates)
             qv, qo = pack_trials(queries)
-            full = K.cdist_block(
+            full = _cdist_block(
                 qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
             )
             exclude = np.full(len(queries), -1, dtype=np.int64)
@@ -420,7 +420,7 @@ def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypat
     exclude = np.full(len(queries), -1, dtype=np.int64)
     for independent in (False, True):
         for radius in (0, 1, 3):
-            full = K.cdist_block(
+            full = _cdist_block(
                 qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
             )
             idx, cost = _nearest_block(
@@ -554,6 +554,5 @@ def test_kernel_argsort_is_stable_with_ties():
         keys = rng.integers(0, 5, n).astype(np.float64)
         keys[rng.random(n) < 0.1] = np.inf
         expected = np.argsort(keys, kind="stable")
-        np.testing.assert_array_equal(K._argsort(keys), expected)
         idx, tmp = np.empty(n + 3, np.int64), np.empty(n + 3, np.int64)
         np.testing.assert_array_equal(K._argsort_into(keys, idx, tmp), expected)

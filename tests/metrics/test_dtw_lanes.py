@@ -6,6 +6,7 @@ from numpy.testing import assert_array_equal
 
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics import cdist_dtw, dtw
+from sksew.metrics._dtw import _cdist_block
 from sksew.utils._trials import pack_trials
 
 
@@ -33,7 +34,7 @@ def test_cdist_block_bitwise_equal_to_scalar_kernel(radius, frac, independent):
     ys = ragged(rng, K.LANES + 5, (1, 14), 2)
     xv, xo = pack_trials(xs)
     yv, yo = pack_trials(ys)
-    got = K.cdist_block(xv, xo, yv, yo, radius, frac, independent, 0, len(xs), False)
+    got = _cdist_block(xv, xo, yv, yo, radius, frac, independent, 0, len(xs), False)
     assert_array_equal(got, scalar_costs(xs, ys, radius, frac, independent))
 
 
@@ -43,7 +44,7 @@ def test_cdist_block_upper_bitwise_equal_to_scalar_kernel(radius, frac):
     rng = np.random.default_rng(1)
     xs = sorted(ragged(rng, K.LANES + 3, (2, 10), 1), key=len)
     xv, xo = pack_trials(xs)
-    got = K.cdist_block(xv, xo, xv, xo, radius, frac, False, 2, len(xs), True)
+    got = _cdist_block(xv, xo, xv, xo, radius, frac, False, 2, len(xs), True)
     want = np.triu(scalar_costs(xs, xs, radius, frac, False), k=1)[2:]
     assert_array_equal(got, want)
 
