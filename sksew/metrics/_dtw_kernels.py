@@ -35,6 +35,10 @@ __all__ = [
     "nearest_template",
 ]
 
+# Kernels called only from other kernels: no CPython wrapper to compile (the
+# first call after install compiles every kernel it needs).
+_helper = njit(cache=True, nogil=True, no_cpython_wrapper=True)
+
 # Relative slack of the pruning threshold. Cells are pruned only when they
 # exceed the best accumulated cost so far by this factor, so rounding in the
 # lower bounds can never prune a path that ties with or beats the best; the
@@ -65,7 +69,7 @@ def pair_radius(n, m, radius, frac):
     return radius
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _row_band(i, n, m, radius):
     if radius < 0:
         return 0, m - 1
@@ -74,7 +78,7 @@ def _row_band(i, n, m, radius):
     return max(lo, 0), min(hi, m - 1)
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _cell_cost(a, i, bt, j, c0, c1):
     """Local cost of frame ``i`` of ``a`` and column ``j`` of ``bt`` (d, m)."""
     s = 0.0
@@ -84,7 +88,7 @@ def _cell_cost(a, i, bt, j, c0, c1):
     return s
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _transposed(tv, out):
     """``out[k, f] = tv[f, k]``: a packed collection channel-major."""
     for f in range(tv.shape[0]):
@@ -92,7 +96,7 @@ def _transposed(tv, out):
             out[k, f] = tv[f, k]
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _row_costs(a, i, bt, off, j0, j1, c0, c1, out):
     """Local costs of row ``i`` against columns ``j0 <= j < j1`` into ``out``.
 
@@ -317,7 +321,7 @@ def _argsort_into(keys, idx, tmp):
 LANES = 16
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
@@ -711,7 +715,7 @@ def warping_path(acc):
     return path[k::-1].copy()
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _envelope_into(t, n, radius, lower, upper, qmax, qmin):
     """Fill ``lower[:n]`` and ``upper[:n]`` with the band envelope of ``t``.
 
