@@ -322,6 +322,66 @@ LANES = 16
 
 
 @_helper
+def _lane_costs(a, i, bl, c0, c1, q0, q1, cb):
+    """Local costs of frame ``i`` of ``a`` into ``cb[q0:q1]`` (lane-major).
+
+    Channel by channel over the range (the first channel's term is the
+    sum's first value, as ``0.0 + e * e``); slices and loops from 0 let LLVM
+    vectorise (several times faster than indexing from ``q0``).
+    """
+    w = q1 - q0
+    out_row = cb[q0:q1]
+    x = a[i, c0]
+    row = bl[c0, q0:q1]
+    for q in range(w):
+        e = x - row[q]
+        out_row[q] = e * e
+    # Two channels per pass (half the loads and stores of the row), the
+    # terms still added one at a time in channel order.
+    k = c0 + 1
+    while k + 1 < c1:
+        x = a[i, k]
+        x2 = a[i, k + 1]
+        row = bl[k, q0:q1]
+        row2 = bl[k + 1, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            e2 = x2 - row2[q]
+            out_row[q] = (out_row[q] + e * e) + e2 * e2
+        k += 2
+    if k < c1:
+        x = a[i, k]
+        row = bl[k, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            out_row[q] += e * e
+
+
+@_helper
+def _lane_recursion(prev, curr, cb, q0, q1):
+    """DTW recursion of the cells ``q0 <= q < q1`` of a row, every lane at once.
+
+    One flat loop over (column, lane) from 0 (slices): the cell ``LANES``
+    places back is the left neighbour, so LLVM vectorises across the lanes
+    (a nested lane loop is unrolled into scalar code instead). Kept as a
+    function of its own: optimised apart from its caller, the loop is
+    vectorised (with run-time alias checks); inlined by hand into
+    :func:`_dtw_lanes` it is not, and the kernel is three times slower.
+    ``curr[q0:q0 + LANES]`` must hold the left neighbours.
+    """
+    pw = prev[q0 : q1 + LANES]
+    cw = curr[q0 : q1 + LANES]
+    cbw = cb[q0:q1]
+    for q in range(q1 - q0):
+        up = pw[q + LANES]
+        diag = pw[q]
+        best = up if up < diag else diag
+        left = cw[q]
+        best = left if left < best else best
+        cw[q + LANES] = cbw[q] + best
+
+
+@_helper
 def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
@@ -378,38 +438,9 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
                 hi[lane] = x1
                 band_lo = min(band_lo, x0)
                 band_hi = max(band_hi, x1)
-        # Local costs, channel by channel over the whole row (the first
-        # channel's term is the sum's first value, as 0.0 + e * e).
-        # Slices and loops from 0 let LLVM vectorise (several times faster
-        # than indexing from q0 with several channels).
         q0 = band_lo * LANES
         q1 = (band_hi + 1) * LANES
-        w = q1 - q0
-        out_row = cb[q0:q1]
-        x = a[i, c0]
-        row = bl[c0, q0:q1]
-        for q in range(w):
-            e = x - row[q]
-            out_row[q] = e * e
-        # Two channels per pass (half the loads and stores of the row), the
-        # terms still added one at a time in channel order.
-        k = c0 + 1
-        while k + 1 < c1:
-            x = a[i, k]
-            x2 = a[i, k + 1]
-            row = bl[k, q0:q1]
-            row2 = bl[k + 1, q0:q1]
-            for q in range(w):
-                e = x - row[q]
-                e2 = x2 - row2[q]
-                out_row[q] = (out_row[q] + e * e) + e2 * e2
-            k += 2
-        if k < c1:
-            x = a[i, k]
-            row = bl[k, q0:q1]
-            for q in range(w):
-                e = x - row[q]
-                out_row[q] += e * e
+        _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
         if not uniform:
             for j in range(band_lo, band_hi + 1):
                 for lane in range(LANES):
@@ -418,18 +449,7 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
             curr[q0 + lane] = inf
-        # One flat loop over (column, lane) from 0 (slices): the cell LANES
-        # places back is the left neighbour, so LLVM vectorises across the
-        # lanes (a nested lane loop is unrolled into scalar code instead).
-        pw = prev[q0 : q1 + LANES]
-        cw = curr[q0 : q1 + LANES]
-        for q in range(w):
-            up = pw[q + LANES]
-            diag = pw[q]
-            best = up if up < diag else diag
-            left = cw[q]
-            best = left if left < best else best
-            cw[q + LANES] = out_row[q] + best
+        _lane_recursion(prev, curr, cb, q0, q1)
         prev, curr = curr, prev
         if i == 0:
             for lane in range(LANES):
