@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 from sksew.metrics import cdist_dtw, dtw
-from sksew.metrics._dtw import _nearest_template, _pow2_scale
+from sksew.metrics._dtw import _nearest_template, _pow2_scale, _split_rows
 from sksew.neighbors import DTWNearestTemplate
 
 # A power of two: scaling by it is exact, so distances scale exactly too.
@@ -114,3 +114,20 @@ def test_pruned_nearest_template_equals_full_matrix():
     full = cdist_dtw(test, train, window=3)
     assert_array_equal(i, np.argmin(full, axis=1))
     assert_array_equal(d, full.min(axis=1))
+
+
+@pytest.mark.parametrize("n_rows", [1, 3, 40, 1029])
+def test_guided_blocks_cover_rows_large_first_small_last(n_rows):
+    rng = np.random.default_rng(5)
+    weights = rng.uniform(1.0, 3.0, n_rows)
+    n_workers, blocks = _split_rows(n_rows, 2, weights, per_worker=8)
+    assert n_workers == 2
+    starts = [lo for lo, _ in blocks]
+    ends = [hi for _, hi in blocks]
+    assert starts[0] == 0 and ends[-1] == n_rows and starts[1:] == ends[:-1]
+    assert all(hi > lo for lo, hi in blocks)
+    cost = [weights[lo:hi].sum() for lo, hi in blocks]
+    if n_rows >= 40:
+        # The last blocks are small: little idle time when costs differ.
+        assert max(cost[-3:]) < cost[0] / 3
+        assert max(cost[-3:]) < 2 * weights.sum() / (4 * 8 * 2) + weights.max()
