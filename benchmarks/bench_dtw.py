@@ -17,7 +17,16 @@ one run share the machine's load. The first-call time is measured in fresh
 processes with a warm numba cache: the import of ``sksew.neighbors`` and the
 first fit + predict.
 
-Two more sections (``--section matrix`` / ``threads``; ``all`` by default):
+More sections (``--section nn`` / ``matrix`` / ``threads`` / ``balance``; ``all``
+by default):
+
+* **nn**: the pruned 1-NN (``DTWNearestTemplate`` fit + predict, one thread)
+  against dtaidistance's matrix + argmin, wall and process CPU times (the CPU
+  time of a one-thread call is what its wall time would be on a quiet
+  machine, so its ratio holds under load);
+* **balance**: how evenly ``n_jobs=2`` shares the pruned 1-NN, from the CPU
+  time of each kernel block replayed on two idle threads, and the predicted
+  speed-up on two idle cores (load-insensitive; see ``balance_table``);
 
 * **matrix**: the full distance matrix, test against train, of sksew
   ``cdist_dtw`` (one thread) and dtaidistance ``distance_matrix_fast``
@@ -32,7 +41,8 @@ Two more sections (``--section matrix`` / ``threads``; ``all`` by default):
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
     python benchmarks/bench_dtw.py --repeats 5
-    python benchmarks/bench_dtw.py --section matrix threads --repeats 5
+    python benchmarks/bench_dtw.py --section nn matrix balance --repeats 5
+    python benchmarks/bench_dtw.py --section threads balance --repeats 7  # quiet
 
 Threads are pinned to one (``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``, ...)
 before anything is imported.
