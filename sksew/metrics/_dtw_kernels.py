@@ -1071,7 +1071,13 @@ def nearest_template(
                     )
                 if keogh > thr:
                     continue
-                if full_band and _keogh_reverse(tvt, to[t], b.shape[0], qlo, qhi) > thr:
+                # The reverse bound pays on univariate series (GunPoint 1.14x
+                # faster), not on many channels (JapaneseVowels 1.09x slower).
+                if (
+                    full_band
+                    and d == 1
+                    and _keogh_reverse(tvt, to[t], b.shape[0], qlo, qhi) > thr
+                ):
                     continue
                 acc = 0.0
                 tail[n] = 0.0
