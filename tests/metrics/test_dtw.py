@@ -6,6 +6,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics import cdist_dtw, dtw, dtw_path, lb_envelope, lb_keogh
+from sksew.metrics._dtw import _cdist_block, _nearest_block, _template_arrays
 
 tslearn_metrics = pytest.importorskip("tslearn.metrics")
 
@@ -342,7 +343,8 @@ def test_kernel_abandon_exact_below_threshold_inf_above():
         m = b.shape[0]
         buffers = np.empty(m), np.empty(m), np.empty(m)
         tail = np.zeros(a.shape[0] + 1)
-        got = K._dtw_rows(a, b, 0, a.shape[1], radius, ub, tail, *buffers)
+        bt = np.ascontiguousarray(b.T)
+        got = K._dtw_rows(a, bt, 0, m, 0, a.shape[1], radius, ub, tail, *buffers)
         if full <= ub:
             assert got == full
         else:
@@ -363,7 +365,9 @@ def test_kernel_abandon_with_keogh_tail_exact():
         ub = full * (1 + 1e-9)
         m = b.shape[0]
         buffers = np.empty(m), np.empty(m), np.empty(m)
-        assert K._dtw_rows(a, b, 0, a.shape[1], radius, ub, tail, *buffers) == full
+        bt = np.ascontiguousarray(b.T)
+        got = K._dtw_rows(a, bt, 0, m, 0, a.shape[1], radius, ub, tail, *buffers)
+        assert got == full
 
 
 @pytest.mark.kernels
@@ -379,12 +383,22 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
             queries += [base[4], base[1]]  # distance-0 ties
             tv, to = pack_trials(templates)
             qv, qo = pack_trials(queries)
-            full = K.cdist_block(
+            full = _cdist_block(
                 qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
             )
             exclude = np.full(len(queries), -1, dtype=np.int64)
-            idx, cost = K.nearest_template(
-                qv, qo, tv, to, radius, 0.0, independent, exclude, 0, len(queries)
+            idx, cost = _nearest_block(
+                qv,
+                qo,
+                tv,
+                to,
+                _template_arrays(tv, to),
+                radius,
+                0.0,
+                independent,
+                exclude,
+                0,
+                len(queries),
             )
             assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
             assert_array_equal(cost, full.min(axis=1))
@@ -392,13 +406,11 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
 
 @pytest.mark.kernels
 def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypatch):
-    # Past _ENVELOPE_CACHE values, nearest_template recomputes the template
-    # envelopes for every query. numba reads the module global once, at
-    # compile time, so the kernel's Python source runs with it set to 0.
+    # Past _ENVELOPE_CACHE values (read by the Python caller, which sizes the
+    # buffers), nearest_template recomputes the template envelopes per pair.
     from sksew.utils._trials import pack_trials
 
     monkeypatch.setattr(K, "_ENVELOPE_CACHE", 0)
-    nearest_template = getattr(K.nearest_template, "py_func", K.nearest_template)
     rng = np.random.default_rng(28)
     templates = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(4)]
     queries = [rng.normal(size=(int(rng.integers(2, 7)), 2)) for _ in range(3)]
@@ -408,11 +420,21 @@ def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypat
     exclude = np.full(len(queries), -1, dtype=np.int64)
     for independent in (False, True):
         for radius in (0, 1, 3):
-            full = K.cdist_block(
+            full = _cdist_block(
                 qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
             )
-            idx, cost = nearest_template(
-                qv, qo, tv, to, radius, 0.0, independent, exclude, 0, len(queries)
+            idx, cost = _nearest_block(
+                qv,
+                qo,
+                tv,
+                to,
+                _template_arrays(tv, to),
+                radius,
+                0.0,
+                independent,
+                exclude,
+                0,
+                len(queries),
             )
             assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
             assert_array_equal(cost, full.min(axis=1))
@@ -508,3 +530,29 @@ def test_dtw_blocks_stay_local_under_a_foreign_joblib_backend():
         got = cdist_dtw(X, n_jobs=2)
     assert calls == []
     assert_array_equal(got, cdist_dtw(X))
+
+
+@pytest.mark.kernels
+def test_kernel_reverse_keogh_is_a_lower_bound_and_matches_reference():
+    rng = np.random.default_rng(27)
+    for _ in range(100):
+        a, b = random_pair(rng, max_len=15)
+        full = K.dtw_pair(a, b, -1, 0.0, False)
+        lo, hi = a.min(axis=0), a.max(axis=0)
+        bt = np.ascontiguousarray(np.vstack([b, b]).T)  # b at columns m..2m-1
+        m = b.shape[0]
+        got = K._keogh_reverse(bt, m, m, lo, hi)
+        ref = (np.maximum(np.maximum(b - hi, lo - b), 0.0) ** 2).sum()
+        assert got == pytest.approx(ref, rel=1e-12, abs=1e-300)
+        assert got <= full * (1 + 1e-12)
+
+
+@pytest.mark.kernels
+def test_kernel_argsort_is_stable_with_ties():
+    rng = np.random.default_rng(28)
+    for n in (0, 1, 2, 7, 64, 67):
+        keys = rng.integers(0, 5, n).astype(np.float64)
+        keys[rng.random(n) < 0.1] = np.inf
+        expected = np.argsort(keys, kind="stable")
+        idx, tmp = np.empty(n + 3, np.int64), np.empty(n + 3, np.int64)
+        np.testing.assert_array_equal(K._argsort_into(keys, idx, tmp), expected)
