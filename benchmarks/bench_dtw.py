@@ -17,7 +17,16 @@ one run share the machine's load. The first-call time is measured in fresh
 processes with a warm numba cache: the import of ``sksew.neighbors`` and the
 first fit + predict.
 
-Two more sections (``--section matrix`` / ``threads``; ``all`` by default):
+More sections (``--section nn`` / ``matrix`` / ``threads`` / ``balance``; ``all``
+by default):
+
+* **nn**: the pruned 1-NN (``DTWNearestTemplate`` fit + predict, one thread)
+  against dtaidistance's matrix + argmin, wall and process CPU times (the CPU
+  time of a one-thread call is what its wall time would be on a quiet
+  machine, so its ratio holds under load);
+* **balance**: how evenly ``n_jobs=2`` shares the pruned 1-NN, from the CPU
+  time of each kernel block replayed on two idle threads, and the predicted
+  speed-up on two idle cores (load-insensitive; see ``balance_table``);
 
 * **matrix**: the full distance matrix, test against train, of sksew
   ``cdist_dtw`` (one thread) and dtaidistance ``distance_matrix_fast``
@@ -32,7 +41,8 @@ Two more sections (``--section matrix`` / ``threads``; ``all`` by default):
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
     python benchmarks/bench_dtw.py --repeats 5
-    python benchmarks/bench_dtw.py --section matrix threads --repeats 5
+    python benchmarks/bench_dtw.py --section nn matrix balance --repeats 5
+    python benchmarks/bench_dtw.py --section threads balance --repeats 7  # quiet
 
 Threads are pinned to one (``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``, ...)
 before anything is imported.
@@ -242,16 +252,56 @@ def _dtai_matrix(test, train, window=None):
     return np.asarray(D)[: len(test), len(test) :]
 
 
-def _median_times(funcs, repeats):
-    """Median time of each function, taking turns (one warm-up call each)."""
+def _median_times(funcs, repeats, cpu=False):
+    """Median time of each function, taking turns (one warm-up call each).
+
+    With ``cpu``, also the median process CPU time (``time.process_time``),
+    returned as a third item: for one-thread calls it is what the wall time
+    would be on a quiet machine, so ratios of CPU times hold under load.
+    """
     outs = {name: f() for name, f in funcs.items()}
     times = {name: [] for name in funcs}
+    cpus = {name: [] for name in funcs}
     for _ in range(repeats):
         for name, f in funcs.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             f()
             times[name].append(time.perf_counter() - t0)
-    return {n: statistics.median(t) for n, t in times.items()}, outs
+            cpus[name].append(time.process_time() - c0)
+    wall = {n: statistics.median(t) for n, t in times.items()}
+    if cpu:
+        return wall, outs, {n: statistics.median(t) for n, t in cpus.items()}
+    return wall, outs
+
+
+def nn_table(names, repeats):
+    """Pruned 1-NN (one thread) against dtaidistance's matrix + argmin."""
+    from sksew.neighbors import DTWNearestTemplate
+
+    print(
+        f"{'dataset':<17} {'queries':>7} {'templ.':>6} {'length':>7} {'ch':>3} "
+        f"{'sksew (s)':>9} {'dtai (s)':>9} {'ratio':>6} {'sksew cpu':>9} "
+        f"{'dtai cpu':>9} {'cpu ratio':>9}"
+    )
+    for name in names:
+        (train, y_train), (test, _) = load(name)
+        funcs = {
+            "nn": lambda: (
+                DTWNearestTemplate(n_jobs=1).fit(train, y_train).predict(test)
+            ),
+            "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
+        }
+        t, out, c = _median_times(funcs, repeats, cpu=True)
+        assert np.array_equal(out["nn"], out["dtai"]) or name == "JapaneseVowels"
+        lens = [x.shape[0] for x in train + test]
+        length = f"{min(lens)}-{max(lens)}" if min(lens) < max(lens) else str(lens[0])
+        print(
+            f"{name:<17} {len(test):>7} {len(train):>6} {length:>7} "
+            f"{train[0].shape[1]:>3} {t['nn']:>9.4f} {t['dtai']:>9.4f} "
+            f"{t['dtai'] / t['nn']:>6.1f} {c['nn']:>9.4f} {c['dtai']:>9.4f} "
+            f"{c['dtai'] / c['nn']:>9.1f}",
+            flush=True,
+        )
 
 
 def matrix_table(names, repeats):
@@ -331,6 +381,98 @@ def threads_table(names, repeats):
             )
 
 
+def _recorded_blocks(func, kernel_name):
+    """Call ``func()`` with the DTW kernel ``kernel_name`` timed per block.
+
+    Returns ``(process CPU time, {thread: [block CPU times]})``; the block
+    times are each block's own thread CPU time (``time.thread_time``), which
+    the machine's load does not inflate.
+    """
+    import threading
+
+    from sksew.metrics import _dtw_kernels
+
+    kernel = getattr(_dtw_kernels, kernel_name)
+    blocks = {}
+
+    def timed(*args):
+        c0 = time.thread_time()
+        out = kernel(*args)
+        cost = time.thread_time() - c0
+        # args[-2:] are the block's first and last row: the order the pool
+        # hands the blocks out in.
+        blocks.setdefault(threading.get_ident(), []).append((args[-2], cost))
+        return out
+
+    setattr(_dtw_kernels, kernel_name, timed)
+    try:
+        c0 = time.process_time()
+        func()
+        cpu = time.process_time() - c0
+    finally:
+        setattr(_dtw_kernels, kernel_name, kernel)
+    return cpu, blocks
+
+
+def balance_table(names, repeats):
+    """Work balance of the pruned 1-NN over two threads (load-insensitive).
+
+    For ``n_jobs=1`` and ``n_jobs=2``: the CPU time of each kernel block
+    (``time.thread_time``) and of the rest of the call (serial Python:
+    validation, packing). Which thread runs which block depends on the
+    machine's load (a descheduled thread takes fewer blocks), so the threads
+    are replayed: the blocks, with their measured costs, are handed in order
+    to the first idle one of two threads, as the pool does on idle cores.
+    ``imbalance`` is the busier replayed thread over the mean; the predicted
+    speed-up on two idle cores is ``cpu(n_jobs=1) / (serial + busier
+    thread)``, the serial part measured with ``n_jobs=1``.
+    """
+    from sksew.neighbors import DTWNearestTemplate
+
+    print(
+        f"{'dataset':<17} {'blocks':>6} {'thread busy (ms)':>17} {'imbalance':>9} "
+        f"{'kernel 1/2 (ms)':>15} {'serial (ms)':>11} {'predicted':>9}"
+    )
+    for name in names:
+        (train, y_train), (test, _) = load(name)
+        rows = []
+        for _ in range(repeats + 1):
+            res = {}
+            for n_jobs in (1, 2):
+                clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
+                res[n_jobs] = _recorded_blocks(
+                    lambda c=clf: c.predict(test), "nearest_template"
+                )
+            cpu1, b1 = res[1]
+            k1 = sum(c for v in b1.values() for _, c in v)
+            costs = [c for _, c in sorted(x for v in res[2][1].values() for x in v)]
+            free = [0.0, 0.0]  # replay: next block to the first idle thread
+            for c in costs:
+                free[free.index(min(free))] += c
+            busy = sorted(free, reverse=True)
+            k2 = sum(costs)
+            serial = cpu1 - k1
+            rows.append(
+                (
+                    len(costs),
+                    busy[0],
+                    busy[1],
+                    busy[0] / (k2 / 2),
+                    k1,
+                    k2,
+                    serial,
+                    cpu1 / (serial + busy[0]),
+                )
+            )
+        med = [statistics.median(r[i] for r in rows[1:]) for i in range(8)]
+        print(
+            f"{name:<17} {med[0]:>6.0f} {1e3 * med[1]:>8.2f} {1e3 * med[2]:>8.2f} "
+            f"{med[3]:>9.3f} {1e3 * med[4]:>7.1f} {1e3 * med[5]:>7.1f} "
+            f"{1e3 * med[6]:>11.2f} {med[7]:>9.2f}",
+            flush=True,
+        )
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -339,15 +481,22 @@ def main(argv=None):
     parser.add_argument(
         "--section",
         nargs="+",
-        choices=("peers", "matrix", "threads", "all"),
+        choices=("peers", "nn", "matrix", "threads", "balance", "all"),
         default=["all"],
     )
     parser.add_argument("--matrix-datasets", nargs="+", default=list(MATRIX_DATASETS))
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
-    sections = {"peers", "matrix", "threads"} if "all" in args.section else set()
+    all_sections = {"peers", "nn", "matrix", "threads", "balance"}
+    sections = all_sections if "all" in args.section else set()
     sections |= set(args.section) - {"all"}
     print(f"# load: {os.getloadavg()}", flush=True)
+    if "nn" in sections:
+        nn_table(args.matrix_datasets, args.repeats)
+        print()
+    if "balance" in sections:
+        balance_table(args.matrix_datasets, args.repeats)
+        print()
     if "matrix" in sections:
         matrix_table(args.matrix_datasets, args.repeats)
         print()

@@ -117,22 +117,33 @@ def _n_threads(n_jobs):
 
 
 def _split_rows(n_rows, n_jobs, weights=None, per_worker=4):
-    """Row blocks for ``n_jobs`` workers (``per_worker`` each, for balance).
+    """Row blocks for ``n_jobs`` workers (about ``per_worker`` each).
 
-    With ``weights`` (the cost of each row), the blocks hold equal shares of
-    the total cost instead of equal numbers of rows.
+    Without ``weights``, blocks of equal numbers of rows. With ``weights``
+    (the expected cost of each row), guided blocks: each takes a quarter of
+    the remaining cost per worker, down to ``1 / (4 * per_worker)`` of a
+    worker's share, so that the first blocks are large (little overhead) and
+    the last ones small: the pool hands each block to the first idle thread,
+    and small last blocks leave little idle time when the true costs (those
+    of a pruned search) differ from the expected ones.
     """
     n_workers = _n_threads(n_jobs)
     n_blocks = 1 if n_workers == 1 else min(n_rows, per_worker * n_workers)
     if weights is None or n_blocks == 1:
         bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
-    else:
-        cum = np.concatenate([[0.0], np.cumsum(weights, dtype=np.float64)])
-        targets = np.linspace(0.0, cum[-1], n_blocks + 1)
-        bounds = np.searchsorted(cum, targets, side="left")
-        bounds[0], bounds[-1] = 0, n_rows
-        bounds = np.maximum.accumulate(np.clip(bounds, 0, n_rows))
-    blocks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
+        return n_workers, [
+            (int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo
+        ]
+    cum = np.concatenate([[0.0], np.cumsum(weights, dtype=np.float64)])
+    smallest = cum[-1] / (4 * per_worker * n_workers)
+    blocks = []
+    lo = 0
+    while lo < n_rows:
+        share = max((cum[-1] - cum[lo]) / (4 * n_workers), smallest)
+        hi = int(np.searchsorted(cum, cum[lo] + share, side="left"))
+        hi = min(max(hi, lo + 1), n_rows)
+        blocks.append((lo, hi))
+        lo = hi
     return n_workers, blocks
 
 
@@ -164,15 +175,75 @@ def _row_weights(xo, yo, symmetric):
     return xlen * tail[np.minimum(first, len(ylen))]
 
 
+def _lane_chunks(yv, yo, upper):
+    """Y in chunks of ``LANES`` lanes for :func:`_dtw_kernels.cdist_block`.
+
+    The trials go by increasing length (so that a chunk holds similar
+    lengths), or in their order when ``upper`` (X is Y, sorted by length).
+    Returns ``(yt, values, lengths, index)`` as the kernel takes them; made
+    once per distance matrix and shared by its row blocks.
+    """
+    lanes = _k.LANES
+    ylen = np.diff(yo)
+    ny, d = len(ylen), yv.shape[1]
+    order = np.arange(ny) if upper else np.argsort(ylen, kind="stable")
+    n_chunks = -(-ny // lanes)
+    slot = np.arange(n_chunks * lanes)
+    trial = order[np.minimum(slot, ny - 1)]  # idle lanes repeat the last
+    index = np.where(slot < ny, trial, -1).reshape(n_chunks, lanes)
+    lengths = np.ascontiguousarray(ylen[trial].reshape(n_chunks, lanes))
+    width = int(ylen.max())
+    values = np.zeros((n_chunks, d, width, lanes))
+    for p, t in enumerate(trial):
+        values[p // lanes, :, : ylen[t], p % lanes] = yv[yo[t] : yo[t + 1]].T
+    values = values.reshape(n_chunks, d, width * lanes)
+    return np.ascontiguousarray(yv.T), values, lengths, np.ascontiguousarray(index)
+
+
+def _cdist_block(xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks=None):
+    """Accumulated costs of rows ``lo <= i < hi`` of X against Y (one kernel call).
+
+    Allocates the kernel's buffers and output; ``chunks`` from
+    :func:`_lane_chunks` (made here when ``None``).
+    """
+    if chunks is None:
+        chunks = _lane_chunks(yv, yo, upper)
+    lanes = _k.LANES
+    width = chunks[1].shape[2] // lanes
+    max_n = int(np.diff(xo[lo : hi + 1]).max()) if hi > lo else 1
+    fw = np.empty((3 * width + 4) * lanes + 3 * width + max_n + 1)
+    iw = np.empty(3 * lanes, dtype=np.int64)
+    out = np.zeros((hi - lo, len(yo) - 1))
+    return _k.cdist_block(
+        xv,
+        xo,
+        yv,
+        yo,
+        *chunks,
+        radius,
+        frac,
+        independent,
+        lo,
+        hi,
+        upper,
+        fw,
+        iw,
+        out,
+    )
+
+
 def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
     """Accumulated DTW costs of packed X against packed Y, in row blocks.
 
     ``upper``: X is Y, only the columns ``j > i`` are computed (the rest is
     0). Blocks are balanced by their number of cells.
     """
+    chunks = _lane_chunks(yv, yo, upper)
 
     def _block(lo, hi):
-        return _k.cdist_block(xv, xo, yv, yo, radius, frac, independent, lo, hi, upper)
+        return _cdist_block(
+            xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks
+        )
 
     weights = _row_weights(xo, yo, upper)
     return np.concatenate(_run_blocks(_block, len(xo) - 1, n_jobs, weights), axis=0)
@@ -231,6 +302,62 @@ def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False)
     return dist
 
 
+def _template_arrays(tv, to):
+    """What every block of a pruned search shares about the templates.
+
+    Returns ``tv`` channel-major and each template's per-channel minimum and
+    maximum (its envelope with no band), computed once per search in NumPy
+    rather than once per block in the kernel.
+    """
+    tvt = np.ascontiguousarray(tv.T)
+    gmin = np.ascontiguousarray(np.minimum.reduceat(tv, to[:-1], axis=0))
+    gmax = np.ascontiguousarray(np.maximum.reduceat(tv, to[:-1], axis=0))
+    return tvt, gmin, gmax
+
+
+def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi):
+    """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
+
+    Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`),
+    so that the kernel compiles no NumPy allocation routine.
+
+    Returns
+    -------
+    index, cost : ndarray of shape (hi - lo,)
+        Nearest template of each query and its accumulated cost.
+    """
+    nt = len(to) - 1
+    d = tv.shape[1]
+    maxm = int(np.diff(to).max())
+    maxn = int(np.diff(qo[lo : hi + 1]).max())
+    fw = np.empty(3 * maxm + nt + 3 * maxn + 2 + 3 * d)
+    iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
+    banded = radius >= 0 or frac > 0.0
+    slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1
+    env = np.empty((2, slots, maxn if banded else 1, d))
+    idx = np.empty(hi - lo, dtype=np.int64)
+    cost = np.empty(hi - lo)
+    return _k.nearest_template(
+        qv,
+        qo,
+        tv,
+        to,
+        *shared,
+        radius,
+        frac,
+        independent,
+        exclude,
+        fw,
+        iw,
+        env[0],
+        env[1],
+        idx,
+        cost,
+        lo,
+        hi,
+    )
+
+
 def _nearest_template(queries, templates, radius, frac, independent, exclude, n_jobs):
     """Exact nearest template of each query, pruned, in balanced threads.
 
@@ -268,14 +395,16 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
     if n_workers > 1 and nq > 1:
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
     else:
-        order = np.arange(nq)
+        order = np.argsort(qlen, kind="stable")
     qv, qo = pack_trials([queries[i] for i in order])
     ex = exclude[order]
     weights = qlen[order] * float(np.diff(to).sum())
 
+    shared = _template_arrays(tv, to)
+
     def _block(lo, hi):
-        return _k.nearest_template(
-            qv, qo, tv, to, radius, frac, independent, ex, lo, hi
+        return _nearest_block(
+            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi
         )
 
     parts = _run_blocks(_block, nq, n_jobs, weights, per_worker=8)
@@ -291,8 +420,18 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
         s = _pow2_scale([queries[i] for i in lost] + list(templates))
         qv, qo = pack_trials([queries[i] * s for i in lost])
         tv, to = pack_trials([t * s for t in templates])
-        i2, c2 = _k.nearest_template(
-            qv, qo, tv, to, radius, frac, independent, exclude[lost], 0, lost.size
+        i2, c2 = _nearest_block(
+            qv,
+            qo,
+            tv,
+            to,
+            _template_arrays(tv, to),
+            radius,
+            frac,
+            independent,
+            exclude[lost],
+            0,
+            lost.size,
         )
         idx[lost] = i2
         dist[lost] = np.sqrt(c2) / s

@@ -33,8 +33,11 @@ __all__ = [
     "envelope",
     "lb_keogh_pair",
     "nearest_template",
-    "pack_lanes",
 ]
+
+# Kernels called only from other kernels: no CPython wrapper to compile (the
+# first call after install compiles every kernel it needs).
+_helper = njit(cache=True, nogil=True, no_cpython_wrapper=True)
 
 # Relative slack of the pruning threshold. Cells are pruned only when they
 # exceed the best accumulated cost so far by this factor, so rounding in the
@@ -66,7 +69,7 @@ def pair_radius(n, m, radius, frac):
     return radius
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _row_band(i, n, m, radius):
     if radius < 0:
         return 0, m - 1
@@ -75,34 +78,50 @@ def _row_band(i, n, m, radius):
     return max(lo, 0), min(hi, m - 1)
 
 
-@njit(cache=True, nogil=True)
-def _cell_cost(a, i, b, j, c0, c1):
+@_helper
+def _cell_cost(a, i, bt, j, c0, c1):
+    """Local cost of frame ``i`` of ``a`` and column ``j`` of ``bt`` (d, m)."""
     s = 0.0
     for k in range(c0, c1):
-        d = a[i, k] - b[j, k]
+        d = a[i, k] - bt[k, j]
         s += d * d
     return s
 
 
-@njit(cache=True, nogil=True)
-def _row_costs(a, i, b, j0, j1, c0, c1, out):
-    """Local costs of row ``i`` against columns ``j0 <= j < j1`` into ``out``."""
-    if c1 - c0 == 1:
-        x = a[i, c0]
-        for j in range(j0, j1):
-            e = x - b[j, c0]
-            out[j] = e * e
-    else:
-        for j in range(j0, j1):
-            s = 0.0
-            for k in range(c0, c1):
-                e = a[i, k] - b[j, k]
-                s += e * e
-            out[j] = s
+@_helper
+def _transposed(tv, out):
+    """``out[k, f] = tv[f, k]``: a packed collection channel-major."""
+    for f in range(tv.shape[0]):
+        for k in range(tv.shape[1]):
+            out[k, f] = tv[f, k]
+
+
+@_helper
+def _row_costs(a, i, bt, off, j0, j1, c0, c1, out):
+    """Local costs of row ``i`` against columns ``j0 <= j < j1`` into ``out``.
+
+    ``bt`` is channel-major, column ``j`` of the series at ``bt[:, off + j]``.
+    Channel by channel over the columns (the sum's terms in channel order,
+    the first as ``0.0 + e * e``, so bitwise :func:`_cell_cost`); slices and
+    loops from 0 let LLVM vectorise.
+    """
+    w = j1 - j0
+    o = out[j0:j1]
+    x = a[i, c0]
+    row = bt[c0, off + j0 : off + j1]
+    for q in range(w):
+        e = x - row[q]
+        o[q] = e * e
+    for k in range(c0 + 1, c1):
+        x = a[i, k]
+        row = bt[k, off + j0 : off + j1]
+        for q in range(w):
+            e = x - row[q]
+            o[q] += e * e
 
 
 @njit(cache=True, nogil=True)
-def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
+def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
     """Accumulated DTW cost of ``a`` and ``b``, or inf once it exceeds ``ub``.
 
     Row by row over ``a``, keeping only the columns that can still lead to a
@@ -117,8 +136,13 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
 
     Parameters
     ----------
-    a, b : ndarray of shape (n, d) and (m, d)
-        Series, float64.
+    a : ndarray of shape (n, d)
+        First series, float64.
+    bt : ndarray of shape (d, n_columns)
+        Channel-major collection holding the second series, of length ``m``,
+        at columns ``off..off+m-1`` (:func:`_transposed`).
+    off, m : int
+        Where the second series starts in ``bt``, and its length.
     c0, c1 : int
         Channels ``c0 <= k < c1`` enter the local cost.
     radius : int
@@ -136,13 +160,12 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
         Accumulated cost, or ``inf`` when it exceeds ``ub``.
     """
     n = a.shape[0]
-    m = b.shape[0]
     inf = np.inf
     # Row 0: only the path along the row.
     zero = n - n  # an int64, not a literal (one specialisation per kernel)
     hi = _row_band(zero, n, m, radius)[1]
     thr = ub - tail[1]
-    _row_costs(a, zero, b, zero, hi + 1, c0, c1, cbuf)
+    _row_costs(a, zero, bt, off, zero, hi + 1, c0, c1, cbuf)
     v = cbuf[0]
     if v > thr:
         return inf
@@ -165,7 +188,7 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
         # Columns that can be reached: up to pe + 1 from above, then from
         # the left while the cells stay under the threshold.
         jmid = min(pe, hi)
-        _row_costs(a, i, b, j0, min(pe + 1, hi) + 1, c0, c1, cbuf)
+        _row_costs(a, i, bt, off, j0, min(pe + 1, hi) + 1, c0, c1, cbuf)
         # First column: no left neighbour.
         best = prev[j0] if j0 <= pe else inf
         if j0 - 1 >= ps:
@@ -196,7 +219,7 @@ def _dtw_rows(a, b, c0, c1, radius, ub, tail, prev, curr, cbuf):
                 npe = j
             j += 1
         while j <= hi and left <= thr:
-            left = _cell_cost(a, i, b, j, c0, c1) + left
+            left = _cell_cost(a, i, bt, off + j, c0, c1) + left
             curr[j] = left
             if left <= thr:
                 npe = j
@@ -237,23 +260,32 @@ def dtw_pair(a, b, radius, frac, independent):
     curr = np.empty(m)
     cbuf = np.empty(m)
     tail = np.zeros(n + 1)
+    bt = np.empty((b.shape[1], m))
+    _transposed(b, bt)
+    zero = n - n
     if not independent:
-        return _dtw_rows(a, b, n - n, a.shape[1], r, np.inf, tail, prev, curr, cbuf)
+        return _dtw_rows(
+            a, bt, zero, m, zero, a.shape[1], r, np.inf, tail, prev, curr, cbuf
+        )
     total = 0.0
     for k in range(a.shape[1]):
-        total += _dtw_rows(a, b, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
+        total += _dtw_rows(a, bt, zero, m, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
     return total
 
 
 @njit(cache=True, nogil=True)
-def _argsort(keys):
-    """Stable argsort of float64 keys (bottom-up merge sort).
+def _argsort_into(keys, idx, tmp):
+    """Stable argsort of float64 keys (bottom-up merge sort), in buffers.
 
-    Compiles in a fraction of the time of ``np.argsort(kind="mergesort")``.
+    ``idx`` and ``tmp`` are int64 buffers of at least ``len(keys)``; the
+    order is returned (a view of one of them). The merge takes the next
+    element by a select, not a branch (random keys mispredict half the
+    branches). Compiles in a fraction of the time of
+    ``np.argsort(kind="mergesort")``.
     """
     n = keys.shape[0]
-    idx = np.arange(n)
-    tmp = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        idx[i] = i
     width = 1
     while width < n:
         for lo in range(0, n, 2 * width):
@@ -263,12 +295,12 @@ def _argsort(keys):
             j = mid
             k = lo
             while i < mid and j < hi:
-                if keys[idx[j]] < keys[idx[i]]:
-                    tmp[k] = idx[j]
-                    j += 1
-                else:
-                    tmp[k] = idx[i]
-                    i += 1
+                x = idx[i]
+                y = idx[j]
+                take = 1 if keys[y] < keys[x] else 0
+                tmp[k] = y if take else x
+                j += take
+                i += 1 - take
                 k += 1
             while i < mid:
                 tmp[k] = idx[i]
@@ -280,7 +312,7 @@ def _argsort(keys):
                 k += 1
         idx, tmp = tmp, idx
         width *= 2
-    return idx
+    return idx[:n]
 
 
 # Number of pairs the lane kernel computes at once: two AVX-512 (four AVX2)
@@ -289,53 +321,67 @@ def _argsort(keys):
 LANES = 16
 
 
-@njit(cache=True, nogil=True)
-def pack_lanes(yv, yo, order):
-    """Lane-major copy of a packed collection, ``LANES`` trials per chunk.
+@_helper
+def _lane_costs(a, i, bl, c0, c1, q0, q1, cb):
+    """Local costs of frame ``i`` of ``a`` into ``cb[q0:q1]`` (lane-major).
 
-    Parameters
-    ----------
-    yv, yo : ndarray
-        Packed values ``(n_frames_total, d)`` and offsets.
-    order : ndarray of shape (n_trials,)
-        Int64 trial order; chunk ``c`` holds ``order[c * LANES:(c + 1) * LANES]``
-        (trials of similar lengths should be adjacent).
-
-    Returns
-    -------
-    values : ndarray of shape (n_chunks, d, max_len * LANES)
-        ``values[c, k, j * LANES + l]``: frame ``j``, channel ``k`` of the
-        trial in lane ``l`` of chunk ``c``, zero beyond its length; channel
-        by channel, so that the local costs of a row are long contiguous
-        loops. The lanes after the last trial repeat it.
-    lengths : ndarray of shape (n_chunks, LANES)
-        Int64 length of the trial in each lane.
-    index : ndarray of shape (n_chunks, LANES)
-        Int64 trial index of each lane, ``-1`` for a repeated lane.
+    Channel by channel over the range (the first channel's term is the
+    sum's first value, as ``0.0 + e * e``); slices and loops from 0 let LLVM
+    vectorise (several times faster than indexing from ``q0``).
     """
-    ny = len(order)
-    d = yv.shape[1]
-    nc = (ny + LANES - 1) // LANES
-    max_len = 1
-    for t in range(ny):
-        max_len = max(max_len, yo[t + 1] - yo[t])
-    values = np.zeros((nc, d, max_len * LANES))
-    lengths = np.empty((nc, LANES), dtype=np.int64)
-    index = np.empty((nc, LANES), dtype=np.int64)
-    for c in range(nc):
-        for lane in range(LANES):
-            p = c * LANES + lane
-            index[c, lane] = order[p] if p < ny else -1
-            t = order[min(p, ny - 1)]
-            m = yo[t + 1] - yo[t]
-            lengths[c, lane] = m
-            for j in range(m):
-                for k in range(d):
-                    values[c, k, j * LANES + lane] = yv[yo[t] + j, k]
-    return values, lengths, index
+    w = q1 - q0
+    out_row = cb[q0:q1]
+    x = a[i, c0]
+    row = bl[c0, q0:q1]
+    for q in range(w):
+        e = x - row[q]
+        out_row[q] = e * e
+    # Two channels per pass (half the loads and stores of the row), the
+    # terms still added one at a time in channel order.
+    k = c0 + 1
+    while k + 1 < c1:
+        x = a[i, k]
+        x2 = a[i, k + 1]
+        row = bl[k, q0:q1]
+        row2 = bl[k + 1, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            e2 = x2 - row2[q]
+            out_row[q] = (out_row[q] + e * e) + e2 * e2
+        k += 2
+    if k < c1:
+        x = a[i, k]
+        row = bl[k, q0:q1]
+        for q in range(w):
+            e = x - row[q]
+            out_row[q] += e * e
 
 
-@njit(cache=True, nogil=True)
+@_helper
+def _lane_recursion(prev, curr, cb, q0, q1):
+    """DTW recursion of the cells ``q0 <= q < q1`` of a row, every lane at once.
+
+    One flat loop over (column, lane) from 0 (slices): the cell ``LANES``
+    places back is the left neighbour, so LLVM vectorises across the lanes
+    (a nested lane loop is unrolled into scalar code instead). Kept as a
+    function of its own: optimised apart from its caller, the loop is
+    vectorised (with run-time alias checks); inlined by hand into
+    :func:`_dtw_lanes` it is not, and the kernel is three times slower.
+    ``curr[q0:q0 + LANES]`` must hold the left neighbours.
+    """
+    pw = prev[q0 : q1 + LANES]
+    cw = curr[q0 : q1 + LANES]
+    cbw = cb[q0:q1]
+    for q in range(q1 - q0):
+        up = pw[q + LANES]
+        diag = pw[q]
+        best = up if up < diag else diag
+        left = cw[q]
+        best = left if left < best else best
+        cw[q + LANES] = cbw[q] + best
+
+
+@_helper
 def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
@@ -351,13 +397,15 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
     a : ndarray of shape (n, d)
         Query.
     bl : ndarray of shape (d, max_len * LANES)
-        One chunk of :func:`pack_lanes`.
+        One chunk of the lane-major copy of Y (``values[c]`` of
+        :func:`cdist_block`).
     mlen, rad : ndarray of shape (LANES,)
         Int64 length and band radius (``< 0``: none) of each lane.
     c0, c1 : int
         Channels ``c0 <= k < c1`` enter the local cost.
-    prev, curr : ndarray of shape (>= max_len + 1, LANES)
-        Work rows; index ``j + 1`` holds column ``j``, index 0 is column -1.
+    prev, curr : ndarray of shape (>= (max_len + 1) * LANES,)
+        Work rows, flat: ``[(j + 1) * LANES + lane]`` holds column ``j``,
+        ``[lane]`` column -1.
     cb : ndarray of shape (>= max_len * LANES,)
         Local costs of one row, ``cb[j * LANES + l]``.
     lo, hi : ndarray of shape (LANES,)
@@ -373,12 +421,11 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         if mlen[lane] != mlen[0] or rad[lane] != rad[0]:
             uniform = False
     inf = np.inf
-    for j in range(width + 1):
-        for lane in range(LANES):
-            prev[j, lane] = inf
-            curr[j, lane] = inf
+    for q in range((width + 1) * LANES):
+        prev[q] = inf
+        curr[q] = inf
     for lane in range(LANES):
-        prev[0, lane] = 0.0  # cell (0, 0) starts from a cost of zero
+        prev[lane] = 0.0  # cell (0, 0) starts from a cost of zero
     for i in range(n):
         if uniform:
             band_lo, band_hi = _row_band(i, n, mlen[0], rad[0])
@@ -391,38 +438,9 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
                 hi[lane] = x1
                 band_lo = min(band_lo, x0)
                 band_hi = max(band_hi, x1)
-        # Local costs, channel by channel over the whole row (the first
-        # channel's term is the sum's first value, as 0.0 + e * e).
-        # Slices and loops from 0 let LLVM vectorise (several times faster
-        # than indexing from q0 with several channels).
         q0 = band_lo * LANES
         q1 = (band_hi + 1) * LANES
-        w = q1 - q0
-        out_row = cb[q0:q1]
-        x = a[i, c0]
-        row = bl[c0, q0:q1]
-        for q in range(w):
-            e = x - row[q]
-            out_row[q] = e * e
-        # Two channels per pass (half the loads and stores of the row), the
-        # terms still added one at a time in channel order.
-        k = c0 + 1
-        while k + 1 < c1:
-            x = a[i, k]
-            x2 = a[i, k + 1]
-            row = bl[k, q0:q1]
-            row2 = bl[k + 1, q0:q1]
-            for q in range(w):
-                e = x - row[q]
-                e2 = x2 - row2[q]
-                out_row[q] = (out_row[q] + e * e) + e2 * e2
-            k += 2
-        if k < c1:
-            x = a[i, k]
-            row = bl[k, q0:q1]
-            for q in range(w):
-                e = x - row[q]
-                out_row[q] += e * e
+        _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
         if not uniform:
             for j in range(band_lo, band_hi + 1):
                 for lane in range(LANES):
@@ -430,29 +448,42 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
                         cb[j * LANES + lane] = inf
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
-            curr[band_lo, lane] = inf
-        for j in range(band_lo, band_hi + 1):
-            for lane in range(LANES):
-                up = prev[j + 1, lane]
-                diag = prev[j, lane]
-                best = up if up < diag else diag
-                left = curr[j, lane]
-                best = left if left < best else best
-                curr[j + 1, lane] = cb[j * LANES + lane] + best
+            curr[q0 + lane] = inf
+        _lane_recursion(prev, curr, cb, q0, q1)
         prev, curr = curr, prev
         if i == 0:
             for lane in range(LANES):
-                curr[0, lane] = inf
+                curr[lane] = inf
     for lane in range(LANES):
-        out[lane] = prev[mlen[lane], lane]
+        out[lane] = prev[mlen[lane] * LANES + lane]
 
 
 @njit(cache=True, nogil=True)
-def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
+def cdist_block(
+    xv,
+    xo,
+    yv,
+    yo,
+    yt,
+    values,
+    lengths,
+    index,
+    radius,
+    frac,
+    independent,
+    row0,
+    row1,
+    upper,
+    fw,
+    iw,
+    out,
+):
     """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y.
 
     Y is computed ``LANES`` trials at a time (:func:`_dtw_lanes`), by
     increasing length; the costs are bitwise those of :func:`dtw_pair`.
+    Every array comes from the caller (:func:`sksew.metrics._dtw._cdist_block`
+    makes them), so that no NumPy allocation routine is compiled.
 
     Parameters
     ----------
@@ -460,6 +491,14 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
         Packed values ``(n_frames_total, d)`` and offsets of X.
     yv, yo : ndarray
         Packed values and offsets of Y.
+    yt : ndarray of shape (d, n_frames_total)
+        ``yv`` channel-major (for the pairs computed one at a time).
+    values, lengths, index : ndarray
+        Y in chunks of ``LANES`` lanes: ``values[c, k, j * LANES + l]`` is
+        frame ``j``, channel ``k`` of the trial in lane ``l`` of chunk ``c``
+        (zero past its length), ``lengths[c, l]`` its int64 length and
+        ``index[c, l]`` its int64 index in Y (``-1`` for an idle lane, which
+        repeats the last trial).
     radius : int
         Sakoe-Chiba radius in frames, ``< 0`` for no band.
     frac : float
@@ -469,44 +508,48 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
     row0, row1 : int
         Rows of X to compute.
     upper : bool
-        Compute only columns ``j > i`` (X is Y; the rest is left at 0). The
-        chunks then follow the given order, so sort X by length first.
-
-    Returns
-    -------
-    cost : ndarray of shape (row1 - row0, n_y)
-        Accumulated costs.
+        Compute only columns ``j > i`` (X is Y, the chunks in the order of
+        Y; the rest is left as it was). Sort X by length first.
+    fw : ndarray of shape (>= (3 * width + 4) * LANES + 3 * width + max_n + 1,)
+        Float64 work buffer (``width``: the chunks' longest trial,
+        ``max_n``: the longest row of X).
+    iw : ndarray of shape (>= 3 * LANES,)
+        Int64 work buffer.
+    out : ndarray of shape (row1 - row0, n_y)
+        Receives the accumulated costs (returned).
     """
     ny = len(yo) - 1
     d = xv.shape[1]
-    out = np.zeros((row1 - row0, ny))
     if ny == 0 or row1 <= row0:
         return out
-    ylen = np.empty(ny, dtype=np.int64)
-    for j in range(ny):
-        ylen[j] = yo[j + 1] - yo[j]
-    if upper:
-        order = np.arange(ny)
-    else:
-        order = _argsort(ylen.astype(np.float64))
-    values, lengths, index = pack_lanes(yv, yo, order)
     width = values.shape[2] // LANES
-    prev = np.empty((width + 1, LANES))
-    curr = np.empty((width + 1, LANES))
-    cb = np.empty(width * LANES)
-    lo = np.empty(LANES, dtype=np.int64)
-    hi = np.empty(LANES, dtype=np.int64)
-    rad = np.empty(LANES, dtype=np.int64)
-    part = np.empty(LANES)
-    total = np.empty(LANES)
-    # One-pair buffers, for chunks with few pairs to compute.
-    prev1 = np.empty(width)
-    curr1 = np.empty(width)
-    cbuf1 = np.empty(width)
     max_n = 1
     for i in range(row0, row1):
         max_n = max(max_n, xo[i + 1] - xo[i])
-    tail = np.zeros(max_n + 1)
+    p = 0
+    prev = fw[p : p + (width + 1) * LANES]
+    p += (width + 1) * LANES
+    curr = fw[p : p + (width + 1) * LANES]
+    p += (width + 1) * LANES
+    cb = fw[p : p + width * LANES]
+    p += width * LANES
+    part = fw[p : p + LANES]
+    p += LANES
+    total = fw[p : p + LANES]
+    p += LANES
+    # One-pair buffers, for chunks with few pairs to compute.
+    prev1 = fw[p : p + width]
+    p += width
+    curr1 = fw[p : p + width]
+    p += width
+    cbuf1 = fw[p : p + width]
+    p += width
+    tail = fw[p : p + max_n + 1]
+    for i in range(max_n + 1):
+        tail[i] = 0.0
+    lo = iw[0:LANES]
+    hi = iw[LANES : 2 * LANES]
+    rad = iw[2 * LANES : 3 * LANES]
     for i in range(row0, row1):
         a = xv[xo[i] : xo[i + 1]]
         n = a.shape[0]
@@ -524,17 +567,40 @@ def cdist_block(xv, xo, yv, yo, radius, frac, independent, row0, row1, upper):
                     j = index[c, lane]
                     if j < 0 or (upper and j <= i):
                         continue
-                    b = yv[yo[j] : yo[j + 1]]
-                    r = pair_radius(n, b.shape[0], radius, frac)
+                    off = yo[j]
+                    m = yo[j + 1] - off
+                    r = pair_radius(n, m, radius, frac)
                     if independent:
                         cost = 0.0
                         for k in range(d):
                             cost += _dtw_rows(
-                                a, b, k, k + 1, r, np.inf, tail, prev1, curr1, cbuf1
+                                a,
+                                yt,
+                                off,
+                                m,
+                                k,
+                                k + 1,
+                                r,
+                                np.inf,
+                                tail,
+                                prev1,
+                                curr1,
+                                cbuf1,
                             )
                     else:
                         cost = _dtw_rows(
-                            a, b, d - d, d, r, np.inf, tail, prev1, curr1, cbuf1
+                            a,
+                            yt,
+                            off,
+                            m,
+                            d - d,
+                            d,
+                            r,
+                            np.inf,
+                            tail,
+                            prev1,
+                            curr1,
+                            cbuf1,
                         )
                     out[i - row0, j] = cost
                 continue
@@ -606,7 +672,10 @@ def dtw_accumulated_matrix(a, b, radius):
     for i in range(n):
         lo, hi = _row_band(i, n, m, radius)
         for j in range(lo, hi + 1):
-            c = _cell_cost(a, i, b, j, n - n, d)
+            c = 0.0
+            for k in range(d):
+                e = a[i, k] - b[j, k]
+                c += e * e
             if i == 0 and j == 0:
                 acc[i, j] = c
                 continue
@@ -666,7 +735,7 @@ def warping_path(acc):
     return path[k::-1].copy()
 
 
-@njit(cache=True, nogil=True)
+@_helper
 def _envelope_into(t, n, radius, lower, upper, qmax, qmin):
     """Fill ``lower[:n]`` and ``upper[:n]`` with the band envelope of ``t``.
 
@@ -730,25 +799,32 @@ def envelope(t, n, radius):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop):
-    """LB_Keogh terms against a constant envelope (no band), into ``out``.
+def _keogh_terms(q, lower, upper, out, c0, c1, stop):
+    """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
 
-    Stops (returning the partial sum, already above ``stop``) once the sum
-    exceeds ``stop``; ``out`` is then incomplete.
+    Only the first ``len(q)`` rows of the envelope are read; an envelope of
+    one row (a template's range, for no band) serves every row. ``c1 < 0``
+    means every channel. Stops (returning the partial sum, already above
+    ``stop``) once the sum exceeds ``stop``; ``out`` is then incomplete.
     """
     n = q.shape[0]
+    if c1 < 0:
+        c1 = q.shape[1]
+    rows = lower.shape[0]
     total = 0.0
-    for i in range(n):
+    for r in range(n):
+        i = r if rows > 1 else 0
         s = 0.0
         for k in range(c0, c1):
-            x = q[i, k]
-            if x > gmax[k]:
-                e = x - gmax[k]
-                s += e * e
-            elif x < gmin[k]:
-                e = x - gmin[k]
-                s += e * e
-        out[i] = s
+            # Branch-free (vectorised): at most one of u, v is positive,
+            # and an added 0.0 leaves the sum as it was.
+            x = q[r, k]
+            u = x - upper[i, k]
+            v = lower[i, k] - x
+            e = u if u > v else v
+            e = e if e > 0.0 else 0.0
+            s += e * e
+        out[r] = s
         total += s
         if total > stop:
             return total
@@ -756,31 +832,28 @@ def _keogh_terms_global(q, c0, c1, gmin, gmax, out, stop):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms(q, lower, upper, out, c0, c1, stop):
-    """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
+def _keogh_reverse(bt, off, m, qlo, qhi):
+    """LB_Keogh of a template against a query's range (no band).
 
-    Only the first ``len(q)`` rows of the envelope are read; ``c1 < 0`` means
-    every channel. Stops (returning the partial sum, already above ``stop``)
-    once the sum exceeds ``stop``; ``out`` is then incomplete.
+    Every frame of the template is matched with some frame of the query, so
+    the squared distances of the template's frames to the query's range
+    ``[qlo, qhi]`` (per channel) sum to a lower bound of the DTW cost. The
+    template is at columns ``off..off+m-1`` of channel-major ``bt``.
     """
-    n = q.shape[0]
-    if c1 < 0:
-        c1 = q.shape[1]
     total = 0.0
-    for i in range(n):
+    for k in range(bt.shape[0]):
+        row = bt[k, off : off + m]
+        lo_v = qlo[k]
+        hi_v = qhi[k]
         s = 0.0
-        for k in range(c0, c1):
-            x = q[i, k]
-            if x > upper[i, k]:
-                e = x - upper[i, k]
-                s += e * e
-            elif x < lower[i, k]:
-                e = x - lower[i, k]
-                s += e * e
-        out[i] = s
+        for j in range(m):
+            x = row[j]
+            u = x - hi_v
+            v = lo_v - x
+            e = u if u > v else v
+            e = e if e > 0.0 else 0.0
+            s += e * e
         total += s
-        if total > stop:
-            return total
     return total
 
 
@@ -804,26 +877,33 @@ def lb_keogh_pair(q, lower, upper):
     return _keogh_terms(q, lower, upper, terms, 0, q.shape[1], np.inf)
 
 
-@njit(cache=True, nogil=True)
-def _lb_kim(a, b):
-    """First and last frame costs: both cells lie on every warping path."""
-    n = a.shape[0]
-    m = b.shape[0]
-    d = a.shape[1]
-    zero = n - n
-    first = _cell_cost(a, zero, b, zero, zero, d)
-    if n == 1 and m == 1:
-        return first
-    return first + _cell_cost(a, n - 1, b, m - 1, zero, d)
-
-
 # Largest envelope cache of nearest_template, in float64 values per side
 # (nt * n * d, 32 MB); above it envelopes are recomputed for every pair.
 _ENVELOPE_CACHE = 4_000_000
 
 
 @njit(cache=True, nogil=True)
-def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, row1):
+def nearest_template(
+    qv,
+    qo,
+    tv,
+    to,
+    tvt,
+    gmin,
+    gmax,
+    radius,
+    frac,
+    independent,
+    exclude,
+    fw,
+    iw,
+    env_lo,
+    env_up,
+    out_idx,
+    out_cost,
+    row0,
+    row1,
+):
     """Exact nearest template of each query, with pruning.
 
     For each query, templates are visited in increasing order of LB_Kim (the
@@ -833,8 +913,11 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
     with the best cost as threshold, dropping cells that cannot beat it given
     the cumulative LB_Keogh of the rows still to come, and is abandoned when
     no cell is left. Among equal distances the template of lowest index wins.
-    Queries are visited by length so that band envelopes are computed once
-    per query length; each query's answer does not depend on the others.
+    Queries are visited in the given order, which should be by length: band
+    envelopes are then computed once per query length. Each query's answer
+    does not depend on the others. Every buffer comes from the caller
+    (:func:`sksew.metrics._dtw._nearest_block`), so that no NumPy allocation
+    routine is compiled (see the first-call notes in the development guide).
 
     Parameters
     ----------
@@ -842,6 +925,11 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         Packed queries ``(n_frames_total, d)`` and offsets.
     tv, to : ndarray
         Packed templates and offsets.
+    tvt : ndarray of shape (d, n_frames_total)
+        ``tv`` channel-major (``tv.T``, C-contiguous).
+    gmin, gmax : ndarray of shape (n_templates, d)
+        Each template's smallest and largest value per channel (the envelope
+        with no band). The three are shared by every block of queries.
     radius : int
         Sakoe-Chiba radius in frames, ``< 0`` for no band.
     frac : float
@@ -850,80 +938,98 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
         Sum of per-channel costs (``True``) or one warping (``False``).
     exclude : ndarray of shape (n_queries,)
         Int64 template index each query must skip (``-1`` for none).
+    fw : ndarray of shape (>= 3 * max_m + n_templates + 3 * max_n + 2 + 3 * d,)
+        Float64 work buffer (``max_m``, ``max_n``: longest template and query
+        of the block).
+    iw : ndarray of shape (>= 2 * n_templates + 2 * max_m,)
+        Int64 work buffer.
+    env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
+        Band envelopes: ``n_slots = n_templates`` caches them per query
+        length (a band and room for them), otherwise one slot recomputed per
+        pair; ``max_n`` rows with a band, 1 without.
+    out_idx : ndarray of shape (row1 - row0,)
+        Receives the int64 index of each query's nearest template (``-1``
+        when every template is excluded or every cost overflows).
+    out_cost : ndarray of shape (row1 - row0,)
+        Receives its accumulated cost.
     row0, row1 : int
-        Queries ``row0 <= q < row1`` are searched.
-
-    Returns
-    -------
-    index : ndarray of shape (row1 - row0,)
-        Int64 index of the nearest template (``-1`` when every template is
-        excluded).
-    cost : ndarray of shape (row1 - row0,)
-        Its accumulated cost.
+        Queries ``row0 <= q < row1`` are searched, in this order.
     """
     nt = len(to) - 1
     d = tv.shape[1]
-    nq = row1 - row0
     maxm = 1
     for t in range(nt):
         maxm = max(maxm, to[t + 1] - to[t])
-    qlen = np.empty(nq, dtype=np.int64)
-    for q in range(nq):
-        qlen[q] = qo[row0 + q + 1] - qo[row0 + q]
     maxn = 1
-    for q in range(nq):
-        maxn = max(maxn, qlen[q])
-    prev = np.empty(maxm)
-    curr = np.empty(maxm)
-    cbuf = np.empty(maxm)
-    lbs = np.empty(nt)
-    tail = np.zeros(maxn + 1)
-    lbch = np.zeros(d)
-    zero_tail = np.zeros(maxn + 1)
-    terms = np.empty(maxn)
-    qmax = np.empty(maxm, dtype=np.int64)
-    qmin = np.empty(maxm, dtype=np.int64)
+    for q in range(row0, row1):
+        maxn = max(maxn, qo[q + 1] - qo[q])
+    # Buffers, carved out of the caller's work arrays.
+    p = 0
+    prev = fw[p : p + maxm]
+    p += maxm
+    curr = fw[p : p + maxm]
+    p += maxm
+    cbuf = fw[p : p + maxm]
+    p += maxm
+    lbs = fw[p : p + nt]
+    p += nt
+    tail = fw[p : p + maxn + 1]
+    p += maxn + 1
+    zero_tail = fw[p : p + maxn + 1]
+    p += maxn + 1
+    terms = fw[p : p + maxn]
+    p += maxn
+    lbch = fw[p : p + d]
+    p += d
+    qlo = fw[p : p + d]
+    p += d
+    qhi = fw[p : p + d]
+    for i in range(maxn + 1):
+        tail[i] = 0.0
+        zero_tail[i] = 0.0
+    for k in range(d):
+        lbch[k] = 0.0
+    sort_a = iw[0:nt]
+    sort_b = iw[nt : 2 * nt]
+    qmax = iw[2 * nt : 2 * nt + maxm]
+    qmin = iw[2 * nt + maxm : 2 * nt + 2 * maxm]
     banded = radius >= 0 or frac > 0.0
-    cached = nt * maxn * d <= _ENVELOPE_CACHE
-    n_slots = nt if cached and banded else 1
-    env_lo = np.empty((n_slots, maxn if banded else 1, d))
-    env_up = np.empty((n_slots, maxn if banded else 1, d))
+    n_slots = env_lo.shape[0]
+    cached = banded and n_slots == nt
     env_n = -1
-    # Envelopes of the full band: global extremes, shared by every row.
-    gmin = np.empty((nt, d))
-    gmax = np.empty((nt, d))
-    for t in range(nt):
-        b = tv[to[t] : to[t + 1]]
-        for k in range(d):
-            lo_v = b[0, k]
-            hi_v = b[0, k]
-            for j in range(1, b.shape[0]):
-                lo_v = min(lo_v, b[j, k])
-                hi_v = max(hi_v, b[j, k])
-            gmin[t, k] = lo_v
-            gmax[t, k] = hi_v
-    out_idx = np.full(nq, -1, dtype=np.int64)
-    out_cost = np.full(nq, np.inf)
     zero = nt - nt
-    for qq in _argsort(qlen.astype(np.float64)):
-        q = row0 + qq
+    for q in range(row0, row1):
+        qq = q - row0
         a = qv[qo[q] : qo[q + 1]]
         n = a.shape[0]
         skip = exclude[q]
-        if banded and cached and n != env_n:
+        if cached and n != env_n:
             for t in range(nt):
                 b = tv[to[t] : to[t + 1]]
                 r = pair_radius(n, b.shape[0], radius, frac)
                 if not (r < 0 or r >= max(n, b.shape[0])):
                     _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
             env_n = n
+        for k in range(d):
+            lo_v = a[0, k]
+            hi_v = a[0, k]
+            for i in range(1, n):
+                lo_v = min(lo_v, a[i, k])
+                hi_v = max(hi_v, a[i, k])
+            qlo[k] = lo_v
+            qhi[k] = hi_v
         # Cheap pass over every template: LB_Kim orders the search.
         for t in range(nt):
             if t == skip:
                 lbs[t] = np.inf
                 continue
-            lbs[t] = _lb_kim(a, tv[to[t] : to[t + 1]])
-        order = _argsort(lbs)
+            # LB_Kim: the first and the last cells lie on every path.
+            m = to[t + 1] - to[t]
+            kim = _cell_cost(a, zero, tvt, to[t], zero, d)
+            if n > 1 or m > 1:
+                kim = kim + _cell_cost(a, n - 1, tvt, to[t] + m - 1, zero, d)
+            lbs[t] = kim
+        order = _argsort_into(lbs, sort_a, sort_b)
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
@@ -937,16 +1043,16 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
             b = tv[to[t] : to[t + 1]]
             r = pair_radius(n, b.shape[0], radius, frac)
             full_band = r < 0 or r >= max(n, b.shape[0])
-            slot = t if n_slots > 1 else 0
-            if not full_band and n_slots == 1:
+            slot = t if cached else 0
+            if not full_band and not cached:
                 _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
             # LB_Keogh, per row (for early abandoning) or per channel.
             if independent:
                 keogh = 0.0
                 for k in range(d):
                     if full_band:
-                        lk = _keogh_terms_global(
-                            a, k, k + 1, gmin[t], gmax[t], terms, np.inf
+                        lk = _keogh_terms(
+                            a, gmin[t : t + 1], gmax[t : t + 1], terms, k, k + 1, np.inf
                         )
                     else:
                         lk = _keogh_terms(
@@ -956,14 +1062,22 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                     keogh += lk
             else:
                 if full_band:
-                    keogh = _keogh_terms_global(
-                        a, zero, d, gmin[t], gmax[t], terms, thr
+                    keogh = _keogh_terms(
+                        a, gmin[t : t + 1], gmax[t : t + 1], terms, zero, d, thr
                     )
                 else:
                     keogh = _keogh_terms(
                         a, env_lo[slot], env_up[slot], terms, zero, d, thr
                     )
                 if keogh > thr:
+                    continue
+                # The reverse bound pays on univariate series (GunPoint 1.14x
+                # faster), not on many channels (JapaneseVowels 1.09x slower).
+                if (
+                    full_band
+                    and d == 1
+                    and _keogh_reverse(tvt, to[t], b.shape[0], qlo, qhi) > thr
+                ):
                     continue
                 acc = 0.0
                 tail[n] = 0.0
@@ -979,7 +1093,9 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                     rest -= lbch[k]
                     ck = _dtw_rows(
                         a,
-                        b,
+                        tvt,
+                        to[t],
+                        b.shape[0],
                         k,
                         k + 1,
                         r,
@@ -994,7 +1110,9 @@ def nearest_template(qv, qo, tv, to, radius, frac, independent, exclude, row0, r
                         cost = np.inf
                         break
             else:
-                cost = _dtw_rows(a, b, zero, d, r, thr, tail, prev, curr, cbuf)
+                cost = _dtw_rows(
+                    a, tvt, to[t], b.shape[0], zero, d, r, thr, tail, prev, curr, cbuf
+                )
             if cost == np.inf:
                 continue
             dist = np.sqrt(cost)

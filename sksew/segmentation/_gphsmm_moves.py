@@ -20,13 +20,34 @@ changes only:
   the class sequence, so its count gain is 0.
 * **Lengths.** Only the segments whose length changes enter.
 
+A merge-and-shift ``(dst, src, delta)`` moves the segments of the shift
+``(src, src, delta)``; its statistics are the shift's with those of ``src``
+added to ``dst``. So a round computes the moved statistics once per
+``(src, delta)``, for all of them in one vectorised pass (the bounds check of
+``moved`` on a row per shift, one statistics pass with a row per shift and
+class it changes), and each merge-and-shift variant adds one pooled row; the
+GP evidence of every row is one batched call. What is left per candidate in
+Python is a few dictionary operations.
+
+A merge-and-shift's pooled row is solved only if it can win: its gain is at
+most the same sum with the pooled evidence replaced by
+:func:`pooled_evidence_bound` (the likelihood at the per-index means, which
+the scatter between two different motions' means brings far down), from the
+statistics alone. When that bound, plus the count gain, is below both the
+acceptance threshold and the best gain scored (the pure merges and shifts are
+always scored), the candidate is left out; its bound is cached like a gain.
+So the move taken is the exhaustive search's (tests check the bound against
+every exact gain and the pruned search against the exhaustive one, round by
+round).
+
 Gains are cached between rounds and dropped only when a move changes a class
 they depend on. All pure merges and all pure shifts are scored every round;
 the merge-and-shift variants only for the ``max(10, L)`` pairs with the best
 pure-merge gain (``L`` classes with frames; the pure-merge gain is cheap), so a
 round costs ``O(L)`` GP solves after the first, not ``O(L^3)``. With at most 5
 classes in use every pair is scored: the search is the brute force's, move for
-move (ties go to the candidate the brute-force loop meets first).
+move (ties go to the candidate the brute-force loop meets first). Every gain
+is exact (the tests compare each with a full recomputation).
 """
 
 import numpy as np
@@ -34,7 +55,12 @@ from scipy.special import gammaln
 
 from sksew.segmentation._gphsmm_kernels import segment_statistics
 
-__all__ = ["MoveSearch", "log_evidence_stack", "merge_count_gains"]
+__all__ = [
+    "MoveSearch",
+    "log_evidence_stack",
+    "merge_count_gains",
+    "pooled_evidence_bound",
+]
 
 # Shift offsets of the moves, in frames.
 DELTAS = (-2, -1, 1, 2)
@@ -86,41 +112,92 @@ def merge_count_gains(trans, start, end, active, eps):
     n = len(active)
     rows = _row_term(T, n_columns, eps)
     row_sums = T.sum(axis=1)
-    gains = np.zeros((n, n))
-    for x in range(n):
-        ys = np.arange(x + 1, n)
-        if ys.size == 0:
-            break
-        # Every row r: columns x and y pool (rows x and y handled below).
-        col = _pair_term(T[:, x][:, None], T[:, ys], eps)  # (r, y)
-        other = col.sum(axis=0) - col[x] - col[ys, np.arange(ys.size)]
-        # Rows x and y pool into one row whose columns x and y pool as well.
-        merged = T[x][None, :] + T[ys]  # (y, c)
-        pooled = merged[:, x] + merged[np.arange(ys.size), ys]
-        cells = gammaln(merged + eps) - gammaln(eps)
-        cell_sum = (
-            cells.sum(axis=1)
-            - cells[:, x]
-            - cells[np.arange(ys.size), ys]
-            + gammaln(pooled + eps)
-            - gammaln(eps)
+    # Every pair (x, y) at once: arrays indexed [x, y] or [r, x, y].
+    X, Y = np.arange(n)[:, None], np.arange(n)[None, :]
+    # col[r, x, y]: columns x and y of row r pool.
+    col = _pair_term(T[:, :, None], T[:, None, :], eps)
+    # Every row r but x and y (those two pool into one row, below).
+    other = col.sum(axis=0) - col[X, X, Y] - col[Y, X, Y]
+    # Rows x and y pool into one row whose columns x and y pool as well.
+    merged = T[:, None, :] + T[None, :, :]  # (x, y, c)
+    at_x, at_y = merged[X, Y, X], merged[X, Y, Y]
+    cells = gammaln(merged + eps) - gammaln(eps)
+    cell_sum = (
+        cells.sum(axis=2)
+        - cells[X, Y, X]
+        - cells[X, Y, Y]
+        + gammaln(at_x + at_y + eps)
+        - gammaln(eps)
+    )
+    merged_row = (
+        gammaln(n_columns * eps)
+        - gammaln(row_sums[:, None] + row_sums[None, :] + n_columns * eps)
+        + cell_sum
+    )
+    g = (
+        other
+        + merged_row
+        - rows[:, None]
+        - rows[None, :]
+        + _pair_term(s[:, None], s[None, :], eps)
+        + _pair_term(e[:, None], e[None, :], eps)
+    )
+    # The upper triangle, mirrored: both names give the same counts.
+    upper = np.triu(g, k=1)
+    return upper + upper.T
+
+
+def pooled_evidence_bound(counts_a, sums_a, sumsq_a, counts_b, sums_b, sumsq_b, beta):
+    """Upper bound on the GP evidence of classes A and B pooled, per pair.
+
+    The evidence ``log p(Y)`` of a class is at most ``log p(Y | f)`` at the
+    best ``f`` (``p(Y) = E_prior[p(Y | f)]``), i.e. the likelihood at the
+    per-index means. For the pooled frames that is the sum over both classes
+    minus ``0.5 beta sum_k n_A n_B / (n_A + n_B) |m_A - m_B|^2`` (the scatter
+    between the two means at index k). A bound, computed from the
+    per-index statistics alone in ``O(K D)``: it lets the moves skip the
+    solve of a pooled class that cannot win. Two different motions pooled
+    pay the scatter between their means, which the bound sees; the GP's
+    Occam factor, which it leaves out, is its slack.
+
+    Parameters
+    ----------
+    counts_a, sums_a, sumsq_a : ndarray of shape (n, K), (n, K, D), (n, K)
+        Statistics of A, one row per pair (as :func:`log_evidence_stack`).
+    counts_b, sums_b, sumsq_b : ndarray
+        The same for B.
+    beta : float
+        Noise precision.
+
+    Returns
+    -------
+    bound : ndarray of shape (n,)
+        At least the evidence of every pooled pair.
+    """
+    n_features = sums_a.shape[2]
+    total = 0.0
+    means = []
+    for counts, sums, sumsq in (
+        (counts_a, sums_a, sumsq_a),
+        (counts_b, sums_b, sumsq_b),
+    ):
+        seen = counts > 0
+        safe = np.where(seen, counts, 1.0)
+        mean = sums / safe[:, :, None]
+        scatter = np.where(
+            seen, np.maximum(sumsq - counts * np.sum(mean**2, axis=2), 0.0), 0.0
         )
-        merged_row = (
-            gammaln(n_columns * eps)
-            - gammaln(row_sums[x] + row_sums[ys] + n_columns * eps)
-            + cell_sum
+        total = total + (
+            -0.5 * n_features * np.log(2.0 * np.pi / beta) * counts.sum(axis=1)
+            - 0.5 * beta * scatter.sum(axis=1)
         )
-        g = (
-            other
-            + merged_row
-            - rows[x]
-            - rows[ys]
-            + _pair_term(s[x], s[ys], eps)
-            + _pair_term(e[x], e[ys], eps)
-        )
-        gains[x, ys] = g
-        gains[ys, x] = g
-    return gains
+        means.append(mean)
+    both = (counts_a > 0) & (counts_b > 0)
+    weight = np.where(both, counts_a * counts_b, 0.0) / np.where(
+        both, counts_a + counts_b, 1.0
+    )
+    between = np.sum(weight * np.sum((means[0] - means[1]) ** 2, axis=2), axis=1)
+    return total - 0.5 * beta * between
 
 
 def log_evidence_stack(counts, sums, sumsq, kernel, beta):
@@ -220,6 +297,8 @@ class MoveSearch:
         self.evidence = self._evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
+        self._bounds = {}  # the same for the upper bounds of unscored ones
+        self._count_gain = None  # (active classes, merge_count_gains of them)
 
     def _evidence(self, counts, sums, sumsq):
         if self.compiled:
@@ -260,9 +339,9 @@ class MoveSearch:
     def _depends(self, src, dst):
         """Classes a move of ``src`` onto ``dst`` reads: both and the classes
         of the segments just before the ``src`` segments."""
-        pk = self.pk
-        is_src = np.flatnonzero((pk.classes == src) & ~pk.first)
-        return frozenset({int(src), int(dst), *pk.classes[is_src - 1].tolist()})
+        # The transition counts into `src`, by the class before (rows).
+        before = np.flatnonzero(self.stats.trans[:, src] > 0)
+        return frozenset({int(src), int(dst), *before.tolist()})
 
     def _changed(self, moved):
         starts, lengths, classes = moved
@@ -271,69 +350,201 @@ class MoveSearch:
             (starts != pk.starts) | (lengths != self.lengths) | (classes != pk.classes)
         )
 
-    def _moved_statistics(self, moved, changed):
-        """Class statistics after a move, only for the classes it touches."""
-        pk, s = self.pk, self.chain.settings
-        starts, lengths, classes = moved
-        touched = np.unique(np.concatenate((pk.classes[changed], classes[changed])))
-        counts = self.stats.counts[touched].copy()
-        sums = self.stats.sums[touched].copy()
-        sumsq = self.stats.sumsq[touched].copy()
-        for seg, sign in (
-            ((pk.starts, self.lengths, pk.classes), -1.0),
-            ((starts, lengths, classes), 1.0),
+    def _moved_all(self, srcs, deltas):
+        """:meth:`_PackedSegments.moved` for many shifts ``(src, src, delta)``
+        at once: starts and lengths of shape (n, n_segments) and whether a
+        bound-keeping version exists, row by row as ``moved`` decides it."""
+        pk, lengths = self.pk, self.lengths
+        deltas = deltas[:, None]
+        move = (pk.classes[None, :] == srcs[:, None]) & ~pk.first[None, :]
+        found = np.zeros(len(srcs), dtype=bool)
+        taken = np.zeros_like(move)
+        for _ in range(4):
+            # Moving start j changes the lengths of segments j - 1 and j only.
+            shift = deltas * move
+            new = lengths - shift
+            new[:, :-1] += shift[:, 1:]
+            bad = (new < pk.kmin) | (new > pk.kmax)
+            ok = ~bad.any(axis=1) & ~found
+            taken[ok] = move[ok]
+            found |= ok
+            if found.all():
+                break
+            # Drop the moves that break a bound of the segment or its predecessor.
+            drop = bad.copy()
+            drop[:, :-1] |= bad[:, 1:]
+            move &= ~drop
+        shift = deltas * taken
+        new_lengths = lengths - shift
+        new_lengths[:, :-1] += shift[:, 1:]
+        return pk.starts + shift, new_lengths, found
+
+    def _shift_gains(self, keys, floor=None, extra=None):
+        """Gains, without the count term, of the moves ``(dst, src, delta)``
+        with a shift (cached); ``-inf`` when no bound-keeping version exists.
+
+        A merge-and-shift onto ``dst`` moves the segments of the shift
+        ``(src, src, delta)``: its statistics are the shift's, with those of
+        ``src`` added to ``dst``. So the moved statistics are computed once
+        per ``(src, delta)``, for all of them together (one statistics pass
+        with a row per shift and class it touches), and every candidate adds
+        one pooled row at most; the GP evidence of all rows is one batched
+        call.
+
+        With `floor` (and `extra`, the count gain of every key), a
+        merge-and-shift whose upper bound (:func:`pooled_evidence_bound`)
+        plus count gain is below `floor` is not scored: its gain is ``None``.
+        Pure shifts are always scored.
+        """
+        pending = []
+        cut = None if floor is None else floor - self._margin()
+        for key in dict.fromkeys(keys):
+            if key in self._shifts:
+                continue
+            if cut is not None and key in self._bounds:
+                if self._bounds[key][0] + extra[key] < cut:
+                    continue
+            pending.append(key)
+        if pending:
+            self._score(pending, cut, extra)
+        return [self._shifts[k][0] if k in self._shifts else None for k in keys]
+
+    def _margin(self):
+        """Rounding allowance of the bounds, far below any real slack."""
+        return 1e-8 * (1.0 + float(np.abs(self.evidence).sum()))
+
+    def _score(self, pending, cut, extra):
+        pk, st, s = self.pk, self.stats, self.chain.settings
+        n_classes = self.n_classes
+        base_of = {}
+        for _, src, delta in pending:
+            base_of.setdefault((src, delta), len(base_of))
+        srcs = np.array([b[0] for b in base_of], dtype=np.int64)
+        deltas = np.array([b[1] for b in base_of], dtype=np.int64)
+        starts, lengths, found = self._moved_all(srcs, deltas)
+        changed = (starts != pk.starts) | (lengths != self.lengths)
+        changed &= found[:, None]
+        # Rows: (shift, class) for the classes a shift changes and its `src`.
+        touched = np.zeros((len(srcs), n_classes), dtype=bool)
+        b_idx, seg = np.nonzero(changed)
+        touched[b_idx, pk.classes[seg]] = True
+        touched[np.arange(len(srcs)), srcs] = True
+        touched &= found[:, None]
+        row_base, row_class = np.nonzero(touched)
+        row_of = np.full(touched.shape, -1)
+        row_of[row_base, row_class] = np.arange(len(row_base))
+        seg_rows = row_of[b_idx, pk.classes[seg]]
+        counts = st.counts[row_class]
+        sums = st.sums[row_class]
+        sumsq = st.sumsq[row_class]
+        for seg_starts, seg_lengths, sign in (
+            (pk.starts[seg], self.lengths[seg], -1.0),
+            (starts[b_idx, seg], lengths[b_idx, seg], 1.0),
         ):
             part = segment_statistics(
                 self.chain.packed,
-                *(np.ascontiguousarray(arr[changed]) for arr in seg),
-                s.n_classes,
+                np.ascontiguousarray(seg_starts),
+                np.ascontiguousarray(seg_lengths),
+                np.ascontiguousarray(seg_rows),
+                len(row_base),
                 s.max_length,
             )
-            counts += sign * part[0][touched]
-            sums += sign * part[1][touched]
-            sumsq += sign * part[2][touched]
+            counts += sign * part[0]
+            sums += sign * part[1]
+            sumsq += sign * part[2]
         empty = counts <= 0.5
         sums[empty] = 0.0
         sumsq[empty] = 0.0
-        return touched, counts, sums, sumsq
-
-    def _shift_gains(self, keys):
-        """Gains, without the count term, of the moves ``(dst, src, delta)``
-        with a shift (cached); ``-inf`` when no bound-keeping version exists.
-        The GP evidence of all the classes they touch is one batched call."""
         log_len = self.chain.log_len
-        pending, blocks = [], []
-        for key in keys:
-            if key in self._shifts or key in pending:
-                continue
+        free = changed & pk.free[None, :]
+        length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
+        length_gain = length_gain.sum(axis=1)
+        values = self._evidence(counts, sums, sumsq)
+        change = values - self.evidence[row_class]
+        shift_gain = length_gain + np.bincount(
+            row_base, weights=change, minlength=len(srcs)
+        )
+        # The classes a shift reads: `src`, those of the segments just before
+        # the moving ones, and those it changes.
+        changes = [set() for _ in base_of]
+        for b, c in zip(row_base.tolist(), row_class.tolist()):
+            changes[b].add(c)
+        reads = {}
+        depends = []
+        for src, _ in base_of:
+            if src not in reads:
+                reads[src] = self._depends(src, src)
+            depends.append(reads[src] | changes[len(depends)])
+        for key in pending:
             dst, src, delta = key
-            depends = self._depends(src, dst)
-            moved = self.pk.moved(src, dst, delta, self.lengths)
-            if moved is None:
-                self._shifts[key] = (-np.inf, depends)
-                continue
-            changed = self._changed(moved)
-            touched, counts, sums, sumsq = self._moved_statistics(moved, changed)
-            free = changed & self.pk.free
-            length_gain = float(
-                np.sum(log_len[moved[1][free]]) - np.sum(log_len[self.lengths[free]])
+            b = base_of[(src, delta)]
+            if not found[b]:
+                self._shifts[key] = (-np.inf, depends[b] | {int(dst)})
+            elif dst == src:
+                self._shifts[key] = (float(shift_gain[b]), depends[b])
+        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
+        if not merges:
+            return
+        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
+        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
+        src_row = row_of[m_base, srcs[m_base]]
+        dst_row = row_of[m_base, m_dst]
+        has = dst_row >= 0
+        dst_stats = (
+            np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
+            np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
+            np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
+        )
+        src_stats = (counts[src_row], sums[src_row], sumsq[src_row])
+        # `src` empties into `dst`; the other touched classes as shifted.
+        rest = (
+            shift_gain[m_base]
+            - change[src_row]
+            - np.where(has, change[np.maximum(dst_row, 0)], 0.0)
+            - self.evidence[srcs[m_base]]
+            - self.evidence[m_dst]
+        )
+        scored = np.arange(len(merges))
+        if cut is not None:
+            # The best shift scored so far raises the floor.
+            shift_best = [
+                self._shifts[k][0]
+                for k in pending
+                if k[0] == k[1] and k in self._shifts
+            ]
+            cut = max([cut] + [g - self._margin() for g in shift_best])
+            bound = rest + pooled_evidence_bound(
+                *src_stats, *dst_stats, float(self.chain.beta)
             )
-            base = length_gain - float(np.sum(self.evidence[touched]))
-            pending.append(key)
-            blocks.append((counts, sums, sumsq, base, depends | set(touched.tolist())))
-        if pending:
-            values = self._evidence(
-                np.concatenate([b[0] for b in blocks]),
-                np.concatenate([b[1] for b in blocks]),
-                np.concatenate([b[2] for b in blocks]),
-            )
-            split = np.cumsum([len(b[0]) for b in blocks])[:-1]
-            for key, part, block in zip(pending, np.split(values, split), blocks):
-                self._shifts[key] = (float(np.sum(part)) + block[3], block[4])
-        return [self._shifts[k][0] for k in keys]
+            bound = bound.tolist()
+            keep = []
+            for i, key in enumerate(merges):
+                if bound[i] + extra[key] < cut:
+                    self._bounds[key] = (bound[i], depends[m_base[i]] | {key[0]})
+                else:
+                    keep.append(i)
+            scored = np.array(keep, dtype=np.int64)
+            if scored.size == 0:
+                return
+        pooled = self._evidence(
+            src_stats[0][scored] + dst_stats[0][scored],
+            src_stats[1][scored] + dst_stats[1][scored],
+            src_stats[2][scored] + dst_stats[2][scored],
+        )
+        for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
+            key = merges[i]
+            self._bounds.pop(key, None)
+            self._shifts[key] = (value, depends[m_base[i]] | {key[0]})
 
-    def gains(self):
+    def gains(self, floor=None):
         """Gain of every candidate scored this round.
+
+        Parameters
+        ----------
+        floor : float or None
+            Leave out the merge-and-shift candidates whose upper bound is
+            below ``max(floor, every gain scored)``: none of them can be the
+            best candidate or exceed `floor`. ``None`` scores them all.
 
         Returns
         -------
@@ -342,7 +553,13 @@ class MoveSearch:
         """
         st = self.stats
         active = np.flatnonzero(st.counts.sum(axis=1) > 0)
-        count_gain = merge_count_gains(st.trans, st.start, st.end, active, self.eps)
+        # A shift keeps the class sequence: the count gains stay until a merge.
+        if self._count_gain is None or not np.array_equal(self._count_gain[0], active):
+            self._count_gain = (
+                active,
+                merge_count_gains(st.trans, st.start, st.end, active, self.eps),
+            )
+        count_gain = self._count_gain[1]
         merged = self._merge_evidence(active)
         out = {}
         pairs = []
@@ -362,17 +579,20 @@ class MoveSearch:
         pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
         if self.n_shift_pairs is not None:
             pairs = pairs[: max(self.n_shift_pairs, len(active))]
-        counted = []
+        extra = dict.fromkeys(shifts, 0.0)
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
                 for delta in DELTAS:
-                    shifts.append((int(active[a]), int(active[b]), delta))
-                    counted.append(count_gain[a, b])
-        values = self._shift_gains(shifts)
-        n_pure = len(shifts) - len(counted)
-        counted = [0.0] * n_pure + counted
-        for key, value, extra in zip(shifts, values, counted):
-            out[key] = value + extra
+                    extra[(int(active[a]), int(active[b]), delta)] = count_gain[a, b]
+        if floor is not None:
+            floor = max(
+                [floor, *out.values()]
+                + [self._shifts[k][0] + extra[k] for k in extra if k in self._shifts]
+            )
+        keys = list(extra)
+        for key, value in zip(keys, self._shift_gains(keys, floor, extra)):
+            if value is not None:
+                out[key] = value + extra[key]
         return out
 
     def best(self, threshold):
@@ -381,7 +601,7 @@ class MoveSearch:
         Ties go to the candidate the brute-force loop meets first (lowest
         ``dst``, then ``src``, then ``delta``).
         """
-        gains = self.gains()
+        gains = self.gains(floor=threshold)
         if not gains:
             return None, None
         key = max(gains, key=lambda k: (gains[k], -k[0], -k[1], -k[2]))
@@ -419,3 +639,6 @@ class MoveSearch:
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.
         self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & touched)}
+        self._bounds = {k: v for k, v in self._bounds.items() if not (v[1] & touched)}
+        if src != dst:
+            self._count_gain = None
