@@ -23,7 +23,7 @@ from sksew.segmentation._gphsmm_kernels import (
     segment_statistics,
     viterbi,
 )
-from sksew.segmentation._gphsmm_moves import MoveSearch
+from sksew.segmentation._gphsmm_moves import MoveSearch, SplitSearch
 from sksew.utils._trials import pack_trials
 
 __all__ = [
@@ -41,6 +41,8 @@ __all__ = [
 
 # Smoothing of the start, transition and end counts (Nakamura et al. 2017).
 EPS = 0.1
+# Split moves per move round (each must raise the joint).
+MAX_SPLITS = 2
 # Search range of the learnt noise precision (beta="auto"), standardised units.
 BETA_RANGE = (1e-2, 1e4)
 # Starting value of the learnt noise precision (the original work's beta).
@@ -618,8 +620,8 @@ class GibbsChain:
         lengths = pk.lengths(pk.starts)
         return self._log_joint_of(pk, lengths, self._statistics())[0]
 
-    def merge_classes(self):
-        """Greedy class-merge and boundary-shift moves that raise the joint.
+    def merge_classes(self, split=True):
+        """Greedy class-merge, boundary-shift and split moves that raise the joint.
 
         A candidate renames class ``b`` to ``a`` (or keeps ``a = b``) and moves
         the starts of its segments by ``delta`` frames in ``-2..2``; the best
@@ -628,7 +630,16 @@ class GibbsChain:
         statistics of the classes they touch
         (:class:`~sksew.segmentation._gphsmm_moves.MoveSearch`); all merges
         and shifts are scored, the merge-and-shift variants for the best-ranked
-        pairs.
+        pairs. When none raises the joint and `split` is set, the split moves
+        (:class:`~sksew.segmentation._gphsmm_moves.SplitSearch`: a class in
+        use becomes two while another pair pools, or into an empty class) are
+        scored, the best taken if it raises the joint, and the greedy moves
+        resume.
+
+        Parameters
+        ----------
+        split : bool, default=True
+            Whether to try the split moves.
 
         Returns
         -------
@@ -641,12 +652,22 @@ class GibbsChain:
         search = MoveSearch(self, pk, lengths, stats, EPS)
         # The search has every class's evidence; no GP solve is repeated here.
         current, _ = self._log_joint_of(pk, lengths, stats, (stats, search.evidence))
-        n_moves = 0
-        for _ in range(self.settings.n_classes * 2):
-            key, gain = search.best(1e-9 * max(1.0, abs(current)))
+        n_moves, n_splits = 0, 0
+        for _ in range(self.settings.n_classes * 2 + MAX_SPLITS):
+            threshold = 1e-9 * max(1.0, abs(current))
+            key, gain = search.best(threshold)
             if key is None:
-                break
-            search.apply(key, self._candidate_stats)
+                if not split or n_splits == MAX_SPLITS:
+                    break
+                move = SplitSearch(self, search).best(threshold)
+                if move is None:
+                    break
+                gain, pk, lengths, stats, _ = move
+                # A split changes the segments: the search starts afresh.
+                search = MoveSearch(self, pk, lengths, stats, EPS)
+                n_splits += 1
+            else:
+                search.apply(key, self._candidate_stats)
             current += gain
             n_moves += 1
         if n_moves:

@@ -196,7 +196,7 @@ def test_incremental_gains_equal_full_recomputation(units_task, seed):
 def test_moves_equal_brute_force(units_task, seed, n_classes):
     chain = _chain(units_task, seed, n_classes=n_classes)
     fast, brute = copy.deepcopy(chain), copy.deepcopy(chain)
-    n_fast = fast.merge_classes()
+    n_fast = fast.merge_classes(split=False)
     n_brute = _brute_force_moves(brute)
     assert n_fast == n_brute > 0
     for a, b in zip(fast.segs, brute.segs):
