@@ -630,11 +630,11 @@ class GibbsChain:
         statistics of the classes they touch
         (:class:`~sksew.segmentation._gphsmm_moves.MoveSearch`); all merges
         and shifts are scored, the merge-and-shift variants for the best-ranked
-        pairs. When none raises the joint and `split` is set, the split moves
+        pairs. With `split`, the split moves come first
         (:class:`~sksew.segmentation._gphsmm_moves.SplitSearch`: a class in
-        use becomes two while another pair pools, or into an empty class) are
-        scored, the best taken if it raises the joint, and the greedy moves
-        resume.
+        use becomes two while another pair pools, or into an empty class):
+        the best is taken if it raises the joint, and tried again after it
+        (at most `MAX_SPLITS`), before the greedy moves.
 
         Parameters
         ----------
@@ -653,21 +653,26 @@ class GibbsChain:
         # The search has every class's evidence; no GP solve is repeated here.
         current, _ = self._log_joint_of(pk, lengths, stats, (stats, search.evidence))
         n_moves, n_splits = 0, 0
+        # The split moves are tried first (the greedy moves can climb away
+        # from a split that would pay), and again after a split is taken.
+        try_split = split
         for _ in range(self.settings.n_classes * 2 + MAX_SPLITS):
             threshold = 1e-9 * max(1.0, abs(current))
-            key, gain = search.best(threshold)
-            if key is None:
-                if not split or n_splits == MAX_SPLITS:
-                    break
+            move = None
+            if try_split:
                 move = SplitSearch(self, search).best(threshold)
-                if move is None:
+            if move is None:
+                try_split = False
+                key, gain = search.best(threshold)
+                if key is None:
                     break
+                search.apply(key, self._candidate_stats)
+            else:
                 gain, pk, lengths, stats, _ = move
                 # A split changes the segments: the search starts afresh.
                 search = MoveSearch(self, pk, lengths, stats, EPS)
                 n_splits += 1
-            else:
-                search.apply(key, self._candidate_stats)
+                try_split = n_splits < MAX_SPLITS
             current += gain
             n_moves += 1
         if n_moves:

@@ -998,20 +998,27 @@ class SplitSearch:
         pk, lengths, st = search.pk, search.lengths, search.stats
         frames = st.counts.sum(axis=1)
         active = np.flatnonzero(frames > 0)
+        # Partitions of the classes worst explained (evidence per frame),
+        # cuts of the classes with the longest segments (mean length).
         per_frame = search.evidence[active] / frames[active]
-        order = active[np.argsort(per_frame, kind="stable")]
+        n_segs = np.bincount(pk.classes, minlength=len(frames))[active]
+        mean_length = frames[active] / np.maximum(n_segs, 1)
+        plans = [
+            (active[np.argsort(per_frame, kind="stable")], "partition"),
+            (active[np.argsort(-mean_length, kind="stable")], "cut"),
+        ]
         if self.n_classes is not None:
-            order = order[: self.n_classes]
+            plans = [(order[: self.n_classes], kind) for order, kind in plans]
         packed, n_index = self.chain.packed, st.counts.shape[1]
         lo = int(pk.kmin.min())
         splits = {}  # the segments split -> (2-means groups, aligned cuts)
         seen = set()
         out = []
-        for c in order.tolist():
+        for c, kind in [(c, kind) for order, kind in plans for c in order.tolist()]:
             for kept, freed, pooled in self._frees(c):
-                if (kept, freed, pooled) in seen:
+                if (kept, freed, pooled, kind) in seen:
                     continue
-                seen.add((kept, freed, pooled))
+                seen.add((kept, freed, pooled, kind))
                 classes = pk.classes.copy()
                 if pooled is not None:
                     classes[classes == pooled[1]] = pooled[0]
@@ -1023,11 +1030,11 @@ class SplitSearch:
                     kept,
                     pooled if pooled is not None and kept in pooled else None,
                 )
-                if which not in splits:
-                    splits[which] = self._split_segments(
-                        packed, pk.starts[select], lengths[select], n_index, lo
+                if (which, kind) not in splits:
+                    splits[(which, kind)] = self._split_segments(
+                        packed, pk.starts[select], lengths[select], n_index, lo, kind
                     )
-                group, cuts = splits[which]
+                group, cuts = splits[(which, kind)]
                 if group is not None:
                     part = classes.copy()
                     part[np.flatnonzero(select)[group]] = freed
@@ -1043,13 +1050,14 @@ class SplitSearch:
         return out
 
     @staticmethod
-    def _split_segments(packed, starts, lengths, n_index, min_length):
-        """The 2-means groups of some segments and, for each starting cut,
-        their aligned cuts."""
+    def _split_segments(packed, starts, lengths, n_index, min_length, kind):
+        """The 2-means groups of some segments (``kind="partition"``) or, for
+        each starting cut, their aligned cuts (``"cut"``)."""
         curves, mask = _segment_curves(packed, starts, lengths, n_index)
-        group = two_means(curves, mask)
+        if kind == "partition":
+            return two_means(curves, mask), []
         hi = int(lengths.max()) - min_length
-        cuts = []
+        group, cuts = None, []
         if hi >= min_length:
             grid = np.unique(np.linspace(min_length, hi, N_CUTS + 2)[1:-1].round())
             grid = grid.astype(np.int64)

@@ -13,12 +13,14 @@ from sksew.segmentation._gphsmm_gibbs import (
     EPS,
     GibbsChain,
     SamplerSettings,
+    Segments,
     _count_log_prob,
     _relabel_counts,
 )
 from sksew.segmentation._gphsmm_moves import (
     N_SHIFT_PAIRS,
     MoveSearch,
+    SplitSearch,
     log_evidence_stack,
     merge_count_gains,
     pooled_evidence_bound,
@@ -382,3 +384,134 @@ def test_pruned_search_takes_the_moves_of_the_exhaustive_one(
         assert gain == pytest.approx(every[best_key], rel=1e-12, abs=1e-9)
         search.apply(key, chain._candidate_stats)
     assert n_unscored > 0
+
+
+# -- split moves ----------------------------------------------------------------
+# Three motions of 8 frames; in the constructed trials A is always followed by B.
+_MOTIONS = {
+    "A": 1.5 * np.sin(np.linspace(0.0, np.pi, 8)),
+    "B": np.linspace(1.0, -1.0, 8),
+    "C": -1.5 * np.sin(np.linspace(0.0, np.pi, 8)) + 0.5,
+}
+
+
+def _constructed(order, segment_classes, n_trials=6, seed=0):
+    """Trials of the motions in `order` (repeated), and a chain loaded with
+    the segmentation `segment_classes(trial)`: a list of ``(n_motions,
+    class)`` per segment, covering `order` in turn."""
+    rng = np.random.default_rng(seed)
+    X, truth = [], []
+    for _ in range(n_trials):
+        frames = np.concatenate([_MOTIONS[m] for m in order * 2])
+        X.append((frames + 0.05 * rng.normal(size=frames.shape))[:, None])
+        truth.append(np.repeat([ord(m) for m in order * 2], 8))
+    model = GPHSMMSegmenter(
+        3, min_length=4, max_length=20, mean_length=8, use_velocity=False
+    )
+    model._resolve_settings(None)
+    trials, _ = model._check_input(X, reset=True)
+    trials = model._prepare(trials)
+    model._fit_scaling(trials)
+    settings = SamplerSettings(
+        n_classes=3, min_length=model.min_length_, max_length=model.max_length_,
+        mean_length=model.mean_length_, theta=model._check_theta(), beta=10.0,
+        variance_as_std=False, max_iter=5, tol=0.0, block_length=1000,
+        merge_classes=True,
+    )  # fmt: skip
+    chain = GibbsChain(model._features(trials), model._bounds(trials), settings, 0)
+    segments = []
+    for t in range(n_trials):
+        spec = segment_classes(t)
+        lengths = np.array([8 * n for n, _ in spec])
+        starts = np.r_[0, np.cumsum(lengths)[:-1]]
+        classes = np.array([c for _, c in spec])
+        segments.append(Segments(starts, lengths, classes))
+    chain.load(segments)
+    return chain, truth
+
+
+def _two_in_one_segment(t):
+    # A+B as one segment of class 0; C alternates between classes 1 and 2.
+    return [(2, 0), (1, 1 + t % 2), (2, 0), (1, 2 - t % 2)]
+
+
+def _two_in_one_class(t):
+    # A and B both class 0; C alternates between classes 1 and 2.
+    return [(1, 0), (1, 0), (1, 1 + t % 2), (1, 0), (1, 0), (1, 2 - t % 2)]
+
+
+def _correct(t):
+    return [(1, 0), (1, 1), (1, 2)] * 2
+
+
+def _split_search(chain):
+    return SplitSearch(chain, _search(chain, n_shift_pairs=N_SHIFT_PAIRS), None)
+
+
+@pytest.mark.parametrize(
+    "case", [_two_in_one_segment, _two_in_one_class, "units"], ids=str
+)
+def test_split_gains_equal_full_recomputation(units_task, case):
+    """Every split proposal's gain to 1e-9 of the joint recomputed from
+    scratch; the proposals are valid segmentations of the same frames."""
+    if case == "units":
+        chain = _chain(units_task, 0, n_classes=6)
+    else:
+        chain, _ = _constructed(["A", "B", "C"], case)
+    split = _split_search(chain)
+    pk, lengths = split.search.pk, split.search.lengths
+    st = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
+    current, _ = chain._log_joint_of(pk, lengths, st)
+    proposals = split.proposals()
+    kinds = {name[0] for name, *_ in proposals}
+    assert kinds == {"partition", "cut"}
+    labels = np.concatenate(chain.labels())
+    for name, new_pk, new_lengths in proposals:
+        assert_allclose(new_pk.lengths(new_pk.starts), new_lengths)
+        assert np.all(new_lengths >= new_pk.kmin) and np.all(new_lengths <= new_pk.kmax)
+        # The segments tile the frames, as the current ones do.
+        frames = np.concatenate(
+            [np.arange(a, a + n) for a, n in zip(new_pk.starts, new_lengths)]
+        )
+        np.testing.assert_array_equal(frames, np.arange(len(labels)))
+        gain, _ = split.gain(new_pk, new_lengths)
+        full_stats = chain._packed_stats(
+            new_pk, new_pk.starts, new_lengths, new_pk.classes
+        )
+        full, _ = chain._log_joint_of(new_pk, new_lengths, full_stats)
+        assert abs(gain - (full - current)) <= 1e-9 * max(1.0, abs(current)), name
+
+
+@pytest.mark.parametrize("case", [_two_in_one_segment, _two_in_one_class], ids=str)
+def test_split_move_leaves_the_mode(case):
+    """Two motions in one class (or one segment) and one motion in two
+    classes: the moves end at the true segmentation, through a split."""
+    chain, truth = _constructed(["A", "B", "C"], case)
+    no_split = copy.deepcopy(chain)
+    before = chain.log_joint()
+    assert chain.merge_classes() > 0
+    assert chain.log_joint() > before
+    assert frame_accuracy_score(truth, chain.labels()) == 1.0
+    # Without the split the greedy moves cannot get there.
+    no_split.merge_classes(split=False)
+    assert frame_accuracy_score(truth, no_split.labels()) < 1.0
+
+
+def test_split_move_leaves_a_correct_segmentation_untouched():
+    chain, truth = _constructed(["A", "B", "C"], _correct)
+    before = [seg.labels() for seg in chain.segs]
+    assert _split_search(chain).best(1e-9) is None
+    chain.merge_classes()
+    for a, b in zip(before, chain.labels()):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_split_move_is_deterministic_and_draws_nothing():
+    chain, _ = _constructed(["A", "B", "C"], _two_in_one_segment)
+    state = copy.deepcopy(chain.rng.bit_generator.state)
+    twin = copy.deepcopy(chain)
+    assert chain.merge_classes() == twin.merge_classes() > 0
+    for a, b in zip(chain.segs, twin.segs):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+    assert chain.rng.bit_generator.state == state
