@@ -653,6 +653,8 @@ class MoveSearch:
 # -- split moves ------------------------------------------------------------------
 # Cut indices tried per class by the cut split (evenly spaced, exact scores).
 N_CUTS = 6
+# Of those, the alignments (lowest squared error) scored exactly per class.
+N_CUTS_SCORED = 2
 # Classes proposed for a split per round: the worst GP evidence per frame.
 N_SPLIT_CLASSES = 1
 # Lloyd iterations of the 2-means of a class's segments.
@@ -764,6 +766,9 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     -------
     cuts : ndarray of shape (S, n)
         The aligned cuts.
+    error : ndarray of shape (S,)
+        The squared error of each alignment's segments against its means
+        (what the cuts minimise), to rank the alignments cheaply.
     """
     n, n_index, _ = curves.shape
     lengths = mask.sum(axis=1)
@@ -820,11 +825,13 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
         ok = (m >= min_length) & (t_len >= min_length)
         ok = ok[None] & (m <= h_max) & (t_len[None] <= t_max)
         cost = np.where(ok, head_cost + tail_cost, np.inf)
-        best = np.where(ok.any(axis=2), np.argmin(cost, axis=2), cuts)
+        cuttable = ok.any(axis=2)
+        best = np.where(cuttable, np.argmin(cost, axis=2), cuts)
+        error = np.where(cuttable, np.min(cost, axis=2), 0.0).sum(axis=1)
         if np.array_equal(best, cuts):
             break
         cuts = best
-    return cuts
+    return cuts, error
 
 
 def _count_tables(pk, classes, n_classes):
@@ -906,9 +913,12 @@ class SplitSearch:
 
     * **partition**: the segments of ``c`` are cut into two groups by a
       2-means of their per-index curves (:func:`two_means`);
-    * **cut**: every segment of ``c`` is cut in two at one within-segment
-      index (the head keeps ``c``, the tail takes the free class), for a few
-      evenly spaced indices (two motions found as one long segment).
+    * **cut**: every segment of ``c`` is cut in two (the head keeps ``c``,
+      the tail takes the free class), from a few evenly spaced common cuts,
+      each aligned segment by segment (:func:`align_cuts`); the best-fitting
+      alignments are scored (two motions found as one long segment). Only
+      a class whose segments are longer on average than the length prior's
+      mean is cut.
 
     Each proposal is scored by the change of ``log p(X, segmentation)``
     computed from its full statistics (GP evidence of the classes whose
@@ -1003,9 +1013,12 @@ class SplitSearch:
         per_frame = search.evidence[active] / frames[active]
         n_segs = np.bincount(pk.classes, minlength=len(frames))[active]
         mean_length = frames[active] / np.maximum(n_segs, 1)
+        # A cut halves segments: only classes whose segments are longer, on
+        # average, than the length prior's mean are cut.
+        long = mean_length > self.chain.settings.mean_length
         plans = [
             (active[np.argsort(per_frame, kind="stable")], "partition"),
-            (active[np.argsort(-mean_length, kind="stable")], "cut"),
+            (active[long][np.argsort(-mean_length[long], kind="stable")], "cut"),
         ]
         if self.n_classes is not None:
             plans = [(order[: self.n_classes], kind) for order, kind in plans]
@@ -1017,6 +1030,10 @@ class SplitSearch:
         for c, kind in [(c, kind) for order, kind in plans for c in order.tolist()]:
             for kept, freed, pooled in self._frees(c):
                 if (kept, freed, pooled, kind) in seen:
+                    continue
+                if kind == "partition" and pooled is not None and c in pooled:
+                    # Pooling c with y and partitioning again only trades
+                    # segments between the two: the greedy moves' business.
                     continue
                 seen.add((kept, freed, pooled, kind))
                 classes = pk.classes.copy()
@@ -1062,8 +1079,10 @@ class SplitSearch:
             grid = np.unique(np.linspace(min_length, hi, N_CUTS + 2)[1:-1].round())
             grid = grid.astype(np.int64)
             start = np.repeat(grid[:, None], len(starts), axis=1)
-            aligned = align_cuts(curves, mask, start, min_length)
-            cuts = list(zip(grid.tolist(), aligned))
+            aligned, error = align_cuts(curves, mask, start, min_length)
+            # Only the best-fitting alignments are scored exactly.
+            keep = np.argsort(error, kind="stable")[:N_CUTS_SCORED]
+            cuts = [(int(grid[k]), aligned[k]) for k in sorted(keep.tolist())]
         return group, cuts
 
     def gain(self, pk, lengths):
@@ -1076,8 +1095,28 @@ class SplitSearch:
             )[0]
         current = self._current
         stats = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
-        value, _ = chain._log_joint_of(pk, lengths, stats, reference)
-        return value - current, stats
+        # The GP evidence of the classes whose statistics changed, in one
+        # batch; the count and length terms in full.
+        ref = search.stats
+        changed = np.flatnonzero(
+            np.any(stats.counts != ref.counts, axis=1)
+            | np.any(stats.sums != ref.sums, axis=(1, 2))
+            | np.any(stats.sumsq != ref.sumsq, axis=1)
+        )
+        evidence = search.evidence.copy()
+        if changed.size:
+            evidence[changed] = search._evidence(
+                stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
+            )
+        n_classes, eps = stats.counts.shape[0], search.eps
+        value = (
+            evidence.sum()
+            + _row_term(stats.trans, n_classes, eps).sum()
+            + _row_term(stats.start, n_classes, eps)
+            + _row_term(stats.end, n_classes, eps)
+            + chain.log_len[lengths[pk.free]].sum()
+        )
+        return float(value) - current, stats
 
     def best(self, threshold):
         """The best proposal if its gain exceeds `threshold`.
