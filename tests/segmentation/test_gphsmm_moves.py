@@ -1,6 +1,7 @@
 """The incremental class moves of the GP-HSMM against the brute-force search."""
 
 import copy
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -458,6 +459,9 @@ def test_split_gains_equal_full_recomputation(units_task, case):
         chain = _chain(units_task, 0, n_classes=6)
     else:
         chain, _ = _constructed(["A", "B", "C"], case)
+    # Every class long enough to be cut (the prior's mean only gates cuts;
+    # the length prior itself stays the chain's `log_len`).
+    chain.settings = replace(chain.settings, mean_length=0.0)
     split = _split_search(chain)
     pk, lengths = split.search.pk, split.search.lengths
     st = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
