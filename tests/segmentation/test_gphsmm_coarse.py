@@ -172,8 +172,10 @@ def test_factor_one_and_auto_at_low_rates_are_the_input_rate_fit():
 
 def test_coarse_labels_equal_full_rate_labels_on_clean_piecewise_data():
     X, truth = _piecewise()
-    full = _model(coarse_factor=1).fit(X)
-    coarse = _model(coarse_factor=4).fit(X)
+    # 8 sweeps: a coarse restart that leaves a poor mode by a split move
+    # settles its boundaries to the frame in 8 (not in 6).
+    full = _model(coarse_factor=1, max_iter=8).fit(X)
+    coarse = _model(coarse_factor=4, max_iter=8).fit(X)
     assert coarse.coarse_factor_ == 4 and full.coarse_factor_ == 1
     assert frame_accuracy_score(truth, full.labels_) == 1.0
     # The same labels up to the class names.
