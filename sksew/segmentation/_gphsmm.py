@@ -216,6 +216,16 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         since the fixed GP noise gives no reward for fewer classes; the GP
         evidence does. Without the moves, `n_classes` is close to the number
         of classes used rather than a bound on it.
+    split_classes : bool, default=True
+        Whether the move rounds (with `merge_classes`) also try split moves:
+        a class in use becomes two (its segments parted by a 2-means of their
+        curves, or every segment cut in two where its head and tail fit best)
+        while another pair of classes pools, or into an empty class. Taken
+        only when the joint ``log p(X, segmentation)`` rises, like the
+        merges. They leave the mode where two motions share one class (or
+        one segment) while a third takes two classes, which merges and shifts
+        cannot; they cost about 10-40% more fit time on small fits (see the
+        user guide, "How many classes").
     merge_adjacent : bool, default=True
         Whether `segments_` merges neighbouring segments of the same class
         (the paper's post-processing, section VI-D). Labels are unaffected.
@@ -466,6 +476,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             None,
         ],
         "merge_classes": ["boolean"],
+        "split_classes": ["boolean"],
         "merge_adjacent": ["boolean"],
         "smoothing": [
             Interval(Real, 0, None, closed="neither"),
@@ -502,6 +513,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         coarse_factor="auto",
         block_length=None,
         merge_classes=True,
+        split_classes=True,
         merge_adjacent=True,
         smoothing="auto",
         boundary_window="auto",
@@ -527,6 +539,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         self.coarse_factor = coarse_factor
         self.block_length = block_length
         self.merge_classes = merge_classes
+        self.split_classes = split_classes
         self.merge_adjacent = merge_adjacent
         self.smoothing = smoothing
         self.boundary_window = boundary_window
@@ -830,6 +843,7 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
             tol=float(self.tol),
             merge_classes=bool(self.merge_classes),
             length_cv=self.length_cv_,
+            split_classes=bool(self.split_classes),
         )
         rng = check_random_state(self.random_state)
         seeds = rng.randint(np.iinfo(np.int32).max, size=self._n_init)

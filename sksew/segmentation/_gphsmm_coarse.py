@@ -196,6 +196,7 @@ def coarse_problem(features, bounds, settings, factor):
         block_length=max(settings.block_length // factor, 2 * kmax),
         merge_classes=settings.merge_classes,
         length_cv=settings.length_cv,
+        split_classes=settings.split_classes,
     )
     return CoarseProblem(coarse_features, coarse_bounds, coarse_settings, factor)
 

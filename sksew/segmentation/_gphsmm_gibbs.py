@@ -124,6 +124,9 @@ class SamplerSettings:
     length_cv : float or None
         Coefficient of variation of the gamma length prior; ``None`` is the
         Poisson prior in frames (see :func:`length_log_prior`).
+    split_classes : bool
+        Whether the move rounds also try the split moves
+        (:meth:`GibbsChain.merge_classes`).
     """
 
     n_classes: int
@@ -138,6 +141,7 @@ class SamplerSettings:
     block_length: int
     merge_classes: bool
     length_cv: float | None = None
+    split_classes: bool = True
 
     @property
     def learn_beta(self):
@@ -909,7 +913,11 @@ def _run_chain_single_thread(features, bounds, settings, seed, chain_id, verbose
         # Moves after sweeps 1, 2, 4, 8, ... and the last: their cost is
         # amortised over the sweeps.
         scheduled = ((sweep + 1) & sweep) == 0 or sweep + 1 == settings.max_iter
-        n_merged = chain.merge_classes() if settings.merge_classes and scheduled else 0
+        n_merged = (
+            chain.merge_classes(split=settings.split_classes)
+            if settings.merge_classes and scheduled
+            else 0
+        )
         if settings.learn_beta:
             chain.update_beta()
         ll = chain.log_joint()

@@ -519,3 +519,26 @@ def test_split_move_is_deterministic_and_draws_nothing():
         for x, y in zip(a, b):
             np.testing.assert_array_equal(x, y)
     assert chain.rng.bit_generator.state == state
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+@pytest.mark.parametrize("split_classes", [True, False])
+@pytest.mark.parametrize("coarse_factor", [1, 2])
+def test_split_classes_reaches_every_chain(
+    units_task, monkeypatch, split_classes, coarse_factor
+):
+    X, _ = units_task(0, n_sequences=2)
+    seen = []
+    merge = GibbsChain.merge_classes
+
+    def spy(self, split=True):
+        seen.append(split)
+        return merge(self, split=split)
+
+    monkeypatch.setattr(GibbsChain, "merge_classes", spy)
+    GPHSMMSegmenter(
+        3, min_length=4, max_length=10, mean_length=7, use_velocity=False,
+        max_iter=2, n_init=1, coarse_factor=coarse_factor,
+        split_classes=split_classes, random_state=0,
+    ).fit(X)  # fmt: skip
+    assert seen and set(seen) == {split_classes}
