@@ -913,8 +913,11 @@ def _run_chain_single_thread(features, bounds, settings, seed, chain_id, verbose
         # Moves after sweeps 1, 2, 4, 8, ... and the last: their cost is
         # amortised over the sweeps.
         scheduled = ((sweep + 1) & sweep) == 0 or sweep + 1 == settings.max_iter
+        # No split after the last sweep: the sweeps after a split settle the
+        # boundaries it moved.
+        split = settings.split_classes and sweep + 1 < settings.max_iter
         n_merged = (
-            chain.merge_classes(split=settings.split_classes)
+            chain.merge_classes(split=split)
             if settings.merge_classes and scheduled
             else 0
         )

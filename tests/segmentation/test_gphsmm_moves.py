@@ -538,7 +538,8 @@ def test_split_classes_reaches_every_chain(
     monkeypatch.setattr(GibbsChain, "merge_classes", spy)
     GPHSMMSegmenter(
         3, min_length=4, max_length=10, mean_length=7, use_velocity=False,
-        max_iter=2, n_init=1, coarse_factor=coarse_factor,
+        max_iter=3, tol=0.0, n_init=1, coarse_factor=coarse_factor,
         split_classes=split_classes, random_state=0,
     ).fit(X)  # fmt: skip
-    assert seen and set(seen) == {split_classes}
+    # Rounds after sweeps 1, 2 and 3 (the last, which never splits).
+    assert seen == [split_classes, split_classes, False]
