@@ -1,4 +1,4 @@
-"""Greedy class-merge and boundary-shift moves of the GP-HSMM, scored incrementally.
+"""Greedy class-merge, boundary-shift and split moves of the GP-HSMM, scored exactly.
 
 A candidate move renames class ``src`` to ``dst`` (``src == dst`` keeps the
 name) and moves the starts of the ``src`` segments by ``delta`` frames
@@ -48,6 +48,12 @@ round costs ``O(L)`` GP solves after the first, not ``O(L^3)``. With at most 5
 classes in use every pair is scored: the search is the brute force's, move for
 move (ties go to the candidate the brute-force loop meets first). Every gain
 is exact (the tests compare each with a full recomputation).
+
+:class:`SplitSearch` adds the moves the greedy ones cannot make: a class in
+use becomes two (a 2-means of its segments, or every segment cut in two at
+aligned indices) while another pair pools or an empty class is filled, each
+proposal scored exactly from its full statistics. A round tries them first
+and after each taken split (``GibbsChain.merge_classes``).
 """
 
 from dataclasses import replace
@@ -61,6 +67,7 @@ from sksew.segmentation._gphsmm_kernels import segment_statistics
 __all__ = [
     "MoveSearch",
     "SplitSearch",
+    "align_cuts",
     "cut_segments",
     "log_evidence_stack",
     "merge_count_gains",
@@ -907,18 +914,21 @@ class SplitSearch:
     The greedy merges and shifts of :class:`MoveSearch` cannot leave a mode
     where two motions share one class (or one segment) while another motion
     takes two classes: undoing it needs a class split and a merge at once.
-    A proposal here frees a class (an empty one under the class bound, or
-    the pair of other classes with the best pure-merge gain, pooled), then
-    splits a class ``c`` into ``c`` and the free class, in one of two ways:
+    A proposal here frees a class (an empty one under the class bound, the
+    pair with ``c`` with the best pure-merge gain, pooled, or the best pair
+    without ``c``), then splits ``c`` (pooled, when in the pair) into itself
+    and the free class, in one of two ways:
 
     * **partition**: the segments of ``c`` are cut into two groups by a
-      2-means of their per-index curves (:func:`two_means`);
+      2-means of their per-index curves (:func:`two_means`), for the class
+      with the worst GP evidence per frame (not after pooling it: that only
+      trades segments within a pair, as the greedy moves do);
     * **cut**: every segment of ``c`` is cut in two (the head keeps ``c``,
       the tail takes the free class), from a few evenly spaced common cuts,
       each aligned segment by segment (:func:`align_cuts`); the best-fitting
-      alignments are scored (two motions found as one long segment). Only
-      a class whose segments are longer on average than the length prior's
-      mean is cut.
+      alignments are scored (two motions found as one long segment), for
+      the class with the longest segments on average, if longer than the
+      length prior's mean.
 
     Each proposal is scored by the change of ``log p(X, segmentation)``
     computed from its full statistics (GP evidence of the classes whose
@@ -933,8 +943,8 @@ class SplitSearch:
     search : MoveSearch
         The current state of the moves (segments, statistics, evidence).
     n_classes : int or None
-        Classes proposed for a split: those with the worst GP evidence per
-        frame; ``None`` proposes every class in use.
+        Classes proposed for each kind of split (the worst evidence per
+        frame, the longest segments); ``None`` proposes every class in use.
     """
 
     def __init__(self, chain, search, n_classes=N_SPLIT_CLASSES):
