@@ -659,7 +659,7 @@ class MoveSearch:
 
 # -- split moves ------------------------------------------------------------------
 # Cut indices tried per class by the cut split (evenly spaced, exact scores).
-N_CUTS = 4
+N_CUTS = 6
 # Of those, the alignments (lowest squared error) scored exactly per class.
 N_CUTS_SCORED = 2
 # Classes proposed for a split per round: the worst GP evidence per frame.
