@@ -23,7 +23,7 @@ from sksew.segmentation._gphsmm_kernels import (
     segment_statistics,
     viterbi,
 )
-from sksew.segmentation._gphsmm_moves import MoveSearch
+from sksew.segmentation._gphsmm_moves import MoveSearch, SplitSearch
 from sksew.utils._trials import pack_trials
 
 __all__ = [
@@ -41,6 +41,8 @@ __all__ = [
 
 # Smoothing of the start, transition and end counts (Nakamura et al. 2017).
 EPS = 0.1
+# Split moves per move round (each must raise the joint).
+MAX_SPLITS = 2
 # Search range of the learnt noise precision (beta="auto"), standardised units.
 BETA_RANGE = (1e-2, 1e4)
 # Starting value of the learnt noise precision (the original work's beta).
@@ -122,6 +124,9 @@ class SamplerSettings:
     length_cv : float or None
         Coefficient of variation of the gamma length prior; ``None`` is the
         Poisson prior in frames (see :func:`length_log_prior`).
+    split_classes : bool
+        Whether the move rounds also try the split moves
+        (:meth:`GibbsChain.merge_classes`).
     """
 
     n_classes: int
@@ -136,6 +141,7 @@ class SamplerSettings:
     block_length: int
     merge_classes: bool
     length_cv: float | None = None
+    split_classes: bool = True
 
     @property
     def learn_beta(self):
@@ -618,8 +624,8 @@ class GibbsChain:
         lengths = pk.lengths(pk.starts)
         return self._log_joint_of(pk, lengths, self._statistics())[0]
 
-    def merge_classes(self):
-        """Greedy class-merge and boundary-shift moves that raise the joint.
+    def merge_classes(self, split=True):
+        """Greedy class-merge, boundary-shift and split moves that raise the joint.
 
         A candidate renames class ``b`` to ``a`` (or keeps ``a = b``) and moves
         the starts of its segments by ``delta`` frames in ``-2..2``; the best
@@ -628,7 +634,16 @@ class GibbsChain:
         statistics of the classes they touch
         (:class:`~sksew.segmentation._gphsmm_moves.MoveSearch`); all merges
         and shifts are scored, the merge-and-shift variants for the best-ranked
-        pairs.
+        pairs. With `split`, the split moves come first
+        (:class:`~sksew.segmentation._gphsmm_moves.SplitSearch`: a class in
+        use becomes two while another pair pools, or into an empty class):
+        the best is taken if it raises the joint, and tried again after it
+        (at most `MAX_SPLITS`), before the greedy moves.
+
+        Parameters
+        ----------
+        split : bool, default=True
+            Whether to try the split moves.
 
         Returns
         -------
@@ -641,12 +656,27 @@ class GibbsChain:
         search = MoveSearch(self, pk, lengths, stats, EPS)
         # The search has every class's evidence; no GP solve is repeated here.
         current, _ = self._log_joint_of(pk, lengths, stats, (stats, search.evidence))
-        n_moves = 0
-        for _ in range(self.settings.n_classes * 2):
-            key, gain = search.best(1e-9 * max(1.0, abs(current)))
-            if key is None:
-                break
-            search.apply(key, self._candidate_stats)
+        n_moves, n_splits = 0, 0
+        # The split moves are tried first (the greedy moves can climb away
+        # from a split that would pay), and again after a split is taken.
+        try_split = split
+        for _ in range(self.settings.n_classes * 2 + MAX_SPLITS):
+            threshold = 1e-9 * max(1.0, abs(current))
+            move = None
+            if try_split:
+                move = SplitSearch(self, search).best(threshold)
+            if move is None:
+                try_split = False
+                key, gain = search.best(threshold)
+                if key is None:
+                    break
+                search.apply(key, self._candidate_stats)
+            else:
+                gain, pk, lengths, stats, _ = move
+                # A split changes the segments: the search starts afresh.
+                search = MoveSearch(self, pk, lengths, stats, EPS)
+                n_splits += 1
+                try_split = n_splits < MAX_SPLITS
             current += gain
             n_moves += 1
         if n_moves:
@@ -883,7 +913,14 @@ def _run_chain_single_thread(features, bounds, settings, seed, chain_id, verbose
         # Moves after sweeps 1, 2, 4, 8, ... and the last: their cost is
         # amortised over the sweeps.
         scheduled = ((sweep + 1) & sweep) == 0 or sweep + 1 == settings.max_iter
-        n_merged = chain.merge_classes() if settings.merge_classes and scheduled else 0
+        # No split after the last sweep: the sweeps after a split settle the
+        # boundaries it moved.
+        split = settings.split_classes and sweep + 1 < settings.max_iter
+        n_merged = (
+            chain.merge_classes(split=split)
+            if settings.merge_classes and scheduled
+            else 0
+        )
         if settings.learn_beta:
             chain.update_beta()
         ll = chain.log_joint()
