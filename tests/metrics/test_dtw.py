@@ -370,6 +370,29 @@ def test_kernel_abandon_with_keogh_tail_exact():
         assert got == full
 
 
+def _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent):
+    """The pruned 1-NN kernel gives each row's minimum of the full matrix
+    (the first of equal ones), without a band fraction or exclusions."""
+    n = len(qo) - 1
+    full = _cdist_block(qv, qo, tv, to, radius, 0.0, independent, 0, n, False)
+    exclude = np.full(n, -1, dtype=np.int64)
+    idx, cost = _nearest_block(
+        qv,
+        qo,
+        tv,
+        to,
+        _template_arrays(tv, to),
+        radius,
+        0.0,
+        independent,
+        exclude,
+        0,
+        n,
+    )
+    assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
+    assert_array_equal(cost, full.min(axis=1))
+
+
 @pytest.mark.kernels
 def test_kernel_nearest_template_equals_brute_force_with_ties():
     rng = np.random.default_rng(27)
@@ -383,25 +406,7 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
             queries += [base[4], base[1]]  # distance-0 ties
             tv, to = pack_trials(templates)
             qv, qo = pack_trials(queries)
-            full = _cdist_block(
-                qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
-            )
-            exclude = np.full(len(queries), -1, dtype=np.int64)
-            idx, cost = _nearest_block(
-                qv,
-                qo,
-                tv,
-                to,
-                _template_arrays(tv, to),
-                radius,
-                0.0,
-                independent,
-                exclude,
-                0,
-                len(queries),
-            )
-            assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
-            assert_array_equal(cost, full.min(axis=1))
+            _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent)
 
 
 @pytest.mark.kernels
@@ -417,27 +422,9 @@ def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypat
     queries += [templates[2]]  # a distance-0 hit
     tv, to = pack_trials(templates)
     qv, qo = pack_trials(queries)
-    exclude = np.full(len(queries), -1, dtype=np.int64)
     for independent in (False, True):
         for radius in (0, 1, 3):
-            full = _cdist_block(
-                qv, qo, tv, to, radius, 0.0, independent, 0, len(queries), False
-            )
-            idx, cost = _nearest_block(
-                qv,
-                qo,
-                tv,
-                to,
-                _template_arrays(tv, to),
-                radius,
-                0.0,
-                independent,
-                exclude,
-                0,
-                len(queries),
-            )
-            assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
-            assert_array_equal(cost, full.min(axis=1))
+            _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent)
 
 
 # --------------------------------------------------------------------------
