@@ -23,7 +23,8 @@ from sksew.segmentation._gphsmm_kernels import (
     segment_statistics,
     viterbi,
 )
-from sksew.segmentation._gphsmm_moves import MoveSearch, SplitSearch
+from sksew.segmentation._gphsmm_moves import MoveSearch
+from sksew.segmentation._gphsmm_split import SplitSearch
 from sksew.utils._trials import pack_trials
 
 __all__ = [
@@ -635,7 +636,7 @@ class GibbsChain:
         (:class:`~sksew.segmentation._gphsmm_moves.MoveSearch`); all merges
         and shifts are scored, the merge-and-shift variants for the best-ranked
         pairs. With `split`, the split moves come first
-        (:class:`~sksew.segmentation._gphsmm_moves.SplitSearch`: a class in
+        (:class:`~sksew.segmentation._gphsmm_split.SplitSearch`: a class in
         use becomes two while another pair pools, or into an empty class):
         the best is taken if it raises the joint, and tried again after it
         (at most `MAX_SPLITS`), before the greedy moves.

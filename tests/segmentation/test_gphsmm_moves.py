@@ -21,11 +21,11 @@ from sksew.segmentation._gphsmm_gibbs import (
 from sksew.segmentation._gphsmm_moves import (
     N_SHIFT_PAIRS,
     MoveSearch,
-    SplitSearch,
     log_evidence_stack,
     merge_count_gains,
     pooled_evidence_bound,
 )
+from sksew.segmentation._gphsmm_split import SplitSearch
 
 
 def _brute_force_moves(chain):
