@@ -545,7 +545,8 @@ class GibbsChain:
             n_per_trial=n_per_trial,
         )
 
-    def _packed_stats(self, pk, starts, lengths, classes):
+    def packed_stats(self, pk, starts, lengths, classes):
+        """Per-class sufficient statistics and counts of a packed segmentation."""
         s = self.settings
         n_classes = s.n_classes
         counts, sums, sumsq = segment_statistics(
@@ -653,7 +654,7 @@ class GibbsChain:
         """
         pk = self._packed_segments()
         lengths = pk.lengths(pk.starts)
-        stats = self._packed_stats(pk, pk.starts, lengths, pk.classes)
+        stats = self.packed_stats(pk, pk.starts, lengths, pk.classes)
         search = MoveSearch(self, pk, lengths, stats, EPS)
         # The search has every class's evidence; no GP solve is repeated here.
         current, _ = self._log_joint_of(pk, lengths, stats, (stats, search.evidence))

@@ -297,13 +297,15 @@ class MoveSearch:
         self.compiled = (
             stats.counts.shape[1] > COMPILED_ABOVE[0] or n_used > COMPILED_ABOVE[1]
         )
-        self.evidence = self._evidence(stats.counts, stats.sums, stats.sumsq)
+        self.evidence = self.class_evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
         self._bounds = {}  # the same for the upper bounds of unscored ones
         self._count_gain = None  # (active classes, merge_count_gains of them)
 
-    def _evidence(self, counts, sums, sumsq):
+    def class_evidence(self, counts, sums, sumsq):
+        """GP log evidence of each row of per-index statistics (one class each),
+        compiled above ``COMPILED_ABOVE``, in NumPy below."""
         if self.compiled:
             # numba is imported with the first compiled batch, not with the estimator
             from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
@@ -320,7 +322,7 @@ class MoveSearch:
         )
 
     # -- candidates -------------------------------------------------------------
-    def _merge_evidence(self, active):
+    def merge_evidence(self, active):
         """Evidence of every pooled pair of active classes (cached)."""
         missing = [
             (x, y)
@@ -331,7 +333,7 @@ class MoveSearch:
         if missing:
             xs, ys = np.array(missing).T
             st = self.stats
-            values = self._evidence(
+            values = self.class_evidence(
                 st.counts[xs] + st.counts[ys],
                 st.sums[xs] + st.sums[ys],
                 st.sumsq[xs] + st.sumsq[ys],
@@ -462,7 +464,7 @@ class MoveSearch:
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
         length_gain = length_gain.sum(axis=1)
-        values = self._evidence(counts, sums, sumsq)
+        values = self.class_evidence(counts, sums, sumsq)
         change = values - self.evidence[row_class]
         shift_gain = length_gain + np.bincount(
             row_base, weights=change, minlength=len(srcs)
@@ -529,7 +531,7 @@ class MoveSearch:
             scored = np.array(keep, dtype=np.int64)
             if scored.size == 0:
                 return
-        pooled = self._evidence(
+        pooled = self.class_evidence(
             src_stats[0][scored] + dst_stats[0][scored],
             src_stats[1][scored] + dst_stats[1][scored],
             src_stats[2][scored] + dst_stats[2][scored],
@@ -563,7 +565,7 @@ class MoveSearch:
                 merge_count_gains(st.trans, st.start, st.end, active, self.eps),
             )
         count_gain = self._count_gain[1]
-        merged = self._merge_evidence(active)
+        merged = self.merge_evidence(active)
         out = {}
         pairs = []
         for i, x in enumerate(active):
@@ -637,7 +639,9 @@ class MoveSearch:
         self.lengths = moved[1]
         idx = np.array(sorted(touched))
         st = self.stats
-        self.evidence[idx] = self._evidence(st.counts[idx], st.sums[idx], st.sumsq[idx])
+        self.evidence[idx] = self.class_evidence(
+            st.counts[idx], st.sums[idx], st.sumsq[idx]
+        )
         self._merged = {k: v for k, v in self._merged.items() if not (set(k) & touched)}
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.

@@ -355,7 +355,7 @@ class SplitSearch:
             count_gain = merge_count_gains(
                 st.trans, st.start, st.end, active, search.eps
             )
-            merged = search._merge_evidence(active)
+            merged = search.merge_evidence(active)
             pairs = [
                 (
                     merged[(int(x), int(y))]
@@ -467,7 +467,7 @@ class SplitSearch:
                 search.pk, search.lengths, search.stats, reference
             )[0]
         current = self._current
-        stats = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
+        stats = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
         # The GP evidence of the classes whose statistics changed, in one
         # batch; the count and length terms in full.
         ref = search.stats
@@ -478,7 +478,7 @@ class SplitSearch:
         )
         evidence = search.evidence.copy()
         if changed.size:
-            evidence[changed] = search._evidence(
+            evidence[changed] = search.class_evidence(
                 stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
             )
         n_classes, eps = stats.counts.shape[0], search.eps

@@ -36,7 +36,7 @@ def _brute_force_moves(chain):
     """
     pk = chain._packed_segments()
     lengths = pk.lengths(pk.starts)
-    stats = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
+    stats = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
     current, evidence = chain._log_joint_of(pk, lengths, stats)
     n_moves = 0
     for _ in range(chain.settings.n_classes * 2):
@@ -98,7 +98,7 @@ def _chain(units_task, seed, n_classes, n_sequences=2, sweeps=1):
 def _search(chain, n_shift_pairs=None):
     pk = chain._packed_segments()
     lengths = pk.lengths(pk.starts)
-    stats = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
+    stats = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
     return MoveSearch(chain, pk, lengths, stats, EPS, n_shift_pairs=n_shift_pairs)
 
 
@@ -464,7 +464,7 @@ def test_split_gains_equal_full_recomputation(units_task, case):
     chain.settings = replace(chain.settings, mean_length=0.0)
     split = _split_search(chain)
     pk, lengths = split.search.pk, split.search.lengths
-    st = chain._packed_stats(pk, pk.starts, lengths, pk.classes)
+    st = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
     current, _ = chain._log_joint_of(pk, lengths, st)
     proposals = split.proposals()
     kinds = {name[0] for name, *_ in proposals}
@@ -479,7 +479,7 @@ def test_split_gains_equal_full_recomputation(units_task, case):
         )
         np.testing.assert_array_equal(frames, np.arange(len(labels)))
         gain, _ = split.gain(new_pk, new_lengths)
-        full_stats = chain._packed_stats(
+        full_stats = chain.packed_stats(
             new_pk, new_pk.starts, new_lengths, new_pk.classes
         )
         full, _ = chain._log_joint_of(new_pk, new_lengths, full_stats)
