@@ -2,6 +2,7 @@
 
 import pickle
 import re
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -403,6 +404,48 @@ def test_sewing_session_motions_recovered(random_state, fs):
         true = truth.loc[truth["trial"] == trial, "start"].to_numpy()[1:]
         assert len(found) == len(true), (trial, found, true)
         assert np.abs(found - true).max() <= 0.25 * fs, (trial, found, true)
+
+
+@pytest.mark.slow
+def test_sewing_sessions_nine_of_ten_with_the_defaults():
+    """Issue 9's evidence: sessions 0-4 at 120 and 100 Hz, with only
+    ``n_classes=3``, the rate (carried by the trials) and the lengths in
+    seconds: median frame accuracy >= 0.95, and every boundary within 0.25 s
+    of the simulator's on at least 9 of the 10 sessions (about 12 s).
+    """
+    from sklearn.pipeline import make_pipeline
+
+    from sksew.metrics import frame_accuracy_score
+    from sksew.preprocessing import GapFiller
+
+    accuracies, passed = [], 0
+    for fs in (120.0, 100.0):
+        for seed in range(5):
+            X, y, truth, fs = _sewing_features(seed, fs)
+            model = make_pipeline(
+                GapFiller(warn=False),
+                GPHSMMSegmenter(
+                    3,
+                    min_length="0.5s",
+                    max_length="3.5s",
+                    mean_length="2s",
+                    random_state=0,
+                ),
+            )
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                labels = model.fit_predict(X)
+            accuracies.append(frame_accuracy_score(y, labels))
+            right = True
+            for trial, lab in enumerate(labels):
+                found = np.flatnonzero(np.diff(lab)) + 1
+                true = truth.loc[truth["trial"] == trial, "start"].to_numpy()[1:]
+                right &= len(found) == len(true) and bool(
+                    np.abs(found - true).max() <= 0.25 * fs
+                )
+            passed += right
+    assert np.median(accuracies) >= 0.95, accuracies
+    assert passed >= 9, (passed, accuracies)
 
 
 def test_length_log_prior_poisson_and_gamma():
