@@ -23,11 +23,11 @@ from sksew.segmentation._gphsmm_gibbs import (
     SamplerSettings,
     emission_tables,
     length_log_prior,
+    log_marginal,
     log_probs,
     viterbi_segments,
 )
 from sksew.segmentation._gphsmm_kernels import (
-    forward_filter,
     segment_log_likelihoods,
     segment_statistics,
 )
@@ -1081,22 +1081,8 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
         trials, _ = self._check_input(X, reset=False)
         features = self._features(self._prepare(trials))
         bounds = self._bounds(trials)
-        means, inv_var, log_norm, log_start, log_end, log_trans = self._model_tables()
-        total = 0.0
-        for Y, (kmin, kmax, log_len) in zip(features, bounds):
-            total += forward_filter(
-                Y,
-                means,
-                inv_var,
-                log_norm,
-                log_len,
-                kmin,
-                kmax,
-                log_start,
-                log_end,
-                log_trans,
-            )[2]
-        return float(total)
+        tables = self._model_tables()
+        return float(sum(log_marginal(Y, tables, b) for Y, b in zip(features, bounds)))
 
     def __sklearn_tags__(self):
         """Estimator tags: NaN is accepted only with `interpolate_gaps`.

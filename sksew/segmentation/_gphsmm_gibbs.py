@@ -18,6 +18,7 @@ from threadpoolctl import threadpool_limits
 
 from sksew.segmentation._gp import gp_log_evidence, gp_predictive, index_kernel
 from sksew.segmentation._gphsmm_kernels import (
+    add_statistics,
     backward_sample,
     forward_filter,
     segment_statistics,
@@ -197,6 +198,40 @@ def log_probs(counts, live=None):
     out = np.full(counts.shape, -np.inf)
     out[..., live] = log_probs(counts[..., live])
     return out
+
+
+def log_marginal(Y, tables, bounds):
+    """``log p(Y)`` of one trial under a model, every segmentation summed out.
+
+    Parameters
+    ----------
+    Y : ndarray of shape (n_frames, n_features)
+        Features of the trial.
+    tables : tuple
+        ``(means, inv_var, log_norm, log_start, log_end, log_trans)``, as for
+        :func:`viterbi_segments`.
+    bounds : LengthBounds
+        The trial's length bounds.
+
+    Returns
+    -------
+    log_marginal : float
+        The forward algorithm's log marginal likelihood.
+    """
+    means, inv_var, log_norm, log_start, log_end, log_trans = tables
+    kmin, kmax, log_len = bounds
+    return forward_filter(
+        Y,
+        means,
+        inv_var,
+        log_norm,
+        log_len,
+        kmin,
+        kmax,
+        log_start,
+        log_end,
+        log_trans,
+    )[2]
 
 
 def viterbi_segments(Y, tables, bounds):
@@ -448,15 +483,10 @@ class GibbsChain:
     def _update(self, trial, seg, c_prev, c_next, sign):
         starts, lengths, classes = seg
         s = self.settings
-        counts, sums, sumsq = segment_statistics(
+        part = segment_statistics(
             self.features[trial], starts, lengths, classes, s.n_classes, s.max_length
         )
-        self.counts += sign * counts
-        self.sums += sign * sums
-        self.sumsq += sign * sumsq
-        empty = self.counts <= 0.5  # no drift where a class is empty
-        self.sums[empty] = 0.0
-        self.sumsq[empty] = 0.0
+        add_statistics(self.counts, self.sums, self.sumsq, (part, sign))
         if len(classes) > 1:
             np.add.at(self.trans, (classes[:-1], classes[1:]), sign)
         if c_prev < 0:
@@ -568,22 +598,26 @@ class GibbsChain:
         )
         if changed.any():
             s = self.settings
-            for seg, sign in (
-                ((pk.starts, lengths, pk.classes), -1.0),
-                ((starts, new_lengths, classes), 1.0),
-            ):
-                part = segment_statistics(
-                    self.packed,
-                    *(np.ascontiguousarray(arr[changed]) for arr in seg),
-                    s.n_classes,
-                    s.max_length,
-                )
-                counts += sign * part[0]
-                sums += sign * part[1]
-                sumsq += sign * part[2]
-            empty = counts <= 0.5
-            sums[empty] = 0.0
-            sumsq[empty] = 0.0
+            add_statistics(
+                counts,
+                sums,
+                sumsq,
+                *(
+                    (
+                        segment_statistics(
+                            self.packed,
+                            *(np.ascontiguousarray(arr[changed]) for arr in seg),
+                            s.n_classes,
+                            s.max_length,
+                        ),
+                        sign,
+                    )
+                    for seg, sign in (
+                        ((pk.starts, lengths, pk.classes), -1.0),
+                        ((starts, new_lengths, classes), 1.0),
+                    )
+                ),
+            )
         trans, start, end = (
             _relabel_counts(stats.trans, stats.start, stats.end, src, dst)
             if src != dst

@@ -35,6 +35,7 @@ import threading
 import numpy as np
 
 __all__ = [
+    "add_statistics",
     "backward_sample",
     "forward_filter",
     "segment_log_likelihoods",
@@ -538,6 +539,23 @@ def segment_statistics(Y, starts, lengths, classes, n_classes, n_index):
     sumsq = np.zeros((n_classes, n_index))
     _segment_statistics(Y, starts, lengths, classes, counts, sums, sumsq)
     return counts, sums, sumsq
+
+
+def add_statistics(counts, sums, sumsq, *signed_parts):
+    """Add per-class segment statistics in place, then clear emptied classes.
+
+    Each ``(part, sign)`` adds (``sign=1``) or removes (``-1``) the
+    ``(counts, sums, sumsq)`` of :func:`segment_statistics`; afterwards a
+    class left with no frames gets sums of exactly 0, so that removing and
+    adding segments leaves no floating-point drift where a class is empty.
+    """
+    for part, sign in signed_parts:
+        counts += sign * part[0]
+        sums += sign * part[1]
+        sumsq += sign * part[2]
+    empty = counts <= 0.5
+    sums[empty] = 0.0
+    sumsq[empty] = 0.0
 
 
 @_kernel

@@ -56,7 +56,7 @@ The split moves, which the greedy ones cannot make, are in
 import numpy as np
 from scipy.special import gammaln
 
-from sksew.segmentation._gphsmm_kernels import segment_statistics
+from sksew.segmentation._gphsmm_kernels import add_statistics, segment_statistics
 
 __all__ = [
     "MoveSearch",
@@ -442,24 +442,29 @@ class MoveSearch:
         counts = st.counts[row_class]
         sums = st.sums[row_class]
         sumsq = st.sumsq[row_class]
-        for seg_starts, seg_lengths, sign in (
-            (pk.starts[seg], self.lengths[seg], -1.0),
-            (starts[b_idx, seg], lengths[b_idx, seg], 1.0),
-        ):
-            part = segment_statistics(
-                self.chain.packed,
-                np.ascontiguousarray(seg_starts),
-                np.ascontiguousarray(seg_lengths),
-                np.ascontiguousarray(seg_rows),
-                len(row_base),
-                s.max_length,
-            )
-            counts += sign * part[0]
-            sums += sign * part[1]
-            sumsq += sign * part[2]
-        empty = counts <= 0.5
-        sums[empty] = 0.0
-        sumsq[empty] = 0.0
+        rows = np.ascontiguousarray(seg_rows)
+        add_statistics(
+            counts,
+            sums,
+            sumsq,
+            *(
+                (
+                    segment_statistics(
+                        self.chain.packed,
+                        np.ascontiguousarray(seg_starts),
+                        np.ascontiguousarray(seg_lengths),
+                        rows,
+                        len(row_base),
+                        s.max_length,
+                    ),
+                    sign,
+                )
+                for seg_starts, seg_lengths, sign in (
+                    (pk.starts[seg], self.lengths[seg], -1.0),
+                    (starts[b_idx, seg], lengths[b_idx, seg], 1.0),
+                )
+            ),
+        )
         log_len = self.chain.log_len
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
