@@ -204,15 +204,6 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     return cuts, error
 
 
-def _count_tables(pk, classes, n_classes):
-    inner = ~pk.last
-    trans = np.zeros((n_classes, n_classes))
-    np.add.at(trans, (classes[inner], classes[np.r_[False, inner[:-1]]]), 1.0)
-    start = np.bincount(classes[pk.first], minlength=n_classes).astype(float)
-    end = np.bincount(classes[pk.last], minlength=n_classes).astype(float)
-    return trans, start, end
-
-
 def cut_segments(pk, lengths, select, cut, tail_class):
     """Segments with each selected one cut in two at within-segment index `cut`
     (one for all, or one per segment).
