@@ -1,6 +1,5 @@
 """Dynamic time warping (DTW) distances and lower bounds between trials."""
 
-from concurrent.futures import ThreadPoolExecutor
 from numbers import Integral, Real
 
 import numpy as np
@@ -8,6 +7,7 @@ from joblib import cpu_count, effective_n_jobs
 from joblib.parallel import get_active_backend
 
 from sksew.metrics import _dtw_kernels as _k
+from sksew.utils._threads import run_blocks
 from sksew.utils._trials import check_trials, pack_trials
 
 __all__ = ["cdist_dtw", "dtw", "dtw_path", "lb_envelope", "lb_keogh"]
@@ -151,16 +151,15 @@ def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4):
     """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
 
     ``weights``: cost of each row, to balance the blocks (see
-    :func:`_split_rows`). The pool hands the next block to the first idle
-    thread, so blocks of uneven cost still share out. The threads are local
-    under every joblib backend (see :func:`_n_threads`): a joblib ``Parallel``
-    call costs milliseconds, as much as a whole small search.
+    :func:`_split_rows`). The caller and the process's kept pool threads each
+    claim the next block when done with their last
+    (:func:`sksew.utils._threads.run_blocks`), so blocks of uneven cost still
+    share out. The threads are local under every joblib backend (see
+    :func:`_n_threads`): a joblib ``Parallel`` call costs milliseconds, as much
+    as a whole small search.
     """
     n_workers, blocks = _split_rows(n_rows, n_jobs, weights, per_worker)
-    if n_workers == 1 or len(blocks) == 1:
-        return [func(lo, hi) for lo, hi in blocks]
-    with ThreadPoolExecutor(max_workers=n_workers) as pool:
-        return list(pool.map(lambda block: func(*block), blocks))
+    return run_blocks(func, blocks, n_workers)
 
 
 def _row_weights(xo, yo, symmetric):
