@@ -36,7 +36,11 @@ by default):
   (length 24); the largest relative difference of the two matrices is shown.
 * **threads**: ``n_jobs=1`` against ``n_jobs=2`` for the pruned 1-NN
   (``DTWNearestTemplate`` fit + predict) and ``cdist_dtw``, with the 1-NN of
-  dtaidistance (matrix + argmin, one thread) for the ratio.
+  dtaidistance (matrix + argmin, one thread) for the ratio, and the
+  machine's **ceiling**: the throughput of two ``n_jobs=1`` calls run at once
+  in two threads (twice the one-call time over the wall time of the pair),
+  i.e. what two cores give to two independent searches, which no split of
+  one search can beat.
 
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
@@ -347,14 +351,39 @@ def _band_cells(n, m, radius):
     return int((hi - lo + 1).sum())
 
 
+def _pair_ceiling(func, repeats):
+    """Throughput of two ``func()`` calls at once in two threads, over one.
+
+    Twice the median time of one call over the median wall time of two
+    concurrent calls (the rounds alternate): the speed-up two cores give to
+    two independent searches.
+    """
+    import threading
+
+    func()
+    one, pair = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        func()
+        one.append(time.perf_counter() - t0)
+        threads = [threading.Thread(target=func) for _ in range(2)]
+        t0 = time.perf_counter()
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        pair.append(time.perf_counter() - t0)
+    return 2 * statistics.median(one) / statistics.median(pair)
+
+
 def threads_table(names, repeats):
-    """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw."""
+    """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw, and the ceiling."""
     from sksew.metrics import cdist_dtw
     from sksew.neighbors import DTWNearestTemplate
 
     print(
         f"{'dataset':<17} {'method':<20} {'n_jobs=1':>9} {'n_jobs=2':>9} "
-        f"{'speed-up':>8} {'dtai 1-NN / n_jobs=1':>21}"
+        f"{'speed-up':>8} {'ceiling':>7} {'dtai 1-NN / n_jobs=1':>21}"
     )
     for name in names:
         (train, y_train), (test, _) = load(name)
@@ -374,9 +403,11 @@ def threads_table(names, repeats):
         assert np.array_equal(out["nn1"], out["nn2"])
         assert np.array_equal(out["cd1"], out["cd2"])
         for label, k in (("DTWNearestTemplate", "nn"), ("cdist_dtw", "cd")):
+            ceiling = _pair_ceiling(funcs[k + "1"], repeats)
             print(
                 f"{name:<17} {label:<20} {t[k + '1']:>9.4f} {t[k + '2']:>9.4f} "
-                f"{t[k + '1'] / t[k + '2']:>8.2f} {t['dtai'] / t[k + '1']:>21.1f}",
+                f"{t[k + '1'] / t[k + '2']:>8.2f} {ceiling:>7.2f} "
+                f"{t['dtai'] / t[k + '1']:>21.1f}",
                 flush=True,
             )
 

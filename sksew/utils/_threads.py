@@ -1,4 +1,4 @@
-"""Blocks of a compiled kernel run in threads: one pool per process, the caller working too.
+"""Kernel blocks in threads: one pool per process, the caller working too.
 
 The DTW kernels release the GIL, so their row blocks run in threads of this
 process. A call takes milliseconds (a pruned 1-NN of hundreds of queries is
