@@ -305,14 +305,16 @@ def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False)
 def _template_arrays(tv, to):
     """What every block of a pruned search shares about the templates.
 
-    Returns ``tv`` channel-major and each template's per-channel minimum and
-    maximum (its envelope with no band), computed once per search in NumPy
-    rather than once per block in the kernel.
+    Returns ``tv`` channel-major, each template's per-channel minimum and
+    maximum (its envelope with no band) and its first and last frames
+    ``(n_templates, 2, d)`` (LB_Kim's, contiguous), computed once per search
+    in NumPy rather than once per block in the kernel.
     """
     tvt = np.ascontiguousarray(tv.T)
     gmin = np.ascontiguousarray(np.minimum.reduceat(tv, to[:-1], axis=0))
     gmax = np.ascontiguousarray(np.maximum.reduceat(tv, to[:-1], axis=0))
-    return tvt, gmin, gmax
+    ends = np.ascontiguousarray(np.stack([tv[to[:-1]], tv[to[1:] - 1]], axis=1))
+    return tvt, gmin, gmax, ends
 
 
 def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi):
@@ -330,7 +332,7 @@ def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, l
     d = tv.shape[1]
     maxm = int(np.diff(to).max())
     maxn = int(np.diff(qo[lo : hi + 1]).max())
-    fw = np.empty(3 * maxm + nt + 3 * maxn + 2 + 3 * d)
+    fw = np.empty(3 * maxm + 3 * nt + 3 * maxn + 2 + 3 * d)
     iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
     banded = radius >= 0 or frac > 0.0
     slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1

@@ -537,9 +537,14 @@ def test_kernel_reverse_keogh_is_a_lower_bound_and_matches_reference():
 @pytest.mark.kernels
 def test_kernel_argsort_is_stable_with_ties():
     rng = np.random.default_rng(28)
-    for n in (0, 1, 2, 7, 64, 67):
-        keys = rng.integers(0, 5, n).astype(np.float64)
-        keys[rng.random(n) < 0.1] = np.inf
-        expected = np.argsort(keys, kind="stable")
-        idx, tmp = np.empty(n + 3, np.int64), np.empty(n + 3, np.int64)
-        np.testing.assert_array_equal(K._argsort_into(keys, idx, tmp), expected)
+    # Ranked whole (n <= 96), or ranked in runs of 16 and merged (an odd
+    # number of runs, a short last run, powers of two).
+    for n in (0, 1, 2, 7, 16, 17, 64, 67, 96, 97, 128, 270, 513):
+        for spread in (5, 10**6):
+            keys = rng.integers(0, spread, n).astype(np.float64)
+            keys[rng.random(n) < 0.1] = np.inf
+            expected = np.argsort(keys, kind="stable")
+            idx, tmp = np.empty(n + 3, np.int64), np.empty(n + 3, np.int64)
+            ka, kb = np.empty(n + 3), np.empty(n + 3)
+            got = K._argsort_into(keys, idx, tmp, ka, kb)
+            np.testing.assert_array_equal(got, expected)
