@@ -317,6 +317,34 @@ def _template_arrays(tv, to):
     return tvt, gmin, gmax, ends
 
 
+# Longest templates whose candidates the pruned 1-NN scores in lanes.
+_LANE_SEARCH_MAX_LEN = 64
+
+
+def _lane_search(tv, to, independent):
+    """Whether the pruned 1-NN scores its candidates in lanes (16 at a time).
+
+    Only for univariate templates of one length, at most
+    ``_LANE_SEARCH_MAX_LEN`` frames, and one warping ("dependent"): there a
+    one-pair recursion, latency-bound on its row's chain of minima, runs
+    about half its rows before it is abandoned, and a chunk of 16 (handing
+    its last few survivors back to the one-pair recursion) costs less
+    (ItalyPowerDemand, 24 frames: kernel 1.2x faster). Measured slower
+    elsewhere: on ragged lengths (JapaneseVowels, 7-29 frames, also on one
+    or two of its channels), where the recursions are abandoned after a
+    third of their rows and the lanes' bands differ; with several channels,
+    where the one-pair recursion computes the local costs of its kept cells
+    only; on long series (BasicMotions, 100 frames), where it keeps a
+    fraction of each row.
+    """
+    if independent or tv.shape[1] != 1:
+        return False
+    lengths = np.diff(to)
+    return bool(
+        lengths.max() <= _LANE_SEARCH_MAX_LEN and lengths.min() == lengths.max()
+    )
+
+
 def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi):
     """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
 
@@ -334,6 +362,12 @@ def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, l
     maxn = int(np.diff(qo[lo : hi + 1]).max())
     fw = np.empty(3 * maxm + 3 * nt + 3 * maxn + 2 + 3 * d)
     iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
+    if _lane_search(tv, to, independent):
+        lanes = _k.LANES
+        lw = np.zeros((d + 3) * maxm * lanes + (maxn + 3) * lanes + 2 * lanes)
+    else:
+        lw = np.empty(0)
+    liw = np.zeros(5 * _k.LANES, dtype=np.int64)
     banded = radius >= 0 or frac > 0.0
     slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1
     env = np.empty((2, slots, maxn if banded else 1, d))
@@ -351,6 +385,8 @@ def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, l
         exclude,
         fw,
         iw,
+        lw,
+        liw,
         env[0],
         env[1],
         idx,

@@ -178,7 +178,23 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
             break
         curr[j] = v
         pe = j
-    for i in range(1, n):
+    return _rows_from(
+        a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf, 1, ps, pe
+    )
+
+
+@_helper
+def _rows_from(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf, i0, ps, pe):
+    """Rows ``i0..n-1`` of :func:`_dtw_rows`, from the state after row ``i0 - 1``.
+
+    ``curr[ps:pe + 1]`` holds row ``i0 - 1``'s cells from its first to its
+    last kept one (a cell is kept when at most ``ub - tail[i0]``), exactly;
+    no other cell of it is read. Returns the cost, or inf, as
+    :func:`_dtw_rows` (which runs row 0, then this).
+    """
+    n = a.shape[0]
+    inf = np.inf
+    for i in range(i0, n):
         prev, curr = curr, prev
         thr = ub - tail[i + 1]
         lo, hi = _row_band(i, n, m, radius)
@@ -420,7 +436,43 @@ def _lane_recursion(prev, curr, cb, q0, q1):
 
 
 @_helper
-def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
+def _lane_row_min(row, q0, q1, rm):
+    """``rm[lane]``: smallest cell of each lane in ``row[q0 + LANES : q1 + LANES]``.
+
+    The row in the flat layout of :func:`_dtw_lanes` (column ``j`` of lane
+    ``l`` at ``(j + 1) * LANES + l``); a loop of fixed length ``LANES`` per
+    column, which LLVM vectorises.
+    """
+    first = row[q0 + LANES : q0 + 2 * LANES]
+    for lane in range(LANES):
+        rm[lane] = first[lane]
+    for c in range(1, (q1 - q0) // LANES):
+        blk = row[q0 + (c + 1) * LANES : q0 + (c + 2) * LANES]
+        for lane in range(LANES):
+            v = blk[lane]
+            rm[lane] = v if v < rm[lane] else rm[lane]
+
+
+@_helper
+def _dtw_lanes(
+    a,
+    bl,
+    mlen,
+    rad,
+    c0,
+    c1,
+    prev,
+    curr,
+    cb,
+    lo,
+    hi,
+    out,
+    tails,
+    thr,
+    n_live,
+    rm,
+    hand_off,
+):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
     The recursion of every lane runs in one pass, the lane being the
@@ -450,6 +502,29 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         Int64 work buffers (band of each lane in the current row).
     out : ndarray of shape (LANES,)
         Receives the accumulated cost of each lane.
+    tails, thr, n_live : ndarray of shape (>= (n + 1) * LANES,), float, int
+        Early abandoning, when ``n_live > 0``: ``tails[i * LANES + l]`` is a
+        lower bound of the cost of rows ``i..n-1`` of lane ``l``; once, after
+        some row ``i``, every lane ``l < n_live`` has its smallest cell plus
+        ``tails[(i + 1) * LANES + l]`` above ``thr``, no lane can end at or
+        under ``thr``, and every ``out`` is inf. Otherwise the costs are
+        exact (no cell is dropped). ``n_live = 0``: no abandoning.
+    rm : ndarray of shape (LANES,)
+        Work buffer (row minima); after a hand-off, ``rm[l]`` is 1.0 for
+        the lanes still alive, 0.0 for the others.
+    hand_off : int
+        With abandoning, stop once at most this many lanes are alive after
+        a row ``i < n - 1`` (their rows are left for the one-pair recursion,
+        :func:`_rows_from`): row ``i`` is in ``curr`` when ``i`` is even,
+        in ``prev`` when odd, column ``j`` of lane ``l`` at
+        ``(j + 1) * LANES + l``, every cell exact. 0: never.
+
+    Returns
+    -------
+    rows : int
+        ``n`` when every lane ran to the end (``out`` holds the costs), 0
+        when the chunk was abandoned (``out`` is inf), ``i + 1`` after a
+        hand-off after row ``i``.
     """
     n = a.shape[0]
     width = 0
@@ -492,8 +567,25 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         if i == 0:
             for lane in range(LANES):
                 curr[lane] = inf
+        if n_live > 0 and i < n - 1:
+            _lane_row_min(prev, q0, q1, rm)
+            alive = 0
+            base = (i + 1) * LANES
+            for lane in range(n_live):
+                if rm[lane] + tails[base + lane] <= thr:
+                    alive += 1
+                    rm[lane] = 1.0
+                else:
+                    rm[lane] = 0.0
+            if alive == 0:
+                for lane in range(LANES):
+                    out[lane] = inf
+                return 0
+            if alive <= hand_off:
+                return i + 1
     for lane in range(LANES):
         out[lane] = prev[mlen[lane] * LANES + lane]
+    return n
 
 
 @njit(cache=True, nogil=True)
@@ -661,6 +753,11 @@ def cdist_block(
                         lo,
                         hi,
                         part,
+                        part,
+                        np.inf,
+                        0,
+                        part,
+                        0,
                     )
                     for lane in range(LANES):
                         total[lane] += part[lane]
@@ -678,6 +775,11 @@ def cdist_block(
                     lo,
                     hi,
                     total,
+                    total,
+                    np.inf,
+                    0,
+                    total,
+                    0,
                 )
             for lane in range(LANES):
                 j = index[c, lane]
@@ -915,6 +1017,170 @@ def lb_keogh_pair(q, lower, upper):
     return _keogh_terms(q, lower, upper, terms, 0, q.shape[1], np.inf)
 
 
+@_helper
+def _score_lanes(
+    a,
+    tvt,
+    to,
+    n_pend,
+    lane_t,
+    mlen,
+    rad,
+    tails,
+    bl,
+    lprev,
+    lcurr,
+    lcb,
+    llo,
+    lhi,
+    lout,
+    rm,
+    tail,
+    prev,
+    curr,
+    cbuf,
+    best_idx,
+    best_d,
+    best_cost,
+):
+    """Score the ``n_pend`` candidates gathered in lanes; the new best.
+
+    More than ``LANES // 4`` of them: in one chunk (:func:`_dtw_lanes`), with
+    early abandoning at the best cost so far; the idle lanes repeat lane 0
+    and are not read. Fewer: one by one (:func:`_dtw_rows`, each with the
+    best cost so far). Either way a cost is exact or above the threshold, as
+    in the one-pair search, so the answer is the same (ties to the lowest
+    template index). Returns ``(best_idx, best_d, best_cost)``.
+    """
+    n = a.shape[0]
+    d = a.shape[1]
+    zero = n - n
+    if n_pend <= LANES // 4:
+        for lane in range(n_pend):
+            t = lane_t[lane]
+            for i in range(n + 1):
+                tail[i] = tails[i * LANES + lane]
+            thr = best_cost * (1.0 + _SLACK)
+            cost = _dtw_rows(
+                a,
+                tvt,
+                to[t],
+                mlen[lane],
+                zero,
+                d,
+                rad[lane],
+                thr,
+                tail,
+                prev,
+                curr,
+                cbuf,
+            )
+            if cost == np.inf:
+                continue
+            dist = np.sqrt(cost)
+            if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
+                best_idx = t
+                best_d = dist
+                best_cost = cost
+        return best_idx, best_d, best_cost
+    for lane in range(n_pend, LANES):
+        mlen[lane] = mlen[0]
+        rad[lane] = rad[0]
+        for k in range(d):
+            row = bl[k]
+            for j in range(mlen[0]):
+                row[j * LANES + lane] = row[j * LANES]
+    thr = best_cost * (1.0 + _SLACK)
+    rows = _dtw_lanes(
+        a,
+        bl,
+        mlen,
+        rad,
+        zero,
+        d,
+        lprev,
+        lcurr,
+        lcb,
+        llo,
+        lhi,
+        lout,
+        tails,
+        thr,
+        n_pend,
+        rm,
+        _HAND_OFF,
+    )
+    if rows == 0:
+        return best_idx, best_d, best_cost
+    if rows < n:
+        # The few lanes still alive go on one by one from row ``rows``.
+        i = rows - 1
+        src = lcurr if i % 2 == 0 else lprev
+        for lane in range(n_pend):
+            if rm[lane] == 0.0:
+                continue
+            t = lane_t[lane]
+            m = mlen[lane]
+            thr = best_cost * (1.0 + _SLACK)
+            keep = thr - tails[rows * LANES + lane]
+            ps = -1
+            pe = -1
+            for j in range(m):
+                v = src[(j + 1) * LANES + lane]
+                if v <= keep:
+                    if ps < 0:
+                        ps = j
+                    pe = j
+            if ps < 0:
+                continue
+            for j in range(ps, pe + 1):
+                curr[j] = src[(j + 1) * LANES + lane]
+            for k in range(rows, n + 1):
+                tail[k] = tails[k * LANES + lane]
+            cost = _rows_from(
+                a,
+                tvt,
+                to[t],
+                m,
+                zero,
+                d,
+                rad[lane],
+                thr,
+                tail,
+                prev,
+                curr,
+                cbuf,
+                rows,
+                ps,
+                pe,
+            )
+            if cost == np.inf:
+                continue
+            dist = np.sqrt(cost)
+            if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
+                best_idx = t
+                best_d = dist
+                best_cost = cost
+        return best_idx, best_d, best_cost
+    for lane in range(n_pend):
+        cost = lout[lane]
+        if cost == np.inf:
+            continue
+        t = lane_t[lane]
+        dist = np.sqrt(cost)
+        if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
+            best_idx = t
+            best_d = dist
+            best_cost = cost
+    return best_idx, best_d, best_cost
+
+
+# A chunk of candidates in lanes hands its survivors to the one-pair recursion
+# once at most this many are alive (a row of the chunk costs about as much as
+# a few one-pair rows; on ItalyPowerDemand 4 was fastest of 0, 2, 4 and 8).
+_HAND_OFF = 4
+
+
 # Largest envelope cache of nearest_template, in float64 values per side
 # (nt * n * d, 32 MB); above it envelopes are recomputed for every pair.
 _ENVELOPE_CACHE = 4_000_000
@@ -936,6 +1202,8 @@ def nearest_template(
     exclude,
     fw,
     iw,
+    lw,
+    liw,
     env_lo,
     env_up,
     out_idx,
@@ -985,6 +1253,12 @@ def nearest_template(
         of the block).
     iw : ndarray of shape (>= 2 * n_templates + 2 * max_m,)
         Int64 work buffer.
+    lw, liw : ndarray
+        Lane buffers: when ``lw`` is not empty (and ``independent`` is
+        false), the candidates after the first scored are gathered
+        ``LANES`` at a time and scored together (:func:`_score_lanes`).
+        ``lw``: float64, ``>= (d + 3) * max_m * LANES + (max_n + 3) * LANES
+        + 2 * LANES``, zeros; ``liw``: int64, ``>= 5 * LANES``.
     env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
         Band envelopes: ``n_slots = n_templates`` caches them per query
         length (a band and room for them), otherwise one slot recomputed per
@@ -1039,6 +1313,35 @@ def nearest_template(
     sort_b = iw[nt : 2 * nt]
     qmax = iw[2 * nt : 2 * nt + maxm]
     qmin = iw[2 * nt + maxm : 2 * nt + 2 * maxm]
+    use_lanes = lw.shape[0] > 0 and not independent
+    if use_lanes:
+        p = 0
+        bl = lw[p : p + d * maxm * LANES].reshape((d, maxm * LANES))
+        p += d * maxm * LANES
+        lprev = lw[p : p + (maxm + 1) * LANES]
+        p += (maxm + 1) * LANES
+        lcurr = lw[p : p + (maxm + 1) * LANES]
+        p += (maxm + 1) * LANES
+        lcb = lw[p : p + maxm * LANES]
+        p += maxm * LANES
+        tails = lw[p : p + (maxn + 1) * LANES]
+        p += (maxn + 1) * LANES
+        lout = lw[p : p + LANES]
+        p += LANES
+        rm = lw[p : p + LANES]
+    else:
+        bl = lw.reshape((1, -1))
+        lprev = lw
+        lcurr = lw
+        lcb = lw
+        tails = lw
+        lout = lw
+        rm = lw
+    lane_t = liw[0:LANES]
+    mlen = liw[LANES : 2 * LANES]
+    rad = liw[2 * LANES : 3 * LANES]
+    llo = liw[3 * LANES : 4 * LANES]
+    lhi = liw[4 * LANES : 5 * LANES]
     banded = radius >= 0 or frac > 0.0
     n_slots = env_lo.shape[0]
     cached = banded and n_slots == nt
@@ -1087,6 +1390,7 @@ def nearest_template(
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
+        n_pend = 0
         for oi in range(nt):
             t = order[oi]
             if t == skip:
@@ -1163,6 +1467,48 @@ def nearest_template(
                     if cost > thr:
                         cost = np.inf
                         break
+            elif use_lanes and best_idx >= 0:
+                # Gather: the candidate's band, tail and frames into a lane.
+                m = b.shape[0]
+                lane_t[n_pend] = t
+                mlen[n_pend] = m
+                rad[n_pend] = r
+                for i in range(n + 1):
+                    tails[i * LANES + n_pend] = tail[i]
+                for k in range(d):
+                    src = tvt[k, to[t] : to[t] + m]
+                    row = bl[k]
+                    for j in range(m):
+                        row[j * LANES + n_pend] = src[j]
+                n_pend += 1
+                if n_pend == LANES:
+                    best_idx, best_d, best_cost = _score_lanes(
+                        a,
+                        tvt,
+                        to,
+                        n_pend,
+                        lane_t,
+                        mlen,
+                        rad,
+                        tails,
+                        bl,
+                        lprev,
+                        lcurr,
+                        lcb,
+                        llo,
+                        lhi,
+                        lout,
+                        rm,
+                        tail,
+                        prev,
+                        curr,
+                        cbuf,
+                        best_idx,
+                        best_d,
+                        best_cost,
+                    )
+                    n_pend = 0
+                continue
             else:
                 cost = _dtw_rows(
                     a, tvt, to[t], b.shape[0], zero, d, r, thr, tail, prev, curr, cbuf
@@ -1174,6 +1520,32 @@ def nearest_template(
                 best_idx = t
                 best_d = dist
                 best_cost = cost
+        if n_pend > 0:
+            best_idx, best_d, best_cost = _score_lanes(
+                a,
+                tvt,
+                to,
+                n_pend,
+                lane_t,
+                mlen,
+                rad,
+                tails,
+                bl,
+                lprev,
+                lcurr,
+                lcb,
+                llo,
+                lhi,
+                lout,
+                rm,
+                tail,
+                prev,
+                curr,
+                cbuf,
+                best_idx,
+                best_d,
+                best_cost,
+            )
         out_idx[qq] = best_idx
         out_cost[qq] = best_cost
     return out_idx, out_cost
