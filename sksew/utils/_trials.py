@@ -142,8 +142,16 @@ def _detect(X):
         if _is_scalar(first):
             # A flat list of numbers is one 1-D array, not a collection.
             return "array"
+        ndims = set()
         try:
-            ndims = {0 if _is_scalar(trial) else np.ndim(trial) for trial in X}
+            for trial in X:
+                # An ndarray first: the isinstance checks of _is_scalar (an
+                # abstract class among them) cost more than the rest of the
+                # validation of a thousand short trials.
+                if type(trial) is np.ndarray:
+                    ndims.add(trial.ndim)
+                else:
+                    ndims.add(0 if _is_scalar(trial) else np.ndim(trial))
         except ValueError:  # a ragged nested list: each trial is checked later
             return "list"
         if ndims == {1}:
