@@ -348,8 +348,9 @@ def _lane_search(tv, to, independent):
 def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi):
     """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
 
-    Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`),
-    so that the kernel compiles no NumPy allocation routine.
+    Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`,
+    or :func:`_dtw_kernels.nearest_template_lanes` when :func:`_lane_search`
+    says so), so that the kernel compiles no NumPy allocation routine.
 
     Returns
     -------
@@ -362,38 +363,23 @@ def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, l
     maxn = int(np.diff(qo[lo : hi + 1]).max())
     fw = np.empty(3 * maxm + 3 * nt + 3 * maxn + 2 + 3 * d)
     iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
-    if _lane_search(tv, to, independent):
-        lanes = _k.LANES
-        lw = np.zeros((d + 3) * maxm * lanes + (maxn + 3) * lanes + 2 * lanes)
-    else:
-        lw = np.empty(0)
-    liw = np.zeros(5 * _k.LANES, dtype=np.int64)
     banded = radius >= 0 or frac > 0.0
     slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1
     env = np.empty((2, slots, maxn if banded else 1, d))
     idx = np.empty(hi - lo, dtype=np.int64)
     cost = np.empty(hi - lo)
+    if _lane_search(tv, to, independent):
+        lanes = _k.LANES
+        lw = np.zeros((d + 3) * maxm * lanes + (maxn + 3) * lanes + 2 * lanes)
+        liw = np.zeros(5 * lanes, dtype=np.int64)
+        return _k.nearest_template_lanes(
+            qv, qo, tv, to, *shared, radius, frac, exclude, fw, iw, lw, liw,
+            env[0], env[1], idx, cost, lo, hi,
+        )  # fmt: skip
     return _k.nearest_template(
-        qv,
-        qo,
-        tv,
-        to,
-        *shared,
-        radius,
-        frac,
-        independent,
-        exclude,
-        fw,
-        iw,
-        lw,
-        liw,
-        env[0],
-        env[1],
-        idx,
-        cost,
-        lo,
-        hi,
-    )
+        qv, qo, tv, to, *shared, radius, frac, independent, exclude, fw, iw,
+        env[0], env[1], idx, cost, lo, hi,
+    )  # fmt: skip
 
 
 def _nearest_template(queries, templates, radius, frac, independent, exclude, n_jobs):

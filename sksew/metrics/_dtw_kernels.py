@@ -178,23 +178,7 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
             break
         curr[j] = v
         pe = j
-    return _rows_from(
-        a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf, 1, ps, pe
-    )
-
-
-@_helper
-def _rows_from(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf, i0, ps, pe):
-    """Rows ``i0..n-1`` of :func:`_dtw_rows`, from the state after row ``i0 - 1``.
-
-    ``curr[ps:pe + 1]`` holds row ``i0 - 1``'s cells from its first to its
-    last kept one (a cell is kept when at most ``ub - tail[i0]``), exactly;
-    no other cell of it is read. Returns the cost, or inf, as
-    :func:`_dtw_rows` (which runs row 0, then this).
-    """
-    n = a.shape[0]
-    inf = np.inf
-    for i in range(i0, n):
+    for i in range(1, n):
         prev, curr = curr, prev
         thr = ub - tail[i + 1]
         lo, hi = _row_band(i, n, m, radius)
@@ -289,54 +273,25 @@ def dtw_pair(a, b, radius, frac, independent):
     return total
 
 
-# Up to this many keys, _argsort_into ranks every key against all the others
-# (branch-free, vectorised: n * n comparisons beat a merge sort's mispredicted
-# or latency-bound steps on short arrays); above it, runs of _RANK_RUN keys are
-# ranked so and merged.
-_RANK_ALL = 96
-_RANK_RUN = 16
-
-
-@_helper
-def _rank_run(keys, lo, hi, idx, ka):
-    """Stable sort of ``keys[lo:hi]`` into ``idx[lo:hi]`` and ``ka[lo:hi]``.
-
-    The place of key ``t`` is the number of keys that go before it: the
-    smaller ones and the equal ones of lower index (two plain counting
-    loops, which LLVM vectorises).
-    """
-    for t in range(lo, hi):
-        kt = keys[t]
-        c = lo
-        for s in range(lo, t):
-            c += 1 if keys[s] <= kt else 0
-        for s in range(t + 1, hi):
-            c += 1 if keys[s] < kt else 0
-        idx[c] = t
-        ka[c] = kt
-
-
 @njit(cache=True, nogil=True)
 def _argsort_into(keys, idx, tmp, ka, kb):
-    """Stable argsort of float64 keys (no NaN), in buffers.
+    """Stable argsort of float64 keys (bottom-up merge sort), in buffers.
 
     ``idx`` and ``tmp`` are int64 buffers, ``ka`` and ``kb`` float64 ones,
     of at least ``len(keys)``; the order is returned (a view of ``idx`` or
-    ``tmp``). Up to ``_RANK_ALL`` keys, each key's place is counted
-    (:func:`_rank_run`); longer arrays are ranked in runs of ``_RANK_RUN``,
-    then merged bottom-up, the keys moving with their indices (no indirect
-    load per step) and the next element taken by a select, not a branch
-    (random keys mispredict half the branches). Compiles in a fraction of the
-    time of ``np.argsort(kind="mergesort")``, and on the 67 and 270 keys of
-    the pruned 1-NN is 2x and 1.7x faster than an indirect merge sort.
+    ``tmp``). The keys move with their indices (no indirect load per step)
+    and the merge takes the next element by a select, not a branch (random
+    keys mispredict half the branches): 1.2x faster than an indirect merge
+    sort on the 67 keys of the pruned 1-NN on ItalyPowerDemand, 1.25x on the
+    270 of JapaneseVowels. Compiles in a fraction of the time of
+    ``np.argsort(kind="mergesort")`` (ranking short arrays by counting, 2x
+    faster on 67 keys, cost 0.7 to 1 s more on the first call).
     """
     n = keys.shape[0]
-    if n <= _RANK_ALL:
-        _rank_run(keys, 0, n, idx, ka)
-        return idx[:n]
-    for lo in range(0, n, _RANK_RUN):
-        _rank_run(keys, lo, min(lo + _RANK_RUN, n), idx, ka)
-    width = _RANK_RUN
+    for i in range(n):
+        idx[i] = i
+        ka[i] = keys[i]
+    width = 1
     while width < n:
         for lo in range(0, n, 2 * width):
             mid = min(lo + width, n)
@@ -471,7 +426,6 @@ def _dtw_lanes(
     thr,
     n_live,
     rm,
-    hand_off,
 ):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
@@ -510,21 +464,12 @@ def _dtw_lanes(
         under ``thr``, and every ``out`` is inf. Otherwise the costs are
         exact (no cell is dropped). ``n_live = 0``: no abandoning.
     rm : ndarray of shape (LANES,)
-        Work buffer (row minima); after a hand-off, ``rm[l]`` is 1.0 for
-        the lanes still alive, 0.0 for the others.
-    hand_off : int
-        With abandoning, stop once at most this many lanes are alive after
-        a row ``i < n - 1`` (their rows are left for the one-pair recursion,
-        :func:`_rows_from`): row ``i`` is in ``curr`` when ``i`` is even,
-        in ``prev`` when odd, column ``j`` of lane ``l`` at
-        ``(j + 1) * LANES + l``, every cell exact. 0: never.
+        Work buffer (row minima).
 
     Returns
     -------
-    rows : int
-        ``n`` when every lane ran to the end (``out`` holds the costs), 0
-        when the chunk was abandoned (``out`` is inf), ``i + 1`` after a
-        hand-off after row ``i``.
+    done : bool
+        False when the chunk was abandoned (``out`` is inf).
     """
     n = a.shape[0]
     width = 0
@@ -569,23 +514,18 @@ def _dtw_lanes(
                 curr[lane] = inf
         if n_live > 0 and i < n - 1:
             _lane_row_min(prev, q0, q1, rm)
-            alive = 0
+            alive = False
             base = (i + 1) * LANES
             for lane in range(n_live):
                 if rm[lane] + tails[base + lane] <= thr:
-                    alive += 1
-                    rm[lane] = 1.0
-                else:
-                    rm[lane] = 0.0
-            if alive == 0:
+                    alive = True
+            if not alive:
                 for lane in range(LANES):
                     out[lane] = inf
-                return 0
-            if alive <= hand_off:
-                return i + 1
+                return False
     for lane in range(LANES):
         out[lane] = prev[mlen[lane] * LANES + lane]
-    return n
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -757,7 +697,6 @@ def cdist_block(
                         np.inf,
                         0,
                         part,
-                        0,
                     )
                     for lane in range(LANES):
                         total[lane] += part[lane]
@@ -779,7 +718,6 @@ def cdist_block(
                     np.inf,
                     0,
                     total,
-                    0,
                 )
             for lane in range(LANES):
                 j = index[c, lane]
@@ -1046,8 +984,9 @@ def _score_lanes(
     """Score the ``n_pend`` candidates gathered in lanes; the new best.
 
     More than ``LANES // 4`` of them: in one chunk (:func:`_dtw_lanes`), with
-    early abandoning at the best cost so far; the idle lanes repeat lane 0
-    and are not read. Fewer: one by one (:func:`_dtw_rows`, each with the
+    early abandoning at the best cost so far (the chunk runs until its last
+    lane is abandoned); the idle lanes repeat lane 0 and are not read.
+    Fewer: one by one (:func:`_dtw_rows`, each with the
     best cost so far). Either way a cost is exact or above the threshold, as
     in the one-pair search, so the answer is the same (ties to the lowest
     template index). Returns ``(best_idx, best_d, best_cost)``.
@@ -1091,7 +1030,7 @@ def _score_lanes(
             for j in range(mlen[0]):
                 row[j * LANES + lane] = row[j * LANES]
     thr = best_cost * (1.0 + _SLACK)
-    rows = _dtw_lanes(
+    _dtw_lanes(
         a,
         bl,
         mlen,
@@ -1108,60 +1047,7 @@ def _score_lanes(
         thr,
         n_pend,
         rm,
-        _HAND_OFF,
     )
-    if rows == 0:
-        return best_idx, best_d, best_cost
-    if rows < n:
-        # The few lanes still alive go on one by one from row ``rows``.
-        i = rows - 1
-        src = lcurr if i % 2 == 0 else lprev
-        for lane in range(n_pend):
-            if rm[lane] == 0.0:
-                continue
-            t = lane_t[lane]
-            m = mlen[lane]
-            thr = best_cost * (1.0 + _SLACK)
-            keep = thr - tails[rows * LANES + lane]
-            ps = -1
-            pe = -1
-            for j in range(m):
-                v = src[(j + 1) * LANES + lane]
-                if v <= keep:
-                    if ps < 0:
-                        ps = j
-                    pe = j
-            if ps < 0:
-                continue
-            for j in range(ps, pe + 1):
-                curr[j] = src[(j + 1) * LANES + lane]
-            for k in range(rows, n + 1):
-                tail[k] = tails[k * LANES + lane]
-            cost = _rows_from(
-                a,
-                tvt,
-                to[t],
-                m,
-                zero,
-                d,
-                rad[lane],
-                thr,
-                tail,
-                prev,
-                curr,
-                cbuf,
-                rows,
-                ps,
-                pe,
-            )
-            if cost == np.inf:
-                continue
-            dist = np.sqrt(cost)
-            if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
-                best_idx = t
-                best_d = dist
-                best_cost = cost
-        return best_idx, best_d, best_cost
     for lane in range(n_pend):
         cost = lout[lane]
         if cost == np.inf:
@@ -1173,12 +1059,6 @@ def _score_lanes(
             best_d = dist
             best_cost = cost
     return best_idx, best_d, best_cost
-
-
-# A chunk of candidates in lanes hands its survivors to the one-pair recursion
-# once at most this many are alive (a row of the chunk costs about as much as
-# a few one-pair rows; on ItalyPowerDemand 4 was fastest of 0, 2, 4 and 8).
-_HAND_OFF = 4
 
 
 # Largest envelope cache of nearest_template, in float64 values per side
@@ -1202,8 +1082,6 @@ def nearest_template(
     exclude,
     fw,
     iw,
-    lw,
-    liw,
     env_lo,
     env_up,
     out_idx,
@@ -1253,12 +1131,6 @@ def nearest_template(
         of the block).
     iw : ndarray of shape (>= 2 * n_templates + 2 * max_m,)
         Int64 work buffer.
-    lw, liw : ndarray
-        Lane buffers: when ``lw`` is not empty (and ``independent`` is
-        false), the candidates after the first scored are gathered
-        ``LANES`` at a time and scored together (:func:`_score_lanes`).
-        ``lw``: float64, ``>= (d + 3) * max_m * LANES + (max_n + 3) * LANES
-        + 2 * LANES``, zeros; ``liw``: int64, ``>= 5 * LANES``.
     env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
         Band envelopes: ``n_slots = n_templates`` caches them per query
         length (a band and room for them), otherwise one slot recomputed per
@@ -1313,35 +1185,6 @@ def nearest_template(
     sort_b = iw[nt : 2 * nt]
     qmax = iw[2 * nt : 2 * nt + maxm]
     qmin = iw[2 * nt + maxm : 2 * nt + 2 * maxm]
-    use_lanes = lw.shape[0] > 0 and not independent
-    if use_lanes:
-        p = 0
-        bl = lw[p : p + d * maxm * LANES].reshape((d, maxm * LANES))
-        p += d * maxm * LANES
-        lprev = lw[p : p + (maxm + 1) * LANES]
-        p += (maxm + 1) * LANES
-        lcurr = lw[p : p + (maxm + 1) * LANES]
-        p += (maxm + 1) * LANES
-        lcb = lw[p : p + maxm * LANES]
-        p += maxm * LANES
-        tails = lw[p : p + (maxn + 1) * LANES]
-        p += (maxn + 1) * LANES
-        lout = lw[p : p + LANES]
-        p += LANES
-        rm = lw[p : p + LANES]
-    else:
-        bl = lw.reshape((1, -1))
-        lprev = lw
-        lcurr = lw
-        lcb = lw
-        tails = lw
-        lout = lw
-        rm = lw
-    lane_t = liw[0:LANES]
-    mlen = liw[LANES : 2 * LANES]
-    rad = liw[2 * LANES : 3 * LANES]
-    llo = liw[3 * LANES : 4 * LANES]
-    lhi = liw[4 * LANES : 5 * LANES]
     banded = radius >= 0 or frac > 0.0
     n_slots = env_lo.shape[0]
     cached = banded and n_slots == nt
@@ -1390,7 +1233,6 @@ def nearest_template(
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
-        n_pend = 0
         for oi in range(nt):
             t = order[oi]
             if t == skip:
@@ -1467,48 +1309,6 @@ def nearest_template(
                     if cost > thr:
                         cost = np.inf
                         break
-            elif use_lanes and best_idx >= 0:
-                # Gather: the candidate's band, tail and frames into a lane.
-                m = b.shape[0]
-                lane_t[n_pend] = t
-                mlen[n_pend] = m
-                rad[n_pend] = r
-                for i in range(n + 1):
-                    tails[i * LANES + n_pend] = tail[i]
-                for k in range(d):
-                    src = tvt[k, to[t] : to[t] + m]
-                    row = bl[k]
-                    for j in range(m):
-                        row[j * LANES + n_pend] = src[j]
-                n_pend += 1
-                if n_pend == LANES:
-                    best_idx, best_d, best_cost = _score_lanes(
-                        a,
-                        tvt,
-                        to,
-                        n_pend,
-                        lane_t,
-                        mlen,
-                        rad,
-                        tails,
-                        bl,
-                        lprev,
-                        lcurr,
-                        lcb,
-                        llo,
-                        lhi,
-                        lout,
-                        rm,
-                        tail,
-                        prev,
-                        curr,
-                        cbuf,
-                        best_idx,
-                        best_d,
-                        best_cost,
-                    )
-                    n_pend = 0
-                continue
             else:
                 cost = _dtw_rows(
                     a, tvt, to[t], b.shape[0], zero, d, r, thr, tail, prev, curr, cbuf
@@ -1520,32 +1320,283 @@ def nearest_template(
                 best_idx = t
                 best_d = dist
                 best_cost = cost
-        if n_pend > 0:
-            best_idx, best_d, best_cost = _score_lanes(
-                a,
-                tvt,
-                to,
-                n_pend,
-                lane_t,
-                mlen,
-                rad,
-                tails,
-                bl,
-                lprev,
-                lcurr,
-                lcb,
-                llo,
-                lhi,
-                lout,
-                rm,
-                tail,
-                prev,
-                curr,
-                cbuf,
-                best_idx,
-                best_d,
-                best_cost,
-            )
+        out_idx[qq] = best_idx
+        out_cost[qq] = best_cost
+    return out_idx, out_cost
+
+
+@njit(cache=True, nogil=True)
+def nearest_template_lanes(
+    qv,
+    qo,
+    tv,
+    to,
+    tvt,
+    gmin,
+    gmax,
+    ends,
+    radius,
+    frac,
+    exclude,
+    fw,
+    iw,
+    lw,
+    liw,
+    env_lo,
+    env_up,
+    out_idx,
+    out_cost,
+    row0,
+    row1,
+):
+    """:func:`nearest_template` scoring its candidates in lanes.
+
+    For the ``"dependent"`` distance. The search is that of
+    :func:`nearest_template` (LB_Kim order, LB_Keogh, the reverse bound on
+    one channel with no band), but once a first candidate has set the best
+    cost, the candidates left are gathered ``LANES`` at a time and scored
+    together (:func:`_score_lanes`: one chunk of lanes, abandoned once no
+    lane can beat the best; at most ``LANES // 4`` candidates one by one).
+    Costs are exact or above the best so far, so the answers are those of
+    :func:`nearest_template`, bitwise, ties to the lowest index. A kernel of
+    its own, so that the first call of the one-pair search does not compile
+    the lanes (3 s more on a cold cache).
+
+    Parameters
+    ----------
+    qv, qo : ndarray
+        Packed queries ``(n_frames_total, d)`` and offsets.
+    tv, to : ndarray
+        Packed templates and offsets.
+    tvt : ndarray of shape (d, n_frames_total)
+        ``tv`` channel-major (``tv.T``, C-contiguous).
+    gmin, gmax : ndarray of shape (n_templates, d)
+        Each template's smallest and largest value per channel (the envelope
+        with no band).
+    ends : ndarray of shape (n_templates, 2, d)
+        Each template's first and last frame (for LB_Kim). The four are
+        shared by every block of queries.
+    radius : int
+        Sakoe-Chiba radius in frames, ``< 0`` for no band.
+    frac : float
+        When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
+    exclude : ndarray of shape (n_queries,)
+        Int64 template index each query must skip (``-1`` for none).
+    fw : ndarray of shape (>= 3 * max_m + 3 * n_templates + 3 * max_n + 2 + 3 * d,)
+        Float64 work buffer (``max_m``, ``max_n``: longest template and query
+        of the block).
+    iw : ndarray of shape (>= 2 * n_templates + 2 * max_m,)
+        Int64 work buffer.
+    lw, liw : ndarray
+        Lane buffers: ``lw`` float64, ``>= (d + 3) * max_m * LANES + (max_n
+        + 3) * LANES + 2 * LANES``, zeros; ``liw`` int64, ``>= 5 * LANES``.
+    env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
+        Band envelopes: ``n_slots = n_templates`` caches them per query
+        length (a band and room for them), otherwise one slot recomputed per
+        pair; ``max_n`` rows with a band, 1 without.
+    out_idx : ndarray of shape (row1 - row0,)
+        Receives the int64 index of each query's nearest template (``-1``
+        when every template is excluded or every cost overflows).
+    out_cost : ndarray of shape (row1 - row0,)
+        Receives its accumulated cost.
+    row0, row1 : int
+        Queries ``row0 <= q < row1`` are searched, in this order.
+    """
+    nt = len(to) - 1
+    d = tv.shape[1]
+    maxm = 1
+    for t in range(nt):
+        maxm = max(maxm, to[t + 1] - to[t])
+    maxn = 1
+    for q in range(row0, row1):
+        maxn = max(maxn, qo[q + 1] - qo[q])
+    # Buffers, carved out of the caller's work arrays.
+    p = 0
+    prev = fw[p : p + maxm]
+    p += maxm
+    curr = fw[p : p + maxm]
+    p += maxm
+    cbuf = fw[p : p + maxm]
+    p += maxm
+    lbs = fw[p : p + nt]
+    p += nt
+    tail = fw[p : p + maxn + 1]
+    p += maxn + 1
+    terms = fw[p : p + maxn]
+    p += maxn
+    qlo = fw[p : p + d]
+    p += d
+    qhi = fw[p : p + d]
+    p += d
+    sort_ka = fw[p : p + nt]
+    p += nt
+    sort_kb = fw[p : p + nt]
+    for i in range(maxn + 1):
+        tail[i] = 0.0
+    sort_a = iw[0:nt]
+    sort_b = iw[nt : 2 * nt]
+    qmax = iw[2 * nt : 2 * nt + maxm]
+    qmin = iw[2 * nt + maxm : 2 * nt + 2 * maxm]
+    p = 0
+    bl = lw[p : p + d * maxm * LANES].reshape((d, maxm * LANES))
+    p += d * maxm * LANES
+    lprev = lw[p : p + (maxm + 1) * LANES]
+    p += (maxm + 1) * LANES
+    lcurr = lw[p : p + (maxm + 1) * LANES]
+    p += (maxm + 1) * LANES
+    lcb = lw[p : p + maxm * LANES]
+    p += maxm * LANES
+    tails = lw[p : p + (maxn + 1) * LANES]
+    p += (maxn + 1) * LANES
+    lout = lw[p : p + LANES]
+    p += LANES
+    rm = lw[p : p + LANES]
+    lane_t = liw[0:LANES]
+    mlen = liw[LANES : 2 * LANES]
+    rad = liw[2 * LANES : 3 * LANES]
+    llo = liw[3 * LANES : 4 * LANES]
+    lhi = liw[4 * LANES : 5 * LANES]
+    banded = radius >= 0 or frac > 0.0
+    n_slots = env_lo.shape[0]
+    cached = banded and n_slots == nt
+    env_n = -1
+    zero = nt - nt
+    for q in range(row0, row1):
+        qq = q - row0
+        a = qv[qo[q] : qo[q + 1]]
+        n = a.shape[0]
+        skip = exclude[q]
+        if cached and n != env_n:
+            for t in range(nt):
+                b = tv[to[t] : to[t + 1]]
+                r = pair_radius(n, b.shape[0], radius, frac)
+                if not (r < 0 or r >= max(n, b.shape[0])):
+                    _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
+            env_n = n
+        for k in range(d):
+            lo_v = a[0, k]
+            hi_v = a[0, k]
+            for i in range(1, n):
+                lo_v = min(lo_v, a[i, k])
+                hi_v = max(hi_v, a[i, k])
+            qlo[k] = lo_v
+            qhi[k] = hi_v
+        # Cheap pass over every template: LB_Kim orders the search.
+        for t in range(nt):
+            if t == skip:
+                lbs[t] = np.inf
+                continue
+            # LB_Kim: the first and the last cells lie on every path (the
+            # sums of _cell_cost, from the templates' end frames, contiguous).
+            m = to[t + 1] - to[t]
+            kim = 0.0
+            for k in range(d):
+                e = a[0, k] - ends[t, 0, k]
+                kim += e * e
+            if n > 1 or m > 1:
+                last = 0.0
+                for k in range(d):
+                    e = a[n - 1, k] - ends[t, 1, k]
+                    last += e * e
+                kim = kim + last
+            lbs[t] = kim
+        order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
+        best_cost = np.inf
+        best_d = np.inf
+        best_idx = -1
+        n_pend = 0
+        # One pass more than the candidates (oi == nt), so that the lanes
+        # are scored at one call site (a second one doubles the compile
+        # time of this kernel).
+        for oi in range(nt + 1):
+            last = oi == nt
+            if not last:
+                t = order[oi]
+                if t == skip:
+                    continue
+                thr = best_cost * (1.0 + _SLACK)
+                last = lbs[t] > thr
+            if not last:
+                b = tv[to[t] : to[t + 1]]
+                m = b.shape[0]
+                r = pair_radius(n, m, radius, frac)
+                full_band = r < 0 or r >= max(n, m)
+                slot = t if cached else 0
+                if not full_band and not cached:
+                    _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
+                # LB_Keogh, per row (for early abandoning).
+                if full_band:
+                    lo_env = gmin[t : t + 1]
+                    up_env = gmax[t : t + 1]
+                else:
+                    lo_env = env_lo[slot]
+                    up_env = env_up[slot]
+                if _keogh_terms(a, lo_env, up_env, terms, zero, d, thr) > thr:
+                    continue
+                if (
+                    full_band
+                    and d == 1
+                    and _keogh_reverse(tvt, to[t], m, qlo, qhi) > thr
+                ):
+                    continue
+                acc = 0.0
+                tail[n] = 0.0
+                for i in range(n - 1, -1, -1):
+                    acc += terms[i]
+                    tail[i] = acc
+                if best_idx < 0:
+                    # The first candidate, one by one: it sets the best cost.
+                    cost = _dtw_rows(
+                        a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr, cbuf
+                    )
+                    if cost < np.inf:
+                        best_idx = t
+                        best_d = np.sqrt(cost)
+                        best_cost = cost
+                    continue
+                # Gather: the candidate's band, tail and frames into a lane.
+                lane_t[n_pend] = t
+                mlen[n_pend] = m
+                rad[n_pend] = r
+                for i in range(n + 1):
+                    tails[i * LANES + n_pend] = tail[i]
+                for k in range(d):
+                    src = tvt[k, to[t] : to[t] + m]
+                    row = bl[k]
+                    for j in range(m):
+                        row[j * LANES + n_pend] = src[j]
+                n_pend += 1
+                if n_pend < LANES:
+                    continue
+            if n_pend > 0:
+                best_idx, best_d, best_cost = _score_lanes(
+                    a,
+                    tvt,
+                    to,
+                    n_pend,
+                    lane_t,
+                    mlen,
+                    rad,
+                    tails,
+                    bl,
+                    lprev,
+                    lcurr,
+                    lcb,
+                    llo,
+                    lhi,
+                    lout,
+                    rm,
+                    tail,
+                    prev,
+                    curr,
+                    cbuf,
+                    best_idx,
+                    best_d,
+                    best_cost,
+                )
+                n_pend = 0
+            if last:
+                break
         out_idx[qq] = best_idx
         out_cost[qq] = best_cost
     return out_idx, out_cost

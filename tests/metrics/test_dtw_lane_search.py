@@ -20,8 +20,8 @@ def near_ties(rng, n_templates, length, d=1):
     """Random walks and slightly perturbed copies of them, plus exact copies.
 
     Many candidates of a query then cost about the same: chunks of lanes
-    have several survivors (hand-offs), others die early (abandoned chunks)
-    or run to the end; the exact copies are ties at a non-zero distance.
+    run to the end or are abandoned, short last batches are scored one by
+    one; the exact copies are ties at a non-zero distance.
     """
     base = [rng.normal(size=(length, d)).cumsum(axis=0) for _ in range(6)]
     out = []
