@@ -324,6 +324,33 @@ def _argsort_into(keys, idx, tmp, ka, kb):
     return idx[:n]
 
 
+# Up to this many keys, the lane search orders its candidates by
+# _rank_order (counting: n * n comparisons, branch-free and vectorised, 2x
+# faster than _argsort_into on 67 keys; 0.7 s more to compile, so only in
+# nearest_template_lanes).
+_RANK_ALL = 96
+
+
+@_helper
+def _rank_order(keys, idx):
+    """Stable argsort of at most ``_RANK_ALL`` float64 keys (no NaN) into ``idx``.
+
+    The place of key ``t`` is the number of keys that go before it: the
+    smaller ones and the equal ones of lower index (two counting loops,
+    which LLVM vectorises). Returns ``idx[:n]``.
+    """
+    n = keys.shape[0]
+    for t in range(n):
+        kt = keys[t]
+        c = 0
+        for s in range(t):
+            c += 1 if keys[s] <= kt else 0
+        for s in range(t + 1, n):
+            c += 1 if keys[s] < kt else 0
+        idx[c] = t
+    return idx[:n]
+
+
 # Number of pairs the lane kernel computes at once: two AVX-512 (four AVX2)
 # vectors of float64, so that two independent recurrences hide the latency
 # of the add and min of each cell.
@@ -1500,7 +1527,10 @@ def nearest_template_lanes(
                     last += e * e
                 kim = kim + last
             lbs[t] = kim
-        order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
+        if nt <= _RANK_ALL:
+            order = _rank_order(lbs, sort_a)
+        else:
+            order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
