@@ -1574,16 +1574,26 @@ def nearest_template_lanes(
                 for i in range(n - 1, -1, -1):
                     acc += terms[i]
                     tail[i] = acc
-                if best_idx < 0:
-                    # The first candidate, one by one: it sets the best cost.
-                    cost = _dtw_rows(
-                        a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr, cbuf
-                    )
-                    if cost < np.inf:
-                        best_idx = t
-                        best_d = np.sqrt(cost)
-                        best_cost = cost
-                    continue
+                if best_idx < 0 and best_cost == np.inf:
+                    if m == n:
+                        # The first candidate's diagonal path (a warping path
+                        # in every band): an upper bound of its cost, summed
+                        # as the recursion sums (rounding is monotone), to
+                        # start the lanes from.
+                        diag = 0.0
+                        for i in range(n):
+                            diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
+                        best_cost = diag
+                    else:
+                        # One by one: it sets the best cost.
+                        cost = _dtw_rows(
+                            a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr, cbuf
+                        )
+                        if cost < np.inf:
+                            best_idx = t
+                            best_d = np.sqrt(cost)
+                            best_cost = cost
+                        continue
                 # Gather: the candidate's band, tail and frames into a lane.
                 lane_t[n_pend] = t
                 mlen[n_pend] = m
