@@ -275,13 +275,18 @@ def _median_times(funcs, repeats, cpu=False):
 
 
 def nn_table(names, repeats):
-    """Pruned 1-NN (one thread) against dtaidistance's matrix + argmin."""
+    """Pruned 1-NN (one thread) against dtaidistance's matrix + argmin.
+
+    Beside the medians, the ratio of the smallest CPU times of the rounds
+    ("min ratio"): on a shared machine the other jobs only ever add time, so
+    the smallest of several rounds is the steadiest figure.
+    """
     from sksew.neighbors import DTWNearestTemplate
 
     print(
         f"{'dataset':<17} {'queries':>7} {'templ.':>6} {'length':>7} {'ch':>3} "
         f"{'sksew (s)':>9} {'dtai (s)':>9} {'ratio':>6} {'sksew cpu':>9} "
-        f"{'dtai cpu':>9} {'cpu ratio':>9}"
+        f"{'dtai cpu':>9} {'cpu ratio':>9} {'min ratio':>9}"
     )
     for name in names:
         (train, y_train), (test, _) = load(name)
@@ -291,7 +296,18 @@ def nn_table(names, repeats):
             ),
             "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
         }
-        t, out, c = _median_times(funcs, repeats, cpu=True)
+        out = {k: f() for k, f in funcs.items()}
+        wall = {k: [] for k in funcs}
+        cpu = {k: [] for k in funcs}
+        for _ in range(repeats):
+            for k, f in funcs.items():
+                t0, c0 = time.perf_counter(), time.process_time()
+                f()
+                wall[k].append(time.perf_counter() - t0)
+                cpu[k].append(time.process_time() - c0)
+        t = {k: statistics.median(v) for k, v in wall.items()}
+        c = {k: statistics.median(v) for k, v in cpu.items()}
+        low = {k: min(v) for k, v in cpu.items()}
         assert np.array_equal(out["nn"], out["dtai"]) or name == "JapaneseVowels"
         lens = [x.shape[0] for x in train + test]
         length = f"{min(lens)}-{max(lens)}" if min(lens) < max(lens) else str(lens[0])
@@ -299,7 +315,7 @@ def nn_table(names, repeats):
             f"{name:<17} {len(test):>7} {len(train):>6} {length:>7} "
             f"{train[0].shape[1]:>3} {t['nn']:>9.4f} {t['dtai']:>9.4f} "
             f"{t['dtai'] / t['nn']:>6.1f} {c['nn']:>9.4f} {c['dtai']:>9.4f} "
-            f"{c['dtai'] / c['nn']:>9.1f}",
+            f"{c['dtai'] / c['nn']:>9.1f} {low['dtai'] / low['nn']:>9.1f}",
             flush=True,
         )
 
