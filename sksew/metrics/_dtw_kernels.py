@@ -33,6 +33,7 @@ __all__ = [
     "envelope",
     "lb_keogh_pair",
     "nearest_template",
+    "nearest_template_lanes",
 ]
 
 # Kernels called only from other kernels: no CPython wrapper to compile (the
