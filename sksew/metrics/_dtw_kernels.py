@@ -200,8 +200,12 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
         npe = nps
         left = v
         for j in range(j0 + 1, jmid + 1):
-            v = cbuf[j] + min(left, min(prev[j], prev[j - 1]))
-            curr[j] = v
+            # An unsigned index: numba wraps negative signed ones, a dozen
+            # instructions per cell here (j - 1 >= j0 >= 0); the recursion
+            # then runs about 17 instead of 40 per cell, the same arithmetic.
+            uj = np.uint64(j)
+            v = cbuf[uj] + min(left, min(prev[uj], prev[uj - np.uint64(1)]))
+            curr[uj] = v
             left = v
             if v <= thr:
                 if nps < 0:
