@@ -304,21 +304,52 @@ def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False)
 def _template_arrays(tv, to):
     """What every block of a pruned search shares about the templates.
 
-    Returns ``tv`` channel-major and each template's per-channel minimum and
-    maximum (its envelope with no band), computed once per search in NumPy
-    rather than once per block in the kernel.
+    Returns ``tv`` channel-major, each template's per-channel minimum and
+    maximum (its envelope with no band) and its first and last frames
+    ``(n_templates, 2, d)`` (LB_Kim's, contiguous), computed once per search
+    in NumPy rather than once per block in the kernel.
     """
     tvt = np.ascontiguousarray(tv.T)
     gmin = np.ascontiguousarray(np.minimum.reduceat(tv, to[:-1], axis=0))
     gmax = np.ascontiguousarray(np.maximum.reduceat(tv, to[:-1], axis=0))
-    return tvt, gmin, gmax
+    ends = np.ascontiguousarray(np.stack([tv[to[:-1]], tv[to[1:] - 1]], axis=1))
+    return tvt, gmin, gmax, ends
+
+
+# Longest templates whose candidates the pruned 1-NN scores in lanes.
+_LANE_SEARCH_MAX_LEN = 64
+
+
+def _lane_search(tv, to, independent):
+    """Whether the pruned 1-NN scores its candidates in lanes (16 at a time).
+
+    Only for univariate templates of one length, at most
+    ``_LANE_SEARCH_MAX_LEN`` frames, and one warping ("dependent"): there a
+    one-pair recursion, latency-bound on its row's chain of minima, runs
+    about half its rows before it is abandoned, and a chunk of 16 (handing
+    its last few survivors back to the one-pair recursion) costs less
+    (ItalyPowerDemand, 24 frames: kernel 1.2x faster). Measured slower
+    elsewhere: on ragged lengths (JapaneseVowels, 7-29 frames, also on one
+    or two of its channels), where the recursions are abandoned after a
+    third of their rows and the lanes' bands differ; with several channels,
+    where the one-pair recursion computes the local costs of its kept cells
+    only; on long series (BasicMotions, 100 frames), where it keeps a
+    fraction of each row.
+    """
+    if independent or tv.shape[1] != 1:
+        return False
+    lengths = np.diff(to)
+    return bool(
+        lengths.max() <= _LANE_SEARCH_MAX_LEN and lengths.min() == lengths.max()
+    )
 
 
 def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi):
     """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
 
-    Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`),
-    so that the kernel compiles no NumPy allocation routine.
+    Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`,
+    or :func:`_dtw_kernels.nearest_template_lanes` when :func:`_lane_search`
+    says so), so that the kernel compiles no NumPy allocation routine.
 
     Returns
     -------
@@ -329,32 +360,25 @@ def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, l
     d = tv.shape[1]
     maxm = int(np.diff(to).max())
     maxn = int(np.diff(qo[lo : hi + 1]).max())
-    fw = np.empty(3 * maxm + nt + 3 * maxn + 2 + 3 * d)
+    fw = np.empty(3 * maxm + 3 * nt + 3 * maxn + 2 + 3 * d)
     iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
     banded = radius >= 0 or frac > 0.0
     slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1
     env = np.empty((2, slots, maxn if banded else 1, d))
     idx = np.empty(hi - lo, dtype=np.int64)
     cost = np.empty(hi - lo)
+    if _lane_search(tv, to, independent):
+        lanes = _k.LANES
+        lw = np.zeros((d + 3) * maxm * lanes + (maxn + 3) * lanes + 2 * lanes)
+        liw = np.zeros(5 * lanes, dtype=np.int64)
+        return _k.nearest_template_lanes(
+            qv, qo, tv, to, *shared, radius, frac, exclude, fw, iw, lw, liw,
+            env[0], env[1], idx, cost, lo, hi,
+        )  # fmt: skip
     return _k.nearest_template(
-        qv,
-        qo,
-        tv,
-        to,
-        *shared,
-        radius,
-        frac,
-        independent,
-        exclude,
-        fw,
-        iw,
-        env[0],
-        env[1],
-        idx,
-        cost,
-        lo,
-        hi,
-    )
+        qv, qo, tv, to, *shared, radius, frac, independent, exclude, fw, iw,
+        env[0], env[1], idx, cost, lo, hi,
+    )  # fmt: skip
 
 
 def _nearest_template(queries, templates, radius, frac, independent, exclude, n_jobs):

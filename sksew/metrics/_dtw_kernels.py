@@ -33,6 +33,7 @@ __all__ = [
     "envelope",
     "lb_keogh_pair",
     "nearest_template",
+    "nearest_template_lanes",
 ]
 
 # Kernels called only from other kernels: no CPython wrapper to compile (the
@@ -199,8 +200,12 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
         npe = nps
         left = v
         for j in range(j0 + 1, jmid + 1):
-            v = cbuf[j] + min(left, min(prev[j], prev[j - 1]))
-            curr[j] = v
+            # An unsigned index: numba wraps negative signed ones, a dozen
+            # instructions per cell here (j - 1 >= j0 >= 0); the recursion
+            # then runs about 17 instead of 40 per cell, the same arithmetic.
+            uj = np.uint64(j)
+            v = cbuf[uj] + min(left, min(prev[uj], prev[uj - np.uint64(1)]))
+            curr[uj] = v
             left = v
             if v <= thr:
                 if nps < 0:
@@ -274,18 +279,23 @@ def dtw_pair(a, b, radius, frac, independent):
 
 
 @njit(cache=True, nogil=True)
-def _argsort_into(keys, idx, tmp):
+def _argsort_into(keys, idx, tmp, ka, kb):
     """Stable argsort of float64 keys (bottom-up merge sort), in buffers.
 
-    ``idx`` and ``tmp`` are int64 buffers of at least ``len(keys)``; the
-    order is returned (a view of one of them). The merge takes the next
-    element by a select, not a branch (random keys mispredict half the
-    branches). Compiles in a fraction of the time of
-    ``np.argsort(kind="mergesort")``.
+    ``idx`` and ``tmp`` are int64 buffers, ``ka`` and ``kb`` float64 ones,
+    of at least ``len(keys)``; the order is returned (a view of ``idx`` or
+    ``tmp``). The keys move with their indices (no indirect load per step)
+    and the merge takes the next element by a select, not a branch (random
+    keys mispredict half the branches): 1.2x faster than an indirect merge
+    sort on the 67 keys of the pruned 1-NN on ItalyPowerDemand, 1.25x on the
+    270 of JapaneseVowels. Compiles in a fraction of the time of
+    ``np.argsort(kind="mergesort")`` (ranking short arrays by counting, 2x
+    faster on 67 keys, cost 0.7 to 1 s more on the first call).
     """
     n = keys.shape[0]
     for i in range(n):
         idx[i] = i
+        ka[i] = keys[i]
     width = 1
     while width < n:
         for lo in range(0, n, 2 * width):
@@ -295,23 +305,54 @@ def _argsort_into(keys, idx, tmp):
             j = mid
             k = lo
             while i < mid and j < hi:
-                x = idx[i]
-                y = idx[j]
-                take = 1 if keys[y] < keys[x] else 0
-                tmp[k] = y if take else x
-                j += take
-                i += 1 - take
+                x = ka[i]
+                y = ka[j]
+                take = y < x
+                kb[k] = y if take else x
+                tmp[k] = idx[j] if take else idx[i]
+                j += 1 if take else 0
+                i += 0 if take else 1
                 k += 1
             while i < mid:
+                kb[k] = ka[i]
                 tmp[k] = idx[i]
                 i += 1
                 k += 1
             while j < hi:
+                kb[k] = ka[j]
                 tmp[k] = idx[j]
                 j += 1
                 k += 1
         idx, tmp = tmp, idx
+        ka, kb = kb, ka
         width *= 2
+    return idx[:n]
+
+
+# Up to this many keys, the lane search orders its candidates by
+# _rank_order (counting: n * n comparisons, branch-free and vectorised, 2x
+# faster than _argsort_into on 67 keys; 0.7 s more to compile, so only in
+# nearest_template_lanes).
+_RANK_ALL = 96
+
+
+@_helper
+def _rank_order(keys, idx):
+    """Stable argsort of at most ``_RANK_ALL`` float64 keys (no NaN) into ``idx``.
+
+    The place of key ``t`` is the number of keys that go before it: the
+    smaller ones and the equal ones of lower index (two counting loops,
+    which LLVM vectorises). Returns ``idx[:n]``.
+    """
+    n = keys.shape[0]
+    for t in range(n):
+        kt = keys[t]
+        c = 0
+        for s in range(t):
+            c += 1 if keys[s] <= kt else 0
+        for s in range(t + 1, n):
+            c += 1 if keys[s] < kt else 0
+        idx[c] = t
     return idx[:n]
 
 
@@ -382,7 +423,42 @@ def _lane_recursion(prev, curr, cb, q0, q1):
 
 
 @_helper
-def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
+def _lane_row_min(row, q0, q1, rm):
+    """``rm[lane]``: smallest cell of each lane in ``row[q0 + LANES : q1 + LANES]``.
+
+    The row in the flat layout of :func:`_dtw_lanes` (column ``j`` of lane
+    ``l`` at ``(j + 1) * LANES + l``); a loop of fixed length ``LANES`` per
+    column, which LLVM vectorises.
+    """
+    first = row[q0 + LANES : q0 + 2 * LANES]
+    for lane in range(LANES):
+        rm[lane] = first[lane]
+    for c in range(1, (q1 - q0) // LANES):
+        blk = row[q0 + (c + 1) * LANES : q0 + (c + 2) * LANES]
+        for lane in range(LANES):
+            v = blk[lane]
+            rm[lane] = v if v < rm[lane] else rm[lane]
+
+
+@_helper
+def _dtw_lanes(
+    a,
+    bl,
+    mlen,
+    rad,
+    c0,
+    c1,
+    prev,
+    curr,
+    cb,
+    lo,
+    hi,
+    out,
+    tails,
+    thr,
+    n_live,
+    rm,
+):
     """Accumulated DTW costs of ``a`` against the ``LANES`` series of a chunk.
 
     The recursion of every lane runs in one pass, the lane being the
@@ -412,6 +488,20 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         Int64 work buffers (band of each lane in the current row).
     out : ndarray of shape (LANES,)
         Receives the accumulated cost of each lane.
+    tails, thr, n_live : ndarray of shape (>= (n + 1) * LANES,), float, int
+        Early abandoning, when ``n_live > 0``: ``tails[i * LANES + l]`` is a
+        lower bound of the cost of rows ``i..n-1`` of lane ``l``; once, after
+        some row ``i``, every lane ``l < n_live`` has its smallest cell plus
+        ``tails[(i + 1) * LANES + l]`` above ``thr``, no lane can end at or
+        under ``thr``, and every ``out`` is inf. Otherwise the costs are
+        exact (no cell is dropped). ``n_live = 0``: no abandoning.
+    rm : ndarray of shape (LANES,)
+        Work buffer (row minima).
+
+    Returns
+    -------
+    done : bool
+        False when the chunk was abandoned (``out`` is inf).
     """
     n = a.shape[0]
     width = 0
@@ -454,8 +544,20 @@ def _dtw_lanes(a, bl, mlen, rad, c0, c1, prev, curr, cb, lo, hi, out):
         if i == 0:
             for lane in range(LANES):
                 curr[lane] = inf
+        if n_live > 0 and i < n - 1:
+            _lane_row_min(prev, q0, q1, rm)
+            alive = False
+            base = (i + 1) * LANES
+            for lane in range(n_live):
+                if rm[lane] + tails[base + lane] <= thr:
+                    alive = True
+            if not alive:
+                for lane in range(LANES):
+                    out[lane] = inf
+                return False
     for lane in range(LANES):
         out[lane] = prev[mlen[lane] * LANES + lane]
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -623,6 +725,10 @@ def cdist_block(
                         lo,
                         hi,
                         part,
+                        part,
+                        np.inf,
+                        0,
+                        part,
                     )
                     for lane in range(LANES):
                         total[lane] += part[lane]
@@ -639,6 +745,10 @@ def cdist_block(
                     cb,
                     lo,
                     hi,
+                    total,
+                    total,
+                    np.inf,
+                    0,
                     total,
                 )
             for lane in range(LANES):
@@ -877,6 +987,112 @@ def lb_keogh_pair(q, lower, upper):
     return _keogh_terms(q, lower, upper, terms, 0, q.shape[1], np.inf)
 
 
+@_helper
+def _score_lanes(
+    a,
+    tvt,
+    to,
+    n_pend,
+    lane_t,
+    mlen,
+    rad,
+    tails,
+    bl,
+    lprev,
+    lcurr,
+    lcb,
+    llo,
+    lhi,
+    lout,
+    rm,
+    tail,
+    prev,
+    curr,
+    cbuf,
+    best_idx,
+    best_d,
+    best_cost,
+):
+    """Score the ``n_pend`` candidates gathered in lanes; the new best.
+
+    More than ``LANES // 4`` of them: in one chunk (:func:`_dtw_lanes`), with
+    early abandoning at the best cost so far (the chunk runs until its last
+    lane is abandoned); the idle lanes repeat lane 0 and are not read.
+    Fewer: one by one (:func:`_dtw_rows`, each with the
+    best cost so far). Either way a cost is exact or above the threshold, as
+    in the one-pair search, so the answer is the same (ties to the lowest
+    template index). Returns ``(best_idx, best_d, best_cost)``.
+    """
+    n = a.shape[0]
+    d = a.shape[1]
+    zero = n - n
+    if n_pend <= LANES // 4:
+        for lane in range(n_pend):
+            t = lane_t[lane]
+            for i in range(n + 1):
+                tail[i] = tails[i * LANES + lane]
+            thr = best_cost * (1.0 + _SLACK)
+            cost = _dtw_rows(
+                a,
+                tvt,
+                to[t],
+                mlen[lane],
+                zero,
+                d,
+                rad[lane],
+                thr,
+                tail,
+                prev,
+                curr,
+                cbuf,
+            )
+            if cost == np.inf:
+                continue
+            dist = np.sqrt(cost)
+            if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
+                best_idx = t
+                best_d = dist
+                best_cost = cost
+        return best_idx, best_d, best_cost
+    for lane in range(n_pend, LANES):
+        mlen[lane] = mlen[0]
+        rad[lane] = rad[0]
+        for k in range(d):
+            row = bl[k]
+            for j in range(mlen[0]):
+                row[j * LANES + lane] = row[j * LANES]
+    thr = best_cost * (1.0 + _SLACK)
+    _dtw_lanes(
+        a,
+        bl,
+        mlen,
+        rad,
+        zero,
+        d,
+        lprev,
+        lcurr,
+        lcb,
+        llo,
+        lhi,
+        lout,
+        tails,
+        thr,
+        n_pend,
+        rm,
+    )
+    for lane in range(n_pend):
+        cost = lout[lane]
+        if cost == np.inf:
+            continue
+        t = lane_t[lane]
+        dist = np.sqrt(cost)
+        if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
+            best_idx = t
+            best_d = dist
+            best_cost = cost
+    return best_idx, best_d, best_cost
+
+
 # Largest envelope cache of nearest_template, in float64 values per side
 # (nt * n * d, 32 MB); above it envelopes are recomputed for every pair.
 _ENVELOPE_CACHE = 4_000_000
@@ -891,6 +1107,7 @@ def nearest_template(
     tvt,
     gmin,
     gmax,
+    ends,
     radius,
     frac,
     independent,
@@ -929,7 +1146,10 @@ def nearest_template(
         ``tv`` channel-major (``tv.T``, C-contiguous).
     gmin, gmax : ndarray of shape (n_templates, d)
         Each template's smallest and largest value per channel (the envelope
-        with no band). The three are shared by every block of queries.
+        with no band).
+    ends : ndarray of shape (n_templates, 2, d)
+        Each template's first and last frame (for LB_Kim). The four are
+        shared by every block of queries.
     radius : int
         Sakoe-Chiba radius in frames, ``< 0`` for no band.
     frac : float
@@ -938,7 +1158,7 @@ def nearest_template(
         Sum of per-channel costs (``True``) or one warping (``False``).
     exclude : ndarray of shape (n_queries,)
         Int64 template index each query must skip (``-1`` for none).
-    fw : ndarray of shape (>= 3 * max_m + n_templates + 3 * max_n + 2 + 3 * d,)
+    fw : ndarray of shape (>= 3 * max_m + 3 * n_templates + 3 * max_n + 2 + 3 * d,)
         Float64 work buffer (``max_m``, ``max_n``: longest template and query
         of the block).
     iw : ndarray of shape (>= 2 * n_templates + 2 * max_m,)
@@ -984,6 +1204,10 @@ def nearest_template(
     qlo = fw[p : p + d]
     p += d
     qhi = fw[p : p + d]
+    p += d
+    sort_ka = fw[p : p + nt]
+    p += nt
+    sort_kb = fw[p : p + nt]
     for i in range(maxn + 1):
         tail[i] = 0.0
         zero_tail[i] = 0.0
@@ -1023,13 +1247,21 @@ def nearest_template(
             if t == skip:
                 lbs[t] = np.inf
                 continue
-            # LB_Kim: the first and the last cells lie on every path.
+            # LB_Kim: the first and the last cells lie on every path (the
+            # sums of _cell_cost, from the templates' end frames, contiguous).
             m = to[t + 1] - to[t]
-            kim = _cell_cost(a, zero, tvt, to[t], zero, d)
+            kim = 0.0
+            for k in range(d):
+                e = a[0, k] - ends[t, 0, k]
+                kim += e * e
             if n > 1 or m > 1:
-                kim = kim + _cell_cost(a, n - 1, tvt, to[t] + m - 1, zero, d)
+                last = 0.0
+                for k in range(d):
+                    e = a[n - 1, k] - ends[t, 1, k]
+                    last += e * e
+                kim = kim + last
             lbs[t] = kim
-        order = _argsort_into(lbs, sort_a, sort_b)
+        order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
@@ -1120,6 +1352,296 @@ def nearest_template(
                 best_idx = t
                 best_d = dist
                 best_cost = cost
+        out_idx[qq] = best_idx
+        out_cost[qq] = best_cost
+    return out_idx, out_cost
+
+
+@njit(cache=True, nogil=True)
+def nearest_template_lanes(
+    qv,
+    qo,
+    tv,
+    to,
+    tvt,
+    gmin,
+    gmax,
+    ends,
+    radius,
+    frac,
+    exclude,
+    fw,
+    iw,
+    lw,
+    liw,
+    env_lo,
+    env_up,
+    out_idx,
+    out_cost,
+    row0,
+    row1,
+):
+    """:func:`nearest_template` scoring its candidates in lanes.
+
+    For the ``"dependent"`` distance. The search is that of
+    :func:`nearest_template` (LB_Kim order, LB_Keogh, the reverse bound on
+    one channel with no band), but once a first candidate has set the best
+    cost, the candidates left are gathered ``LANES`` at a time and scored
+    together (:func:`_score_lanes`: one chunk of lanes, abandoned once no
+    lane can beat the best; at most ``LANES // 4`` candidates one by one).
+    Costs are exact or above the best so far, so the answers are those of
+    :func:`nearest_template`, bitwise, ties to the lowest index. A kernel of
+    its own, so that the first call of the one-pair search does not compile
+    the lanes (3 s more on a cold cache).
+
+    Parameters
+    ----------
+    qv, qo : ndarray
+        Packed queries ``(n_frames_total, d)`` and offsets.
+    tv, to : ndarray
+        Packed templates and offsets.
+    tvt : ndarray of shape (d, n_frames_total)
+        ``tv`` channel-major (``tv.T``, C-contiguous).
+    gmin, gmax : ndarray of shape (n_templates, d)
+        Each template's smallest and largest value per channel (the envelope
+        with no band).
+    ends : ndarray of shape (n_templates, 2, d)
+        Each template's first and last frame (for LB_Kim). The four are
+        shared by every block of queries.
+    radius : int
+        Sakoe-Chiba radius in frames, ``< 0`` for no band.
+    frac : float
+        When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
+    exclude : ndarray of shape (n_queries,)
+        Int64 template index each query must skip (``-1`` for none).
+    fw : ndarray of shape (>= 3 * max_m + 3 * n_templates + 3 * max_n + 2 + 3 * d,)
+        Float64 work buffer (``max_m``, ``max_n``: longest template and query
+        of the block).
+    iw : ndarray of shape (>= 2 * n_templates + 2 * max_m,)
+        Int64 work buffer.
+    lw, liw : ndarray
+        Lane buffers: ``lw`` float64, ``>= (d + 3) * max_m * LANES + (max_n
+        + 3) * LANES + 2 * LANES``, zeros; ``liw`` int64, ``>= 5 * LANES``.
+    env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
+        Band envelopes: ``n_slots = n_templates`` caches them per query
+        length (a band and room for them), otherwise one slot recomputed per
+        pair; ``max_n`` rows with a band, 1 without.
+    out_idx : ndarray of shape (row1 - row0,)
+        Receives the int64 index of each query's nearest template (``-1``
+        when every template is excluded or every cost overflows).
+    out_cost : ndarray of shape (row1 - row0,)
+        Receives its accumulated cost.
+    row0, row1 : int
+        Queries ``row0 <= q < row1`` are searched, in this order.
+    """
+    nt = len(to) - 1
+    d = tv.shape[1]
+    maxm = 1
+    for t in range(nt):
+        maxm = max(maxm, to[t + 1] - to[t])
+    maxn = 1
+    for q in range(row0, row1):
+        maxn = max(maxn, qo[q + 1] - qo[q])
+    # Buffers, carved out of the caller's work arrays.
+    p = 0
+    prev = fw[p : p + maxm]
+    p += maxm
+    curr = fw[p : p + maxm]
+    p += maxm
+    cbuf = fw[p : p + maxm]
+    p += maxm
+    lbs = fw[p : p + nt]
+    p += nt
+    tail = fw[p : p + maxn + 1]
+    p += maxn + 1
+    terms = fw[p : p + maxn]
+    p += maxn
+    qlo = fw[p : p + d]
+    p += d
+    qhi = fw[p : p + d]
+    p += d
+    sort_ka = fw[p : p + nt]
+    p += nt
+    sort_kb = fw[p : p + nt]
+    for i in range(maxn + 1):
+        tail[i] = 0.0
+    sort_a = iw[0:nt]
+    sort_b = iw[nt : 2 * nt]
+    qmax = iw[2 * nt : 2 * nt + maxm]
+    qmin = iw[2 * nt + maxm : 2 * nt + 2 * maxm]
+    p = 0
+    bl = lw[p : p + d * maxm * LANES].reshape((d, maxm * LANES))
+    p += d * maxm * LANES
+    lprev = lw[p : p + (maxm + 1) * LANES]
+    p += (maxm + 1) * LANES
+    lcurr = lw[p : p + (maxm + 1) * LANES]
+    p += (maxm + 1) * LANES
+    lcb = lw[p : p + maxm * LANES]
+    p += maxm * LANES
+    tails = lw[p : p + (maxn + 1) * LANES]
+    p += (maxn + 1) * LANES
+    lout = lw[p : p + LANES]
+    p += LANES
+    rm = lw[p : p + LANES]
+    lane_t = liw[0:LANES]
+    mlen = liw[LANES : 2 * LANES]
+    rad = liw[2 * LANES : 3 * LANES]
+    llo = liw[3 * LANES : 4 * LANES]
+    lhi = liw[4 * LANES : 5 * LANES]
+    banded = radius >= 0 or frac > 0.0
+    n_slots = env_lo.shape[0]
+    cached = banded and n_slots == nt
+    env_n = -1
+    zero = nt - nt
+    for q in range(row0, row1):
+        qq = q - row0
+        a = qv[qo[q] : qo[q + 1]]
+        n = a.shape[0]
+        skip = exclude[q]
+        if cached and n != env_n:
+            for t in range(nt):
+                b = tv[to[t] : to[t + 1]]
+                r = pair_radius(n, b.shape[0], radius, frac)
+                if not (r < 0 or r >= max(n, b.shape[0])):
+                    _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
+            env_n = n
+        for k in range(d):
+            lo_v = a[0, k]
+            hi_v = a[0, k]
+            for i in range(1, n):
+                lo_v = min(lo_v, a[i, k])
+                hi_v = max(hi_v, a[i, k])
+            qlo[k] = lo_v
+            qhi[k] = hi_v
+        # Cheap pass over every template: LB_Kim orders the search.
+        for t in range(nt):
+            if t == skip:
+                lbs[t] = np.inf
+                continue
+            # LB_Kim: the first and the last cells lie on every path (the
+            # sums of _cell_cost, from the templates' end frames, contiguous).
+            m = to[t + 1] - to[t]
+            kim = 0.0
+            for k in range(d):
+                e = a[0, k] - ends[t, 0, k]
+                kim += e * e
+            if n > 1 or m > 1:
+                last = 0.0
+                for k in range(d):
+                    e = a[n - 1, k] - ends[t, 1, k]
+                    last += e * e
+                kim = kim + last
+            lbs[t] = kim
+        if nt <= _RANK_ALL:
+            order = _rank_order(lbs, sort_a)
+        else:
+            order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
+        best_cost = np.inf
+        best_d = np.inf
+        best_idx = -1
+        n_pend = 0
+        # One pass more than the candidates (oi == nt), so that the lanes
+        # are scored at one call site (a second one doubles the compile
+        # time of this kernel).
+        for oi in range(nt + 1):
+            last = oi == nt
+            if not last:
+                t = order[oi]
+                if t == skip:
+                    continue
+                thr = best_cost * (1.0 + _SLACK)
+                last = lbs[t] > thr
+            if not last:
+                b = tv[to[t] : to[t + 1]]
+                m = b.shape[0]
+                r = pair_radius(n, m, radius, frac)
+                full_band = r < 0 or r >= max(n, m)
+                slot = t if cached else 0
+                if not full_band and not cached:
+                    _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
+                # LB_Keogh, per row (for early abandoning).
+                if full_band:
+                    lo_env = gmin[t : t + 1]
+                    up_env = gmax[t : t + 1]
+                else:
+                    lo_env = env_lo[slot]
+                    up_env = env_up[slot]
+                if _keogh_terms(a, lo_env, up_env, terms, zero, d, thr) > thr:
+                    continue
+                if (
+                    full_band
+                    and d == 1
+                    and _keogh_reverse(tvt, to[t], m, qlo, qhi) > thr
+                ):
+                    continue
+                acc = 0.0
+                tail[n] = 0.0
+                for i in range(n - 1, -1, -1):
+                    acc += terms[i]
+                    tail[i] = acc
+                if best_idx < 0 and best_cost == np.inf:
+                    if m == n:
+                        # The first candidate's diagonal path (a warping path
+                        # in every band): an upper bound of its cost, summed
+                        # as the recursion sums (rounding is monotone), to
+                        # start the lanes from.
+                        diag = 0.0
+                        for i in range(n):
+                            diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
+                        best_cost = diag
+                    else:
+                        # One by one: it sets the best cost.
+                        cost = _dtw_rows(
+                            a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr, cbuf
+                        )
+                        if cost < np.inf:
+                            best_idx = t
+                            best_d = np.sqrt(cost)
+                            best_cost = cost
+                        continue
+                # Gather: the candidate's band, tail and frames into a lane.
+                lane_t[n_pend] = t
+                mlen[n_pend] = m
+                rad[n_pend] = r
+                for i in range(n + 1):
+                    tails[i * LANES + n_pend] = tail[i]
+                for k in range(d):
+                    src = tvt[k, to[t] : to[t] + m]
+                    row = bl[k]
+                    for j in range(m):
+                        row[j * LANES + n_pend] = src[j]
+                n_pend += 1
+                if n_pend < LANES:
+                    continue
+            if n_pend > 0:
+                best_idx, best_d, best_cost = _score_lanes(
+                    a,
+                    tvt,
+                    to,
+                    n_pend,
+                    lane_t,
+                    mlen,
+                    rad,
+                    tails,
+                    bl,
+                    lprev,
+                    lcurr,
+                    lcb,
+                    llo,
+                    lhi,
+                    lout,
+                    rm,
+                    tail,
+                    prev,
+                    curr,
+                    cbuf,
+                    best_idx,
+                    best_d,
+                    best_cost,
+                )
+                n_pend = 0
+            if last:
+                break
         out_idx[qq] = best_idx
         out_cost[qq] = best_cost
     return out_idx, out_cost
