@@ -318,25 +318,34 @@ def _template_arrays(tv, to):
 
 # Longest templates whose candidates the pruned 1-NN scores in lanes.
 _LANE_SEARCH_MAX_LEN = 64
+# The lane kernel compiles in about 4 s on first use (once per install, numba
+# caches it) and saves about a sixth of a search's kernel time: searches of
+# fewer (query, template) pairs use the one-pair kernel, so that a first call
+# on a small input (a 2-D array of short univariate trials, scikit-learn's
+# checks) compiles nothing it does not need.
+_LANE_SEARCH_MIN_PAIRS = 4096
 
 
-def _lane_search(tv, to, independent):
+def _lane_search(tv, to, independent, n_queries):
     """Whether the pruned 1-NN scores its candidates in lanes (16 at a time).
 
     Only for univariate templates of one length, at most
-    ``_LANE_SEARCH_MAX_LEN`` frames, and one warping ("dependent"): there a
-    one-pair recursion, latency-bound on its row's chain of minima, runs
-    about half its rows before it is abandoned, and a chunk of 16 (handing
-    its last few survivors back to the one-pair recursion) costs less
-    (ItalyPowerDemand, 24 frames: kernel 1.2x faster). Measured slower
+    ``_LANE_SEARCH_MAX_LEN`` frames, and one warping ("dependent"), in a
+    search of at least ``_LANE_SEARCH_MIN_PAIRS`` (query, template) pairs:
+    there a one-pair recursion, latency-bound on its row's chain of minima,
+    runs about half its rows before it is abandoned, and a chunk of 16
+    (handing its last few survivors back to the one-pair recursion) costs
+    less (ItalyPowerDemand, 24 frames: kernel 1.2x faster). Measured slower
     elsewhere: on ragged lengths (JapaneseVowels, 7-29 frames, also on one
     or two of its channels), where the recursions are abandoned after a
     third of their rows and the lanes' bands differ; with several channels,
     where the one-pair recursion computes the local costs of its kept cells
     only; on long series (BasicMotions, 100 frames), where it keeps a
-    fraction of each row.
+    fraction of each row. Both kernels give the same answers, bitwise.
     """
     if independent or tv.shape[1] != 1:
+        return False
+    if n_queries * (len(to) - 1) < _LANE_SEARCH_MIN_PAIRS:
         return False
     lengths = np.diff(to)
     return bool(
@@ -344,12 +353,15 @@ def _lane_search(tv, to, independent):
     )
 
 
-def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi):
+def _nearest_block(
+    qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes=False
+):
     """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
 
     Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`,
-    or :func:`_dtw_kernels.nearest_template_lanes` when :func:`_lane_search`
-    says so), so that the kernel compiles no NumPy allocation routine.
+    or :func:`_dtw_kernels.nearest_template_lanes` with ``lanes``, which the
+    caller takes from :func:`_lane_search`), so that the kernel compiles no
+    NumPy allocation routine.
 
     Returns
     -------
@@ -367,10 +379,10 @@ def _nearest_block(qv, qo, tv, to, shared, radius, frac, independent, exclude, l
     env = np.empty((2, slots, maxn if banded else 1, d))
     idx = np.empty(hi - lo, dtype=np.int64)
     cost = np.empty(hi - lo)
-    if _lane_search(tv, to, independent):
-        lanes = _k.LANES
-        lw = np.zeros((d + 3) * maxm * lanes + (maxn + 3) * lanes + 2 * lanes)
-        liw = np.zeros(5 * lanes, dtype=np.int64)
+    if lanes:
+        n_lanes = _k.LANES
+        lw = np.zeros((d + 3) * maxm * n_lanes + (maxn + 3) * n_lanes + 2 * n_lanes)
+        liw = np.zeros(5 * n_lanes, dtype=np.int64)
         return _k.nearest_template_lanes(
             qv, qo, tv, to, *shared, radius, frac, exclude, fw, iw, lw, liw,
             env[0], env[1], idx, cost, lo, hi,
@@ -424,10 +436,11 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
     weights = qlen[order] * float(np.diff(to).sum())
 
     shared = _template_arrays(tv, to)
+    lanes = _lane_search(tv, to, independent, nq)
 
     def _block(lo, hi):
         return _nearest_block(
-            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi
+            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes
         )
 
     parts = _run_blocks(_block, nq, n_jobs, weights, per_worker=8)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
+from sksew.metrics import _dtw, cdist_dtw, dtw
 from sksew.metrics import _dtw_kernels as K
-from sksew.metrics import cdist_dtw, dtw
 from sksew.metrics._dtw import (
     _cdist_block,
     _lane_search,
@@ -38,9 +38,11 @@ def search(queries, templates, radius, frac, exclude=None):
     n = len(queries)
     if exclude is None:
         exclude = np.full(n, -1, dtype=np.int64)
+    assert _lane_search(tv, to, False, _dtw._LANE_SEARCH_MIN_PAIRS)
     return _nearest_block(
-        qv, qo, tv, to, _template_arrays(tv, to), radius, frac, False, exclude, 0, n
-    )
+        qv, qo, tv, to, _template_arrays(tv, to), radius, frac, False, exclude, 0, n,
+        lanes=True,
+    )  # fmt: skip
 
 
 def full_costs(queries, templates, radius, frac):
@@ -51,16 +53,44 @@ def full_costs(queries, templates, radius, frac):
 
 def test_lane_search_only_for_short_univariate_equal_lengths():
     rng = np.random.default_rng(0)
+    many = _dtw._LANE_SEARCH_MIN_PAIRS  # queries: enough pairs for lanes
 
     def packed(lengths, d=1):
         return pack_trials([rng.normal(size=(n, d)) for n in lengths])
 
-    assert _lane_search(*packed([24] * 5), False)
-    assert _lane_search(*packed([64] * 3), False)
-    assert not _lane_search(*packed([24] * 5), True)  # independent
-    assert not _lane_search(*packed([24] * 5, d=2), False)
-    assert not _lane_search(*packed([20, 24]), False)  # ragged
-    assert not _lane_search(*packed([65] * 3), False)  # long
+    assert _lane_search(*packed([24] * 5), False, many)
+    assert _lane_search(*packed([64] * 3), False, many)
+    assert not _lane_search(*packed([24] * 5), True, many)  # independent
+    assert not _lane_search(*packed([24] * 5, d=2), False, many)
+    assert not _lane_search(*packed([20, 24]), False, many)  # ragged
+    assert not _lane_search(*packed([65] * 3), False, many)  # long
+    # A small search (a first call, scikit-learn's checks): the one-pair
+    # kernel, so that the lane kernel is not compiled for it.
+    n_templates = 16
+    few = -(-_dtw._LANE_SEARCH_MIN_PAIRS // n_templates)
+    assert _lane_search(*packed([24] * n_templates), False, few)
+    assert not _lane_search(*packed([24] * n_templates), False, few - 1)
+
+
+@pytest.mark.parametrize("n_queries, used", [(3, False), (300, True)])
+def test_the_search_takes_lanes_by_its_number_of_pairs(monkeypatch, n_queries, used):
+    calls = []
+    lanes_kernel = K.nearest_template_lanes
+
+    def counted(*args):
+        calls.append(1)
+        return lanes_kernel(*args)
+
+    monkeypatch.setattr(K, "nearest_template_lanes", counted)
+    rng = np.random.default_rng(6)
+    templates = [rng.normal(size=(20, 1)).cumsum(axis=0) for _ in range(16)]
+    queries = [rng.normal(size=(20, 1)).cumsum(axis=0) for _ in range(n_queries)]
+    exclude = np.full(n_queries, -1, dtype=np.int64)
+    dist, idx = _nearest_template(queries, templates, -1, 0.0, False, exclude, 1)
+    assert bool(calls) is used
+    full = full_costs(queries, templates, -1, 0.0)
+    assert_array_equal(idx, full.argmin(axis=1))
+    assert_array_equal(dist, np.sqrt(full.min(axis=1)))
 
 
 @pytest.mark.kernels
@@ -76,8 +106,6 @@ def test_lane_search_equals_full_matrix_bitwise(radius, frac):
     queries = near_ties(rng, 30, 20)
     queries += [rng.normal(size=(n, 1)).cumsum(axis=0) for n in (1, 2, 13, 31)]
     queries += [templates[2], templates[1]]
-    tv, to = pack_trials(templates)
-    assert _lane_search(tv, to, False)
     idx, cost = search(queries, templates, radius, frac)
     full = full_costs(queries, templates, radius, frac)
     assert_array_equal(idx, np.sqrt(full).argmin(axis=1))  # ties: lowest index
@@ -105,9 +133,10 @@ def test_lane_search_with_exclusion_equals_full_matrix():
 
 @pytest.mark.parametrize("window", [None, 2, 0.2])
 @pytest.mark.parametrize("n_jobs", [1, 2])
-def test_nearest_template_lanes_equal_dtw_pair_by_pair(window, n_jobs):
+def test_nearest_template_lanes_equal_dtw_pair_by_pair(monkeypatch, window, n_jobs):
     # Through the public convention: the distance is dtw()'s, bitwise, and
     # the index the first of the smallest, for every n_jobs.
+    monkeypatch.setattr(_dtw, "_LANE_SEARCH_MIN_PAIRS", 0)  # lanes for this size
     rng = np.random.default_rng(3)
     templates = [t[:, 0] for t in near_ties(rng, K.LANES + 11, 16)]
     queries = [q[:, 0] for q in near_ties(rng, 12, 16)] + [templates[1]]
@@ -135,7 +164,7 @@ def test_no_lanes_for_several_channels_or_independent(independent):
     queries = near_ties(rng, 8, 12, d=templates[0].shape[1])
     tv, to = pack_trials(templates)
     qv, qo = pack_trials(queries)
-    assert not _lane_search(tv, to, independent)
+    assert not _lane_search(tv, to, independent, 10**6)
     exclude = np.full(len(queries), -1, dtype=np.int64)
     idx, cost = _nearest_block(
         qv,
