@@ -1,16 +1,24 @@
-"""Numba kernel of the GP-HSMM class moves: the GP evidence of many classes.
+"""Numba kernels of the GP-HSMM class moves.
 
-One kernel, compiled on its first call (``cache=True``), nothing at import. It
-computes exactly what :func:`sksew.segmentation._gp.gp_log_evidence` computes,
-for a stack of per-class statistics at once, without the per-call overhead of
-SciPy's LAPACK wrappers (which dominates at the sizes of the moves: a few
-dozen indices).
+Two kernels, each compiled on its first call (``cache=True``), nothing at
+import:
+
+* :func:`log_evidence_batch` computes exactly what
+  :func:`sksew.segmentation._gp.gp_log_evidence` computes, for a stack of
+  per-class statistics at once, without the per-call overhead of SciPy's
+  LAPACK wrappers (which dominates at the sizes of the moves: a few dozen
+  indices);
+* :func:`align_cuts_batch` is the alignment of the split moves' cuts
+  (``_gphsmm_split.align_cuts``): a few rounds of head and tail means and the
+  best cut of every segment against them, scored only at the cuts that keep
+  both parts long enough (a few dozen small loops, where NumPy paid one
+  array pass over every index of every segment per operation).
 """
 
 import numpy as np
 from numba import njit
 
-__all__ = ["log_evidence_batch"]
+__all__ = ["align_cuts_batch", "log_evidence_batch"]
 
 
 @njit(cache=True, nogil=True)
@@ -99,3 +107,103 @@ def log_evidence_batch(counts, sums, sumsq, kernel, beta):
         out[j] = -0.5 * (quad + D * (log_det + m * log_2pi)) + within
         out[j] -= 0.5 * beta * scatter
     return out
+
+
+@njit(cache=True, nogil=True)
+def align_cuts_batch(
+    curves, lengths, cuts, min_length, n_iter, error, head, tail, count
+):
+    """Align the cuts of every segment to the head and tail means, in place.
+
+    For each alignment ``s`` (a row of `cuts`), `n_iter` rounds at most: the
+    head mean (per index from each segment's start, over the segments whose
+    head has that index) and the tail mean (per index from each cut) of the
+    current cuts; then each segment's cut moves to the ``m`` that minimises
+    ``sum_{j<m} |x_j - head_j|^2 + sum_{j<l-m} |x_{m+j} - tail_j|^2`` (the
+    first such ``m``), over ``m >= min_length``, ``l - m >= min_length``,
+    ``m`` at most the longest head and ``l - m`` at most the longest tail; a
+    segment without such an ``m`` keeps its cut. An alignment stops when no
+    cut moves.
+
+    Parameters
+    ----------
+    curves : ndarray of shape (n, K, D)
+        Frames of each segment by index (zero past its length).
+    lengths : ndarray of shape (n,)
+        Segment lengths (int64).
+    cuts : ndarray of shape (S, n)
+        Starting cuts (int64, at least 0), overwritten by the aligned ones.
+    min_length : int
+        Shortest head or tail.
+    n_iter : int
+        Most rounds.
+    error : ndarray of shape (S,)
+        Output: the summed squared error of the last round's best cuts
+        (segments without an allowed cut add 0).
+    head, tail : ndarray of shape (K, D)
+        Work space.
+    count : ndarray of shape (2, K)
+        Work space.
+    """
+    n, K, D = curves.shape
+    for s in range(cuts.shape[0]):
+        for _ in range(n_iter):
+            for j in range(K):
+                count[0, j] = 0.0
+                count[1, j] = 0.0
+                for d in range(D):
+                    head[j, d] = 0.0
+                    tail[j, d] = 0.0
+            h_max = 0
+            t_max = 0
+            for i in range(n):
+                c = cuts[s, i]
+                h = min(c, K)
+                t = max(lengths[i] - c, 0)
+                h_max = max(h_max, h)
+                t_max = max(t_max, t)
+                for j in range(h):
+                    count[0, j] += 1.0
+                    for d in range(D):
+                        head[j, d] += curves[i, j, d]
+                for j in range(t):
+                    count[1, j] += 1.0
+                    for d in range(D):
+                        tail[j, d] += curves[i, c + j, d]
+            for j in range(K):
+                for d in range(D):
+                    head[j, d] /= max(count[0, j], 1.0)
+                    tail[j, d] /= max(count[1, j], 1.0)
+            total = 0.0
+            moved = False
+            for i in range(n):
+                length = lengths[i]
+                lo = max(min_length, length - t_max)
+                hi = min(min(h_max, length - min_length), K - 1)
+                best_m = -1
+                best = np.inf
+                head_cost = 0.0
+                j_done = 0
+                for m in range(lo, hi + 1):
+                    # Head error over j < m, accumulated as m grows.
+                    while j_done < m:
+                        for d in range(D):
+                            r = curves[i, j_done, d] - head[j_done, d]
+                            head_cost += r * r
+                        j_done += 1
+                    cost = head_cost
+                    for j in range(length - m):
+                        for d in range(D):
+                            r = curves[i, m + j, d] - tail[j, d]
+                            cost += r * r
+                    if cost < best:
+                        best = cost
+                        best_m = m
+                if best_m >= 0:
+                    total += best
+                    if best_m != cuts[s, i]:
+                        moved = True
+                        cuts[s, i] = best_m
+            error[s] = total
+            if not moved:
+                break

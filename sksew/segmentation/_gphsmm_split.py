@@ -15,7 +15,6 @@ round tries them first and after each taken split
 from dataclasses import replace
 
 import numpy as np
-from scipy import fft as sp_fft
 
 from sksew.segmentation._gphsmm_moves import _row_term, merge_count_gains
 
@@ -116,8 +115,10 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     each segment's cut then moves to where its frames are nearest those two
     means (squared error), keeping both parts at least `min_length` long and
     within the indices the means cover. A few rounds, like a 2-means of
-    alignments; every cut of every segment is scored at once (the tail's
-    cross term is a correlation, by FFT), for several starting cuts at once.
+    alignments, for several starting cuts; each stops when no cut moves. The
+    rounds run in a compiled kernel
+    (:func:`~sksew.segmentation._gphsmm_moves_kernels.align_cuts_batch`),
+    which scores only the allowed cuts of each segment.
 
     Parameters
     ----------
@@ -139,68 +140,42 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     error : ndarray of shape (S,)
         The squared error of each alignment's segments against its means
         (what the cuts minimise), to rank the alignments cheaply.
+
+    Examples
+    --------
+    Three copies of one segment, cut at different places, end with one
+    common cut and no error:
+
+    >>> import numpy as np
+    >>> from sksew.segmentation._gphsmm_split import align_cuts
+    >>> rise, fall = np.linspace(0, 1, 6), np.linspace(1, -1, 4)
+    >>> curves = np.zeros((3, 12, 1))
+    >>> curves[:, :10, 0] = np.r_[rise, fall]
+    >>> mask = np.arange(12) < 10
+    >>> mask = np.repeat(mask[None], 3, axis=0)
+    >>> cuts, error = align_cuts(curves, mask, np.array([[3, 4, 7]]), 2)
+    >>> cuts.tolist(), bool(error[0] < 1e-12)
+    ([[3, 3, 3]], True)
     """
-    n, n_index, _ = curves.shape
-    lengths = mask.sum(axis=1)
+    # numba is imported with the first split, not with the estimator
+    from sksew.segmentation._gphsmm_moves_kernels import align_cuts_batch
+
+    n, n_index, n_features = curves.shape
+    lengths = mask.sum(axis=1).astype(np.int64)
     cuts = np.clip(cuts, min_length, np.maximum(lengths - min_length, min_length))
-    m = np.arange(n_index)
-    rows = np.arange(n)[None, :, None]
-    # corr[s, i, m] = sum_j curves[i, m + j] . tail[s, j] is entry m + K - 1
-    # of the linear convolution of curves[i] with tail[s] reversed; the
-    # curves' transform is taken once, the sum over features made before the
-    # inverse.
-    n_fft = sp_fft.next_fast_len(2 * n_index - 1, real=True)
-    spectrum = sp_fft.rfft(curves, n_fft, axis=1)
-    power = np.sum(curves**2, axis=2)
-    power_cum = np.concatenate([np.zeros((n, 1)), np.cumsum(power, axis=1)], axis=1)
-    # Tail power: frames m .. l_i - 1 of segment i.
-    rest = power_cum[np.arange(n), lengths][:, None] - power_cum[:, :n_index]
-    t_len = lengths[:, None] - m  # tail length of a cut at m
-    for _ in range(n_iter):
-        head_mask = m < cuts[:, :, None]
-        tail_mask = m < (lengths - cuts)[:, :, None]
-        tail_idx = np.minimum(cuts[:, :, None] + m, n_index - 1)
-        tails = curves[rows, tail_idx] * tail_mask[..., None]
-        h_n, t_n = head_mask.sum(axis=1), tail_mask.sum(axis=1)
-        head = np.einsum("snk,nkd->skd", head_mask.astype(float), curves)
-        head /= np.maximum(h_n, 1)[:, :, None]
-        tail = tails.sum(axis=1) / np.maximum(t_n, 1)[:, :, None]
-        h_max = np.count_nonzero(h_n, axis=1)[:, None, None]
-        t_max = np.count_nonzero(t_n, axis=1)[:, None, None]
-        # Cost of cutting segment i at m (head m frames): head error over
-        # j < m plus tail error over j < l_i - m.
-        head_err = np.cumsum(
-            np.sum((curves[None] - head[:, None]) ** 2, axis=3), axis=2
-        )
-        head_cost = np.concatenate(
-            [np.zeros(head_err.shape[:2] + (1,)), head_err[:, :, :-1]], axis=2
-        )
-        tail_power = np.concatenate(
-            [np.zeros((len(cuts), 1)), np.cumsum(np.sum(tail**2, axis=2), axis=1)],
-            axis=1,
-        )
-        product = np.einsum(
-            "nfd,sfd->snf", spectrum, sp_fft.rfft(tail[:, ::-1], n_fft, axis=1)
-        )
-        corr = sp_fft.irfft(product, n_fft, axis=2)[..., n_index - 1 : 2 * n_index - 1]
-        tail_cost = (
-            rest[None]
-            + np.take_along_axis(
-                tail_power[:, None, :],
-                np.clip(t_len, 0, n_index)[None].repeat(len(cuts), axis=0),
-                axis=2,
-            )
-            - 2.0 * corr
-        )
-        ok = (m >= min_length) & (t_len >= min_length)
-        ok = ok[None] & (m <= h_max) & (t_len[None] <= t_max)
-        cost = np.where(ok, head_cost + tail_cost, np.inf)
-        cuttable = ok.any(axis=2)
-        best = np.where(cuttable, np.argmin(cost, axis=2), cuts)
-        error = np.where(cuttable, np.min(cost, axis=2), 0.0).sum(axis=1)
-        if np.array_equal(best, cuts):
-            break
-        cuts = best
+    cuts = np.ascontiguousarray(cuts, dtype=np.int64)
+    error = np.zeros(len(cuts))
+    align_cuts_batch(
+        np.ascontiguousarray(curves, dtype=np.float64),
+        lengths,
+        cuts,
+        int(min_length),
+        int(n_iter),
+        error,
+        np.empty((n_index, n_features)),
+        np.empty((n_index, n_features)),
+        np.empty((2, n_index)),
+    )
     return cuts, error
 
 
