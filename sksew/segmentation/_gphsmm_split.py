@@ -16,6 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from sksew.segmentation._gphsmm_kernels import segment_statistics
 from sksew.segmentation._gphsmm_moves import _row_term, merge_count_gains
 
 __all__ = ["SplitSearch", "align_cuts", "cut_segments", "two_means"]
@@ -364,6 +365,7 @@ class SplitSearch:
         packed, n_index = self.chain.packed, st.counts.shape[1]
         lo = int(pk.kmin.min())
         splits = {}  # the segments split -> (2-means groups, aligned cuts)
+        curves = {}  # the segments split -> their curves and mask
         seen = set()
         out = []
         for c, kind in [(c, kind) for order, kind in plans for c in order.tolist()]:
@@ -387,8 +389,12 @@ class SplitSearch:
                     pooled if pooled is not None and kept in pooled else None,
                 )
                 if (which, kind) not in splits:
+                    if which not in curves:
+                        curves[which] = _segment_curves(
+                            packed, pk.starts[select], lengths[select], n_index
+                        )
                     splits[(which, kind)] = self._split_segments(
-                        packed, pk.starts[select], lengths[select], n_index, lo, kind
+                        *curves[which], lengths[select], lo, kind
                     )
                 group, cuts = splits[(which, kind)]
                 if group is not None:
@@ -406,10 +412,10 @@ class SplitSearch:
         return out
 
     @staticmethod
-    def _split_segments(packed, starts, lengths, n_index, min_length, kind):
+    def _split_segments(curves, mask, lengths, min_length, kind):
         """The 2-means groups of some segments (``kind="partition"``) or, for
-        each starting cut, their aligned cuts (``"cut"``)."""
-        curves, mask = _segment_curves(packed, starts, lengths, n_index)
+        each starting cut, their aligned cuts (``"cut"``), from their curves
+        (:func:`_segment_curves`)."""
         if kind == "partition":
             return two_means(curves, mask), []
         hi = int(lengths.max()) - min_length
@@ -417,15 +423,24 @@ class SplitSearch:
         if hi >= min_length:
             grid = np.unique(np.linspace(min_length, hi, N_CUTS + 2)[1:-1].round())
             grid = grid.astype(np.int64)
-            start = np.repeat(grid[:, None], len(starts), axis=1)
+            start = np.repeat(grid[:, None], len(lengths), axis=1)
             aligned, error = align_cuts(curves, mask, start, min_length)
             # Only the best-fitting alignments are scored exactly.
             keep = np.argsort(error, kind="stable")[:N_CUTS_SCORED]
             cuts = [(int(grid[k]), aligned[k]) for k in sorted(keep.tolist())]
         return group, cuts
 
-    def gain(self, pk, lengths):
-        """Change of the joint for the segments ``pk``: ``(gain, stats)``."""
+    def gain(self, pk, lengths, touched=None):
+        """Change of the joint for the segments ``pk``: ``(gain, stats)``.
+
+        `touched` are the classes whose segments differ from the current
+        ones (:meth:`touched` of the proposal's name): only their statistics
+        are recomputed, from their segments in order, so every row equals
+        the full recomputation's to the last bit (the other rows are the
+        current ones, from a full recomputation too: the split moves run on a
+        fresh search, before any greedy move). ``None`` recomputes every
+        class.
+        """
         chain, search = self.chain, self.search
         reference = (search.stats, search.evidence)
         if self._current is None:
@@ -433,15 +448,20 @@ class SplitSearch:
                 search.pk, search.lengths, search.stats, reference
             )[0]
         current = self._current
-        stats = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
+        ref = search.stats
+        if touched is None:
+            stats = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
+            rows = np.arange(stats.counts.shape[0])
+        else:
+            rows = np.asarray(sorted(touched), dtype=np.int64)
+            stats = self._touched_stats(pk, lengths, rows)
         # The GP evidence of the classes whose statistics changed, in one
         # batch; the count and length terms in full.
-        ref = search.stats
-        changed = np.flatnonzero(
-            np.any(stats.counts != ref.counts, axis=1)
-            | np.any(stats.sums != ref.sums, axis=(1, 2))
-            | np.any(stats.sumsq != ref.sumsq, axis=1)
-        )
+        changed = rows[
+            np.any(stats.counts[rows] != ref.counts[rows], axis=1)
+            | np.any(stats.sums[rows] != ref.sums[rows], axis=(1, 2))
+            | np.any(stats.sumsq[rows] != ref.sumsq[rows], axis=1)
+        ]
         evidence = search.evidence.copy()
         if changed.size:
             evidence[changed] = search.class_evidence(
@@ -457,6 +477,43 @@ class SplitSearch:
         )
         return float(value) - current, stats
 
+    @staticmethod
+    def touched(name):
+        """The classes whose segments a proposal ``name`` changes."""
+        _, kept, freed, pooled = name[:4]
+        return {kept, freed, *(pooled or ())}
+
+    def _touched_stats(self, pk, lengths, rows):
+        """The statistics of the segments ``pk``: those of the classes `rows`
+        from their segments, the others the current ones; the count tables
+        in full (``GibbsChain.packed_stats``'s, by counting)."""
+        chain, ref = self.chain, self.search.stats
+        n_classes, n_index = ref.counts.shape
+        index = np.full(n_classes, -1, dtype=np.int64)
+        index[rows] = np.arange(len(rows))
+        select = index[pk.classes] >= 0
+        part = segment_statistics(
+            chain.packed,
+            np.ascontiguousarray(pk.starts[select]),
+            np.ascontiguousarray(lengths[select]),
+            index[pk.classes[select]],
+            len(rows),
+            n_index,
+        )
+        counts, sums, sumsq = ref.counts.copy(), ref.sums.copy(), ref.sumsq.copy()
+        counts[rows], sums[rows], sumsq[rows] = part
+        classes = pk.classes
+        inner = np.flatnonzero(~pk.last)
+        trans = np.bincount(
+            classes[inner] * n_classes + classes[inner + 1],
+            minlength=n_classes * n_classes,
+        ).reshape(n_classes, n_classes)
+        start = np.bincount(classes[pk.first], minlength=n_classes)
+        end = np.bincount(classes[pk.last], minlength=n_classes)
+        return type(ref)(
+            counts, sums, sumsq, *(t.astype(float) for t in (trans, start, end))
+        )
+
     def best(self, threshold):
         """The best proposal if its gain exceeds `threshold`.
 
@@ -467,7 +524,7 @@ class SplitSearch:
         """
         chosen = None
         for name, pk, lengths in self.proposals():
-            g, stats = self.gain(pk, lengths)
+            g, stats = self.gain(pk, lengths, self.touched(name))
             if g > threshold and (chosen is None or g > chosen[0]):
                 chosen = (g, pk, lengths, stats, name)
         return chosen

@@ -478,11 +478,16 @@ def test_split_gains_equal_full_recomputation(units_task, case):
             [np.arange(a, a + n) for a, n in zip(new_pk.starts, new_lengths)]
         )
         np.testing.assert_array_equal(frames, np.arange(len(labels)))
-        gain, _ = split.gain(new_pk, new_lengths)
         full_stats = chain.packed_stats(
             new_pk, new_pk.starts, new_lengths, new_pk.classes
         )
         full, _ = chain._log_joint_of(new_pk, new_lengths, full_stats)
+        # Only the classes the proposal touches recomputed, or every class:
+        # the same statistics, to the last bit, and the same gain.
+        gain, stats = split.gain(new_pk, new_lengths, split.touched(name))
+        for got, want in zip(stats, full_stats):
+            np.testing.assert_array_equal(got, want)
+        assert gain == split.gain(new_pk, new_lengths)[0]
         assert abs(gain - (full - current)) <= 1e-9 * max(1.0, abs(current)), name
 
 
