@@ -709,8 +709,9 @@ class GibbsChain:
                 search.apply(key, self._candidate_stats)
             else:
                 gain, pk, lengths, stats, _ = move
-                # A split changes the segments: the search starts afresh.
-                search = MoveSearch(self, pk, lengths, stats, EPS)
+                # A split changes the segments: the search keeps only what
+                # the classes it leaves alone give.
+                search = search.carried(pk, lengths, stats)
                 n_splits += 1
                 try_split = n_splits < MAX_SPLITS
             current += gain

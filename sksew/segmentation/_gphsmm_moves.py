@@ -303,6 +303,70 @@ class MoveSearch:
         self._bounds = {}  # the same for the upper bounds of unscored ones
         self._count_gain = None  # (active classes, merge_count_gains of them)
 
+    def carried(self, pk, lengths, stats):
+        """The search of new segments (after a split), keeping what is valid.
+
+        Equal to ``MoveSearch(chain, pk, lengths, stats, eps, n_shift_pairs)``
+        without recomputing what the new segments leave unchanged: the
+        evidence of every class whose statistics are equal to the last bit,
+        the pooled evidence of pairs of such classes, and the cached gains
+        and bounds that read none of the other classes (a class whose
+        segments changed has new statistics, and so has the class of a
+        segment before them, read by the shifts: see :meth:`apply`). The
+        count gains are recomputed (a split changes the class sequence).
+
+        Parameters
+        ----------
+        pk, lengths, stats
+            The new segments, their lengths and their statistics (as for the
+            constructor, from a full recomputation or equal to one).
+
+        Returns
+        -------
+        search : MoveSearch
+            The new search; this one is left as it was.
+        """
+        new = object.__new__(MoveSearch)
+        new.chain, new.pk, new.lengths, new.stats = self.chain, pk, lengths, stats
+        new.eps, new.n_shift_pairs = self.eps, self.n_shift_pairs
+        new.n_classes = self.n_classes
+        n_used = int(np.count_nonzero(stats.counts.sum(axis=1) > 0))
+        new.compiled = (
+            stats.counts.shape[1] > COMPILED_ABOVE[0] or n_used > COMPILED_ABOVE[1]
+        )
+        old = self.stats
+        same = ~(
+            np.any(stats.counts != old.counts, axis=1)
+            | np.any(stats.sums != old.sums, axis=(1, 2))
+            | np.any(stats.sumsq != old.sumsq, axis=1)
+        )
+        if new.compiled != self.compiled:
+            # Another evidence routine: the same values only to rounding.
+            same[:] = False
+        changed = np.flatnonzero(~same)
+        new.evidence = self.evidence.copy()
+        if changed.size:
+            new.evidence[changed] = new.class_evidence(
+                stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
+            )
+        touched = set(changed.tolist())
+        new._merged = {k: v for k, v in self._merged.items() if not set(k) & touched}
+        new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & touched}
+        new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & touched}
+        new._count_gain = None
+        return new
+
+    def count_gains(self, active):
+        """:func:`merge_count_gains` of the classes `active` (cached until a
+        merge changes the class sequence)."""
+        st = self.stats
+        if self._count_gain is None or not np.array_equal(self._count_gain[0], active):
+            self._count_gain = (
+                active,
+                merge_count_gains(st.trans, st.start, st.end, active, self.eps),
+            )
+        return self._count_gain[1]
+
     def class_evidence(self, counts, sums, sumsq):
         """GP log evidence of each row of per-index statistics (one class each),
         compiled above ``COMPILED_ABOVE``, in NumPy below."""
@@ -522,7 +586,8 @@ class MoveSearch:
                 for k in pending
                 if k[0] == k[1] and k in self._shifts
             ]
-            cut = max([cut] + [g - self._margin() for g in shift_best])
+            margin = self._margin()
+            cut = max([cut] + [g - margin for g in shift_best])
             bound = rest + pooled_evidence_bound(
                 *src_stats, *dst_stats, float(self.chain.beta)
             )
@@ -564,12 +629,7 @@ class MoveSearch:
         st = self.stats
         active = np.flatnonzero(st.counts.sum(axis=1) > 0)
         # A shift keeps the class sequence: the count gains stay until a merge.
-        if self._count_gain is None or not np.array_equal(self._count_gain[0], active):
-            self._count_gain = (
-                active,
-                merge_count_gains(st.trans, st.start, st.end, active, self.eps),
-            )
-        count_gain = self._count_gain[1]
+        count_gain = self.count_gains(active)
         merged = self.merge_evidence(active)
         out = {}
         pairs = []

@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from sksew.segmentation._gphsmm_kernels import segment_statistics
-from sksew.segmentation._gphsmm_moves import _row_term, merge_count_gains
+from sksew.segmentation._gphsmm_moves import _row_term
 
 __all__ = ["SplitSearch", "align_cuts", "cut_segments", "two_means"]
 
@@ -319,9 +319,7 @@ class SplitSearch:
             search = self.search
             st = search.stats
             active = np.flatnonzero(st.counts.sum(axis=1) > 0)
-            count_gain = merge_count_gains(
-                st.trans, st.start, st.end, active, search.eps
-            )
+            count_gain = search.count_gains(active)
             merged = search.merge_evidence(active)
             pairs = [
                 (

@@ -491,6 +491,39 @@ def test_split_gains_equal_full_recomputation(units_task, case):
         assert abs(gain - (full - current)) <= 1e-9 * max(1.0, abs(current)), name
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_search_carried_over_a_split_equals_a_fresh_one(units_task, seed):
+    """After a split the search keeps the evidence and cached gains of the
+    classes the split leaves alone: every gain and every greedy move after
+    it are a fresh search's, to the last bit."""
+    chain = _chain(units_task, seed, n_classes=6)
+    chain.settings = replace(chain.settings, mean_length=0.0)
+    split = _split_search(chain)
+    # Fill every cache of the search the split leaves (the chain's split
+    # search finds them empty but for the pooled pairs; fuller is stricter).
+    split.search.gains()
+    # The best proposal, taken whatever its gain.
+    move = split.best(-np.inf)
+    _, pk, lengths, stats, _ = move
+    # Each search moves its own segments (`apply` works in place).
+    carried = split.search.carried(copy.deepcopy(pk), lengths.copy(), stats)
+    # Pooled pairs of untouched classes were kept (the shifts read the class
+    # before each moved segment, here nearly always a touched one).
+    assert carried._merged
+    fresh = MoveSearch(chain, pk, lengths, stats, EPS, n_shift_pairs=N_SHIFT_PAIRS)
+    carried.n_shift_pairs = fresh.n_shift_pairs
+    np.testing.assert_array_equal(carried.evidence, fresh.evidence)
+    for _ in range(10):
+        assert carried.gains() == fresh.gains()
+        threshold = 1e-9
+        key, gain = fresh.best(threshold)
+        assert carried.best(threshold) == (key, gain)
+        if key is None:
+            break
+        fresh.apply(key, chain._candidate_stats)
+        carried.apply(key, chain._candidate_stats)
+
+
 @pytest.mark.parametrize("case", [_two_in_one_segment, _two_in_one_class], ids=str)
 def test_split_move_leaves_the_mode(case):
     """Two motions in one class (or one segment) and one motion in two
