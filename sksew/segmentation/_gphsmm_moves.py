@@ -564,12 +564,6 @@ class MoveSearch:
         src_row = row_of[m_base, srcs[m_base]]
         dst_row = row_of[m_base, m_dst]
         has = dst_row >= 0
-        dst_stats = (
-            np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
-            np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
-            np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
-        )
-        src_stats = (counts[src_row], sums[src_row], sumsq[src_row])
         # `src` empties into `dst`; the other touched classes as shifted.
         rest = (
             shift_gain[m_base]
@@ -578,6 +572,20 @@ class MoveSearch:
             - self.evidence[srcs[m_base]]
             - self.evidence[m_dst]
         )
+
+        def pair_stats(pick):
+            """Statistics of `src` and of `dst` of the merges `pick`."""
+            h, d_row, d_cls = has[pick], dst_row[pick], m_dst[pick]
+            s_row = src_row[pick]
+            return (
+                (counts[s_row], sums[s_row], sumsq[s_row]),
+                (
+                    np.where(h[:, None], counts[d_row], st.counts[d_cls]),
+                    np.where(h[:, None, None], sums[d_row], st.sums[d_cls]),
+                    np.where(h[:, None], sumsq[d_row], st.sumsq[d_cls]),
+                ),
+            )
+
         scored = np.arange(len(merges))
         if cut is not None:
             # The best shift scored so far raises the floor.
@@ -588,10 +596,24 @@ class MoveSearch:
             ]
             margin = self._margin()
             cut = max([cut] + [g - margin for g in shift_best])
-            bound = rest + pooled_evidence_bound(
-                *src_stats, *dst_stats, float(self.chain.beta)
-            )
-            bound = bound.tolist()
+            beta = float(self.chain.beta)
+            if self.compiled:
+                # The rows by index: no copies of the rows the bound leaves out.
+                from sksew.segmentation._gphsmm_moves_kernels import (
+                    pooled_bound_batch,
+                )
+
+                pooled_bound = np.empty(len(merges))
+                pooled_bound_batch(
+                    counts, sums, sumsq,
+                    *(np.ascontiguousarray(a) for a in st[:3]),
+                    np.ascontiguousarray(src_row), np.ascontiguousarray(dst_row),
+                    m_dst, beta, pooled_bound,
+                )  # fmt: skip
+            else:
+                src_stats, dst_stats = pair_stats(scored)
+                pooled_bound = pooled_evidence_bound(*src_stats, *dst_stats, beta)
+            bound = (rest + pooled_bound).tolist()
             keep = []
             for i, key in enumerate(merges):
                 if bound[i] + extra[key] < cut:
@@ -601,10 +623,11 @@ class MoveSearch:
             scored = np.array(keep, dtype=np.int64)
             if scored.size == 0:
                 return
+        src_stats, dst_stats = pair_stats(scored)
         pooled = self.class_evidence(
-            src_stats[0][scored] + dst_stats[0][scored],
-            src_stats[1][scored] + dst_stats[1][scored],
-            src_stats[2][scored] + dst_stats[2][scored],
+            src_stats[0] + dst_stats[0],
+            src_stats[1] + dst_stats[1],
+            src_stats[2] + dst_stats[2],
         )
         for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
             key = merges[i]

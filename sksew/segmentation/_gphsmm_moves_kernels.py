@@ -1,6 +1,6 @@
 """Numba kernels of the GP-HSMM class moves.
 
-Two kernels, each compiled on its first call (``cache=True``), nothing at
+Three kernels, each compiled on its first call (``cache=True``), nothing at
 import:
 
 * :func:`log_evidence_batch` computes exactly what
@@ -8,6 +8,10 @@ import:
   per-class statistics at once, without the per-call overhead of SciPy's
   LAPACK wrappers (which dominates at the sizes of the moves: a few dozen
   indices);
+* :func:`pooled_bound_batch` is
+  :func:`sksew.segmentation._gphsmm_moves.pooled_evidence_bound` for rows
+  picked by index from the shifted statistics (no gathered copies of the
+  rows of candidates the bound then leaves out);
 * :func:`align_cuts_batch` is the alignment of the split moves' cuts
   (``_gphsmm_split.align_cuts``): a few rounds of head and tail means and the
   best cut of every segment against them, scored only at the cuts that keep
@@ -18,7 +22,7 @@ import:
 import numpy as np
 from numba import njit
 
-__all__ = ["align_cuts_batch", "log_evidence_batch"]
+__all__ = ["align_cuts_batch", "log_evidence_batch", "pooled_bound_batch"]
 
 
 @njit(cache=True, nogil=True)
@@ -107,6 +111,68 @@ def log_evidence_batch(counts, sums, sumsq, kernel, beta):
         out[j] = -0.5 * (quad + D * (log_det + m * log_2pi)) + within
         out[j] -= 0.5 * beta * scatter
     return out
+
+
+@njit(cache=True, nogil=True)
+def pooled_bound_batch(
+    counts, sums, sumsq, base_counts, base_sums, base_sumsq, a_row, b_row, b_class,
+    beta, out,
+):  # fmt: skip
+    """Upper bound on the GP evidence of pairs of classes pooled.
+
+    Pair ``i`` pools class A, row ``a_row[i]`` of ``(counts, sums, sumsq)``,
+    and class B, row ``b_row[i]`` of the same, or row ``b_class[i]`` of
+    ``(base_counts, base_sums, base_sumsq)`` where ``b_row[i] < 0``. The
+    bound is ``pooled_evidence_bound``'s: the likelihood of both classes at
+    their per-index means, less the scatter between the two means.
+
+    Parameters
+    ----------
+    counts, sums, sumsq : ndarray of shape (m, K), (m, K, D), (m, K)
+        Statistics, one row per class.
+    base_counts, base_sums, base_sumsq : ndarray of shape (C, K), (C, K, D), (C, K)
+        More statistics, one row per class.
+    a_row, b_row, b_class : ndarray of shape (n,)
+        The rows of each pair (int64).
+    beta : float
+        Noise precision.
+    out : ndarray of shape (n,)
+        Output: the bound of each pair.
+    """
+    K = counts.shape[1]
+    D = sums.shape[2]
+    per_frame = -0.5 * D * np.log(2.0 * np.pi / beta)
+    for i in range(a_row.shape[0]):
+        a = a_row[i]
+        b = b_row[i]
+        c = b_class[i]
+        n_frames = 0.0
+        scatter = 0.0
+        between = 0.0
+        for k in range(K):
+            n_a = counts[a, k]
+            n_b = counts[b, k] if b >= 0 else base_counts[c, k]
+            sq_a = 0.0
+            sq_b = 0.0
+            cross = 0.0
+            for d in range(D):
+                m_a = sums[a, k, d] / n_a if n_a > 0 else 0.0
+                if b >= 0:
+                    m_b = sums[b, k, d] / n_b if n_b > 0 else 0.0
+                else:
+                    m_b = base_sums[c, k, d] / n_b if n_b > 0 else 0.0
+                sq_a += m_a * m_a
+                sq_b += m_b * m_b
+                cross += (m_a - m_b) * (m_a - m_b)
+            n_frames += n_a + n_b
+            if n_a > 0:
+                scatter += max(sumsq[a, k] - n_a * sq_a, 0.0)
+            if n_b > 0:
+                sq = sumsq[b, k] if b >= 0 else base_sumsq[c, k]
+                scatter += max(sq - n_b * sq_b, 0.0)
+            if n_a > 0 and n_b > 0:
+                between += n_a * n_b / (n_a + n_b) * cross
+        out[i] = per_frame * n_frames - 0.5 * beta * (scatter + between)
 
 
 @njit(cache=True, nogil=True)

@@ -1,10 +1,13 @@
-"""The compiled alignment of the split moves' cuts against a NumPy reference."""
+"""The compiled kernels of the split moves' cut alignment and of the greedy
+moves' pooled bound against their NumPy references."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy import fft as sp_fft
 
+from sksew.segmentation._gphsmm_moves import pooled_evidence_bound
+from sksew.segmentation._gphsmm_moves_kernels import pooled_bound_batch
 from sksew.segmentation._gphsmm_split import _segment_curves, align_cuts
 
 pytestmark = pytest.mark.kernels
@@ -127,3 +130,32 @@ def test_align_cuts_leaves_its_input_alone():
     before = cuts.copy()
     align_cuts(curves, mask, cuts, 3)
     np.testing.assert_array_equal(cuts, before)
+
+
+def test_pooled_bound_batch_matches_pooled_evidence_bound():
+    """The compiled bound of rows picked by index equals the NumPy bound of
+    the gathered rows (empty indices on either side, rows from both
+    tables)."""
+    rng = np.random.default_rng(5)
+    m, n_classes, n_index, n_features, n = 6, 4, 9, 2, 30
+
+    def table(rows):
+        counts = rng.integers(0, 4, size=(rows, n_index)).astype(float)
+        sums = rng.normal(size=(rows, n_index, n_features)) * counts[..., None]
+        sumsq = (sums**2).sum(axis=2) / np.maximum(counts, 1) + 0.3 * counts
+        return counts, sums, sumsq
+
+    rows, base = table(m), table(n_classes)
+    a_row = rng.integers(0, m, size=n)
+    b_row = rng.integers(-1, m, size=n)
+    b_row[:5] = -1
+    b_class = rng.integers(0, n_classes, size=n)
+    out = np.empty(n)
+    pooled_bound_batch(*rows, *base, a_row, b_row, b_class, 3.0, out)
+    has = b_row >= 0
+    b_stats = [
+        np.where(has.reshape(-1, *[1] * (r.ndim - 1)), r[b_row], q[b_class])
+        for r, q in zip(rows, base)
+    ]
+    want = pooled_evidence_bound(*(r[a_row] for r in rows), *b_stats, 3.0)
+    assert_allclose(out, want, rtol=1e-12, atol=1e-9)
