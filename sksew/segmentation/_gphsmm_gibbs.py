@@ -629,12 +629,14 @@ class GibbsChain:
         """Joint log probability; ``reference = (stats, evidence)`` skips the
         GP evidence of every class whose statistics equal the reference's."""
         evidence = np.empty(stats.counts.shape[0])
+        same = np.zeros(stats.counts.shape[0], dtype=bool)
+        if reference is not None:
+            # Every class at once (as array_equal, class by class).
+            same = np.all(stats.counts == reference[0].counts, axis=1) & np.all(
+                stats.sums == reference[0].sums, axis=(1, 2)
+            )
         for c in range(stats.counts.shape[0]):
-            if (
-                reference is not None
-                and np.array_equal(stats.counts[c], reference[0].counts[c])
-                and np.array_equal(stats.sums[c], reference[0].sums[c])
-            ):
+            if same[c]:
                 evidence[c] = reference[1][c]
             else:
                 evidence[c] = gp_log_evidence(
@@ -700,7 +702,11 @@ class GibbsChain:
             threshold = 1e-9 * max(1.0, abs(current))
             move = None
             if try_split:
-                move = SplitSearch(self, search).best(threshold)
+                # The joint of the round's first search is `current` (the same
+                # call); after a split it is recomputed, not summed.
+                move = SplitSearch(
+                    self, search, current=current if n_splits == 0 else None
+                ).best(threshold)
             if move is None:
                 try_split = False
                 key, gain = search.best(threshold)

@@ -275,14 +275,18 @@ class SplitSearch:
     n_classes : int or None
         Classes proposed for each kind of split (the worst evidence per
         frame, the longest segments); ``None`` proposes every class in use.
+    current : float or None
+        ``chain._log_joint_of`` of the search's segments with the search's
+        statistics and evidence as reference, if the caller has it; computed
+        on the first gain otherwise.
     """
 
-    def __init__(self, chain, search, n_classes=N_SPLIT_CLASSES):
+    def __init__(self, chain, search, n_classes=N_SPLIT_CLASSES, current=None):
         self.chain = chain
         self.search = search
         self.n_classes = n_classes
         self._pair_cache = None
-        self._current = None
+        self._current = current
 
     def _frees(self, c):
         """Ways to free a class for splitting ``c``: ``(kept, freed, pooled)``
