@@ -35,9 +35,19 @@ other processes' share of the cores)::
 
     python benchmarks/bench_gphsmm.py --classes
 
+``--moves`` replays the class moves of one such default fit: the chain before
+each move round is recorded, and the rounds are replayed on copies, with the
+split moves as in the fit and without them, alternating; it reports their
+process CPU time per fit (median of ``--repeats``) beside the merge-free fit's.
+The same chains every time, so two versions of the moves compare without the
+noise of different fits::
+
+    python benchmarks/bench_gphsmm.py --moves 3 5 10 20 50 --repeats 9
+
 ``--frames``, ``--max-length``, ``--channels`` and ``--sweeps`` change the
-case, e.g. ``--classes 5 --frames 2768 --max-length 20 --channels 2
---sweeps 20`` for the per-sweep cost of a longer default fit.
+case (of ``--classes`` and ``--moves``), e.g. ``--classes 5 --frames 2768
+--max-length 20 --channels 2 --sweeps 20`` for the per-sweep cost of a longer
+default fit.
 """
 
 import argparse
@@ -212,17 +222,22 @@ def run_classes(
         row["used_merge_free"] = runs[False][0][2]
         row["ratio"] = row["default"] / row["merge_free"]
         row["ratio_cpu"] = row["default_cpu"] / row["merge_free_cpu"]
+        # Each default fit over the merge-free fit right after it: a change
+        # of the machine's speed between repeats falls on both of a pair.
+        row["ratio_paired"] = statistics.median(
+            a[1] / b[1] for a, b in zip(runs[True], runs[False])
+        )
         rows.append(row)
         print(
             f"C={n_classes:2d} default {row['default']:.3f} s "
             f"({row['used']} classes used) | merge-free {row['merge_free']:.3f} s "
             f"({row['used_merge_free']} used) | ratio {row['ratio']:.2f} "
-            f"(CPU time {row['ratio_cpu']:.2f})",
+            f"(CPU time {row['ratio_cpu']:.2f}, paired {row['ratio_paired']:.2f})",
             flush=True,
         )
     headers = ["n_classes", "default fit s", "classes used", "merge-free fit s",
                "classes used (merge-free)", "default / merge-free",
-               "same, CPU time"]  # fmt: skip
+               "same, CPU time", "paired, CPU time"]  # fmt: skip
     cells = [headers] + [
         [
             str(r["C"]),
@@ -232,6 +247,7 @@ def run_classes(
             str(r["used_merge_free"]),
             f"{r['ratio']:.2f}",
             f"{r['ratio_cpu']:.2f}",
+            f"{r['ratio_paired']:.2f}",
         ]  # fmt: skip
         for r in rows
     ]
@@ -243,6 +259,80 @@ def run_classes(
     print()
     print("\n".join(lines))
     return rows
+
+
+def run_moves(
+    class_counts, sweeps, repeats, n_frames=1275, max_length=60, n_channels=1
+):
+    """CPU time of the class moves of one default fit, replayed.
+
+    A default fit (the ``--classes`` case) records the chain before each of
+    its move rounds; the rounds are then replayed on copies of those chains,
+    with the split moves as in the fit and without them
+    (``merge_classes(split=False)``), alternating, ``repeats`` times. The
+    same chains every time, so the figures differ by the code only (and by
+    the machine's load). The merge-free fit's CPU time (median of
+    ``repeats``) is printed beside them.
+    """
+    import copy
+
+    from sksew.segmentation import GPHSMMSegmenter
+    from sksew.segmentation._gphsmm_gibbs import GibbsChain
+
+    trials, _ = make_trials(n_frames, 5, max_length, n_channels=n_channels)
+
+    def model(n_classes, merge):
+        return GPHSMMSegmenter(
+            n_classes=n_classes,
+            min_length=max_length // 4,
+            max_length=max_length,
+            mean_length=max_length / 2,
+            max_iter=sweeps,
+            tol=0.0,
+            n_init=1,
+            merge_classes=merge,
+            random_state=0,
+        )
+
+    merge = GibbsChain.merge_classes
+    for n_classes in class_counts:
+        rounds = []
+
+        def record(chain, split=True):
+            rounds.append((copy.deepcopy(chain), split))
+            return merge(chain, split=split)
+
+        GibbsChain.merge_classes = record
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                model(n_classes, True).fit(trials)
+        finally:
+            GibbsChain.merge_classes = merge
+        times = {"with splits": [], "without": [], "merge-free fit": []}
+        for _ in range(repeats):
+            for name in times:
+                if name == "merge-free fit":
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        cpu = time.process_time()
+                        model(n_classes, False).fit(trials)
+                        times[name].append(time.process_time() - cpu)
+                    continue
+                chains = [copy.deepcopy(chain) for chain, _ in rounds]
+                cpu = time.process_time()
+                for chain, (_, split) in zip(chains, rounds):
+                    chain.merge_classes(split=split and name == "with splits")
+                times[name].append(time.process_time() - cpu)
+        med = {name: 1e3 * statistics.median(v) for name, v in times.items()}
+        with_splits, free = med["with splits"], med["merge-free fit"]
+        print(
+            f"C={n_classes:2d} moves of one fit, CPU ms: with splits "
+            f"{with_splits:.1f}, without {med['without']:.1f} ({len(rounds)} "
+            f"rounds) | merge-free fit {free:.1f} | moves / merge-free fit "
+            f"{with_splits / free:.2f}",
+            flush=True,
+        )
 
 
 def _subprocess(impl, T, K, C, sweeps, repeats, timeout):
@@ -293,10 +383,27 @@ def main(argv=None):
         default=None,
         help="time whole fits against n_classes (default 3 5 10 20 30 50)",
     )
+    parser.add_argument(
+        "--moves",
+        nargs="*",
+        type=int,
+        default=None,
+        help="CPU time of one default fit's class moves, replayed (n_classes)",
+    )
     parser.add_argument("--frames", type=int, default=1275, help="with --classes")
     parser.add_argument("--max-length", type=int, default=60, help="with --classes")
     parser.add_argument("--channels", type=int, default=1, help="with --classes")
     args = parser.parse_args(argv)
+    if args.moves is not None:
+        run_moves(
+            args.moves or CLASS_COUNTS,
+            5 if args.sweeps == 3 else args.sweeps,
+            args.repeats,
+            n_frames=args.frames,
+            max_length=args.max_length,
+            n_channels=args.channels,
+        )
+        return
     if args.classes is not None:
         counts = args.classes or CLASS_COUNTS
         sweeps = 5 if args.sweeps == 3 else args.sweeps
