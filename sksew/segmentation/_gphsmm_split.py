@@ -15,6 +15,7 @@ round tries them first and after each taken split
 from dataclasses import replace
 
 import numpy as np
+from scipy import fft as sp_fft
 
 from sksew.segmentation._gphsmm_kernels import segment_statistics
 from sksew.segmentation._gphsmm_moves import _row_term
@@ -108,7 +109,7 @@ def two_means(curves, mask, n_iter=N_LLOYD):
     return group
 
 
-def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
+def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN, compiled=True):
     """Move each segment's cut to where its head and tail best fit the means.
 
     Given a cut of every segment in two, the head mean (per index from the
@@ -119,7 +120,10 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     alignments, for several starting cuts; each stops when no cut moves. The
     rounds run in a compiled kernel
     (:func:`~sksew.segmentation._gphsmm_moves_kernels.align_cuts_batch`),
-    which scores only the allowed cuts of each segment.
+    which scores only the allowed cuts of each segment, or, without
+    `compiled`, in NumPy (every cut of every segment at once, the tail's
+    cross term by FFT; the same cuts, tested), which costs a small first fit
+    no compilation, as the moves' GP evidence below ``COMPILED_ABOVE``.
 
     Parameters
     ----------
@@ -133,6 +137,8 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
         Shortest head or tail.
     n_iter : int
         Rounds.
+    compiled : bool, default=True
+        Whether the rounds run in the compiled kernel or in NumPy.
 
     Returns
     -------
@@ -158,6 +164,8 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     >>> cuts.tolist(), bool(error[0] < 1e-12)
     ([[3, 3, 3]], True)
     """
+    if not compiled:
+        return _align_cuts_numpy(curves, mask, cuts, min_length, n_iter)
     # numba is imported with the first split, not with the estimator
     from sksew.segmentation._gphsmm_moves_kernels import align_cuts_batch
 
@@ -177,6 +185,75 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
         np.empty((n_index, n_features)),
         np.empty((2, n_index)),
     )
+    return cuts, error
+
+
+def _align_cuts_numpy(curves, mask, cuts, min_length, n_iter):
+    """:func:`align_cuts` in NumPy: every cut of every segment scored at once
+    (the tail's cross term a correlation, by FFT), for every alignment at
+    once. The small cases' path (no kernel to compile) and the kernel's
+    reference in the tests."""
+    n, n_index, _ = curves.shape
+    lengths = mask.sum(axis=1)
+    cuts = np.clip(cuts, min_length, np.maximum(lengths - min_length, min_length))
+    m = np.arange(n_index)
+    rows = np.arange(n)[None, :, None]
+    # corr[s, i, m] = sum_j curves[i, m + j] . tail[s, j] is entry m + K - 1
+    # of the linear convolution of curves[i] with tail[s] reversed; the
+    # curves' transform is taken once, the sum over features made before the
+    # inverse.
+    n_fft = sp_fft.next_fast_len(2 * n_index - 1, real=True)
+    spectrum = sp_fft.rfft(curves, n_fft, axis=1)
+    power = np.sum(curves**2, axis=2)
+    power_cum = np.concatenate([np.zeros((n, 1)), np.cumsum(power, axis=1)], axis=1)
+    # Tail power: frames m .. l_i - 1 of segment i.
+    rest = power_cum[np.arange(n), lengths][:, None] - power_cum[:, :n_index]
+    t_len = lengths[:, None] - m  # tail length of a cut at m
+    for _ in range(n_iter):
+        head_mask = m < cuts[:, :, None]
+        tail_mask = m < (lengths - cuts)[:, :, None]
+        tail_idx = np.minimum(cuts[:, :, None] + m, n_index - 1)
+        tails = curves[rows, tail_idx] * tail_mask[..., None]
+        h_n, t_n = head_mask.sum(axis=1), tail_mask.sum(axis=1)
+        head = np.einsum("snk,nkd->skd", head_mask.astype(float), curves)
+        head /= np.maximum(h_n, 1)[:, :, None]
+        tail = tails.sum(axis=1) / np.maximum(t_n, 1)[:, :, None]
+        h_max = np.count_nonzero(h_n, axis=1)[:, None, None]
+        t_max = np.count_nonzero(t_n, axis=1)[:, None, None]
+        # Cost of cutting segment i at m (head m frames): head error over
+        # j < m plus tail error over j < l_i - m.
+        head_err = np.cumsum(
+            np.sum((curves[None] - head[:, None]) ** 2, axis=3), axis=2
+        )
+        head_cost = np.concatenate(
+            [np.zeros(head_err.shape[:2] + (1,)), head_err[:, :, :-1]], axis=2
+        )
+        tail_power = np.concatenate(
+            [np.zeros((len(cuts), 1)), np.cumsum(np.sum(tail**2, axis=2), axis=1)],
+            axis=1,
+        )
+        product = np.einsum(
+            "nfd,sfd->snf", spectrum, sp_fft.rfft(tail[:, ::-1], n_fft, axis=1)
+        )
+        corr = sp_fft.irfft(product, n_fft, axis=2)[..., n_index - 1 : 2 * n_index - 1]
+        tail_cost = (
+            rest[None]
+            + np.take_along_axis(
+                tail_power[:, None, :],
+                np.clip(t_len, 0, n_index)[None].repeat(len(cuts), axis=0),
+                axis=2,
+            )
+            - 2.0 * corr
+        )
+        ok = (m >= min_length) & (t_len >= min_length)
+        ok = ok[None] & (m <= h_max) & (t_len[None] <= t_max)
+        cost = np.where(ok, head_cost + tail_cost, np.inf)
+        cuttable = ok.any(axis=2)
+        best = np.where(cuttable, np.argmin(cost, axis=2), cuts)
+        error = np.where(cuttable, np.min(cost, axis=2), 0.0).sum(axis=1)
+        if np.array_equal(best, cuts):
+            break
+        cuts = best
     return cuts, error
 
 
@@ -396,7 +473,7 @@ class SplitSearch:
                             packed, pk.starts[select], lengths[select], n_index
                         )
                     splits[(which, kind)] = self._split_segments(
-                        *curves[which], lengths[select], lo, kind
+                        *curves[which], lengths[select], lo, kind, search.compiled
                     )
                 group, cuts = splits[(which, kind)]
                 if group is not None:
@@ -414,10 +491,11 @@ class SplitSearch:
         return out
 
     @staticmethod
-    def _split_segments(curves, mask, lengths, min_length, kind):
+    def _split_segments(curves, mask, lengths, min_length, kind, compiled):
         """The 2-means groups of some segments (``kind="partition"``) or, for
         each starting cut, their aligned cuts (``"cut"``), from their curves
-        (:func:`_segment_curves`)."""
+        (:func:`_segment_curves`); the alignment compiled as the search's GP
+        evidence is (``MoveSearch.compiled``)."""
         if kind == "partition":
             return two_means(curves, mask), []
         hi = int(lengths.max()) - min_length
@@ -426,7 +504,9 @@ class SplitSearch:
             grid = np.unique(np.linspace(min_length, hi, N_CUTS + 2)[1:-1].round())
             grid = grid.astype(np.int64)
             start = np.repeat(grid[:, None], len(lengths), axis=1)
-            aligned, error = align_cuts(curves, mask, start, min_length)
+            aligned, error = align_cuts(
+                curves, mask, start, min_length, compiled=compiled
+            )
             # Only the best-fitting alignments are scored exactly.
             keep = np.argsort(error, kind="stable")[:N_CUTS_SCORED]
             cuts = [(int(grid[k]), aligned[k]) for k in sorted(keep.tolist())]
