@@ -50,7 +50,10 @@ move (ties go to the candidate the brute-force loop meets first). Every gain
 is exact (the tests compare each with a full recomputation).
 
 The split moves, which the greedy ones cannot make, are in
-``_gphsmm_split.py``.
+``_gphsmm_split.py``; after a split the search is carried over
+(:meth:`MoveSearch.carried`: what the split leaves valid is kept, to the last
+bit a fresh search's). Above ``COMPILED_ABOVE`` the GP evidence and the
+merge-and-shift bound run in compiled kernels (``_gphsmm_moves_kernels.py``).
 """
 
 import numpy as np

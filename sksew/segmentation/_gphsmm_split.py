@@ -7,9 +7,11 @@ class in use becoming two, by a 2-means of its segments' per-index curves
 (:func:`two_means`) or by cutting every segment in two at aligned indices
 (:func:`align_cuts`, :func:`cut_segments`), while another pair pools or an
 empty class is filled; each proposal is scored by the exact change of the
-joint from its full statistics, and taken only when the joint rises. A move
-round tries them first and after each taken split
-(``GibbsChain.merge_classes``).
+joint from its statistics (those of the classes it touches recomputed from
+their segments, equal to a full recomputation's to the last bit), and taken
+only when the joint rises. A move round tries them first and after each taken
+split (``GibbsChain.merge_classes``), on the greedy search carried over the
+split (``MoveSearch.carried``).
 """
 
 from dataclasses import replace
@@ -338,8 +340,9 @@ class SplitSearch:
       length prior's mean.
 
     Each proposal is scored by the change of ``log p(X, segmentation)``
-    computed from its full statistics (GP evidence of the classes whose
-    statistics change, class counts, lengths): exact, as every move's gain.
+    computed from its statistics (GP evidence of the classes whose
+    statistics change, class counts, lengths; see :meth:`gain`): exact, as
+    every move's gain.
     Proposals are deterministic (no draw from the chain's random stream), so
     a chain in which no split is taken is the chain without the move.
 
