@@ -50,7 +50,10 @@ move (ties go to the candidate the brute-force loop meets first). Every gain
 is exact (the tests compare each with a full recomputation).
 
 The split moves, which the greedy ones cannot make, are in
-``_gphsmm_split.py``.
+``_gphsmm_split.py``; after a split the search is carried over
+(:meth:`MoveSearch.carried`: what the split leaves valid is kept, to the last
+bit a fresh search's). Above ``COMPILED_ABOVE`` the GP evidence and the
+merge-and-shift bound run in compiled kernels (``_gphsmm_moves_kernels.py``).
 """
 
 import numpy as np
@@ -303,6 +306,70 @@ class MoveSearch:
         self._bounds = {}  # the same for the upper bounds of unscored ones
         self._count_gain = None  # (active classes, merge_count_gains of them)
 
+    def carried(self, pk, lengths, stats):
+        """The search of new segments (after a split), keeping what is valid.
+
+        Equal to ``MoveSearch(chain, pk, lengths, stats, eps, n_shift_pairs)``
+        without recomputing what the new segments leave unchanged: the
+        evidence of every class whose statistics are equal to the last bit,
+        the pooled evidence of pairs of such classes, and the cached gains
+        and bounds that read none of the other classes (a class whose
+        segments changed has new statistics, and so has the class of a
+        segment before them, read by the shifts: see :meth:`apply`). The
+        count gains are recomputed (a split changes the class sequence).
+
+        Parameters
+        ----------
+        pk, lengths, stats
+            The new segments, their lengths and their statistics (as for the
+            constructor, from a full recomputation or equal to one).
+
+        Returns
+        -------
+        search : MoveSearch
+            The new search; this one is left as it was.
+        """
+        new = object.__new__(MoveSearch)
+        new.chain, new.pk, new.lengths, new.stats = self.chain, pk, lengths, stats
+        new.eps, new.n_shift_pairs = self.eps, self.n_shift_pairs
+        new.n_classes = self.n_classes
+        n_used = int(np.count_nonzero(stats.counts.sum(axis=1) > 0))
+        new.compiled = (
+            stats.counts.shape[1] > COMPILED_ABOVE[0] or n_used > COMPILED_ABOVE[1]
+        )
+        old = self.stats
+        same = ~(
+            np.any(stats.counts != old.counts, axis=1)
+            | np.any(stats.sums != old.sums, axis=(1, 2))
+            | np.any(stats.sumsq != old.sumsq, axis=1)
+        )
+        if new.compiled != self.compiled:
+            # Another evidence routine: the same values only to rounding.
+            same[:] = False
+        changed = np.flatnonzero(~same)
+        new.evidence = self.evidence.copy()
+        if changed.size:
+            new.evidence[changed] = new.class_evidence(
+                stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
+            )
+        touched = set(changed.tolist())
+        new._merged = {k: v for k, v in self._merged.items() if not set(k) & touched}
+        new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & touched}
+        new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & touched}
+        new._count_gain = None
+        return new
+
+    def count_gains(self, active):
+        """:func:`merge_count_gains` of the classes `active` (cached until a
+        merge changes the class sequence)."""
+        st = self.stats
+        if self._count_gain is None or not np.array_equal(self._count_gain[0], active):
+            self._count_gain = (
+                active,
+                merge_count_gains(st.trans, st.start, st.end, active, self.eps),
+            )
+        return self._count_gain[1]
+
     def class_evidence(self, counts, sums, sumsq):
         """GP log evidence of each row of per-index statistics (one class each),
         compiled above ``COMPILED_ABOVE``, in NumPy below."""
@@ -500,12 +567,6 @@ class MoveSearch:
         src_row = row_of[m_base, srcs[m_base]]
         dst_row = row_of[m_base, m_dst]
         has = dst_row >= 0
-        dst_stats = (
-            np.where(has[:, None], counts[dst_row], st.counts[m_dst]),
-            np.where(has[:, None, None], sums[dst_row], st.sums[m_dst]),
-            np.where(has[:, None], sumsq[dst_row], st.sumsq[m_dst]),
-        )
-        src_stats = (counts[src_row], sums[src_row], sumsq[src_row])
         # `src` empties into `dst`; the other touched classes as shifted.
         rest = (
             shift_gain[m_base]
@@ -514,6 +575,20 @@ class MoveSearch:
             - self.evidence[srcs[m_base]]
             - self.evidence[m_dst]
         )
+
+        def pair_stats(pick):
+            """Statistics of `src` and of `dst` of the merges `pick`."""
+            h, d_row, d_cls = has[pick], dst_row[pick], m_dst[pick]
+            s_row = src_row[pick]
+            return (
+                (counts[s_row], sums[s_row], sumsq[s_row]),
+                (
+                    np.where(h[:, None], counts[d_row], st.counts[d_cls]),
+                    np.where(h[:, None, None], sums[d_row], st.sums[d_cls]),
+                    np.where(h[:, None], sumsq[d_row], st.sumsq[d_cls]),
+                ),
+            )
+
         scored = np.arange(len(merges))
         if cut is not None:
             # The best shift scored so far raises the floor.
@@ -522,11 +597,26 @@ class MoveSearch:
                 for k in pending
                 if k[0] == k[1] and k in self._shifts
             ]
-            cut = max([cut] + [g - self._margin() for g in shift_best])
-            bound = rest + pooled_evidence_bound(
-                *src_stats, *dst_stats, float(self.chain.beta)
-            )
-            bound = bound.tolist()
+            margin = self._margin()
+            cut = max([cut] + [g - margin for g in shift_best])
+            beta = float(self.chain.beta)
+            if self.compiled:
+                # The rows by index: no copies of the rows the bound leaves out.
+                from sksew.segmentation._gphsmm_moves_kernels import (
+                    pooled_bound_batch,
+                )
+
+                pooled_bound = np.empty(len(merges))
+                pooled_bound_batch(
+                    counts, sums, sumsq,
+                    *(np.ascontiguousarray(a) for a in st[:3]),
+                    np.ascontiguousarray(src_row), np.ascontiguousarray(dst_row),
+                    m_dst, beta, pooled_bound,
+                )  # fmt: skip
+            else:
+                src_stats, dst_stats = pair_stats(scored)
+                pooled_bound = pooled_evidence_bound(*src_stats, *dst_stats, beta)
+            bound = (rest + pooled_bound).tolist()
             keep = []
             for i, key in enumerate(merges):
                 if bound[i] + extra[key] < cut:
@@ -536,10 +626,11 @@ class MoveSearch:
             scored = np.array(keep, dtype=np.int64)
             if scored.size == 0:
                 return
+        src_stats, dst_stats = pair_stats(scored)
         pooled = self.class_evidence(
-            src_stats[0][scored] + dst_stats[0][scored],
-            src_stats[1][scored] + dst_stats[1][scored],
-            src_stats[2][scored] + dst_stats[2][scored],
+            src_stats[0] + dst_stats[0],
+            src_stats[1] + dst_stats[1],
+            src_stats[2] + dst_stats[2],
         )
         for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
             key = merges[i]
@@ -564,12 +655,7 @@ class MoveSearch:
         st = self.stats
         active = np.flatnonzero(st.counts.sum(axis=1) > 0)
         # A shift keeps the class sequence: the count gains stay until a merge.
-        if self._count_gain is None or not np.array_equal(self._count_gain[0], active):
-            self._count_gain = (
-                active,
-                merge_count_gains(st.trans, st.start, st.end, active, self.eps),
-            )
-        count_gain = self._count_gain[1]
+        count_gain = self.count_gains(active)
         merged = self.merge_evidence(active)
         out = {}
         pairs = []

@@ -1,16 +1,28 @@
-"""Numba kernel of the GP-HSMM class moves: the GP evidence of many classes.
+"""Numba kernels of the GP-HSMM class moves.
 
-One kernel, compiled on its first call (``cache=True``), nothing at import. It
-computes exactly what :func:`sksew.segmentation._gp.gp_log_evidence` computes,
-for a stack of per-class statistics at once, without the per-call overhead of
-SciPy's LAPACK wrappers (which dominates at the sizes of the moves: a few
-dozen indices).
+Three kernels, each compiled on its first call (``cache=True``), nothing at
+import:
+
+* :func:`log_evidence_batch` computes exactly what
+  :func:`sksew.segmentation._gp.gp_log_evidence` computes, for a stack of
+  per-class statistics at once, without the per-call overhead of SciPy's
+  LAPACK wrappers (which dominates at the sizes of the moves: a few dozen
+  indices);
+* :func:`pooled_bound_batch` is
+  :func:`sksew.segmentation._gphsmm_moves.pooled_evidence_bound` for rows
+  picked by index from the shifted statistics (no gathered copies of the
+  rows of candidates the bound then leaves out);
+* :func:`align_cuts_batch` is the alignment of the split moves' cuts
+  (``_gphsmm_split.align_cuts``): a few rounds of head and tail means and the
+  best cut of every segment against them, scored only at the cuts that keep
+  both parts long enough (a few dozen small loops, where NumPy paid one
+  array pass over every index of every segment per operation).
 """
 
 import numpy as np
 from numba import njit
 
-__all__ = ["log_evidence_batch"]
+__all__ = ["align_cuts_batch", "log_evidence_batch", "pooled_bound_batch"]
 
 
 @njit(cache=True, nogil=True)
@@ -99,3 +111,165 @@ def log_evidence_batch(counts, sums, sumsq, kernel, beta):
         out[j] = -0.5 * (quad + D * (log_det + m * log_2pi)) + within
         out[j] -= 0.5 * beta * scatter
     return out
+
+
+@njit(cache=True, nogil=True)
+def pooled_bound_batch(
+    counts, sums, sumsq, base_counts, base_sums, base_sumsq, a_row, b_row, b_class,
+    beta, out,
+):  # fmt: skip
+    """Upper bound on the GP evidence of pairs of classes pooled.
+
+    Pair ``i`` pools class A, row ``a_row[i]`` of ``(counts, sums, sumsq)``,
+    and class B, row ``b_row[i]`` of the same, or row ``b_class[i]`` of
+    ``(base_counts, base_sums, base_sumsq)`` where ``b_row[i] < 0``. The
+    bound is ``pooled_evidence_bound``'s: the likelihood of both classes at
+    their per-index means, less the scatter between the two means.
+
+    Parameters
+    ----------
+    counts, sums, sumsq : ndarray of shape (m, K), (m, K, D), (m, K)
+        Statistics, one row per class.
+    base_counts, base_sums, base_sumsq : ndarray of shape (C, K), (C, K, D), (C, K)
+        More statistics, one row per class.
+    a_row, b_row, b_class : ndarray of shape (n,)
+        The rows of each pair (int64).
+    beta : float
+        Noise precision.
+    out : ndarray of shape (n,)
+        Output: the bound of each pair.
+    """
+    K = counts.shape[1]
+    D = sums.shape[2]
+    per_frame = -0.5 * D * np.log(2.0 * np.pi / beta)
+    for i in range(a_row.shape[0]):
+        a = a_row[i]
+        b = b_row[i]
+        c = b_class[i]
+        n_frames = 0.0
+        scatter = 0.0
+        between = 0.0
+        for k in range(K):
+            n_a = counts[a, k]
+            n_b = counts[b, k] if b >= 0 else base_counts[c, k]
+            sq_a = 0.0
+            sq_b = 0.0
+            cross = 0.0
+            for d in range(D):
+                m_a = sums[a, k, d] / n_a if n_a > 0 else 0.0
+                if b >= 0:
+                    m_b = sums[b, k, d] / n_b if n_b > 0 else 0.0
+                else:
+                    m_b = base_sums[c, k, d] / n_b if n_b > 0 else 0.0
+                sq_a += m_a * m_a
+                sq_b += m_b * m_b
+                cross += (m_a - m_b) * (m_a - m_b)
+            n_frames += n_a + n_b
+            if n_a > 0:
+                scatter += max(sumsq[a, k] - n_a * sq_a, 0.0)
+            if n_b > 0:
+                sq = sumsq[b, k] if b >= 0 else base_sumsq[c, k]
+                scatter += max(sq - n_b * sq_b, 0.0)
+            if n_a > 0 and n_b > 0:
+                between += n_a * n_b / (n_a + n_b) * cross
+        out[i] = per_frame * n_frames - 0.5 * beta * (scatter + between)
+
+
+@njit(cache=True, nogil=True)
+def align_cuts_batch(
+    curves, lengths, cuts, min_length, n_iter, error, head, tail, count
+):
+    """Align the cuts of every segment to the head and tail means, in place.
+
+    For each alignment ``s`` (a row of `cuts`), `n_iter` rounds at most: the
+    head mean (per index from each segment's start, over the segments whose
+    head has that index) and the tail mean (per index from each cut) of the
+    current cuts; then each segment's cut moves to the ``m`` that minimises
+    ``sum_{j<m} |x_j - head_j|^2 + sum_{j<l-m} |x_{m+j} - tail_j|^2`` (the
+    first such ``m``), over ``m >= min_length``, ``l - m >= min_length``,
+    ``m`` at most the longest head and ``l - m`` at most the longest tail; a
+    segment without such an ``m`` keeps its cut. An alignment stops when no
+    cut moves.
+
+    Parameters
+    ----------
+    curves : ndarray of shape (n, K, D)
+        Frames of each segment by index (zero past its length).
+    lengths : ndarray of shape (n,)
+        Segment lengths (int64).
+    cuts : ndarray of shape (S, n)
+        Starting cuts (int64, at least 0), overwritten by the aligned ones.
+    min_length : int
+        Shortest head or tail.
+    n_iter : int
+        Most rounds.
+    error : ndarray of shape (S,)
+        Output: the summed squared error of the last round's best cuts
+        (segments without an allowed cut add 0).
+    head, tail : ndarray of shape (K, D)
+        Work space.
+    count : ndarray of shape (2, K)
+        Work space.
+    """
+    n, K, D = curves.shape
+    for s in range(cuts.shape[0]):
+        for _ in range(n_iter):
+            for j in range(K):
+                count[0, j] = 0.0
+                count[1, j] = 0.0
+                for d in range(D):
+                    head[j, d] = 0.0
+                    tail[j, d] = 0.0
+            h_max = 0
+            t_max = 0
+            for i in range(n):
+                c = cuts[s, i]
+                h = min(c, K)
+                t = max(lengths[i] - c, 0)
+                h_max = max(h_max, h)
+                t_max = max(t_max, t)
+                for j in range(h):
+                    count[0, j] += 1.0
+                    for d in range(D):
+                        head[j, d] += curves[i, j, d]
+                for j in range(t):
+                    count[1, j] += 1.0
+                    for d in range(D):
+                        tail[j, d] += curves[i, c + j, d]
+            for j in range(K):
+                for d in range(D):
+                    head[j, d] /= max(count[0, j], 1.0)
+                    tail[j, d] /= max(count[1, j], 1.0)
+            total = 0.0
+            moved = False
+            for i in range(n):
+                length = lengths[i]
+                lo = max(min_length, length - t_max)
+                hi = min(min(h_max, length - min_length), K - 1)
+                best_m = -1
+                best = np.inf
+                head_cost = 0.0
+                j_done = 0
+                for m in range(lo, hi + 1):
+                    # Head error over j < m, accumulated as m grows.
+                    while j_done < m:
+                        for d in range(D):
+                            r = curves[i, j_done, d] - head[j_done, d]
+                            head_cost += r * r
+                        j_done += 1
+                    cost = head_cost
+                    for j in range(length - m):
+                        for d in range(D):
+                            r = curves[i, m + j, d] - tail[j, d]
+                            cost += r * r
+                    if cost < best:
+                        best = cost
+                        best_m = m
+                if best_m >= 0:
+                    total += best
+                    if best_m != cuts[s, i]:
+                        moved = True
+                        cuts[s, i] = best_m
+            error[s] = total
+            if not moved:
+                break

@@ -7,9 +7,11 @@ class in use becoming two, by a 2-means of its segments' per-index curves
 (:func:`two_means`) or by cutting every segment in two at aligned indices
 (:func:`align_cuts`, :func:`cut_segments`), while another pair pools or an
 empty class is filled; each proposal is scored by the exact change of the
-joint from its full statistics, and taken only when the joint rises. A move
-round tries them first and after each taken split
-(``GibbsChain.merge_classes``).
+joint from its statistics (those of the classes it touches recomputed from
+their segments, equal to a full recomputation's to the last bit), and taken
+only when the joint rises. A move round tries them first and after each taken
+split (``GibbsChain.merge_classes``), on the greedy search carried over the
+split (``MoveSearch.carried``).
 """
 
 from dataclasses import replace
@@ -17,7 +19,8 @@ from dataclasses import replace
 import numpy as np
 from scipy import fft as sp_fft
 
-from sksew.segmentation._gphsmm_moves import _row_term, merge_count_gains
+from sksew.segmentation._gphsmm_kernels import segment_statistics
+from sksew.segmentation._gphsmm_moves import _row_term
 
 __all__ = ["SplitSearch", "align_cuts", "cut_segments", "two_means"]
 
@@ -108,7 +111,7 @@ def two_means(curves, mask, n_iter=N_LLOYD):
     return group
 
 
-def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
+def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN, compiled=True):
     """Move each segment's cut to where its head and tail best fit the means.
 
     Given a cut of every segment in two, the head mean (per index from the
@@ -116,8 +119,13 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     each segment's cut then moves to where its frames are nearest those two
     means (squared error), keeping both parts at least `min_length` long and
     within the indices the means cover. A few rounds, like a 2-means of
-    alignments; every cut of every segment is scored at once (the tail's
-    cross term is a correlation, by FFT), for several starting cuts at once.
+    alignments, for several starting cuts; each stops when no cut moves. The
+    rounds run in a compiled kernel
+    (:func:`~sksew.segmentation._gphsmm_moves_kernels.align_cuts_batch`),
+    which scores only the allowed cuts of each segment, or, without
+    `compiled`, in NumPy (every cut of every segment at once, the tail's
+    cross term by FFT; the same cuts, tested), which costs a small first fit
+    no compilation, as the moves' GP evidence below ``COMPILED_ABOVE``.
 
     Parameters
     ----------
@@ -131,6 +139,8 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
         Shortest head or tail.
     n_iter : int
         Rounds.
+    compiled : bool, default=True
+        Whether the rounds run in the compiled kernel or in NumPy.
 
     Returns
     -------
@@ -139,7 +149,52 @@ def align_cuts(curves, mask, cuts, min_length, n_iter=N_ALIGN):
     error : ndarray of shape (S,)
         The squared error of each alignment's segments against its means
         (what the cuts minimise), to rank the alignments cheaply.
+
+    Examples
+    --------
+    Three copies of one segment, cut at different places, end with one
+    common cut and no error:
+
+    >>> import numpy as np
+    >>> from sksew.segmentation._gphsmm_split import align_cuts
+    >>> rise, fall = np.linspace(0, 1, 6), np.linspace(1, -1, 4)
+    >>> curves = np.zeros((3, 12, 1))
+    >>> curves[:, :10, 0] = np.r_[rise, fall]
+    >>> mask = np.arange(12) < 10
+    >>> mask = np.repeat(mask[None], 3, axis=0)
+    >>> cuts, error = align_cuts(curves, mask, np.array([[3, 4, 7]]), 2)
+    >>> cuts.tolist(), bool(error[0] < 1e-12)
+    ([[3, 3, 3]], True)
     """
+    if not compiled:
+        return _align_cuts_numpy(curves, mask, cuts, min_length, n_iter)
+    # numba is imported with the first split, not with the estimator
+    from sksew.segmentation._gphsmm_moves_kernels import align_cuts_batch
+
+    n, n_index, n_features = curves.shape
+    lengths = mask.sum(axis=1).astype(np.int64)
+    cuts = np.clip(cuts, min_length, np.maximum(lengths - min_length, min_length))
+    cuts = np.ascontiguousarray(cuts, dtype=np.int64)
+    error = np.zeros(len(cuts))
+    align_cuts_batch(
+        np.ascontiguousarray(curves, dtype=np.float64),
+        lengths,
+        cuts,
+        int(min_length),
+        int(n_iter),
+        error,
+        np.empty((n_index, n_features)),
+        np.empty((n_index, n_features)),
+        np.empty((2, n_index)),
+    )
+    return cuts, error
+
+
+def _align_cuts_numpy(curves, mask, cuts, min_length, n_iter):
+    """:func:`align_cuts` in NumPy: every cut of every segment scored at once
+    (the tail's cross term a correlation, by FFT), for every alignment at
+    once. The small cases' path (no kernel to compile) and the kernel's
+    reference in the tests."""
     n, n_index, _ = curves.shape
     lengths = mask.sum(axis=1)
     cuts = np.clip(cuts, min_length, np.maximum(lengths - min_length, min_length))
@@ -285,8 +340,9 @@ class SplitSearch:
       length prior's mean.
 
     Each proposal is scored by the change of ``log p(X, segmentation)``
-    computed from its full statistics (GP evidence of the classes whose
-    statistics change, class counts, lengths): exact, as every move's gain.
+    computed from its statistics (GP evidence of the classes whose
+    statistics change, class counts, lengths; see :meth:`gain`): exact, as
+    every move's gain.
     Proposals are deterministic (no draw from the chain's random stream), so
     a chain in which no split is taken is the chain without the move.
 
@@ -299,14 +355,18 @@ class SplitSearch:
     n_classes : int or None
         Classes proposed for each kind of split (the worst evidence per
         frame, the longest segments); ``None`` proposes every class in use.
+    current : float or None
+        ``chain._log_joint_of`` of the search's segments with the search's
+        statistics and evidence as reference, if the caller has it; computed
+        on the first gain otherwise.
     """
 
-    def __init__(self, chain, search, n_classes=N_SPLIT_CLASSES):
+    def __init__(self, chain, search, n_classes=N_SPLIT_CLASSES, current=None):
         self.chain = chain
         self.search = search
         self.n_classes = n_classes
         self._pair_cache = None
-        self._current = None
+        self._current = current
 
     def _frees(self, c):
         """Ways to free a class for splitting ``c``: ``(kept, freed, pooled)``
@@ -343,9 +403,7 @@ class SplitSearch:
             search = self.search
             st = search.stats
             active = np.flatnonzero(st.counts.sum(axis=1) > 0)
-            count_gain = merge_count_gains(
-                st.trans, st.start, st.end, active, search.eps
-            )
+            count_gain = search.count_gains(active)
             merged = search.merge_evidence(active)
             pairs = [
                 (
@@ -389,6 +447,7 @@ class SplitSearch:
         packed, n_index = self.chain.packed, st.counts.shape[1]
         lo = int(pk.kmin.min())
         splits = {}  # the segments split -> (2-means groups, aligned cuts)
+        curves = {}  # the segments split -> their curves and mask
         seen = set()
         out = []
         for c, kind in [(c, kind) for order, kind in plans for c in order.tolist()]:
@@ -412,8 +471,12 @@ class SplitSearch:
                     pooled if pooled is not None and kept in pooled else None,
                 )
                 if (which, kind) not in splits:
+                    if which not in curves:
+                        curves[which] = _segment_curves(
+                            packed, pk.starts[select], lengths[select], n_index
+                        )
                     splits[(which, kind)] = self._split_segments(
-                        packed, pk.starts[select], lengths[select], n_index, lo, kind
+                        *curves[which], lengths[select], lo, kind, search.compiled
                     )
                 group, cuts = splits[(which, kind)]
                 if group is not None:
@@ -431,10 +494,11 @@ class SplitSearch:
         return out
 
     @staticmethod
-    def _split_segments(packed, starts, lengths, n_index, min_length, kind):
+    def _split_segments(curves, mask, lengths, min_length, kind, compiled):
         """The 2-means groups of some segments (``kind="partition"``) or, for
-        each starting cut, their aligned cuts (``"cut"``)."""
-        curves, mask = _segment_curves(packed, starts, lengths, n_index)
+        each starting cut, their aligned cuts (``"cut"``), from their curves
+        (:func:`_segment_curves`); the alignment compiled as the search's GP
+        evidence is (``MoveSearch.compiled``)."""
         if kind == "partition":
             return two_means(curves, mask), []
         hi = int(lengths.max()) - min_length
@@ -442,15 +506,26 @@ class SplitSearch:
         if hi >= min_length:
             grid = np.unique(np.linspace(min_length, hi, N_CUTS + 2)[1:-1].round())
             grid = grid.astype(np.int64)
-            start = np.repeat(grid[:, None], len(starts), axis=1)
-            aligned, error = align_cuts(curves, mask, start, min_length)
+            start = np.repeat(grid[:, None], len(lengths), axis=1)
+            aligned, error = align_cuts(
+                curves, mask, start, min_length, compiled=compiled
+            )
             # Only the best-fitting alignments are scored exactly.
             keep = np.argsort(error, kind="stable")[:N_CUTS_SCORED]
             cuts = [(int(grid[k]), aligned[k]) for k in sorted(keep.tolist())]
         return group, cuts
 
-    def gain(self, pk, lengths):
-        """Change of the joint for the segments ``pk``: ``(gain, stats)``."""
+    def gain(self, pk, lengths, touched=None):
+        """Change of the joint for the segments ``pk``: ``(gain, stats)``.
+
+        `touched` are the classes whose segments differ from the current
+        ones (:meth:`touched` of the proposal's name): only their statistics
+        are recomputed, from their segments in order, so every row equals
+        the full recomputation's to the last bit (the other rows are the
+        current ones, from a full recomputation too: the split moves run on a
+        fresh search, before any greedy move). ``None`` recomputes every
+        class.
+        """
         chain, search = self.chain, self.search
         reference = (search.stats, search.evidence)
         if self._current is None:
@@ -458,15 +533,20 @@ class SplitSearch:
                 search.pk, search.lengths, search.stats, reference
             )[0]
         current = self._current
-        stats = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
+        ref = search.stats
+        if touched is None:
+            stats = chain.packed_stats(pk, pk.starts, lengths, pk.classes)
+            rows = np.arange(stats.counts.shape[0])
+        else:
+            rows = np.asarray(sorted(touched), dtype=np.int64)
+            stats = self._touched_stats(pk, lengths, rows)
         # The GP evidence of the classes whose statistics changed, in one
         # batch; the count and length terms in full.
-        ref = search.stats
-        changed = np.flatnonzero(
-            np.any(stats.counts != ref.counts, axis=1)
-            | np.any(stats.sums != ref.sums, axis=(1, 2))
-            | np.any(stats.sumsq != ref.sumsq, axis=1)
-        )
+        changed = rows[
+            np.any(stats.counts[rows] != ref.counts[rows], axis=1)
+            | np.any(stats.sums[rows] != ref.sums[rows], axis=(1, 2))
+            | np.any(stats.sumsq[rows] != ref.sumsq[rows], axis=1)
+        ]
         evidence = search.evidence.copy()
         if changed.size:
             evidence[changed] = search.class_evidence(
@@ -482,6 +562,43 @@ class SplitSearch:
         )
         return float(value) - current, stats
 
+    @staticmethod
+    def touched(name):
+        """The classes whose segments a proposal ``name`` changes."""
+        _, kept, freed, pooled = name[:4]
+        return {kept, freed, *(pooled or ())}
+
+    def _touched_stats(self, pk, lengths, rows):
+        """The statistics of the segments ``pk``: those of the classes `rows`
+        from their segments, the others the current ones; the count tables
+        in full (``GibbsChain.packed_stats``'s, by counting)."""
+        chain, ref = self.chain, self.search.stats
+        n_classes, n_index = ref.counts.shape
+        index = np.full(n_classes, -1, dtype=np.int64)
+        index[rows] = np.arange(len(rows))
+        select = index[pk.classes] >= 0
+        part = segment_statistics(
+            chain.packed,
+            np.ascontiguousarray(pk.starts[select]),
+            np.ascontiguousarray(lengths[select]),
+            index[pk.classes[select]],
+            len(rows),
+            n_index,
+        )
+        counts, sums, sumsq = ref.counts.copy(), ref.sums.copy(), ref.sumsq.copy()
+        counts[rows], sums[rows], sumsq[rows] = part
+        classes = pk.classes
+        inner = np.flatnonzero(~pk.last)
+        trans = np.bincount(
+            classes[inner] * n_classes + classes[inner + 1],
+            minlength=n_classes * n_classes,
+        ).reshape(n_classes, n_classes)
+        start = np.bincount(classes[pk.first], minlength=n_classes)
+        end = np.bincount(classes[pk.last], minlength=n_classes)
+        return type(ref)(
+            counts, sums, sumsq, *(t.astype(float) for t in (trans, start, end))
+        )
+
     def best(self, threshold):
         """The best proposal if its gain exceeds `threshold`.
 
@@ -492,7 +609,7 @@ class SplitSearch:
         """
         chosen = None
         for name, pk, lengths in self.proposals():
-            g, stats = self.gain(pk, lengths)
+            g, stats = self.gain(pk, lengths, self.touched(name))
             if g > threshold and (chosen is None or g > chosen[0]):
                 chosen = (g, pk, lengths, stats, name)
         return chosen

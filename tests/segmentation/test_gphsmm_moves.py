@@ -478,12 +478,50 @@ def test_split_gains_equal_full_recomputation(units_task, case):
             [np.arange(a, a + n) for a, n in zip(new_pk.starts, new_lengths)]
         )
         np.testing.assert_array_equal(frames, np.arange(len(labels)))
-        gain, _ = split.gain(new_pk, new_lengths)
         full_stats = chain.packed_stats(
             new_pk, new_pk.starts, new_lengths, new_pk.classes
         )
         full, _ = chain._log_joint_of(new_pk, new_lengths, full_stats)
+        # Only the classes the proposal touches recomputed, or every class:
+        # the same statistics, to the last bit, and the same gain.
+        gain, stats = split.gain(new_pk, new_lengths, split.touched(name))
+        for got, want in zip(stats, full_stats):
+            np.testing.assert_array_equal(got, want)
+        assert gain == split.gain(new_pk, new_lengths)[0]
         assert abs(gain - (full - current)) <= 1e-9 * max(1.0, abs(current)), name
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_search_carried_over_a_split_equals_a_fresh_one(units_task, seed):
+    """After a split the search keeps the evidence and cached gains of the
+    classes the split leaves alone: every gain and every greedy move after
+    it are a fresh search's, to the last bit."""
+    chain = _chain(units_task, seed, n_classes=6)
+    chain.settings = replace(chain.settings, mean_length=0.0)
+    split = _split_search(chain)
+    # Fill every cache of the search the split leaves (the chain's split
+    # search finds them empty but for the pooled pairs; fuller is stricter).
+    split.search.gains()
+    # The best proposal, taken whatever its gain.
+    move = split.best(-np.inf)
+    _, pk, lengths, stats, _ = move
+    # Each search moves its own segments (`apply` works in place).
+    carried = split.search.carried(copy.deepcopy(pk), lengths.copy(), stats)
+    # Pooled pairs of untouched classes were kept (the shifts read the class
+    # before each moved segment, here nearly always a touched one).
+    assert carried._merged
+    fresh = MoveSearch(chain, pk, lengths, stats, EPS, n_shift_pairs=N_SHIFT_PAIRS)
+    carried.n_shift_pairs = fresh.n_shift_pairs
+    np.testing.assert_array_equal(carried.evidence, fresh.evidence)
+    for _ in range(10):
+        assert carried.gains() == fresh.gains()
+        threshold = 1e-9
+        key, gain = fresh.best(threshold)
+        assert carried.best(threshold) == (key, gain)
+        if key is None:
+            break
+        fresh.apply(key, chain._candidate_stats)
+        carried.apply(key, chain._candidate_stats)
 
 
 @pytest.mark.parametrize("case", [_two_in_one_segment, _two_in_one_class], ids=str)
