@@ -449,8 +449,14 @@ def _split_search(chain):
     return SplitSearch(chain, _search(chain, n_shift_pairs=N_SHIFT_PAIRS), None)
 
 
+def _case_id(case):
+    # By name: a function's repr holds its address, which differs between
+    # processes (pytest-xdist workers must collect the same ids).
+    return getattr(case, "__name__", str(case))
+
+
 @pytest.mark.parametrize(
-    "case", [_two_in_one_segment, _two_in_one_class, "units"], ids=str
+    "case", [_two_in_one_segment, _two_in_one_class, "units"], ids=_case_id
 )
 def test_split_gains_equal_full_recomputation(units_task, case):
     """Every split proposal's gain to 1e-9 of the joint recomputed from
@@ -524,7 +530,7 @@ def test_search_carried_over_a_split_equals_a_fresh_one(units_task, seed):
         carried.apply(key, chain._candidate_stats)
 
 
-@pytest.mark.parametrize("case", [_two_in_one_segment, _two_in_one_class], ids=str)
+@pytest.mark.parametrize("case", [_two_in_one_segment, _two_in_one_class], ids=_case_id)
 def test_split_move_leaves_the_mode(case):
     """Two motions in one class (or one segment) and one motion in two
     classes: the moves end at the true segmentation, through a split."""
