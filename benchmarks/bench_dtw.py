@@ -37,10 +37,11 @@ by default):
 * **threads**: ``n_jobs=1`` against ``n_jobs=2`` for the pruned 1-NN
   (``DTWNearestTemplate`` fit + predict) and ``cdist_dtw``, with the 1-NN of
   dtaidistance (matrix + argmin, one thread) for the ratio, and the
-  machine's **ceiling**: the throughput of two ``n_jobs=1`` calls run at once
-  in two threads (twice the one-call time over the wall time of the pair),
-  i.e. what two cores give to two independent searches, which no split of
-  one search can beat.
+  throughput of two ``n_jobs=1`` calls run at once in two threads (``pair``:
+  twice the one-call time over the wall time of the pair; their Python parts
+  contend for the GIL, so it is a reference, not a bound) and, for the
+  pruned 1-NN, of two copies of its whole kernel search run at once on the
+  kept thread pool (``kernel pair``: what two cores give the compiled part).
 
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
@@ -367,7 +368,7 @@ def _band_cells(n, m, radius):
     return int((hi - lo + 1).sum())
 
 
-def _pair_ceiling(func, repeats):
+def _pair_throughput(func, repeats):
     """Throughput of two ``func()`` calls at once in two threads, over one.
 
     Twice the median time of one call over the median wall time of two
@@ -392,14 +393,51 @@ def _pair_ceiling(func, repeats):
     return 2 * statistics.median(one) / statistics.median(pair)
 
 
+def _kernel_pair(train, test, repeats):
+    """Throughput of two copies of the whole pruned search at once, over one.
+
+    The kernel of ``DTWNearestTemplate().fit(train).predict(test)`` on all
+    the queries, once alone and twice at once on the kept thread pool (no
+    Python between blocks): what two cores give the compiled part.
+    """
+    from sksew.metrics import _dtw
+    from sksew.utils._threads import run_blocks
+    from sksew.utils._trials import pack_trials
+
+    tv, to = pack_trials(train)
+    qv, qo = pack_trials(test)
+    shared = _dtw._template_arrays(tv, to)
+    nq = len(test)
+    lanes = _dtw._lane_search(tv, to, False, nq)
+    exclude = np.full(nq, -1, dtype=np.int64)
+
+    def search():
+        return _dtw._nearest_block(
+            qv, qo, tv, to, shared, -1, 0.0, False, exclude, 0, nq, lanes
+        )
+
+    search()
+    run_blocks(search, [(), ()], 2)
+    one, pair = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        search()
+        one.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run_blocks(search, [(), ()], 2)
+        pair.append(time.perf_counter() - t0)
+    return 2 * statistics.median(one) / statistics.median(pair)
+
+
 def threads_table(names, repeats):
-    """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw, and the ceiling."""
+    """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw, and two at once."""
     from sksew.metrics import cdist_dtw
     from sksew.neighbors import DTWNearestTemplate
 
     print(
         f"{'dataset':<17} {'method':<20} {'n_jobs=1':>9} {'n_jobs=2':>9} "
-        f"{'speed-up':>8} {'ceiling':>7} {'dtai 1-NN / n_jobs=1':>21}"
+        f"{'speed-up':>8} {'pair':>6} {'kernel pair':>11} "
+        f"{'dtai 1-NN / n_jobs=1':>21}"
     )
     for name in names:
         (train, y_train), (test, _) = load(name)
@@ -418,18 +456,20 @@ def threads_table(names, repeats):
         t, out = _median_times(funcs, repeats)
         assert np.array_equal(out["nn1"], out["nn2"])
         assert np.array_equal(out["cd1"], out["cd2"])
+        kernel_pair = _kernel_pair(train, test, repeats)
         for label, k in (("DTWNearestTemplate", "nn"), ("cdist_dtw", "cd")):
-            ceiling = _pair_ceiling(funcs[k + "1"], repeats)
+            pair = _pair_throughput(funcs[k + "1"], repeats)
+            kp = f"{kernel_pair:>11.2f}" if k == "nn" else f"{'':>11}"
             print(
                 f"{name:<17} {label:<20} {t[k + '1']:>9.4f} {t[k + '2']:>9.4f} "
-                f"{t[k + '1'] / t[k + '2']:>8.2f} {ceiling:>7.2f} "
+                f"{t[k + '1'] / t[k + '2']:>8.2f} {pair:>6.2f} {kp} "
                 f"{t['dtai'] / t[k + '1']:>21.1f}",
                 flush=True,
             )
 
 
-def _recorded_blocks(func, kernel_name):
-    """Call ``func()`` with the DTW kernel ``kernel_name`` timed per block.
+def _recorded_blocks(func, kernel_names):
+    """Call ``func()`` with the DTW kernels ``kernel_names`` timed per block.
 
     Returns ``(process CPU time, {thread: [block CPU times]})``; the block
     times are each block's own thread CPU time (``time.thread_time``), which
@@ -439,25 +479,30 @@ def _recorded_blocks(func, kernel_name):
 
     from sksew.metrics import _dtw_kernels
 
-    kernel = getattr(_dtw_kernels, kernel_name)
+    kernels = {name: getattr(_dtw_kernels, name) for name in kernel_names}
     blocks = {}
 
-    def timed(*args):
-        c0 = time.thread_time()
-        out = kernel(*args)
-        cost = time.thread_time() - c0
-        # args[-2:] are the block's first and last row: the order the pool
-        # hands the blocks out in.
-        blocks.setdefault(threading.get_ident(), []).append((args[-2], cost))
-        return out
+    def timed(kernel):
+        def run(*args):
+            c0 = time.thread_time()
+            out = kernel(*args)
+            cost = time.thread_time() - c0
+            # args[-2:] are the block's first and last row: the order the
+            # pool hands the blocks out in.
+            blocks.setdefault(threading.get_ident(), []).append((args[-2], cost))
+            return out
 
-    setattr(_dtw_kernels, kernel_name, timed)
+        return run
+
+    for name, kernel in kernels.items():
+        setattr(_dtw_kernels, name, timed(kernel))
     try:
         c0 = time.process_time()
         func()
         cpu = time.process_time() - c0
     finally:
-        setattr(_dtw_kernels, kernel_name, kernel)
+        for name, kernel in kernels.items():
+            setattr(_dtw_kernels, name, kernel)
     return cpu, blocks
 
 
@@ -488,7 +533,8 @@ def balance_table(names, repeats):
             for n_jobs in (1, 2):
                 clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
                 res[n_jobs] = _recorded_blocks(
-                    lambda c=clf: c.predict(test), "nearest_template"
+                    lambda c=clf: c.predict(test),
+                    ("nearest_template", "nearest_template_lanes"),
                 )
             cpu1, b1 = res[1]
             k1 = sum(c for v in b1.values() for _, c in v)
