@@ -443,7 +443,7 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
             qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes
         )
 
-    parts = _run_blocks(_block, nq, n_jobs, weights, per_worker=8)
+    parts = _run_blocks(_block, nq, n_jobs, weights)
     idx = np.empty(nq, dtype=np.int64)
     cost = np.empty(nq)
     idx[order] = np.concatenate([p[0] for p in parts])

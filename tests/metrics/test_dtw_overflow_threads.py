@@ -120,7 +120,7 @@ def test_pruned_nearest_template_equals_full_matrix():
 def test_guided_blocks_cover_rows_large_first_small_last(n_rows):
     rng = np.random.default_rng(5)
     weights = rng.uniform(1.0, 3.0, n_rows)
-    n_workers, blocks = _split_rows(n_rows, 2, weights, per_worker=8)
+    n_workers, blocks = _split_rows(n_rows, 2, weights)
     assert n_workers == 2
     starts = [lo for lo, _ in blocks]
     ends = [hi for _, hi in blocks]
@@ -130,4 +130,4 @@ def test_guided_blocks_cover_rows_large_first_small_last(n_rows):
     if n_rows >= 40:
         # The last blocks are small: little idle time when costs differ.
         assert max(cost[-3:]) < cost[0] / 3
-        assert max(cost[-3:]) < 2 * weights.sum() / (4 * 8 * 2) + weights.max()
+        assert max(cost[-3:]) < 2 * weights.sum() / (4 * 4 * 2) + weights.max()
