@@ -1098,6 +1098,53 @@ def _score_lanes(
 _ENVELOPE_CACHE = 4_000_000
 
 
+@_helper
+def _envelopes_for_length(tv, to, n, radius, frac, env_lo, env_up, qmax, qmin):
+    """Band envelopes of every template against queries of ``n`` frames."""
+    for t in range(len(to) - 1):
+        b = tv[to[t] : to[t + 1]]
+        r = pair_radius(n, b.shape[0], radius, frac)
+        if not (r < 0 or r >= max(n, b.shape[0])):
+            _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
+
+
+@_helper
+def _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs):
+    """What the pruned searches compute of a query before its first recursion.
+
+    The query's range per channel (``qlo``, ``qhi``: the reverse LB_Keogh's
+    envelope) and the LB_Kim of every template (``lbs``; inf for ``skip``):
+    the first and the last cells lie on every path, their costs summed as
+    ``_cell_cost`` sums them, from the templates' end frames (``ends``,
+    contiguous).
+    """
+    n, d = a.shape
+    for k in range(d):
+        lo_v = a[0, k]
+        hi_v = a[0, k]
+        for i in range(1, n):
+            lo_v = min(lo_v, a[i, k])
+            hi_v = max(hi_v, a[i, k])
+        qlo[k] = lo_v
+        qhi[k] = hi_v
+    for t in range(len(to) - 1):
+        if t == skip:
+            lbs[t] = np.inf
+            continue
+        m = to[t + 1] - to[t]
+        kim = 0.0
+        for k in range(d):
+            e = a[0, k] - ends[t, 0, k]
+            kim += e * e
+        if n > 1 or m > 1:
+            last = 0.0
+            for k in range(d):
+                e = a[n - 1, k] - ends[t, 1, k]
+                last += e * e
+            kim = kim + last
+        lbs[t] = kim
+
+
 @njit(cache=True, nogil=True)
 def nearest_template(
     qv,
@@ -1228,39 +1275,9 @@ def nearest_template(
         n = a.shape[0]
         skip = exclude[q]
         if cached and n != env_n:
-            for t in range(nt):
-                b = tv[to[t] : to[t + 1]]
-                r = pair_radius(n, b.shape[0], radius, frac)
-                if not (r < 0 or r >= max(n, b.shape[0])):
-                    _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
+            _envelopes_for_length(tv, to, n, radius, frac, env_lo, env_up, qmax, qmin)
             env_n = n
-        for k in range(d):
-            lo_v = a[0, k]
-            hi_v = a[0, k]
-            for i in range(1, n):
-                lo_v = min(lo_v, a[i, k])
-                hi_v = max(hi_v, a[i, k])
-            qlo[k] = lo_v
-            qhi[k] = hi_v
-        # Cheap pass over every template: LB_Kim orders the search.
-        for t in range(nt):
-            if t == skip:
-                lbs[t] = np.inf
-                continue
-            # LB_Kim: the first and the last cells lie on every path (the
-            # sums of _cell_cost, from the templates' end frames, contiguous).
-            m = to[t + 1] - to[t]
-            kim = 0.0
-            for k in range(d):
-                e = a[0, k] - ends[t, 0, k]
-                kim += e * e
-            if n > 1 or m > 1:
-                last = 0.0
-                for k in range(d):
-                    e = a[n - 1, k] - ends[t, 1, k]
-                    last += e * e
-                kim = kim + last
-            lbs[t] = kim
+        _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs)
         order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
         best_cost = np.inf
         best_d = np.inf
@@ -1499,39 +1516,9 @@ def nearest_template_lanes(
         n = a.shape[0]
         skip = exclude[q]
         if cached and n != env_n:
-            for t in range(nt):
-                b = tv[to[t] : to[t + 1]]
-                r = pair_radius(n, b.shape[0], radius, frac)
-                if not (r < 0 or r >= max(n, b.shape[0])):
-                    _envelope_into(b, n, r, env_lo[t], env_up[t], qmax, qmin)
+            _envelopes_for_length(tv, to, n, radius, frac, env_lo, env_up, qmax, qmin)
             env_n = n
-        for k in range(d):
-            lo_v = a[0, k]
-            hi_v = a[0, k]
-            for i in range(1, n):
-                lo_v = min(lo_v, a[i, k])
-                hi_v = max(hi_v, a[i, k])
-            qlo[k] = lo_v
-            qhi[k] = hi_v
-        # Cheap pass over every template: LB_Kim orders the search.
-        for t in range(nt):
-            if t == skip:
-                lbs[t] = np.inf
-                continue
-            # LB_Kim: the first and the last cells lie on every path (the
-            # sums of _cell_cost, from the templates' end frames, contiguous).
-            m = to[t + 1] - to[t]
-            kim = 0.0
-            for k in range(d):
-                e = a[0, k] - ends[t, 0, k]
-                kim += e * e
-            if n > 1 or m > 1:
-                last = 0.0
-                for k in range(d):
-                    e = a[n - 1, k] - ends[t, 1, k]
-                    last += e * e
-                kim = kim + last
-            lbs[t] = kim
+        _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs)
         if nt <= _RANK_ALL:
             order = _rank_order(lbs, sort_a)
         else:
