@@ -6,7 +6,6 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics import cdist_dtw, dtw, dtw_path, lb_envelope, lb_keogh
-from sksew.metrics._dtw import _cdist_block, _nearest_block, _template_arrays
 
 tslearn_metrics = pytest.importorskip("tslearn.metrics")
 
@@ -370,31 +369,10 @@ def test_kernel_abandon_with_keogh_tail_exact():
         assert got == full
 
 
-def _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent):
-    """The pruned 1-NN kernel gives each row's minimum of the full matrix
-    (the first of equal ones), without a band fraction or exclusions."""
-    n = len(qo) - 1
-    full = _cdist_block(qv, qo, tv, to, radius, 0.0, independent, 0, n, False)
-    exclude = np.full(n, -1, dtype=np.int64)
-    idx, cost = _nearest_block(
-        qv,
-        qo,
-        tv,
-        to,
-        _template_arrays(tv, to),
-        radius,
-        0.0,
-        independent,
-        exclude,
-        0,
-        n,
-    )
-    assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
-    assert_array_equal(cost, full.min(axis=1))
-
-
 @pytest.mark.kernels
-def test_kernel_nearest_template_equals_brute_force_with_ties():
+def test_kernel_nearest_template_equals_brute_force_with_ties(
+    assert_nearest_is_row_min,
+):
     rng = np.random.default_rng(27)
     from sksew.utils._trials import pack_trials
 
@@ -406,11 +384,13 @@ def test_kernel_nearest_template_equals_brute_force_with_ties():
             queries += [base[4], base[1]]  # distance-0 ties
             tv, to = pack_trials(templates)
             qv, qo = pack_trials(queries)
-            _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent)
+            assert_nearest_is_row_min(qv, qo, tv, to, radius, independent)
 
 
 @pytest.mark.kernels
-def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypatch):
+def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(
+    monkeypatch, assert_nearest_is_row_min
+):
     # Past _ENVELOPE_CACHE values (read by the Python caller, which sizes the
     # buffers), nearest_template recomputes the template envelopes per pair.
     from sksew.utils._trials import pack_trials
@@ -424,7 +404,7 @@ def test_kernel_nearest_template_per_pair_envelopes_equals_brute_force(monkeypat
     qv, qo = pack_trials(queries)
     for independent in (False, True):
         for radius in (0, 1, 3):
-            _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent)
+            assert_nearest_is_row_min(qv, qo, tv, to, radius, independent)
 
 
 # --------------------------------------------------------------------------

@@ -157,7 +157,9 @@ def test_nearest_template_lanes_equal_dtw_pair_by_pair(monkeypatch, window, n_jo
 
 @pytest.mark.kernels
 @pytest.mark.parametrize("independent", [False, True])
-def test_no_lanes_for_several_channels_or_independent(independent):
+def test_no_lanes_for_several_channels_or_independent(
+    independent, assert_nearest_is_row_min
+):
     # The one-pair search still serves these (and agrees with the matrix).
     rng = np.random.default_rng(4)
     templates = near_ties(rng, K.LANES + 5, 12, d=3 if not independent else 1)
@@ -165,23 +167,7 @@ def test_no_lanes_for_several_channels_or_independent(independent):
     tv, to = pack_trials(templates)
     qv, qo = pack_trials(queries)
     assert not _lane_search(tv, to, independent, 10**6)
-    exclude = np.full(len(queries), -1, dtype=np.int64)
-    idx, cost = _nearest_block(
-        qv,
-        qo,
-        tv,
-        to,
-        _template_arrays(tv, to),
-        -1,
-        0.0,
-        independent,
-        exclude,
-        0,
-        len(queries),
-    )
-    full = _cdist_block(qv, qo, tv, to, -1, 0.0, independent, 0, len(queries), False)
-    assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
-    assert_array_equal(cost, full.min(axis=1))
+    assert_nearest_is_row_min(qv, qo, tv, to, -1, independent)
 
 
 @pytest.mark.kernels
