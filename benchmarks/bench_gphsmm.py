@@ -176,26 +176,32 @@ def run_case(impl, n_frames, max_length, n_classes, sweeps, repeats):
 CLASS_COUNTS = (3, 5, 10, 20, 30, 50)
 
 
+def _classes_model(n_classes, merge, max_length, sweeps):
+    """The ``--classes`` and ``--moves`` cases' model: one restart, fixed sweeps."""
+    from sksew.segmentation import GPHSMMSegmenter
+
+    return GPHSMMSegmenter(
+        n_classes=n_classes,
+        min_length=max_length // 4,
+        max_length=max_length,
+        mean_length=max_length / 2,
+        max_iter=sweeps,
+        tol=0.0,
+        n_init=1,
+        merge_classes=merge,
+        random_state=0,
+    )
+
+
 def run_classes(
     class_counts, sweeps, repeats, n_frames=1275, max_length=60, n_channels=1
 ):
     """Fit time against n_classes, with and without the class moves."""
-    from sksew.segmentation import GPHSMMSegmenter
 
     trials, _ = make_trials(n_frames, 5, max_length, n_channels=n_channels)
 
     def fit(n_classes, merge):
-        model = GPHSMMSegmenter(
-            n_classes=n_classes,
-            min_length=max_length // 4,
-            max_length=max_length,
-            mean_length=max_length / 2,
-            max_iter=sweeps,
-            tol=0.0,
-            n_init=1,
-            merge_classes=merge,
-            random_state=0,
-        )
+        model = _classes_model(n_classes, merge, max_length, sweeps)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             tic, cpu = time.perf_counter(), time.process_time()
@@ -276,23 +282,12 @@ def run_moves(
     """
     import copy
 
-    from sksew.segmentation import GPHSMMSegmenter
     from sksew.segmentation._gphsmm_gibbs import GibbsChain
 
     trials, _ = make_trials(n_frames, 5, max_length, n_channels=n_channels)
 
     def model(n_classes, merge):
-        return GPHSMMSegmenter(
-            n_classes=n_classes,
-            min_length=max_length // 4,
-            max_length=max_length,
-            mean_length=max_length / 2,
-            max_iter=sweeps,
-            tol=0.0,
-            n_init=1,
-            merge_classes=merge,
-            random_state=0,
-        )
+        return _classes_model(n_classes, merge, max_length, sweeps)
 
     merge = GibbsChain.merge_classes
     for n_classes in class_counts:
