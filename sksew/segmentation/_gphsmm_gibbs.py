@@ -200,6 +200,13 @@ def log_probs(counts, live=None):
     return out
 
 
+def _forward_args(tables, bounds):
+    """The model's arguments of ``forward_filter`` and ``viterbi``, in order."""
+    means, inv_var, log_norm, log_start, log_end, log_trans = tables
+    kmin, kmax, log_len = bounds
+    return means, inv_var, log_norm, log_len, kmin, kmax, log_start, log_end, log_trans
+
+
 def log_marginal(Y, tables, bounds):
     """``log p(Y)`` of one trial under a model, every segmentation summed out.
 
@@ -218,20 +225,7 @@ def log_marginal(Y, tables, bounds):
     log_marginal : float
         The forward algorithm's log marginal likelihood.
     """
-    means, inv_var, log_norm, log_start, log_end, log_trans = tables
-    kmin, kmax, log_len = bounds
-    return forward_filter(
-        Y,
-        means,
-        inv_var,
-        log_norm,
-        log_len,
-        kmin,
-        kmax,
-        log_start,
-        log_end,
-        log_trans,
-    )[2]
+    return forward_filter(Y, *_forward_args(tables, bounds))[2]
 
 
 def viterbi_segments(Y, tables, bounds):
@@ -253,20 +247,7 @@ def viterbi_segments(Y, tables, bounds):
         ``None`` when no segmentation has a finite probability (every
         emission underflows).
     """
-    means, inv_var, log_norm, log_start, log_end, log_trans = tables
-    kmin, kmax, log_len = bounds
-    starts, lengths, classes, _ = viterbi(
-        Y,
-        means,
-        inv_var,
-        log_norm,
-        log_len,
-        kmin,
-        kmax,
-        log_start,
-        log_end,
-        log_trans,
-    )
+    starts, lengths, classes, _ = viterbi(Y, *_forward_args(tables, bounds))
     if len(starts) == 0:
         return None
     return Segments(starts, lengths, classes)
