@@ -13,7 +13,11 @@ from sklearn.utils.validation import check_is_fitted
 from sksew.metrics import adjusted_rand_score
 from sksew.segmentation._boundaries import refine_change_points
 from sksew.segmentation._gphsmm import GPHSMMSegmenter
-from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
+from sksew.segmentation._regime_kernels import (
+    forward_backward,
+    viterbi_path,
+    viterbi_path_min_length,
+)
 from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
 from sksew.utils._time import DURATION_TYPES, duration_frames
 from sksew.utils._trials import restore_labels
@@ -191,6 +195,12 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         change can fall anywhere inside the unit next to it); ``0`` keeps the
         unit boundaries. Regimes, their order and the unit model are
         unchanged.
+    min_regime_length : int or str, default=0
+        Fewest frames of a run of one regime, in frames or as a duration
+        (``"5s"``): the regimes are the most probable sequence among those
+        whose every run lasts at least this long (see Notes). Set it to the
+        shortest activity expected; ``0`` leaves every run of units free.
+        A trial shorter than this is one run.
     random_state : int, RandomState instance or None, default=None
         Seeds the regime restarts and, when its own is ``None``, the unit
         models. Pass an int for reproducible output across calls.
@@ -214,6 +224,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         ``p(r | r')`` at ``[r', r]`` between consecutive units.
     boundary_window_ : int
         Largest move of a regime boundary by the refinement, in frames.
+    min_regime_length_ : int
+        Fewest frames of a run of one regime.
     unit_model_agreement_ : ndarray of shape (n_unit_models,)
         Mean adjusted Rand index of each unit model's regime labelling with
         the others' (``[1.0]`` for a single model); `segmenter_` is the one
@@ -274,6 +286,17 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     well; the regime model decides which changes there are (see the user
     guide, :ref:`regime-boundaries`).
 
+    **Shortest regime.** With `min_regime_length` ``L > 0`` the regimes of
+    a trial are its most probable regime path under the fitted model among
+    the paths in which every run of one regime covers at least ``L`` frames
+    (the whole trial if it is shorter): a semi-Markov Viterbi search over the
+    units, exact, in ``O(M R²)``. The EM fit, `log_likelihood_` and
+    :meth:`score` are those of the unconstrained model; the refinement keeps
+    every run at least ``L`` frames long. A regime model with few units per
+    activity switches for short stretches where the unit classes briefly
+    look like another activity's, often at a trial's ends; the constraint
+    removes these (see the user guide, :ref:`regime-boundaries`).
+
     **When to use it.** :class:`GPHSMMSegmenter` alone finds primitives; a
     recording of several activities, each a long run of many primitives
     (pinching then feeding, walking then running), has boundaries between
@@ -318,6 +341,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             Interval(Integral, 0, None, closed="left"),
             *DURATION_TYPES,
         ],
+        "min_regime_length": [
+            Interval(Integral, 0, None, closed="left"),
+            *DURATION_TYPES,
+        ],
         "random_state": ["random_state"],
     }
 
@@ -333,6 +360,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         max_iter=100,
         tol=1e-6,
         boundary_window="auto",
+        min_regime_length=0,
         random_state=None,
     ):
         self.n_regimes = n_regimes
@@ -344,6 +372,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         self.max_iter = max_iter
         self.tol = tol
         self.boundary_window = boundary_window
+        self.min_regime_length = min_regime_length
         self.random_state = random_state
 
     @_fit_context(prefer_skip_nested_validation=False)
@@ -400,6 +429,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         self.unit_model_agreement_ = agreement
         self._set_regime_model(em, history)
         self.boundary_window_ = self._resolve_window(segmenter)
+        self.min_regime_length_ = self._resolve_min_length(segmenter)
         segs, _ = segmenter._unit_segments()
         trials, _ = segmenter._check_input(X, reset=False)
         features = segmenter._features(segmenter._prepare(trials))
@@ -418,10 +448,30 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             who="RegimeSegmenter",
         )
 
+    def _resolve_min_length(self, segmenter):
+        return duration_frames(
+            self.min_regime_length,
+            segmenter.fs_,
+            "min_regime_length",
+            who="RegimeSegmenter",
+        )
+
+    @staticmethod
+    def _decode(segs, units, params, min_frames):
+        """Regime of every unit of every trial (runs of at least `min_frames`)."""
+        if min_frames <= 1:
+            return [viterbi_path(u, *params)[0] for u in units]
+        return [
+            viterbi_path_min_length(
+                u, np.asarray(seg.lengths, dtype=np.int64), min_frames, *params
+            )[0]
+            for seg, u in zip(segs, units)
+        ]
+
     def _regime_edges(self, segs, regimes, features):
         """First frame of every regime run and the trial's end, refined."""
         out = []
-        width = self.segmenter_.min_length_
+        width = max(self.segmenter_.min_length_, self.min_regime_length_)
         for (starts, lengths, _), reg, Z in zip(segs, regimes, features):
             first = np.flatnonzero(np.r_[True, reg[1:] != reg[:-1]])
             edges = np.r_[starts[first], starts[-1] + lengths[-1]].astype(np.int64)
@@ -454,10 +504,12 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             if best is None or history[-1] > best[1][-1]:
                 best = (em, history, converged)
         em = best[0]
-        regimes = [
-            viterbi_path(u, em.log_emission, em.log_start, em.log_trans)[0]
-            for u in units
-        ]
+        regimes = self._decode(
+            segs,
+            units,
+            (em.log_emission, em.log_start, em.log_trans),
+            self._resolve_min_length(segmenter),
+        )
         # The consensus compares the unit-level regime labellings.
         labels = [np.repeat(reg, seg.lengths) for seg, reg in zip(segs, regimes)]
         return segmenter, best, regimes, labels
@@ -510,8 +562,9 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         """
         check_is_fitted(self)
         segs, units, features, form = self._units(X)
-        params = self._log_params()
-        regimes = [viterbi_path(u, *params)[0] for u in units]
+        regimes = self._decode(
+            segs, units, self._log_params(), self.min_regime_length_
+        )
         edges = self._regime_edges(segs, regimes, features)
         return restore_labels(self._frame_labels(edges, regimes), form)
 

@@ -15,7 +15,11 @@ from sklearn.utils._param_validation import InvalidParameterError
 from sksew.metrics import boundaries_from_labels, covering_score, frame_accuracy_score
 from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 from sksew.segmentation._regime import _mutual_agreement, _transition_log_probs
-from sksew.segmentation._regime_kernels import forward_backward, viterbi_path
+from sksew.segmentation._regime_kernels import (
+    forward_backward,
+    viterbi_path,
+    viterbi_path_min_length,
+)
 
 
 def _random_model(rng, n_regimes, n_unit_classes):
@@ -55,6 +59,33 @@ def test_forward_backward_matches_enumeration(n_regimes, n_units):
     path, best = viterbi_path(units, *model)
     assert_array_equal(path, paths[np.argmax(joint)])
     assert_allclose(best, joint.max(), rtol=1e-12)
+
+
+def _shortest_run(path, unit_frames):
+    first = np.flatnonzero(np.r_[True, path[1:] != path[:-1]])
+    edges = np.r_[np.cumsum(np.r_[0, unit_frames])[first], unit_frames.sum()]
+    return np.diff(edges).min()
+
+
+@pytest.mark.kernels
+@pytest.mark.parametrize(
+    ("n_regimes", "n_units", "min_frames"),
+    [(1, 5, 7), (2, 7, 0), (2, 7, 6), (3, 6, 5), (3, 6, 9), (2, 5, 100)],
+)
+def test_viterbi_min_length_matches_enumeration(n_regimes, n_units, min_frames):
+    rng = np.random.default_rng(n_regimes * 100 + n_units * 10 + min_frames)
+    model = _random_model(rng, n_regimes, 4)
+    units = rng.integers(0, 4, n_units)
+    unit_frames = rng.integers(1, 5, n_units)
+    paths, joint = _brute_force(units, *model)
+    need = min(min_frames, unit_frames.sum())
+    allowed = np.array([_shortest_run(p, unit_frames) >= need for p in paths])
+    path, best = viterbi_path_min_length(units, unit_frames, min_frames, *model)
+    assert_allclose(best, joint[allowed].max(), rtol=1e-12)
+    assert_array_equal(path, paths[allowed][np.argmax(joint[allowed])])
+    assert _shortest_run(path, unit_frames) >= need
+    if min_frames <= unit_frames.min():  # no constraint: the plain Viterbi path
+        assert_array_equal(path, viterbi_path(units, *model)[0])
 
 
 def test_transition_matrix_is_sticky_and_uniform_off_diagonal():
@@ -346,3 +377,57 @@ def test_boundary_window_as_a_duration_and_pickling():
     # nor 102 from 96 or 108: the boundaries stay 6 frames short or on it.
     for lab, change in zip(model.labels_, (102, 114)):
         assert abs(int(boundaries_from_labels(lab)[0][0]) - change) <= 6
+
+
+def _flicker_trials(seed=0):
+    """Two regimes (16 units each); two ramps, regime 1's shape, inside regime 0."""
+    rng = np.random.default_rng(seed)
+    zero, pulse, ramp = np.zeros(6), np.r_[0, 1, 1, 1, 1, 0.0], np.linspace(0, 1, 6)
+    X = []
+    for _ in range(2):
+        first = [[zero, pulse][i] for i in rng.integers(0, 2, 16)]
+        first[7:9] = [ramp, ramp]
+        second = [[zero, ramp][i] for i in rng.integers(0, 2, 16)]
+        x = np.concatenate(first + second)
+        X.append(x + 0.02 * rng.normal(size=x.size))
+    return X
+
+
+def _shortest_runs(labels):
+    return [
+        np.diff(np.r_[0, boundaries_from_labels(lab)[0], lab.size]).min()
+        for lab in labels
+    ]
+
+
+def test_min_regime_length_removes_short_runs():
+    X = _flicker_trials()
+    free = RegimeSegmenter(2, segmenter=_units(), random_state=0).fit(X)
+    # The two ramps, and units like them, make short runs of regime 1.
+    assert min(_shortest_runs(free.labels_)) <= 18
+    model = RegimeSegmenter(
+        2, segmenter=_units(), min_regime_length=30, random_state=0
+    ).fit(X)
+    assert model.min_regime_length_ == 30
+    assert min(_shortest_runs(model.labels_)) >= 30
+    for lab in model.labels_:
+        change = boundaries_from_labels(lab)[0]
+        assert change.size == 1 and abs(int(change[0]) - 96) <= 12
+    for a, b in zip(model.predict(X), model.labels_, strict=True):
+        assert_array_equal(a, b)
+    # The fit is that of the unconstrained model: only the decoding differs.
+    assert_allclose(model.emission_probability_, free.emission_probability_)
+    assert model.score(X) == free.score(X)
+
+
+def test_min_regime_length_as_a_duration_and_longer_than_a_trial():
+    X = _flicker_trials()
+    units = _units().set_params(fs=60.0)
+    model = RegimeSegmenter(
+        2, segmenter=units, min_regime_length="0.5s", random_state=0
+    ).fit(X)
+    assert model.min_regime_length_ == 30
+    whole = model.set_params(min_regime_length="10s").fit(X)
+    assert whole.min_regime_length_ == 600
+    for lab in whole.labels_ + whole.predict([X[0][:50], X[1][:70]]):
+        assert np.unique(lab).size == 1  # a trial shorter than that is one run
