@@ -562,9 +562,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         """
         check_is_fitted(self)
         segs, units, features, form = self._units(X)
-        regimes = self._decode(
-            segs, units, self._log_params(), self.min_regime_length_
-        )
+        regimes = self._decode(segs, units, self._log_params(), self.min_regime_length_)
         edges = self._regime_edges(segs, regimes, features)
         return restore_labels(self._frame_labels(edges, regimes), form)
 
