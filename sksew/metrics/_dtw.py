@@ -1,5 +1,6 @@
 """Dynamic time warping (DTW) distances and lower bounds between trials."""
 
+import threading
 from numbers import Integral, Real
 
 import numpy as np
@@ -116,7 +117,7 @@ def _n_threads(n_jobs):
     return n_jobs if n_jobs > 0 else max(1, cpu_count() + 1 + n_jobs)
 
 
-def _split_rows(n_rows, n_jobs, weights=None, per_worker=4):
+def _split_rows(n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
     """Row blocks for ``n_jobs`` workers (about ``per_worker`` each).
 
     Without ``weights``, blocks of equal numbers of rows. With ``weights``
@@ -125,9 +126,11 @@ def _split_rows(n_rows, n_jobs, weights=None, per_worker=4):
     worker's share, so that the first blocks are large (little overhead) and
     the last ones small: the pool hands each block to the first idle thread,
     and small last blocks leave little idle time when the true costs (those
-    of a pruned search) differ from the expected ones.
+    of a pruned search) differ from the expected ones. ``n_workers``: the
+    caller's ``_n_threads(n_jobs)``, when it has it.
     """
-    n_workers = _n_threads(n_jobs)
+    if n_workers is None:
+        n_workers = _n_threads(n_jobs)
     n_blocks = 1 if n_workers == 1 else min(n_rows, per_worker * n_workers)
     if weights is None or n_blocks == 1:
         bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
@@ -147,7 +150,7 @@ def _split_rows(n_rows, n_jobs, weights=None, per_worker=4):
     return n_workers, blocks
 
 
-def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4):
+def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
     """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
 
     ``weights``: cost of each row, to balance the blocks (see
@@ -158,7 +161,7 @@ def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4):
     :func:`_n_threads`): a joblib ``Parallel`` call costs milliseconds, as much
     as a whole small search.
     """
-    n_workers, blocks = _split_rows(n_rows, n_jobs, weights, per_worker)
+    n_workers, blocks = _split_rows(n_rows, n_jobs, weights, per_worker, n_workers)
     return run_blocks(func, blocks, n_workers)
 
 
@@ -353,36 +356,64 @@ def _lane_search(tv, to, independent, n_queries):
     )
 
 
-def _nearest_block(
-    qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes=False
-):
-    """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
+def _search_templates(trials):
+    """Templates packed for the pruned 1-NN, made once (at ``fit``).
 
-    Allocates the kernel's buffers (:func:`_dtw_kernels.nearest_template`,
-    or :func:`_dtw_kernels.nearest_template_lanes` with ``lanes``, which the
-    caller takes from :func:`_lane_search`), so that the kernel compiles no
-    NumPy allocation routine.
-
-    Returns
-    -------
-    index, cost : ndarray of shape (hi - lo,)
-        Nearest template of each query and its accumulated cost.
+    What every search with these templates needs before its first kernel
+    call, as a tuple of builtins and arrays (it pickles, and skops trusts
+    it): ``(trials, tv, to, shared, max_len, total_len)``, the list packed,
+    the packed values and offsets, the arrays of :func:`_template_arrays`,
+    the longest length and the summed lengths. A holder tells whether it
+    still describes its templates by identity (``packed[0] is templates``,
+    which pickle keeps).
     """
-    nt = len(to) - 1
-    d = tv.shape[1]
-    maxm = int(np.diff(to).max())
-    maxn = int(np.diff(qo[lo : hi + 1]).max())
+    tv, to = pack_trials(trials)
+    lengths = np.diff(to)
+    return (
+        trials,
+        tv,
+        to,
+        _template_arrays(tv, to),
+        int(lengths.max()),
+        float(lengths.sum()),
+    )
+
+
+def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes):
+    """Work buffers of the pruned 1-NN kernels for blocks of queries.
+
+    Sized for ``nt`` templates of at most ``maxm`` frames and queries of at
+    most ``maxn`` frames, with ``d`` channels; one set serves any block of
+    those queries, one block at a time (a thread keeps its own).
+    """
     fw = np.empty(3 * maxm + 3 * nt + 3 * maxn + 2 + 3 * d)
     iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
     banded = radius >= 0 or frac > 0.0
     slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1
     env = np.empty((2, slots, maxn if banded else 1, d))
-    idx = np.empty(hi - lo, dtype=np.int64)
-    cost = np.empty(hi - lo)
+    if not lanes:
+        return fw, iw, env, None, None
+    n_lanes = _k.LANES
+    lw = np.zeros((d + 3) * maxm * n_lanes + (maxn + 3) * n_lanes + 2 * n_lanes)
+    liw = np.zeros(5 * n_lanes, dtype=np.int64)
+    return fw, iw, env, lw, liw
+
+
+def _nearest_kernel(
+    qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes,
+    buffers, idx, cost,
+):  # fmt: skip
+    """Nearest templates of queries ``lo <= q < hi`` into ``idx`` and ``cost``.
+
+    One call of :func:`_dtw_kernels.nearest_template` (or
+    :func:`_dtw_kernels.nearest_template_lanes` with ``lanes``, from
+    :func:`_lane_search`) with ``buffers`` from :func:`_nearest_buffers`;
+    ``idx`` and ``cost`` of shape ``(hi - lo,)`` receive the answers.
+    """
+    fw, iw, env, lw, liw = buffers
     if lanes:
-        n_lanes = _k.LANES
-        lw = np.zeros((d + 3) * maxm * n_lanes + (maxn + 3) * n_lanes + 2 * n_lanes)
-        liw = np.zeros(5 * n_lanes, dtype=np.int64)
+        lw[:] = 0.0
+        liw[:] = 0
         return _k.nearest_template_lanes(
             qv, qo, tv, to, *shared, radius, frac, exclude, fw, iw, lw, liw,
             env[0], env[1], idx, cost, lo, hi,
@@ -393,7 +424,43 @@ def _nearest_block(
     )  # fmt: skip
 
 
-def _nearest_template(queries, templates, radius, frac, independent, exclude, n_jobs):
+def _nearest_block(
+    qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes=False
+):
+    """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
+
+    Allocates the kernel's buffers (:func:`_nearest_buffers`) and outputs,
+    so that the kernel compiles no NumPy allocation routine.
+
+    Returns
+    -------
+    index, cost : ndarray of shape (hi - lo,)
+        Nearest template of each query and its accumulated cost.
+    """
+    maxm = int(np.diff(to).max())
+    maxn = int(np.diff(qo[lo : hi + 1]).max())
+    buffers = _nearest_buffers(
+        len(to) - 1, tv.shape[1], maxm, maxn, radius, frac, lanes
+    )
+    idx = np.empty(hi - lo, dtype=np.int64)
+    cost = np.empty(hi - lo)
+    return _nearest_kernel(
+        qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes,
+        buffers, idx, cost,
+    )  # fmt: skip
+
+
+def _nearest_template(
+    queries,
+    templates,
+    radius,
+    frac,
+    independent,
+    exclude,
+    n_jobs,
+    packed=None,
+    qlen=None,
+):
     """Exact nearest template of each query, pruned, in balanced threads.
 
     Parameters
@@ -412,6 +479,12 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
         block mixes easy and hard queries, in blocks of equal numbers of
         cells handed to the first idle thread. Each query's answer does not
         depend on the others, so the result is the same for every n_jobs.
+    packed : tuple, default=None
+        The templates packed by :func:`_search_templates` (at ``fit``); used
+        when it packs ``templates`` (the same list object), else they are
+        packed here.
+    qlen : ndarray of shape (n_queries,), default=None
+        Int64 length of each query, when the caller has it.
 
     Returns
     -------
@@ -424,30 +497,46 @@ def _nearest_template(queries, templates, radius, frac, independent, exclude, n_
         on copies scaled by a power of two, exactly (:func:`_pow2_scale`).
     """
     nq = len(queries)
-    tv, to = pack_trials(templates)
+    if packed is None or packed[0] is not templates:
+        packed = _search_templates(templates)
+    _, tv, to, shared, max_len, total_len = packed
     n_workers = _n_threads(n_jobs)
-    qlen = np.array([q.shape[0] for q in queries], dtype=np.int64)
+    if qlen is None:
+        qlen = np.fromiter((q.shape[0] for q in queries), np.int64, nq)
     if n_workers > 1 and nq > 1:
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
     else:
         order = np.argsort(qlen, kind="stable")
-    qv, qo = pack_trials([queries[i] for i in order])
+    sorted_len = qlen[order]
+    qo = np.zeros(nq + 1, dtype=np.int64)
+    np.cumsum(sorted_len, out=qo[1:])
+    qv = np.concatenate([queries[i] for i in order], axis=0)
     ex = exclude[order]
-    weights = qlen[order] * float(np.diff(to).sum())
-
-    shared = _template_arrays(tv, to)
     lanes = _lane_search(tv, to, independent, nq)
+    # Everything a block needs but its rows is made here, once per call: each
+    # thread's buffers on its first block (sized for every block), the
+    # answers written in place. A block is then one kernel call, so the
+    # threads hardly meet on the GIL.
+    sizes = (len(to) - 1, tv.shape[1], max_len, int(qlen.max()))
+    sorted_idx = np.empty(nq, dtype=np.int64)
+    sorted_cost = np.empty(nq)
+    local = threading.local()
 
     def _block(lo, hi):
-        return _nearest_block(
-            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes
-        )
+        buffers = getattr(local, "buffers", None)
+        if buffers is None:
+            buffers = local.buffers = _nearest_buffers(*sizes, radius, frac, lanes)
+        _nearest_kernel(
+            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes,
+            buffers, sorted_idx[lo:hi], sorted_cost[lo:hi],
+        )  # fmt: skip
 
-    parts = _run_blocks(_block, nq, n_jobs, weights)
+    weights = sorted_len * total_len
+    _run_blocks(_block, nq, n_jobs, weights, n_workers=n_workers)
     idx = np.empty(nq, dtype=np.int64)
     cost = np.empty(nq)
-    idx[order] = np.concatenate([p[0] for p in parts])
-    cost[order] = np.concatenate([p[1] for p in parts])
+    idx[order] = sorted_idx
+    cost[order] = sorted_cost
     dist = np.sqrt(cost)
     possible = (exclude < 0) | (len(templates) > 1)
     lost = np.flatnonzero((idx < 0) & possible)

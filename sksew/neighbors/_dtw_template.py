@@ -8,7 +8,12 @@ from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted
 
-from sksew.metrics._dtw import _cdist_distances, _nearest_template, _window_args
+from sksew.metrics._dtw import (
+    _cdist_distances,
+    _nearest_template,
+    _search_templates,
+    _window_args,
+)
 from sksew.neighbors._templates import class_templates
 from sksew.utils._sklearn_compat import (
     Interval,
@@ -253,6 +258,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             self.templates_ = trials
             self.template_labels_ = labels
             self.template_indices_ = np.arange(len(trials), dtype=np.int64)
+            self._search_cache = _search_templates(trials)
             return self
         templates, template_labels, indices = class_templates(
             trials,
@@ -274,14 +280,30 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             self.template_indices_ = indices
         elif hasattr(self, "template_indices_"):
             del self.template_indices_  # from an earlier fit with other templates
+        self._search_cache = _search_templates(templates)
         return self
 
-    def _check_queries(self, X):
-        queries = check_trials(self, X, reset=False)
-        max_len = max(t.shape[0] for t in queries + self.templates_)
-        return queries, _window_args(self.window, max_len)
+    def _packed_templates(self):
+        """The templates packed at fit (:func:`_search_templates`).
 
-    def _search(self, queries, window_args, n_neighbors, exclude_self):
+        Packed again when `templates_` is no longer the list fit packed (an
+        estimator fitted before this cache existed, or templates set by
+        hand).
+        """
+        cache = getattr(self, "_search_cache", None)
+        if cache is None or cache[0] is not self.templates_:
+            cache = _search_templates(self.templates_)
+        return cache
+
+    def _check_queries(self, X):
+        """Validated queries, the band, the packed templates, query lengths."""
+        queries = check_trials(self, X, reset=False)
+        packed = self._packed_templates()
+        qlen = np.fromiter((t.shape[0] for t in queries), np.int64, len(queries))
+        max_len = max(int(qlen.max()), packed[4])
+        return queries, _window_args(self.window, max_len), packed, qlen
+
+    def _search(self, queries, window_args, n_neighbors, exclude_self, packed, qlen):
         """Distances and indices of the nearest templates of each query."""
         radius, frac = window_args
         independent = self.multivariate == "independent"
@@ -308,6 +330,8 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
                 independent,
                 exclude,
                 self.n_jobs,
+                packed,
+                qlen,
             )
             return dist[:, np.newaxis], idx[:, np.newaxis]
 
@@ -356,11 +380,14 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             )
         if X is None:
             queries = self.templates_
-            max_len = max(t.shape[0] for t in queries)
-            window_args = _window_args(self.window, max_len)
+            packed = self._packed_templates()
+            qlen = np.diff(packed[2])
+            window_args = _window_args(self.window, packed[4])
         else:
-            queries, window_args = self._check_queries(X)
-        dist, idx = self._search(queries, window_args, int(n_neighbors), X is None)
+            queries, window_args, packed, qlen = self._check_queries(X)
+        dist, idx = self._search(
+            queries, window_args, int(n_neighbors), X is None, packed, qlen
+        )
         return (dist, idx) if return_distance else idx
 
     def predict_proba(self, X):
@@ -378,8 +405,10 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             the order of `classes_`; one-hot when ``n_neighbors=1``.
         """
         check_is_fitted(self)
-        queries, window_args = self._check_queries(X)
-        dist, idx = self._search(queries, window_args, self.n_neighbors, False)
+        queries, window_args, packed, qlen = self._check_queries(X)
+        dist, idx = self._search(
+            queries, window_args, self.n_neighbors, False, packed, qlen
+        )
         return self._proba(dist, idx)
 
     def _proba(self, dist, idx):
@@ -414,8 +443,10 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             with the largest weighted vote among the nearest templates.
         """
         check_is_fitted(self)
-        queries, window_args = self._check_queries(X)
-        dist, idx = self._search(queries, window_args, self.n_neighbors, False)
+        queries, window_args, packed, qlen = self._check_queries(X)
+        dist, idx = self._search(
+            queries, window_args, self.n_neighbors, False, packed, qlen
+        )
         if self.n_neighbors == 1:
             return self.classes_[self.template_labels_[idx[:, 0]]]
         return self.classes_[self._proba(dist, idx).argmax(axis=1)]

@@ -298,10 +298,51 @@ def check_trials(
         ) from None
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _plain_trials(X):
+    """Whether ``X`` is a list (or tuple) of C-contiguous float64 2-D arrays.
+
+    Such a collection is already what :func:`check_trials` returns (its
+    conversions would hand back the same arrays), so only the checks of the
+    channels, lengths and values remain: about 0.1 us a trial instead of 1.
+    Exact ``np.ndarray`` only (a masked array or another subclass takes the
+    general path).
+    """
+    if type(X) is not list and type(X) is not tuple or not X:
+        return False
+    ndarray, f8 = np.ndarray, _FLOAT64
+    for t in X:
+        if (
+            type(t) is not ndarray
+            or t.dtype is not f8
+            or t.ndim != 2
+            or not t.flags.c_contiguous
+        ):
+            return False
+    return True
+
+
 def _check_trials(
     estimator, X, y, reset, allow_nan, min_frames, usable_frames, return_form
 ):
     name = _name(estimator)
+    if _plain_trials(X):
+        # Kind "list", every conversion the identity (see _plain_trials).
+        if estimator is not None and reset and hasattr(estimator, "n_features_in_"):
+            del estimator.n_features_in_
+        return _checked_trials(
+            estimator,
+            list(X),
+            y,
+            TrialForm("list"),
+            reset,
+            allow_nan,
+            min_frames,
+            return_form,
+            plain=True,
+        )
     _check_not_a_frame(X, name)
     source = X if isinstance(X, Trials) else None
     X = _unmask(X)
@@ -374,7 +415,21 @@ def _check_trials(
         if estimator is not None and reset and hasattr(estimator, "n_features_in_"):
             # A list has no fixed number of columns; forget a previous 2-D fit.
             del estimator.n_features_in_
+    return _checked_trials(
+        estimator, trials, y, form, reset, allow_nan, min_frames, return_form
+    )
 
+
+def _checked_trials(
+    estimator, trials, y, form, reset, allow_nan, min_frames, return_form, plain=False
+):
+    """The checks of :func:`check_trials` on a list of 2-D float arrays.
+
+    ``plain``: the trials are C-contiguous float64 arrays already
+    (:func:`_plain_trials`).
+    """
+    name = _name(estimator)
+    kind = form.kind
     channel_counts = [t.shape[1] for t in trials]
     if len(set(channel_counts)) > 1:
         shown = channel_counts if len(channel_counts) <= 10 else "..."
@@ -387,12 +442,12 @@ def _check_trials(
             f"has {channel_counts[0]}). Select the same markers and channels for "
             "every trial (sksew.io.to_trials does)."
         )
-    # One check of every value at once; the per-trial check below (which
-    # names the trial and frame) runs only when something is not finite.
-    finite = all(t.size for t in trials) and bool(
-        np.isfinite(np.concatenate([t.reshape(-1) for t in trials])).all()
-    )
-    for i, trial in enumerate(trials):
+    # One check of every value and every length at once (the trials are 2-D
+    # with one number of channels); the per-trial checks below, which name
+    # the trial and frame, run only when something is wrong.
+    finite = bool(np.isfinite(np.concatenate(trials, axis=0)).all())
+    short = min(t.shape[0] for t in trials) < max(min_frames, 1)
+    for i, trial in enumerate(trials if short or not finite else ()):
         if trial.shape[0] == 0:
             raise ValueError(
                 f"Trial {i} has no frames. Remove empty trials before calling {name}."
@@ -404,7 +459,8 @@ def _check_trials(
             )
         if not finite:
             _check_finite(trial, i, estimator, allow_nan)
-    trials = [np.ascontiguousarray(t, dtype=np.float64) for t in trials]
+    if not plain:
+        trials = [np.ascontiguousarray(t, dtype=np.float64) for t in trials]
 
     n_channels = channel_counts[0]
     if estimator is not None:

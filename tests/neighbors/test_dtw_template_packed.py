@@ -1,0 +1,51 @@
+"""DTWNearestTemplate packs its templates at fit: the cache never goes stale."""
+
+import pickle
+
+import numpy as np
+from numpy.testing import assert_array_equal
+
+from sksew.metrics import cdist_dtw
+from sksew.neighbors import DTWNearestTemplate
+
+
+def _trials(rng, n, channels=2):
+    return [
+        rng.normal(size=(int(rng.integers(5, 20)), channels)).cumsum(axis=0)
+        for _ in range(n)
+    ]
+
+
+def test_pickled_estimator_keeps_its_packed_templates():
+    rng = np.random.default_rng(40)
+    train, test = _trials(rng, 8), _trials(rng, 5)
+    clf = DTWNearestTemplate(window=3).fit(train, [0, 1] * 4)
+    clone = pickle.loads(pickle.dumps(clf))
+    # The cache still describes the clone's own templates (not a repack).
+    assert clone._packed_templates() is clone._search_cache
+    assert_array_equal(clone.kneighbors(test)[0], clf.kneighbors(test)[0])
+
+
+def test_templates_set_by_hand_are_packed_again():
+    rng = np.random.default_rng(41)
+    train, test = _trials(rng, 6), _trials(rng, 4)
+    clf = DTWNearestTemplate().fit(train, [0, 1] * 3)
+    other = _trials(rng, 6)
+    clf.templates_ = other
+    dist, idx = clf.kneighbors(test)
+    full = cdist_dtw(test, other)
+    assert_array_equal(idx[:, 0], full.argmin(axis=1))
+    assert_array_equal(dist[:, 0], full.min(axis=1))
+    # An estimator pickled before the cache existed still predicts.
+    del clf._search_cache
+    assert_array_equal(clf.kneighbors(test)[1], idx)
+
+
+def test_refit_with_other_templates_repacks():
+    rng = np.random.default_rng(42)
+    train, test = _trials(rng, 8), _trials(rng, 4)
+    y = [0, 1] * 4
+    clf = DTWNearestTemplate().fit(train, y)
+    clf.set_params(templates="medoid").fit(train, y)
+    full = cdist_dtw(test, clf.templates_)
+    assert_array_equal(clf.kneighbors(test)[1][:, 0], full.argmin(axis=1))

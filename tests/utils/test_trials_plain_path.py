@@ -1,0 +1,71 @@
+"""check_trials' path for lists of C-contiguous float64 arrays behaves as the rest."""
+
+import numpy as np
+import pytest
+
+from sksew.utils._trials import check_trials
+
+
+def _both(trials, **kwargs):
+    """check_trials on plain arrays and on the same trials as nested lists."""
+    return (
+        check_trials(None, trials, reset=True, **kwargs),
+        check_trials(None, [t.tolist() for t in trials], reset=True, **kwargs),
+    )
+
+
+def _general(trials):
+    """The same trials in a form that takes check_trials' general path."""
+    return [np.asfortranarray(t[:, ::-1])[:, ::-1] for t in trials]
+
+
+def test_plain_arrays_come_back_as_they_are():
+    rng = np.random.default_rng(0)
+    trials = [rng.normal(size=(n, 3)) for n in (4, 7, 5)]
+    fast, slow = _both(trials)
+    assert all(a is b for a, b in zip(fast, trials, strict=True))
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # A tuple, too; a non-contiguous or float32 trial takes the other path.
+    assert check_trials(None, tuple(trials), reset=True)[1] is trials[1]
+    odd = [trials[0], np.asfortranarray(trials[1]), trials[2].astype(np.float32)]
+    out = check_trials(None, odd, reset=True)
+    assert out[0] is trials[0] and out[1].flags.c_contiguous
+    assert out[2].dtype == np.float64
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ("nan", "Trial 1 contains NaN at frame 2"),
+        ("inf", "Trial 1 contains inf at frame 2"),
+        ("empty", "Trial 1 has no frames"),
+        ("short", "Trial 1 has 2 frame"),
+        ("channels", "same number of channels"),
+    ],
+)
+def test_plain_arrays_give_the_same_errors(bad, message):
+    rng = np.random.default_rng(1)
+    trials = [rng.normal(size=(5, 2)) for _ in range(3)]
+    if bad in ("nan", "inf"):
+        trials[1][2, 0] = np.nan if bad == "nan" else np.inf
+        trials[2][0, 0] = np.nan  # a later bad trial is not the one named
+    elif bad == "empty":
+        trials[1] = np.zeros((0, 2))
+        trials[2][0, 0] = np.nan
+    elif bad == "short":
+        trials[1] = trials[1][:2].copy()
+    else:
+        trials[1] = rng.normal(size=(5, 3))
+    kwargs = {"min_frames": 3} if bad == "short" else {}
+    for form in (trials, _general(trials)):
+        with pytest.raises(ValueError, match=message):
+            check_trials(None, form, reset=True, **kwargs)
+
+
+def test_plain_arrays_with_nan_allowed():
+    trials = [np.ones((4, 2)), np.ones((3, 2))]
+    trials[0][1, 1] = np.nan
+    fast, slow = _both(trials, allow_nan=True)
+    assert fast[0] is trials[0]
+    np.testing.assert_array_equal(fast[0], slow[0])
