@@ -356,6 +356,28 @@ def _lane_search(tv, to, independent, n_queries):
     )
 
 
+# Searches of fewer (query, template) pairs score their candidates one at a
+# time: the pair recursion (_dtw_kernels._dtw_rows_pair) compiles in about 4 s
+# on first use (once per install, numba caches it), so that a small first call
+# compiles nothing it does not need.
+_PAIR_SEARCH_MIN_PAIRS = 1024
+
+
+def _pair_search(to, independent, n_queries, qlen):
+    """Whether the one-pair 1-NN kernel scores its candidates two at a time.
+
+    For the "dependent" distance, in a search of at least
+    ``_PAIR_SEARCH_MIN_PAIRS`` (query, template) pairs with queries of at
+    least ``_dtw_kernels._PAIR_MIN_ROWS`` frames: two recursions interleaved
+    overlap their chains of minima (BasicMotions, 100 frames, 6 channels:
+    kernel 1.09x faster; the kernel takes the shorter queries one at a
+    time). Both ways give the same answers, bitwise.
+    """
+    if independent or n_queries * (len(to) - 1) < _PAIR_SEARCH_MIN_PAIRS:
+        return False
+    return bool(qlen.max() >= _k._PAIR_MIN_ROWS)
+
+
 def _search_templates(trials):
     """Templates packed for the pruned 1-NN, made once (at ``fit``).
 
@@ -379,24 +401,27 @@ def _search_templates(trials):
     )
 
 
-def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes):
+def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes, pairs=False):
     """Work buffers of the pruned 1-NN kernels for blocks of queries.
 
     Sized for ``nt`` templates of at most ``maxm`` frames and queries of at
     most ``maxn`` frames, with ``d`` channels; one set serves any block of
-    those queries, one block at a time (a thread keeps its own).
+    those queries, one block at a time (a thread keeps its own). ``pairs``:
+    with the one-pair kernel's buffer for scoring candidates two at a time
+    (see :func:`_pair_search`).
     """
+    pair_fw = np.empty(3 * maxm + maxn + 1) if pairs and not lanes else None
     fw = np.empty(3 * maxm + 3 * nt + 3 * maxn + 2 + 3 * d)
     iw = np.empty(2 * nt + 2 * maxm, dtype=np.int64)
     banded = radius >= 0 or frac > 0.0
     slots = nt if banded and nt * maxn * d <= _k._ENVELOPE_CACHE else 1
     env = np.empty((2, slots, maxn if banded else 1, d))
     if not lanes:
-        return fw, iw, env, None, None
+        return fw, iw, env, None, None, pair_fw
     n_lanes = _k.LANES
     lw = np.zeros((d + 3) * maxm * n_lanes + (maxn + 3) * n_lanes + 2 * n_lanes)
     liw = np.zeros(5 * n_lanes, dtype=np.int64)
-    return fw, iw, env, lw, liw
+    return fw, iw, env, lw, liw, None
 
 
 def _nearest_kernel(
@@ -410,7 +435,7 @@ def _nearest_kernel(
     :func:`_lane_search`) with ``buffers`` from :func:`_nearest_buffers`;
     ``idx`` and ``cost`` of shape ``(hi - lo,)`` receive the answers.
     """
-    fw, iw, env, lw, liw = buffers
+    fw, iw, env, lw, liw, pair_fw = buffers
     if lanes:
         lw[:] = 0.0
         liw[:] = 0
@@ -418,18 +443,25 @@ def _nearest_kernel(
             qv, qo, tv, to, *shared, radius, frac, exclude, fw, iw, lw, liw,
             env[0], env[1], idx, cost, lo, hi,
         )  # fmt: skip
+    if pair_fw is None:
+        return _k.nearest_template(
+            qv, qo, tv, to, *shared, radius, frac, independent, exclude, fw, iw,
+            env[0], env[1], idx, cost, lo, hi,
+        )  # fmt: skip
     return _k.nearest_template(
         qv, qo, tv, to, *shared, radius, frac, independent, exclude, fw, iw,
-        env[0], env[1], idx, cost, lo, hi,
+        env[0], env[1], idx, cost, lo, hi, pair_fw,
     )  # fmt: skip
 
 
 def _nearest_block(
-    qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes=False
-):
+    qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes=False,
+    pairs=False,
+):  # fmt: skip
     """Nearest templates of queries ``lo <= q < hi`` (one kernel call).
 
-    Allocates the kernel's buffers (:func:`_nearest_buffers`) and outputs,
+    Allocates the kernel's buffers (:func:`_nearest_buffers`; ``pairs``:
+    candidates scored two at a time, see :func:`_pair_search`) and outputs,
     so that the kernel compiles no NumPy allocation routine.
 
     Returns
@@ -440,7 +472,7 @@ def _nearest_block(
     maxm = int(np.diff(to).max())
     maxn = int(np.diff(qo[lo : hi + 1]).max())
     buffers = _nearest_buffers(
-        len(to) - 1, tv.shape[1], maxm, maxn, radius, frac, lanes
+        len(to) - 1, tv.shape[1], maxm, maxn, radius, frac, lanes, pairs
     )
     idx = np.empty(hi - lo, dtype=np.int64)
     cost = np.empty(hi - lo)
@@ -513,6 +545,7 @@ def _nearest_template(
     qv = np.concatenate([queries[i] for i in order], axis=0)
     ex = exclude[order]
     lanes = _lane_search(tv, to, independent, nq)
+    pairs = _pair_search(to, independent, nq, qlen)
     # Everything a block needs but its rows is made here, once per call: each
     # thread's buffers on its first block (sized for every block), the
     # answers written in place. A block is then one kernel call, so the
@@ -525,7 +558,9 @@ def _nearest_template(
     def _block(lo, hi):
         buffers = getattr(local, "buffers", None)
         if buffers is None:
-            buffers = local.buffers = _nearest_buffers(*sizes, radius, frac, lanes)
+            buffers = local.buffers = _nearest_buffers(
+                *sizes, radius, frac, lanes, pairs
+            )
         _nearest_kernel(
             qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes,
             buffers, sorted_idx[lo:hi], sorted_cost[lo:hi],

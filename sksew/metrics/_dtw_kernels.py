@@ -238,6 +238,239 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
     return inf
 
 
+@_helper
+def _row_end(
+    a, i, bt, off, c0, c1, hi, thr, prev, curr, cbuf, j0, jmid, left, nps, npe
+):
+    """The cells of a row of :func:`_dtw_rows` right of ``jmid`` (the
+    previous row's last kept column): the one fed from the diagonal, then
+    those fed from the left while under ``thr``. Returns ``(nps, npe)``."""
+    j = jmid + 1
+    if j == j0:
+        j += 1  # the first column was already the one right of pe
+    elif j <= hi:
+        v = cbuf[j] + min(left, prev[j - 1])
+        curr[j] = v
+        left = v
+        if v <= thr:
+            if nps < 0:
+                nps = j
+            npe = j
+        j += 1
+    while j <= hi and left <= thr:
+        left = _cell_cost(a, i, bt, off + j, c0, c1) + left
+        curr[j] = left
+        if left <= thr:
+            npe = j
+        j += 1
+    return nps, npe
+
+
+@_helper
+def _row_start(a, i, n, bt, off, m, c0, c1, radius, ps, pe, prev, curr, cbuf):
+    """The first cell of row ``i`` of :func:`_dtw_rows` and its local costs.
+
+    Returns ``(j0, jmid, hi, v)``: the row's first column (``-1`` when the
+    recursion is abandoned here), the last one fed from above, the band's
+    end, and the first cell's value.
+    """
+    lo, hi = _row_band(i, n, m, radius)
+    j0 = max(lo, ps)
+    if j0 > pe + 1 or j0 > hi:
+        return -1, -1, hi, np.inf
+    jmid = min(pe, hi)
+    _row_costs(a, i, bt, off, j0, min(pe + 1, hi) + 1, c0, c1, cbuf)
+    best = prev[j0] if j0 <= pe else np.inf
+    if j0 - 1 >= ps:
+        best = min(best, prev[j0 - 1])
+    v = cbuf[j0] + best
+    curr[j0] = v
+    return j0, jmid, hi, v
+
+
+@_helper
+def _row_run(prev, curr, cbuf, thr, j1, j2, left, nps, npe):
+    """Cells ``j1 <= j <= j2`` of a row fed from above and the left
+    (:func:`_dtw_rows`' loop). Returns ``(left, nps, npe)``."""
+    for j in range(j1, j2 + 1):
+        uj = np.uint64(j)
+        v = cbuf[uj] + min(left, min(prev[uj], prev[uj - np.uint64(1)]))
+        curr[uj] = v
+        left = v
+        if v <= thr:
+            if nps < 0:
+                nps = j
+            npe = j
+    return left, nps, npe
+
+
+@_helper
+def _row_one(a, i, n, bt, off, m, c0, c1, radius, thr, ps, pe, prev, curr, cbuf):
+    """Row ``i`` of one recursion of :func:`_dtw_rows`; ``(nps, npe)``, the
+    kept columns, or ``nps < 0`` when it is abandoned."""
+    j0, jmid, hi, v = _row_start(
+        a, i, n, bt, off, m, c0, c1, radius, ps, pe, prev, curr, cbuf
+    )
+    if j0 < 0:
+        return -1, -1
+    nps = j0 if v <= thr else -1
+    left, nps, npe = _row_run(prev, curr, cbuf, thr, j0 + 1, jmid, v, nps, nps)
+    return _row_end(
+        a, i, bt, off, c0, c1, hi, thr, prev, curr, cbuf, j0, jmid, left, nps, npe
+    )
+
+
+@_helper
+def _row_zero(a, bt, off, m, c0, c1, radius, thr, curr, cbuf):
+    """Row 0 of :func:`_dtw_rows` (the path along the row); its last kept
+    column, ``-1`` when the recursion is abandoned."""
+    n = a.shape[0]
+    zero = n - n
+    hi = _row_band(zero, n, m, radius)[1]
+    _row_costs(a, zero, bt, off, zero, hi + 1, c0, c1, cbuf)
+    v = cbuf[0]
+    if v > thr:
+        return -1
+    curr[0] = v
+    pe = 0
+    for j in range(1, hi + 1):
+        v = cbuf[j] + v
+        if v > thr:
+            break
+        curr[j] = v
+        pe = j
+    return pe
+
+
+@njit(cache=True, nogil=True)
+def _dtw_rows_pair(
+    a,
+    bt,
+    c0,
+    c1,
+    ub,
+    off_a,
+    m_a,
+    r_a,
+    tail_a,
+    prev_a,
+    curr_a,
+    cbuf_a,
+    off_b,
+    m_b,
+    r_b,
+    tail_b,
+    prev_b,
+    curr_b,
+    cbuf_b,
+):
+    """:func:`_dtw_rows` of ``a`` against two series at once, interleaved.
+
+    The two recursions, each with its own band, tail and buffers and the
+    threshold ``ub``, go row by row together; in each row, the cells fed
+    from above and the left are computed in lockstep, one of each
+    recursion per step, so that the two chains of minima and additions
+    (each cell waits for its left neighbour) overlap instead of each
+    waiting for its own. Each cell is computed as in :func:`_dtw_rows`, so
+    each cost is bitwise that of :func:`_dtw_rows` with the same ``ub``.
+    Once one recursion is abandoned, the other goes on alone.
+
+    Returns
+    -------
+    cost_a, cost_b : float
+        The two accumulated costs, each ``inf`` when above ``ub``.
+    """
+    n = a.shape[0]
+    inf = np.inf
+    pe_a = _row_zero(a, bt, off_a, m_a, c0, c1, r_a, ub - tail_a[1], curr_a, cbuf_a)
+    pe_b = _row_zero(a, bt, off_b, m_b, c0, c1, r_b, ub - tail_b[1], curr_b, cbuf_b)
+    ps_a = 0 if pe_a >= 0 else -1
+    ps_b = 0 if pe_b >= 0 else -1
+    for i in range(1, n):
+        if ps_a < 0 and ps_b < 0:
+            return inf, inf
+        prev_a, curr_a = curr_a, prev_a
+        prev_b, curr_b = curr_b, prev_b
+        thr_a = ub - tail_a[i + 1]
+        thr_b = ub - tail_b[i + 1]
+        if ps_a < 0:
+            ps_b, pe_b = _row_one(
+                a, i, n, bt, off_b, m_b, c0, c1, r_b, thr_b, ps_b, pe_b,
+                prev_b, curr_b, cbuf_b,
+            )  # fmt: skip
+            continue
+        if ps_b < 0:
+            ps_a, pe_a = _row_one(
+                a, i, n, bt, off_a, m_a, c0, c1, r_a, thr_a, ps_a, pe_a,
+                prev_a, curr_a, cbuf_a,
+            )  # fmt: skip
+            continue
+        j0a, jmid_a, hi_a, left_a = _row_start(
+            a, i, n, bt, off_a, m_a, c0, c1, r_a, ps_a, pe_a, prev_a, curr_a, cbuf_a
+        )
+        j0b, jmid_b, hi_b, left_b = _row_start(
+            a, i, n, bt, off_b, m_b, c0, c1, r_b, ps_b, pe_b, prev_b, curr_b, cbuf_b
+        )
+        nps_a = -1
+        npe_a = -1
+        nps_b = -1
+        npe_b = -1
+        if j0a >= 0:
+            nps_a = j0a if left_a <= thr_a else -1
+            npe_a = nps_a
+        if j0b >= 0:
+            nps_b = j0b if left_b <= thr_b else -1
+            npe_b = nps_b
+        if j0a >= 0 and j0b >= 0:
+            steps = min(jmid_a - j0a, jmid_b - j0b)
+            for s in range(1, steps + 1):
+                ja = np.uint64(j0a + s)
+                jb = np.uint64(j0b + s)
+                one = np.uint64(1)
+                va = cbuf_a[ja] + min(left_a, min(prev_a[ja], prev_a[ja - one]))
+                vb = cbuf_b[jb] + min(left_b, min(prev_b[jb], prev_b[jb - one]))
+                curr_a[ja] = va
+                curr_b[jb] = vb
+                left_a = va
+                left_b = vb
+                if va <= thr_a:
+                    if nps_a < 0:
+                        nps_a = j0a + s
+                    npe_a = j0a + s
+                if vb <= thr_b:
+                    if nps_b < 0:
+                        nps_b = j0b + s
+                    npe_b = j0b + s
+            steps = max(steps, 0)
+        else:
+            steps = 0
+        if j0a >= 0:
+            left_a, nps_a, npe_a = _row_run(
+                prev_a, curr_a, cbuf_a, thr_a, j0a + steps + 1, jmid_a, left_a,
+                nps_a, npe_a,
+            )  # fmt: skip
+            nps_a, npe_a = _row_end(
+                a, i, bt, off_a, c0, c1, hi_a, thr_a, prev_a, curr_a, cbuf_a,
+                j0a, jmid_a, left_a, nps_a, npe_a,
+            )  # fmt: skip
+        if j0b >= 0:
+            left_b, nps_b, npe_b = _row_run(
+                prev_b, curr_b, cbuf_b, thr_b, j0b + steps + 1, jmid_b, left_b,
+                nps_b, npe_b,
+            )  # fmt: skip
+            nps_b, npe_b = _row_end(
+                a, i, bt, off_b, c0, c1, hi_b, thr_b, prev_b, curr_b, cbuf_b,
+                j0b, jmid_b, left_b, nps_b, npe_b,
+            )  # fmt: skip
+        ps_a = nps_a
+        pe_a = npe_a
+        ps_b = nps_b
+        pe_b = npe_b
+    cost_a = curr_a[m_a - 1] if ps_a >= 0 and pe_a == m_a - 1 else inf
+    cost_b = curr_b[m_b - 1] if ps_b >= 0 and pe_b == m_b - 1 else inf
+    return cost_a, cost_b
+
+
 @njit(cache=True, nogil=True)
 def dtw_pair(a, b, radius, frac, independent):
     """Accumulated DTW cost of series ``a`` (n, d) and ``b`` (m, d).
@@ -1145,6 +1378,28 @@ def _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs):
         lbs[t] = kim
 
 
+# Queries of fewer frames score their candidates one at a time: on short
+# rows, interleaving two recursions (_dtw_rows_pair) costs more than it
+# saves (JapaneseVowels, 7-29 frames: 1.06x slower; BasicMotions, 100
+# frames: 1.09x faster).
+_PAIR_MIN_ROWS = 32
+
+
+@_helper
+def _nearer(t, cost, best_idx, best_d, best_cost):
+    """The nearest of template ``t`` at ``cost`` and the best so far.
+
+    An inf cost (abandoned) changes nothing; among equal distances the lower
+    template index wins. Returns ``(best_idx, best_d, best_cost)``.
+    """
+    if cost == np.inf:
+        return best_idx, best_d, best_cost
+    dist = np.sqrt(cost)
+    if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
+        return t, dist, cost
+    return best_idx, best_d, best_cost
+
+
 @njit(cache=True, nogil=True)
 def nearest_template(
     qv,
@@ -1167,6 +1422,7 @@ def nearest_template(
     out_cost,
     row0,
     row1,
+    pair_fw=None,
 ):
     """Exact nearest template of each query, with pruning.
 
@@ -1221,6 +1477,13 @@ def nearest_template(
         Receives its accumulated cost.
     row0, row1 : int
         Queries ``row0 <= q < row1`` are searched, in this order.
+    pair_fw : ndarray of shape (>= 3 * max_m + max_n + 1,), default=None
+        Float64 work buffer for scoring candidates two at a time
+        (:func:`_dtw_rows_pair`, for queries of at least ``_PAIR_MIN_ROWS``
+        frames, "dependent" only, once a first candidate has set the best
+        cost); ``None``: one at a time, and the pair recursion is not
+        compiled (a specialisation of its own, for small first calls). The
+        answers are the same, bitwise.
     """
     nt = len(to) - 1
     d = tv.shape[1]
@@ -1255,6 +1518,11 @@ def nearest_template(
     sort_ka = fw[p : p + nt]
     p += nt
     sort_kb = fw[p : p + nt]
+    if pair_fw is not None:
+        prev2 = pair_fw[0:maxm]
+        curr2 = pair_fw[maxm : 2 * maxm]
+        cbuf2 = pair_fw[2 * maxm : 3 * maxm]
+        ptail = pair_fw[3 * maxm : 3 * maxm + maxn + 1]
     for i in range(maxn + 1):
         tail[i] = 0.0
         zero_tail[i] = 0.0
@@ -1282,12 +1550,31 @@ def nearest_template(
         best_cost = np.inf
         best_d = np.inf
         best_idx = -1
-        for oi in range(nt):
-            t = order[oi]
-            if t == skip:
-                continue
-            thr = best_cost * (1.0 + _SLACK)
-            if lbs[t] > thr:
+        # A candidate waiting for a second, to be scored as a pair
+        # (_dtw_rows_pair), once a first one has set the best cost.
+        pend_t = -1
+        pend_r = zero
+        # One pass more than the candidates (oi == nt), so that the one
+        # waiting is scored at one call site.
+        for oi in range(nt + 1):
+            last = oi == nt
+            if not last:
+                t = order[oi]
+                if t == skip:
+                    continue
+                thr = best_cost * (1.0 + _SLACK)
+                last = lbs[t] > thr
+            if last:
+                if pair_fw is not None:
+                    if pend_t >= 0:
+                        thr = best_cost * (1.0 + _SLACK)
+                        cost = _dtw_rows(
+                            a, tvt, to[pend_t], to[pend_t + 1] - to[pend_t], zero,
+                            d, pend_r, thr, ptail, prev, curr, cbuf,
+                        )  # fmt: skip
+                        best_idx, best_d, best_cost = _nearer(
+                            pend_t, cost, best_idx, best_d, best_cost
+                        )
                 break
             b = tv[to[t] : to[t + 1]]
             r = pair_radius(n, b.shape[0], radius, frac)
@@ -1359,16 +1646,46 @@ def nearest_template(
                         cost = np.inf
                         break
             else:
-                cost = _dtw_rows(
-                    a, tvt, to[t], b.shape[0], zero, d, r, thr, tail, prev, curr, cbuf
-                )
-            if cost == np.inf:
-                continue
-            dist = np.sqrt(cost)
-            if best_idx < 0 or dist < best_d or (dist == best_d and t < best_idx):
-                best_idx = t
-                best_d = dist
-                best_cost = cost
+                paired = False
+                if pair_fw is not None:
+                    # (A separate specialisation: with pair_fw None, numba
+                    # prunes this block and compiles no _dtw_rows_pair.)
+                    if best_idx >= 0 and n >= _PAIR_MIN_ROWS:
+                        if pend_t < 0:
+                            pend_t = t
+                            pend_r = r
+                            for i in range(n + 1):
+                                ptail[i] = tail[i]
+                            continue
+                        # Two at once, with the same threshold (the first's
+                        # cost cannot lower the second's threshold: a cost at
+                        # most the final best is exact either way).
+                        cost_p, cost = _dtw_rows_pair(
+                            a, tvt, zero, d, thr,
+                            to[pend_t], to[pend_t + 1] - to[pend_t], pend_r, ptail,
+                            prev2, curr2, cbuf2,
+                            to[t], b.shape[0], r, tail, prev, curr, cbuf,
+                        )  # fmt: skip
+                        best_idx, best_d, best_cost = _nearer(
+                            pend_t, cost_p, best_idx, best_d, best_cost
+                        )
+                        pend_t = -1
+                        paired = True
+                if not paired:
+                    if best_cost == np.inf and b.shape[0] == n:
+                        # The first candidate's diagonal path (a warping path
+                        # in every band): an upper bound of its cost, summed
+                        # as the recursion sums (rounding is monotone), so
+                        # its recursion is pruned too, and exact.
+                        diag = 0.0
+                        for i in range(n):
+                            diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
+                        thr = diag * (1.0 + _SLACK)
+                    cost = _dtw_rows(
+                        a, tvt, to[t], b.shape[0], zero, d, r, thr, tail, prev, curr,
+                        cbuf,
+                    )  # fmt: skip
+            best_idx, best_d, best_cost = _nearer(t, cost, best_idx, best_d, best_cost)
         out_idx[qq] = best_idx
         out_cost[qq] = best_cost
     return out_idx, out_cost
