@@ -409,11 +409,12 @@ def _kernel_pair(train, test, repeats):
     shared = _dtw._template_arrays(tv, to)
     nq = len(test)
     lanes = _dtw._lane_search(tv, to, False, nq)
+    pairs = _dtw._pair_search(to, False, nq, np.diff(qo))
     exclude = np.full(nq, -1, dtype=np.int64)
 
     def search():
         return _dtw._nearest_block(
-            qv, qo, tv, to, shared, -1, 0.0, False, exclude, 0, nq, lanes
+            qv, qo, tv, to, shared, -1, 0.0, False, exclude, 0, nq, lanes, pairs
         )
 
     search()
