@@ -357,10 +357,12 @@ def _lane_search(tv, to, independent, n_queries):
 
 
 # Searches of fewer (query, template) pairs score their candidates one at a
-# time: the pair recursion (_dtw_kernels._dtw_rows_pair) compiles in about 4 s
-# on first use (once per install, numba caches it), so that a small first call
-# compiles nothing it does not need.
-_PAIR_SEARCH_MIN_PAIRS = 1024
+# time. The pair recursion (_dtw_kernels._dtw_rows_pair) compiles in about 3 s
+# of CPU on first use (once per install, numba caches it) and saves about a
+# tenth of a search's time, so it runs only where a search is long enough for
+# that tenth to exceed its compile (a first fit + predict of 40 x 40 trials of
+# 50-100 frames cost 9-11 s of CPU cold with it at 1024 pairs, 6.3 s without).
+_PAIR_SEARCH_MIN_PAIRS = 1_000_000
 
 
 def _pair_search(to, independent, n_queries, qlen):
