@@ -233,8 +233,12 @@ def _fit_sksew(method, X, unit_params, n_classes, args, seed):
             use_velocity=False,
             variance_as_std=True,
             theta=(1.0, 1.0, 0.0, 0.0),
+            split_classes=args.unit_splits,
         )
         extra = {}
+        if args.min_regime_length is not None:
+            value = args.min_regime_length
+            extra["min_regime_length"] = int(value) if value.isdigit() else value
         if args.regime_window is not None:
             window = args.regime_window
             extra["boundary_window"] = int(window) if window.isdigit() else window
@@ -375,6 +379,19 @@ def main(argv=None):
         default=None,
         help="RegimeSegmenter(boundary_window=...): frames, a duration or auto "
         "(its default when omitted); 0 keeps the unit boundaries",
+    )
+    parser.add_argument(
+        "--min-regime-length",
+        default=None,
+        help="RegimeSegmenter(min_regime_length=...): frames or a duration "
+        "(its default, 0, when omitted)",
+    )
+    parser.add_argument(
+        "--unit-splits",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="regimes: the unit model's split_classes (default: off, as the "
+        "guide's regime settings)",
     )
     parser.add_argument("--series", nargs="*", default=None, help="TSSB series")
     parser.add_argument("--data", default=None, help="TSSB folder")

@@ -29,7 +29,9 @@ Hyper-parameters, one rule for every series:
 With ``--regimes`` the same GP-HSMM, with ``variance_as_std=True`` and
 ``theta=(1, 1, 0, 0)`` (no linear kernel term), is the unit model of a
 ``RegimeSegmenter(n_regimes=n_classes, n_unit_models=5)`` (the consensus of
-five unit models, ``--unit-models``), and the regimes are scored.
+five unit models, ``--unit-models``), and the regimes are scored. The unit
+model runs without split moves (``split_classes=False``, the guide's regime
+settings; ``--unit-splits`` turns them on).
 ``--dev`` runs the 10 development series instead (Adiac, ArrowHead, Beef, CBF,
 Car, Coffee, ECG200, Plane, Trace, SyntheticControl), on which the settings
 were chosen.
@@ -210,6 +212,7 @@ def evaluate(
     variance_as_std=False,
     regimes=False,
     unit_models=5,
+    unit_splits=False,
     class_bound=1,
 ):
     """Fit one series and score it; return a dict of results."""
@@ -224,6 +227,8 @@ def evaluate(
         # variance theta3 * i**2 leaves a class with little data no chance to
         # win segments, so classes die in the first sweeps (see the docs page).
         params["theta"] = (1.0, 1.0, 0.0, 0.0)
+        # The guide's regime settings: no split moves in the unit model.
+        params["split_classes"] = unit_splits
     model = GPHSMMSegmenter(
         **params,
         variance_as_std=variance_as_std or regimes,
@@ -313,6 +318,13 @@ def main(argv=None):
         help="RegimeSegmenter(n_unit_models=...) with --regimes",
     )
     parser.add_argument(
+        "--unit-splits",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="with --regimes: the unit model's split_classes (default: off, as "
+        "the guide's regime settings)",
+    )
+    parser.add_argument(
         "--dev", action="store_true", help="run the 10 development series"
     )
     parser.add_argument("--csv", default=None, help="also write the results here")
@@ -339,6 +351,7 @@ def main(argv=None):
             variance_as_std=args.variance_as_std,
             regimes=args.regimes,
             unit_models=args.unit_models,
+            unit_splits=args.unit_splits,
             class_bound=args.class_bound,
         )
         for kind in ("known", "unknown"):
