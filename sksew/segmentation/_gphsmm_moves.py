@@ -485,31 +485,15 @@ class MoveSearch:
         """Rounding allowance of the bounds, far below any real slack."""
         return 1e-8 * (1.0 + float(np.abs(self.evidence).sum()))
 
-    def _score(self, pending, cut, extra):
-        pk, st, s = self.pk, self.stats, self.chain.settings
-        n_classes = self.n_classes
-        base_of = {}
-        for _, src, delta in pending:
-            base_of.setdefault((src, delta), len(base_of))
-        srcs = np.array([b[0] for b in base_of], dtype=np.int64)
-        deltas = np.array([b[1] for b in base_of], dtype=np.int64)
-        starts, lengths, found = self._moved_all(srcs, deltas)
-        changed = (starts != pk.starts) | (lengths != self.lengths)
-        changed &= found[:, None]
-        # Rows: (shift, class) for the classes a shift changes and its `src`.
-        touched = np.zeros((len(srcs), n_classes), dtype=bool)
-        b_idx, seg = np.nonzero(changed)
-        touched[b_idx, pk.classes[seg]] = True
-        touched[np.arange(len(srcs)), srcs] = True
-        touched &= found[:, None]
-        row_base, row_class = np.nonzero(touched)
-        row_of = np.full(touched.shape, -1)
-        row_of[row_base, row_class] = np.arange(len(row_base))
-        seg_rows = row_of[b_idx, pk.classes[seg]]
+    def _shifted_statistics(self, row_class, rows, seg, b_idx, starts, lengths):
+        """The rows' statistics of :meth:`_score` in NumPy (the compiled path
+        is the kernel ``shifted_statistics``): class ``row_class[r]``'s, with
+        the moved segments ``seg`` (of shift ``b_idx``, row `rows`) taken out
+        and put back at their shifted starts and lengths."""
+        pk, st = self.pk, self.stats
         counts = st.counts[row_class]
         sums = st.sums[row_class]
         sumsq = st.sumsq[row_class]
-        rows = np.ascontiguousarray(seg_rows)
         add_statistics(
             counts,
             sums,
@@ -521,8 +505,8 @@ class MoveSearch:
                         np.ascontiguousarray(seg_starts),
                         np.ascontiguousarray(seg_lengths),
                         rows,
-                        len(row_base),
-                        s.max_length,
+                        len(row_class),
+                        self.chain.settings.max_length,
                     ),
                     sign,
                 )
@@ -532,6 +516,74 @@ class MoveSearch:
                 )
             ),
         )
+        return counts, sums, sumsq
+
+    def _shift_rows(self, srcs, deltas, compiled=None):
+        """The shifts ``(src, src, delta)`` and the statistics they change.
+
+        Returns the moved ``starts`` and ``lengths`` (n, n_segments), `found`
+        (a bound-keeping version exists), `changed` (the segments each moves),
+        its nonzero ``b_idx, seg``, the rows ``(row_base, row_class)`` (one per
+        shift and class it changes, its `src` included), ``row_of[b, c]``
+        (the row, or -1) and the rows' ``(counts, sums, sumsq)``. Compiled
+        (default: as the evidence is), two kernels give the NumPy path's
+        arrays to the last bit.
+        """
+        pk, n_classes = self.pk, self.n_classes
+        compiled = self.compiled if compiled is None else compiled
+        if compiled:
+            from sksew.segmentation._gphsmm_moves_kernels import shifted_segments
+
+            shape = (len(srcs), len(pk.starts))
+            starts = np.empty(shape, dtype=np.int64)
+            lengths = np.empty(shape, dtype=np.int64)
+            found = np.empty(len(srcs), dtype=bool)
+            shifted_segments(
+                pk.starts, self.lengths, pk.classes, pk.first, pk.kmin, pk.kmax,
+                srcs, deltas, starts, lengths, found,
+            )  # fmt: skip
+        else:
+            starts, lengths, found = self._moved_all(srcs, deltas)
+        changed = (starts != pk.starts) | (lengths != self.lengths)
+        changed &= found[:, None]
+        # Rows: (shift, class) for the classes a shift changes and its `src`.
+        touched = np.zeros((len(srcs), n_classes), dtype=bool)
+        b_idx, seg = np.nonzero(changed)
+        touched[b_idx, pk.classes[seg]] = True
+        touched[np.arange(len(srcs)), srcs] = True
+        touched &= found[:, None]
+        row_base, row_class = np.nonzero(touched)
+        row_of = np.full(touched.shape, -1)
+        row_of[row_base, row_class] = np.arange(len(row_base))
+        rows = np.ascontiguousarray(row_of[b_idx, pk.classes[seg]])
+        if compiled:
+            from sksew.segmentation._gphsmm_moves_kernels import shifted_statistics
+
+            counts, sums, sumsq = shifted_statistics(
+                self.chain.packed,
+                *(np.ascontiguousarray(a) for a in self.stats[:3]),
+                row_class, rows, pk.starts[seg], self.lengths[seg],
+                starts[b_idx, seg], lengths[b_idx, seg],
+            )  # fmt: skip
+        else:
+            counts, sums, sumsq = self._shifted_statistics(
+                row_class, rows, seg, b_idx, starts, lengths
+            )
+        return (
+            starts, lengths, found, changed, b_idx, seg, row_base, row_class,
+            row_of, (counts, sums, sumsq),
+        )  # fmt: skip
+
+    def _score(self, pending, cut, extra):
+        pk, st = self.pk, self.stats
+        base_of = {}
+        for _, src, delta in pending:
+            base_of.setdefault((src, delta), len(base_of))
+        srcs = np.array([b[0] for b in base_of], dtype=np.int64)
+        deltas = np.array([b[1] for b in base_of], dtype=np.int64)
+        rows = self._shift_rows(srcs, deltas)
+        _, lengths, found, changed, _, _, row_base, row_class, row_of, _ = rows
+        counts, sums, sumsq = rows[-1]
         log_len = self.chain.log_len
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
@@ -552,17 +604,20 @@ class MoveSearch:
             if src not in reads:
                 reads[src] = self._depends(src, src)
             depends.append(reads[src] | changes[len(depends)])
+        # Python scalars for the loops over keys (the same float64 values).
+        found_of, gain_of = found.tolist(), shift_gain.tolist()
         for key in pending:
             dst, src, delta = key
             b = base_of[(src, delta)]
-            if not found[b]:
+            if not found_of[b]:
                 self._shifts[key] = (-np.inf, depends[b] | {int(dst)})
             elif dst == src:
-                self._shifts[key] = (float(shift_gain[b]), depends[b])
-        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
+                self._shifts[key] = (gain_of[b], depends[b])
+        merges = [k for k in pending if k[0] != k[1] and found_of[base_of[k[1:]]]]
         if not merges:
             return
-        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
+        base_list = [base_of[k[1:]] for k in merges]
+        m_base = np.array(base_list, dtype=np.int64)
         m_dst = np.array([k[0] for k in merges], dtype=np.int64)
         src_row = row_of[m_base, srcs[m_base]]
         dst_row = row_of[m_base, m_dst]
@@ -620,7 +675,7 @@ class MoveSearch:
             keep = []
             for i, key in enumerate(merges):
                 if bound[i] + extra[key] < cut:
-                    self._bounds[key] = (bound[i], depends[m_base[i]] | {key[0]})
+                    self._bounds[key] = (bound[i], depends[base_list[i]] | {key[0]})
                 else:
                     keep.append(i)
             scored = np.array(keep, dtype=np.int64)
@@ -635,7 +690,7 @@ class MoveSearch:
         for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
             key = merges[i]
             self._bounds.pop(key, None)
-            self._shifts[key] = (value, depends[m_base[i]] | {key[0]})
+            self._shifts[key] = (value, depends[base_list[i]] | {key[0]})
 
     def gains(self, floor=None):
         """Gain of every candidate scored this round.
@@ -659,19 +714,17 @@ class MoveSearch:
         merged = self.merge_evidence(active)
         out = {}
         pairs = []
-        for i, x in enumerate(active):
-            for j in range(i + 1, len(active)):
-                y = active[j]
-                g = (
-                    merged[(x, y)]
-                    - self.evidence[x]
-                    - self.evidence[y]
-                    + count_gain[i, j]
-                )
+        # Python scalars (the same float64 values, the same arithmetic).
+        names, evidence = active.tolist(), self.evidence.tolist()
+        count_of = count_gain.tolist()
+        for i, x in enumerate(names):
+            for j in range(i + 1, len(names)):
+                y = names[j]
+                g = merged[(x, y)] - evidence[x] - evidence[y] + count_of[i][j]
                 # Both names give the same joint; the lower one is kept.
-                out[(int(x), int(y), 0)] = g
+                out[(x, y, 0)] = g
                 pairs.append((g, i, j))
-        shifts = [(int(x), int(x), delta) for x in active for delta in DELTAS]
+        shifts = [(x, x, delta) for x in names for delta in DELTAS]
         pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
         if self.n_shift_pairs is not None:
             pairs = pairs[: max(self.n_shift_pairs, len(active))]
@@ -679,7 +732,7 @@ class MoveSearch:
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
                 for delta in DELTAS:
-                    extra[(int(active[a]), int(active[b]), delta)] = count_gain[a, b]
+                    extra[(names[a], names[b], delta)] = count_of[a][b]
         if floor is not None:
             floor = max(
                 [floor, *out.values()]

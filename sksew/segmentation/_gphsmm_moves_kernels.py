@@ -12,6 +12,12 @@ import:
   :func:`sksew.segmentation._gphsmm_moves.pooled_evidence_bound` for rows
   picked by index from the shifted statistics (no gathered copies of the
   rows of candidates the bound then leaves out);
+* :func:`shifted_segments` is ``MoveSearch._moved_all`` (the bound-keeping
+  version of many shifts, one row each) and :func:`shifted_statistics` the
+  statistics of the classes they change, gathered, with the moved segments'
+  frames taken out and put back in the order and arithmetic of
+  ``segment_statistics`` and ``add_statistics`` (so every row equals theirs to
+  the last bit), in two calls where NumPy made some sixty small ones a round;
 * :func:`align_cuts_batch` is the alignment of the split moves' cuts
   (``_gphsmm_split.align_cuts``): a few rounds of head and tail means and the
   best cut of every segment against them, scored only at the cuts that keep
@@ -22,7 +28,13 @@ import:
 import numpy as np
 from numba import njit
 
-__all__ = ["align_cuts_batch", "log_evidence_batch", "pooled_bound_batch"]
+__all__ = [
+    "align_cuts_batch",
+    "log_evidence_batch",
+    "pooled_bound_batch",
+    "shifted_segments",
+    "shifted_statistics",
+]
 
 
 @njit(cache=True, nogil=True)
@@ -273,3 +285,149 @@ def align_cuts_batch(
             error[s] = total
             if not moved:
                 break
+
+
+@njit(cache=True, nogil=True)
+def shifted_segments(
+    starts, lengths, classes, first, kmin, kmax, srcs, deltas, new_starts,
+    new_lengths, found,
+):  # fmt: skip
+    """The bound-keeping version of each shift ``(src, src, delta)``.
+
+    Row ``b`` moves the starts of the segments of class ``srcs[b]`` (a
+    trial's first excepted) by ``deltas[b]``; while that breaks a length
+    bound, the moves of the segments breaking one, or whose successor breaks
+    one, are dropped, four rounds at most
+    (:meth:`~sksew.segmentation._gphsmm_gibbs._PackedSegments.moved`'s
+    rule). Integer arithmetic only: the same rows as ``MoveSearch._moved_all``.
+
+    Parameters
+    ----------
+    starts, lengths, classes : ndarray of shape (n_segments,)
+        The segments (int64).
+    first : ndarray of shape (n_segments,)
+        Whether a segment is its trial's first (bool).
+    kmin, kmax : ndarray of shape (n_segments,)
+        Length bounds of each segment (int64).
+    srcs, deltas : ndarray of shape (n,)
+        The shifts (int64).
+    new_starts, new_lengths : ndarray of shape (n, n_segments)
+        Output: the moved starts and lengths (the current ones where no
+        version exists).
+    found : ndarray of shape (n,)
+        Output: whether a bound-keeping version exists (bool).
+    """
+    n_seg = starts.shape[0]
+    move = np.empty(n_seg, dtype=np.bool_)
+    bad = np.empty(n_seg, dtype=np.bool_)
+    for b in range(srcs.shape[0]):
+        src = srcs[b]
+        delta = deltas[b]
+        for s in range(n_seg):
+            move[s] = classes[s] == src and not first[s]
+        ok = False
+        for _ in range(4):
+            any_bad = False
+            for s in range(n_seg):
+                new = lengths[s] - (delta if move[s] else 0)
+                if s + 1 < n_seg and move[s + 1]:
+                    new += delta
+                bad[s] = new < kmin[s] or new > kmax[s]
+                any_bad = any_bad or bad[s]
+            if not any_bad:
+                ok = True
+                break
+            for s in range(n_seg):
+                if bad[s] or (s + 1 < n_seg and bad[s + 1]):
+                    move[s] = False
+        found[b] = ok
+        for s in range(n_seg):
+            shift = delta if ok and move[s] else 0
+            new_starts[b, s] = starts[s] + shift
+            new_lengths[b, s] = lengths[s] - shift
+        if ok:
+            for s in range(n_seg - 1):
+                if move[s + 1]:
+                    new_lengths[b, s] += delta
+
+
+@njit(cache=True, nogil=True)
+def _add_segments(Y, starts, lengths, rows, counts, sums, sumsq):
+    # segment_statistics' loop, into zeroed rows
+    D = Y.shape[1]
+    for j in range(starts.shape[0]):
+        c = rows[j]
+        s = starts[j]
+        for i in range(lengths[j]):
+            counts[c, i] += 1.0
+            for d in range(D):
+                v = Y[s + i, d]
+                sums[c, i, d] += v
+                sumsq[c, i] += v * v
+
+
+@njit(cache=True, nogil=True)
+def shifted_statistics(
+    Y, base_counts, base_sums, base_sumsq, row_class, seg_rows, old_starts,
+    old_lengths, new_starts, new_lengths,
+):  # fmt: skip
+    """Statistics of classes after some of their segments moved, one row each.
+
+    Row ``r`` is class ``row_class[r]``'s statistics with the segments ``j``
+    of ``seg_rows[j] == r`` taken out at ``(old_starts[j], old_lengths[j])``
+    and put back at ``(new_starts[j], new_lengths[j])``: both sets summed as
+    ``segment_statistics`` sums them (segments in order, from zero), then
+    ``(base - removed) + added`` and, where a count is at most 0.5, sums of
+    exactly 0, as ``add_statistics`` does. So each row is the NumPy path's to
+    the last bit.
+
+    Parameters
+    ----------
+    Y : ndarray of shape (T, D)
+        The packed features.
+    base_counts, base_sums, base_sumsq : ndarray of shape (C, K), (C, K, D), (C, K)
+        Every class's current statistics.
+    row_class : ndarray of shape (n_rows,)
+        The class of each row (int64).
+    seg_rows : ndarray of shape (n,)
+        The row of each moved segment (int64).
+    old_starts, old_lengths, new_starts, new_lengths : ndarray of shape (n,)
+        Where each moved segment was and is (int64).
+
+    Returns
+    -------
+    counts, sums, sumsq : ndarray of shape (n_rows, K), (n_rows, K, D), (n_rows, K)
+        The rows' statistics.
+    """
+    n_rows = row_class.shape[0]
+    K = base_counts.shape[1]
+    D = base_sums.shape[2]
+    counts = np.empty((n_rows, K))
+    sums = np.empty((n_rows, K, D))
+    sumsq = np.empty((n_rows, K))
+    for r in range(n_rows):
+        c = row_class[r]
+        for i in range(K):
+            counts[r, i] = base_counts[c, i]
+            sumsq[r, i] = base_sumsq[c, i]
+            for d in range(D):
+                sums[r, i, d] = base_sums[c, i, d]
+    out_counts = np.zeros((n_rows, K))
+    out_sums = np.zeros((n_rows, K, D))
+    out_sumsq = np.zeros((n_rows, K))
+    _add_segments(Y, old_starts, old_lengths, seg_rows, out_counts, out_sums, out_sumsq)
+    in_counts = np.zeros((n_rows, K))
+    in_sums = np.zeros((n_rows, K, D))
+    in_sumsq = np.zeros((n_rows, K))
+    _add_segments(Y, new_starts, new_lengths, seg_rows, in_counts, in_sums, in_sumsq)
+    for r in range(n_rows):
+        for i in range(K):
+            counts[r, i] = (counts[r, i] - out_counts[r, i]) + in_counts[r, i]
+            sumsq[r, i] = (sumsq[r, i] - out_sumsq[r, i]) + in_sumsq[r, i]
+            for d in range(D):
+                sums[r, i, d] = (sums[r, i, d] - out_sums[r, i, d]) + in_sums[r, i, d]
+            if counts[r, i] <= 0.5:
+                sumsq[r, i] = 0.0
+                for d in range(D):
+                    sums[r, i, d] = 0.0
+    return counts, sums, sumsq

@@ -278,6 +278,30 @@ def test_vectorised_shifts_equal_moved(units_task, seed):
     assert n_dropped > 0
 
 
+@pytest.mark.kernels
+@pytest.mark.parametrize("seed", [0, 2])
+def test_compiled_shift_rows_equal_numpy_to_the_last_bit(units_task, seed):
+    """The kernels ``shifted_segments`` and ``shifted_statistics`` give the
+    NumPy path's moved segments and row statistics exactly (so the compiled
+    moves score the same rows), including shifts that drop segments or have
+    no bound-keeping version."""
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain)
+    classes = np.unique(search.pk.classes)
+    srcs = np.repeat(classes, 5).astype(np.int64)
+    deltas = np.tile(np.arange(-2, 3), len(classes)).astype(np.int64)
+    numpy_rows = search._shift_rows(srcs, deltas, compiled=False)
+    compiled_rows = search._shift_rows(srcs, deltas, compiled=True)
+    found = numpy_rows[2]
+    assert found.any() and not found.all()
+    for got, want in zip(compiled_rows[:-1], numpy_rows[:-1]):
+        np.testing.assert_array_equal(got, want)
+    assert numpy_rows[-1][0].shape[0] > len(classes)  # predecessors' rows too
+    for got, want in zip(compiled_rows[-1], numpy_rows[-1]):
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_merge_and_shift_gains_from_the_shared_shift(units_task, seed):
     """Every merge-and-shift gain, built from its ``(src, delta)`` shift, to
