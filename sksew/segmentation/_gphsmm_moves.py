@@ -92,6 +92,18 @@ def _row_term(rows, n_columns, eps):
     )
 
 
+def _class_masks(which):
+    """Each row of a boolean matrix (n, C) as a set of classes: a Python int
+    with bit ``c`` set for ``which[r, c]`` (a move's dependencies, which
+    intersect with one ``&``)."""
+    n, n_classes = which.shape
+    if n_classes < 64:
+        bits = np.left_shift(np.uint64(1), np.arange(n_classes, dtype=np.uint64))
+        return (which.astype(np.uint64) * bits).sum(axis=1).tolist()
+    packed = np.packbits(which, axis=1, bitorder="little")
+    return [int.from_bytes(row.tobytes(), "little") for row in packed]
+
+
 def merge_count_gains(trans, start, end, active, eps):
     """Change of the count log probability for renaming one class to another.
 
@@ -302,9 +314,11 @@ class MoveSearch:
         )
         self.evidence = self.class_evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
-        self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
+        # (dst, src, delta) -> (gain without counts, classes read as a bit mask)
+        self._shifts = {}
         self._bounds = {}  # the same for the upper bounds of unscored ones
         self._count_gain = None  # (active classes, merge_count_gains of them)
+        self._before = None  # per class, the classes before it (bit masks)
 
     def carried(self, pk, lengths, stats):
         """The search of new segments (after a split), keeping what is valid.
@@ -353,9 +367,11 @@ class MoveSearch:
                 stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
             )
         touched = set(changed.tolist())
+        mask = sum(1 << c for c in touched)
         new._merged = {k: v for k, v in self._merged.items() if not set(k) & touched}
-        new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & touched}
-        new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & touched}
+        new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & mask}
+        new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & mask}
+        new._before = None
         new._count_gain = None
         return new
 
@@ -409,11 +425,13 @@ class MoveSearch:
         return self._merged
 
     def _depends(self, src, dst):
-        """Classes a move of ``src`` onto ``dst`` reads: both and the classes
-        of the segments just before the ``src`` segments."""
-        # The transition counts into `src`, by the class before (rows).
-        before = np.flatnonzero(self.stats.trans[:, src] > 0)
-        return frozenset({int(src), int(dst), *before.tolist()})
+        """Classes a move of ``src`` onto ``dst`` reads, as a bit mask
+        (:func:`_class_masks`): both and the classes of the segments just
+        before the ``src`` segments."""
+        if self._before is None:
+            # The transition counts into each class, by the class before.
+            self._before = _class_masks(self.stats.trans.T > 0)
+        return self._before[src] | (1 << int(src)) | (1 << int(dst))
 
     def _changed(self, moved):
         starts, lengths, classes = moved
@@ -595,9 +613,9 @@ class MoveSearch:
         )
         # The classes a shift reads: `src`, those of the segments just before
         # the moving ones, and those it changes.
-        changes = [set() for _ in base_of]
-        for b, c in zip(row_base.tolist(), row_class.tolist()):
-            changes[b].add(c)
+        rows_of = np.zeros((len(srcs), self.n_classes), dtype=bool)
+        rows_of[row_base, row_class] = True
+        changes = _class_masks(rows_of)
         reads = {}
         depends = []
         for src, _ in base_of:
@@ -610,7 +628,7 @@ class MoveSearch:
             dst, src, delta = key
             b = base_of[(src, delta)]
             if not found_of[b]:
-                self._shifts[key] = (-np.inf, depends[b] | {int(dst)})
+                self._shifts[key] = (-np.inf, depends[b] | (1 << int(dst)))
             elif dst == src:
                 self._shifts[key] = (gain_of[b], depends[b])
         merges = [k for k in pending if k[0] != k[1] and found_of[base_of[k[1:]]]]
@@ -675,7 +693,8 @@ class MoveSearch:
             keep = []
             for i, key in enumerate(merges):
                 if bound[i] + extra[key] < cut:
-                    self._bounds[key] = (bound[i], depends[base_list[i]] | {key[0]})
+                    reads = depends[base_list[i]] | 1 << int(key[0])
+                    self._bounds[key] = (bound[i], reads)
                 else:
                     keep.append(i)
             scored = np.array(keep, dtype=np.int64)
@@ -690,7 +709,7 @@ class MoveSearch:
         for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
             key = merges[i]
             self._bounds.pop(key, None)
-            self._shifts[key] = (value, depends[base_list[i]] | {key[0]})
+            self._shifts[key] = (value, depends[base_list[i]] | 1 << int(key[0]))
 
     def gains(self, floor=None):
         """Gain of every candidate scored this round.
@@ -777,8 +796,10 @@ class MoveSearch:
         touched = set(self.pk.classes[changed].tolist()) | set(
             moved[2][changed].tolist()
         )
-        touched |= depends
+        touched |= {c for c in range(self.n_classes) if depends >> c & 1}
+        mask = sum(1 << c for c in touched)
         self.stats = statistics(self.pk, self.lengths, self.stats, moved, src, dst)
+        self._before = None
         self.pk.starts, self.pk.classes = moved[0], moved[2]
         self.lengths = moved[1]
         idx = np.array(sorted(touched))
@@ -789,7 +810,7 @@ class MoveSearch:
         self._merged = {k: v for k, v in self._merged.items() if not (set(k) & touched)}
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.
-        self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & touched)}
-        self._bounds = {k: v for k, v in self._bounds.items() if not (v[1] & touched)}
+        self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & mask)}
+        self._bounds = {k: v for k, v in self._bounds.items() if not (v[1] & mask)}
         if src != dst:
             self._count_gain = None
