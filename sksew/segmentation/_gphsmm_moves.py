@@ -613,9 +613,9 @@ class MoveSearch:
         )
         # The classes a shift reads: `src`, those of the segments just before
         # the moving ones, and those it changes.
-        rows_of = np.zeros((len(srcs), self.n_classes), dtype=bool)
-        rows_of[row_base, row_class] = True
-        changes = _class_masks(rows_of)
+        changes = [0] * len(base_of)
+        for b, c in zip(row_base.tolist(), row_class.tolist()):
+            changes[b] |= 1 << c
         reads = {}
         depends = []
         for src, _ in base_of:

@@ -21,6 +21,7 @@ from sksew.segmentation._gphsmm_gibbs import (
 from sksew.segmentation._gphsmm_moves import (
     N_SHIFT_PAIRS,
     MoveSearch,
+    _class_masks,
     log_evidence_stack,
     merge_count_gains,
     pooled_evidence_bound,
@@ -149,6 +150,18 @@ def test_compiled_evidence_batch_equals_gp_log_evidence():
     assert_allclose(
         got, log_evidence_stack(counts, sums, sumsq, kernel, 3.0), rtol=1e-12
     )
+
+
+@pytest.mark.parametrize("n_classes", [5, 63, 64, 130])
+def test_class_masks_are_the_sets_of_classes(n_classes):
+    """The dependency masks of the moves: bit ``c`` of row ``r`` set exactly
+    for ``which[r, c]``, below and above 64 classes."""
+    which = np.random.default_rng(n_classes).random((6, n_classes)) < 0.3
+    which[0] = False
+    which[1, -1] = True
+    want = [sum(1 << int(c) for c in np.flatnonzero(row)) for row in which]
+    assert _class_masks(which) == want
+    assert all(type(m) is int for m in _class_masks(which))
 
 
 def test_merge_count_gains_closed_form():
