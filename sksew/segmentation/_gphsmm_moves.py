@@ -52,8 +52,19 @@ is exact (the tests compare each with a full recomputation).
 The split moves, which the greedy ones cannot make, are in
 ``_gphsmm_split.py``; after a split the search is carried over
 (:meth:`MoveSearch.carried`: what the split leaves valid is kept, to the last
-bit a fresh search's). Above ``COMPILED_ABOVE`` the GP evidence and the
-merge-and-shift bound run in compiled kernels (``_gphsmm_moves_kernels.py``).
+bit a fresh search's). Above ``COMPILED_ABOVE`` the GP evidence, the
+merge-and-shift bound and the shifts' moved segments run in compiled kernels
+(``_gphsmm_moves_kernels.py``; the last gives the NumPy path's rows). The
+classes a cached gain reads are kept as an int bit mask, so that dropping the
+gains a move invalidates is one ``&`` each.
+
+Cost, and why it stays: at a few classes in use, almost every class precedes
+almost every other, so a move changes a class that every shift reads, and
+every shift is scored again the next round (a row-level memo of the shifts'
+rows, compared bit for bit, found 10-50 % of them unchanged at 5-20 classes
+but cost about what it saved). What a round costs is then the exact GP
+evidence of a few dozen shifted rows (about a third of the moves at 5 classes)
+and the Python around them.
 """
 
 import numpy as np
@@ -504,10 +515,11 @@ class MoveSearch:
         return 1e-8 * (1.0 + float(np.abs(self.evidence).sum()))
 
     def _shifted_statistics(self, row_class, rows, seg, b_idx, starts, lengths):
-        """The rows' statistics of :meth:`_score` in NumPy (the compiled path
-        is the kernel ``shifted_statistics``): class ``row_class[r]``'s, with
-        the moved segments ``seg`` (of shift ``b_idx``, row `rows`) taken out
-        and put back at their shifted starts and lengths."""
+        """The rows' statistics of :meth:`_shift_rows`: class
+        ``row_class[r]``'s, with the moved segments ``seg`` (of shift
+        ``b_idx``, row `rows`) taken out and put back at their shifted starts
+        and lengths. (A kernel doing the same in one call saved about 5 % of
+        the moves and cost 1.4 s of compilation on a cold cache.)"""
         pk, st = self.pk, self.stats
         counts = st.counts[row_class]
         sums = st.sums[row_class]
@@ -544,8 +556,8 @@ class MoveSearch:
         its nonzero ``b_idx, seg``, the rows ``(row_base, row_class)`` (one per
         shift and class it changes, its `src` included), ``row_of[b, c]``
         (the row, or -1) and the rows' ``(counts, sums, sumsq)``. Compiled
-        (default: as the evidence is), two kernels give the NumPy path's
-        arrays to the last bit.
+        (default: as the evidence is), the kernel ``shifted_segments`` gives
+        ``_moved_all``'s rows.
         """
         pk, n_classes = self.pk, self.n_classes
         compiled = self.compiled if compiled is None else compiled
@@ -574,19 +586,9 @@ class MoveSearch:
         row_of = np.full(touched.shape, -1)
         row_of[row_base, row_class] = np.arange(len(row_base))
         rows = np.ascontiguousarray(row_of[b_idx, pk.classes[seg]])
-        if compiled:
-            from sksew.segmentation._gphsmm_moves_kernels import shifted_statistics
-
-            counts, sums, sumsq = shifted_statistics(
-                self.chain.packed,
-                *(np.ascontiguousarray(a) for a in self.stats[:3]),
-                row_class, rows, pk.starts[seg], self.lengths[seg],
-                starts[b_idx, seg], lengths[b_idx, seg],
-            )  # fmt: skip
-        else:
-            counts, sums, sumsq = self._shifted_statistics(
-                row_class, rows, seg, b_idx, starts, lengths
-            )
+        counts, sums, sumsq = self._shifted_statistics(
+            row_class, rows, seg, b_idx, starts, lengths
+        )
         return (
             starts, lengths, found, changed, b_idx, seg, row_base, row_class,
             row_of, (counts, sums, sumsq),

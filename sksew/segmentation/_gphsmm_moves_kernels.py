@@ -1,7 +1,7 @@
 """Numba kernels of the GP-HSMM class moves.
 
-Three kernels, each compiled on its first call (``cache=True``), nothing at
-import:
+Kernels compiled on their first call (``cache=True``), nothing at import;
+the moves call them above ``_gphsmm_moves.COMPILED_ABOVE`` only:
 
 * :func:`log_evidence_batch` computes exactly what
   :func:`sksew.segmentation._gp.gp_log_evidence` computes, for a stack of
@@ -13,11 +13,8 @@ import:
   picked by index from the shifted statistics (no gathered copies of the
   rows of candidates the bound then leaves out);
 * :func:`shifted_segments` is ``MoveSearch._moved_all`` (the bound-keeping
-  version of many shifts, one row each) and :func:`shifted_statistics` the
-  statistics of the classes they change, gathered, with the moved segments'
-  frames taken out and put back in the order and arithmetic of
-  ``segment_statistics`` and ``add_statistics`` (so every row equals theirs to
-  the last bit), in two calls where NumPy made some sixty small ones a round;
+  version of many shifts, one row each): integer loops in one call where
+  NumPy made some forty small array passes a round;
 * :func:`align_cuts_batch` is the alignment of the split moves' cuts
   (``_gphsmm_split.align_cuts``): a few rounds of head and tail means and the
   best cut of every segment against them, scored only at the cuts that keep
@@ -33,7 +30,6 @@ __all__ = [
     "log_evidence_batch",
     "pooled_bound_batch",
     "shifted_segments",
-    "shifted_statistics",
 ]
 
 
@@ -349,85 +345,3 @@ def shifted_segments(
             for s in range(n_seg - 1):
                 if move[s + 1]:
                     new_lengths[b, s] += delta
-
-
-@njit(cache=True, nogil=True)
-def _add_segments(Y, starts, lengths, rows, counts, sums, sumsq):
-    # segment_statistics' loop, into zeroed rows
-    D = Y.shape[1]
-    for j in range(starts.shape[0]):
-        c = rows[j]
-        s = starts[j]
-        for i in range(lengths[j]):
-            counts[c, i] += 1.0
-            for d in range(D):
-                v = Y[s + i, d]
-                sums[c, i, d] += v
-                sumsq[c, i] += v * v
-
-
-@njit(cache=True, nogil=True)
-def shifted_statistics(
-    Y, base_counts, base_sums, base_sumsq, row_class, seg_rows, old_starts,
-    old_lengths, new_starts, new_lengths,
-):  # fmt: skip
-    """Statistics of classes after some of their segments moved, one row each.
-
-    Row ``r`` is class ``row_class[r]``'s statistics with the segments ``j``
-    of ``seg_rows[j] == r`` taken out at ``(old_starts[j], old_lengths[j])``
-    and put back at ``(new_starts[j], new_lengths[j])``: both sets summed as
-    ``segment_statistics`` sums them (segments in order, from zero), then
-    ``(base - removed) + added`` and, where a count is at most 0.5, sums of
-    exactly 0, as ``add_statistics`` does. So each row is the NumPy path's to
-    the last bit.
-
-    Parameters
-    ----------
-    Y : ndarray of shape (T, D)
-        The packed features.
-    base_counts, base_sums, base_sumsq : ndarray of shape (C, K), (C, K, D), (C, K)
-        Every class's current statistics.
-    row_class : ndarray of shape (n_rows,)
-        The class of each row (int64).
-    seg_rows : ndarray of shape (n,)
-        The row of each moved segment (int64).
-    old_starts, old_lengths, new_starts, new_lengths : ndarray of shape (n,)
-        Where each moved segment was and is (int64).
-
-    Returns
-    -------
-    counts, sums, sumsq : ndarray of shape (n_rows, K), (n_rows, K, D), (n_rows, K)
-        The rows' statistics.
-    """
-    n_rows = row_class.shape[0]
-    K = base_counts.shape[1]
-    D = base_sums.shape[2]
-    counts = np.empty((n_rows, K))
-    sums = np.empty((n_rows, K, D))
-    sumsq = np.empty((n_rows, K))
-    for r in range(n_rows):
-        c = row_class[r]
-        for i in range(K):
-            counts[r, i] = base_counts[c, i]
-            sumsq[r, i] = base_sumsq[c, i]
-            for d in range(D):
-                sums[r, i, d] = base_sums[c, i, d]
-    out_counts = np.zeros((n_rows, K))
-    out_sums = np.zeros((n_rows, K, D))
-    out_sumsq = np.zeros((n_rows, K))
-    _add_segments(Y, old_starts, old_lengths, seg_rows, out_counts, out_sums, out_sumsq)
-    in_counts = np.zeros((n_rows, K))
-    in_sums = np.zeros((n_rows, K, D))
-    in_sumsq = np.zeros((n_rows, K))
-    _add_segments(Y, new_starts, new_lengths, seg_rows, in_counts, in_sums, in_sumsq)
-    for r in range(n_rows):
-        for i in range(K):
-            counts[r, i] = (counts[r, i] - out_counts[r, i]) + in_counts[r, i]
-            sumsq[r, i] = (sumsq[r, i] - out_sumsq[r, i]) + in_sumsq[r, i]
-            for d in range(D):
-                sums[r, i, d] = (sums[r, i, d] - out_sums[r, i, d]) + in_sums[r, i, d]
-            if counts[r, i] <= 0.5:
-                sumsq[r, i] = 0.0
-                for d in range(D):
-                    sums[r, i, d] = 0.0
-    return counts, sums, sumsq

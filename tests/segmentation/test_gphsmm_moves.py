@@ -294,10 +294,10 @@ def test_vectorised_shifts_equal_moved(units_task, seed):
 @pytest.mark.kernels
 @pytest.mark.parametrize("seed", [0, 2])
 def test_compiled_shift_rows_equal_numpy_to_the_last_bit(units_task, seed):
-    """The kernels ``shifted_segments`` and ``shifted_statistics`` give the
-    NumPy path's moved segments and row statistics exactly (so the compiled
-    moves score the same rows), including shifts that drop segments or have
-    no bound-keeping version."""
+    """The kernel ``shifted_segments`` gives the NumPy path's moved segments,
+    and so the same rows and row statistics, exactly (the compiled moves
+    score the same rows), including shifts that drop segments or have no
+    bound-keeping version."""
     chain = _chain(units_task, seed, n_classes=6)
     search = _search(chain)
     classes = np.unique(search.pk.classes)
