@@ -52,8 +52,19 @@ is exact (the tests compare each with a full recomputation).
 The split moves, which the greedy ones cannot make, are in
 ``_gphsmm_split.py``; after a split the search is carried over
 (:meth:`MoveSearch.carried`: what the split leaves valid is kept, to the last
-bit a fresh search's). Above ``COMPILED_ABOVE`` the GP evidence and the
-merge-and-shift bound run in compiled kernels (``_gphsmm_moves_kernels.py``).
+bit a fresh search's). Above ``COMPILED_ABOVE`` the GP evidence, the
+merge-and-shift bound and the shifts' moved segments run in compiled kernels
+(``_gphsmm_moves_kernels.py``; the last gives the NumPy path's rows). The
+classes a cached gain reads are kept as an int bit mask, so that dropping the
+gains a move invalidates is one ``&`` each.
+
+Cost, and why it stays: at a few classes in use, almost every class precedes
+almost every other, so a move changes a class that every shift reads, and
+every shift is scored again the next round (a row-level memo of the shifts'
+rows, compared bit for bit, found 10-50 % of them unchanged at 5-20 classes
+but cost about what it saved). What a round costs is then the exact GP
+evidence of a few dozen shifted rows (about a third of the moves at 5 classes)
+and the Python around them.
 """
 
 import numpy as np
@@ -90,6 +101,18 @@ def _row_term(rows, n_columns, eps):
         - gammaln(rows.sum(axis=-1) + n_columns * eps)
         + np.sum(gammaln(rows + eps) - gammaln(eps), axis=-1)
     )
+
+
+def _class_masks(which):
+    """Each row of a boolean matrix (n, C) as a set of classes: a Python int
+    with bit ``c`` set for ``which[r, c]`` (a move's dependencies, which
+    intersect with one ``&``)."""
+    n, n_classes = which.shape
+    if n_classes < 64:
+        bits = np.left_shift(np.uint64(1), np.arange(n_classes, dtype=np.uint64))
+        return (which.astype(np.uint64) * bits).sum(axis=1).tolist()
+    packed = np.packbits(which, axis=1, bitorder="little")
+    return [int.from_bytes(row.tobytes(), "little") for row in packed]
 
 
 def merge_count_gains(trans, start, end, active, eps):
@@ -302,9 +325,11 @@ class MoveSearch:
         )
         self.evidence = self.class_evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
-        self._shifts = {}  # (dst, src, delta) -> (gain without counts, depends)
+        # (dst, src, delta) -> (gain without counts, classes read as a bit mask)
+        self._shifts = {}
         self._bounds = {}  # the same for the upper bounds of unscored ones
         self._count_gain = None  # (active classes, merge_count_gains of them)
+        self._before = None  # per class, the classes before it (bit masks)
 
     def carried(self, pk, lengths, stats):
         """The search of new segments (after a split), keeping what is valid.
@@ -353,9 +378,11 @@ class MoveSearch:
                 stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
             )
         touched = set(changed.tolist())
+        mask = sum(1 << c for c in touched)
         new._merged = {k: v for k, v in self._merged.items() if not set(k) & touched}
-        new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & touched}
-        new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & touched}
+        new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & mask}
+        new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & mask}
+        new._before = None
         new._count_gain = None
         return new
 
@@ -409,11 +436,13 @@ class MoveSearch:
         return self._merged
 
     def _depends(self, src, dst):
-        """Classes a move of ``src`` onto ``dst`` reads: both and the classes
-        of the segments just before the ``src`` segments."""
-        # The transition counts into `src`, by the class before (rows).
-        before = np.flatnonzero(self.stats.trans[:, src] > 0)
-        return frozenset({int(src), int(dst), *before.tolist()})
+        """Classes a move of ``src`` onto ``dst`` reads, as a bit mask
+        (:func:`_class_masks`): both and the classes of the segments just
+        before the ``src`` segments."""
+        if self._before is None:
+            # The transition counts into each class, by the class before.
+            self._before = _class_masks(self.stats.trans.T > 0)
+        return self._before[src] | (1 << int(src)) | (1 << int(dst))
 
     def _changed(self, moved):
         starts, lengths, classes = moved
@@ -485,31 +514,16 @@ class MoveSearch:
         """Rounding allowance of the bounds, far below any real slack."""
         return 1e-8 * (1.0 + float(np.abs(self.evidence).sum()))
 
-    def _score(self, pending, cut, extra):
-        pk, st, s = self.pk, self.stats, self.chain.settings
-        n_classes = self.n_classes
-        base_of = {}
-        for _, src, delta in pending:
-            base_of.setdefault((src, delta), len(base_of))
-        srcs = np.array([b[0] for b in base_of], dtype=np.int64)
-        deltas = np.array([b[1] for b in base_of], dtype=np.int64)
-        starts, lengths, found = self._moved_all(srcs, deltas)
-        changed = (starts != pk.starts) | (lengths != self.lengths)
-        changed &= found[:, None]
-        # Rows: (shift, class) for the classes a shift changes and its `src`.
-        touched = np.zeros((len(srcs), n_classes), dtype=bool)
-        b_idx, seg = np.nonzero(changed)
-        touched[b_idx, pk.classes[seg]] = True
-        touched[np.arange(len(srcs)), srcs] = True
-        touched &= found[:, None]
-        row_base, row_class = np.nonzero(touched)
-        row_of = np.full(touched.shape, -1)
-        row_of[row_base, row_class] = np.arange(len(row_base))
-        seg_rows = row_of[b_idx, pk.classes[seg]]
+    def _shifted_statistics(self, row_class, rows, seg, b_idx, starts, lengths):
+        """The rows' statistics of :meth:`_shift_rows`: class
+        ``row_class[r]``'s, with the moved segments ``seg`` (of shift
+        ``b_idx``, row `rows`) taken out and put back at their shifted starts
+        and lengths. (A kernel doing the same in one call saved about 5 % of
+        the moves and cost 1.4 s of compilation on a cold cache.)"""
+        pk, st = self.pk, self.stats
         counts = st.counts[row_class]
         sums = st.sums[row_class]
         sumsq = st.sumsq[row_class]
-        rows = np.ascontiguousarray(seg_rows)
         add_statistics(
             counts,
             sums,
@@ -521,8 +535,8 @@ class MoveSearch:
                         np.ascontiguousarray(seg_starts),
                         np.ascontiguousarray(seg_lengths),
                         rows,
-                        len(row_base),
-                        s.max_length,
+                        len(row_class),
+                        self.chain.settings.max_length,
                     ),
                     sign,
                 )
@@ -532,6 +546,64 @@ class MoveSearch:
                 )
             ),
         )
+        return counts, sums, sumsq
+
+    def _shift_rows(self, srcs, deltas, compiled=None):
+        """The shifts ``(src, src, delta)`` and the statistics they change.
+
+        Returns the moved ``starts`` and ``lengths`` (n, n_segments), `found`
+        (a bound-keeping version exists), `changed` (the segments each moves),
+        its nonzero ``b_idx, seg``, the rows ``(row_base, row_class)`` (one per
+        shift and class it changes, its `src` included), ``row_of[b, c]``
+        (the row, or -1) and the rows' ``(counts, sums, sumsq)``. Compiled
+        (default: as the evidence is), the kernel ``shifted_segments`` gives
+        ``_moved_all``'s rows.
+        """
+        pk, n_classes = self.pk, self.n_classes
+        compiled = self.compiled if compiled is None else compiled
+        if compiled:
+            from sksew.segmentation._gphsmm_moves_kernels import shifted_segments
+
+            shape = (len(srcs), len(pk.starts))
+            starts = np.empty(shape, dtype=np.int64)
+            lengths = np.empty(shape, dtype=np.int64)
+            found = np.empty(len(srcs), dtype=bool)
+            shifted_segments(
+                pk.starts, self.lengths, pk.classes, pk.first, pk.kmin, pk.kmax,
+                srcs, deltas, starts, lengths, found,
+            )  # fmt: skip
+        else:
+            starts, lengths, found = self._moved_all(srcs, deltas)
+        changed = (starts != pk.starts) | (lengths != self.lengths)
+        changed &= found[:, None]
+        # Rows: (shift, class) for the classes a shift changes and its `src`.
+        touched = np.zeros((len(srcs), n_classes), dtype=bool)
+        b_idx, seg = np.nonzero(changed)
+        touched[b_idx, pk.classes[seg]] = True
+        touched[np.arange(len(srcs)), srcs] = True
+        touched &= found[:, None]
+        row_base, row_class = np.nonzero(touched)
+        row_of = np.full(touched.shape, -1)
+        row_of[row_base, row_class] = np.arange(len(row_base))
+        rows = np.ascontiguousarray(row_of[b_idx, pk.classes[seg]])
+        counts, sums, sumsq = self._shifted_statistics(
+            row_class, rows, seg, b_idx, starts, lengths
+        )
+        return (
+            starts, lengths, found, changed, b_idx, seg, row_base, row_class,
+            row_of, (counts, sums, sumsq),
+        )  # fmt: skip
+
+    def _score(self, pending, cut, extra):
+        pk, st = self.pk, self.stats
+        base_of = {}
+        for _, src, delta in pending:
+            base_of.setdefault((src, delta), len(base_of))
+        srcs = np.array([b[0] for b in base_of], dtype=np.int64)
+        deltas = np.array([b[1] for b in base_of], dtype=np.int64)
+        rows = self._shift_rows(srcs, deltas)
+        _, lengths, found, changed, _, _, row_base, row_class, row_of, _ = rows
+        counts, sums, sumsq = rows[-1]
         log_len = self.chain.log_len
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
@@ -543,26 +615,29 @@ class MoveSearch:
         )
         # The classes a shift reads: `src`, those of the segments just before
         # the moving ones, and those it changes.
-        changes = [set() for _ in base_of]
+        changes = [0] * len(base_of)
         for b, c in zip(row_base.tolist(), row_class.tolist()):
-            changes[b].add(c)
+            changes[b] |= 1 << c
         reads = {}
         depends = []
         for src, _ in base_of:
             if src not in reads:
                 reads[src] = self._depends(src, src)
             depends.append(reads[src] | changes[len(depends)])
+        # Python scalars for the loops over keys (the same float64 values).
+        found_of, gain_of = found.tolist(), shift_gain.tolist()
         for key in pending:
             dst, src, delta = key
             b = base_of[(src, delta)]
-            if not found[b]:
-                self._shifts[key] = (-np.inf, depends[b] | {int(dst)})
+            if not found_of[b]:
+                self._shifts[key] = (-np.inf, depends[b] | (1 << int(dst)))
             elif dst == src:
-                self._shifts[key] = (float(shift_gain[b]), depends[b])
-        merges = [k for k in pending if k[0] != k[1] and found[base_of[k[1:]]]]
+                self._shifts[key] = (gain_of[b], depends[b])
+        merges = [k for k in pending if k[0] != k[1] and found_of[base_of[k[1:]]]]
         if not merges:
             return
-        m_base = np.array([base_of[k[1:]] for k in merges], dtype=np.int64)
+        base_list = [base_of[k[1:]] for k in merges]
+        m_base = np.array(base_list, dtype=np.int64)
         m_dst = np.array([k[0] for k in merges], dtype=np.int64)
         src_row = row_of[m_base, srcs[m_base]]
         dst_row = row_of[m_base, m_dst]
@@ -620,7 +695,8 @@ class MoveSearch:
             keep = []
             for i, key in enumerate(merges):
                 if bound[i] + extra[key] < cut:
-                    self._bounds[key] = (bound[i], depends[m_base[i]] | {key[0]})
+                    reads = depends[base_list[i]] | 1 << int(key[0])
+                    self._bounds[key] = (bound[i], reads)
                 else:
                     keep.append(i)
             scored = np.array(keep, dtype=np.int64)
@@ -635,7 +711,7 @@ class MoveSearch:
         for i, value in zip(scored.tolist(), (rest[scored] + pooled).tolist()):
             key = merges[i]
             self._bounds.pop(key, None)
-            self._shifts[key] = (value, depends[m_base[i]] | {key[0]})
+            self._shifts[key] = (value, depends[base_list[i]] | 1 << int(key[0]))
 
     def gains(self, floor=None):
         """Gain of every candidate scored this round.
@@ -659,19 +735,17 @@ class MoveSearch:
         merged = self.merge_evidence(active)
         out = {}
         pairs = []
-        for i, x in enumerate(active):
-            for j in range(i + 1, len(active)):
-                y = active[j]
-                g = (
-                    merged[(x, y)]
-                    - self.evidence[x]
-                    - self.evidence[y]
-                    + count_gain[i, j]
-                )
+        # Python scalars (the same float64 values, the same arithmetic).
+        names, evidence = active.tolist(), self.evidence.tolist()
+        count_of = count_gain.tolist()
+        for i, x in enumerate(names):
+            for j in range(i + 1, len(names)):
+                y = names[j]
+                g = merged[(x, y)] - evidence[x] - evidence[y] + count_of[i][j]
                 # Both names give the same joint; the lower one is kept.
-                out[(int(x), int(y), 0)] = g
+                out[(x, y, 0)] = g
                 pairs.append((g, i, j))
-        shifts = [(int(x), int(x), delta) for x in active for delta in DELTAS]
+        shifts = [(x, x, delta) for x in names for delta in DELTAS]
         pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
         if self.n_shift_pairs is not None:
             pairs = pairs[: max(self.n_shift_pairs, len(active))]
@@ -679,7 +753,7 @@ class MoveSearch:
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
                 for delta in DELTAS:
-                    extra[(int(active[a]), int(active[b]), delta)] = count_gain[a, b]
+                    extra[(names[a], names[b], delta)] = count_of[a][b]
         if floor is not None:
             floor = max(
                 [floor, *out.values()]
@@ -724,8 +798,10 @@ class MoveSearch:
         touched = set(self.pk.classes[changed].tolist()) | set(
             moved[2][changed].tolist()
         )
-        touched |= depends
+        touched |= {c for c in range(self.n_classes) if depends >> c & 1}
+        mask = sum(1 << c for c in touched)
         self.stats = statistics(self.pk, self.lengths, self.stats, moved, src, dst)
+        self._before = None
         self.pk.starts, self.pk.classes = moved[0], moved[2]
         self.lengths = moved[1]
         idx = np.array(sorted(touched))
@@ -736,7 +812,7 @@ class MoveSearch:
         self._merged = {k: v for k, v in self._merged.items() if not (set(k) & touched)}
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.
-        self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & touched)}
-        self._bounds = {k: v for k, v in self._bounds.items() if not (v[1] & touched)}
+        self._shifts = {k: v for k, v in self._shifts.items() if not (v[1] & mask)}
+        self._bounds = {k: v for k, v in self._bounds.items() if not (v[1] & mask)}
         if src != dst:
             self._count_gain = None

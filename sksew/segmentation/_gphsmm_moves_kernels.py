@@ -1,7 +1,7 @@
 """Numba kernels of the GP-HSMM class moves.
 
-Three kernels, each compiled on its first call (``cache=True``), nothing at
-import:
+Kernels compiled on their first call (``cache=True``), nothing at import;
+the moves call them above ``_gphsmm_moves.COMPILED_ABOVE`` only:
 
 * :func:`log_evidence_batch` computes exactly what
   :func:`sksew.segmentation._gp.gp_log_evidence` computes, for a stack of
@@ -12,6 +12,9 @@ import:
   :func:`sksew.segmentation._gphsmm_moves.pooled_evidence_bound` for rows
   picked by index from the shifted statistics (no gathered copies of the
   rows of candidates the bound then leaves out);
+* :func:`shifted_segments` is ``MoveSearch._moved_all`` (the bound-keeping
+  version of many shifts, one row each): integer loops in one call where
+  NumPy made some forty small array passes a round;
 * :func:`align_cuts_batch` is the alignment of the split moves' cuts
   (``_gphsmm_split.align_cuts``): a few rounds of head and tail means and the
   best cut of every segment against them, scored only at the cuts that keep
@@ -22,7 +25,12 @@ import:
 import numpy as np
 from numba import njit
 
-__all__ = ["align_cuts_batch", "log_evidence_batch", "pooled_bound_batch"]
+__all__ = [
+    "align_cuts_batch",
+    "log_evidence_batch",
+    "pooled_bound_batch",
+    "shifted_segments",
+]
 
 
 @njit(cache=True, nogil=True)
@@ -273,3 +281,67 @@ def align_cuts_batch(
             error[s] = total
             if not moved:
                 break
+
+
+@njit(cache=True, nogil=True)
+def shifted_segments(
+    starts, lengths, classes, first, kmin, kmax, srcs, deltas, new_starts,
+    new_lengths, found,
+):  # fmt: skip
+    """The bound-keeping version of each shift ``(src, src, delta)``.
+
+    Row ``b`` moves the starts of the segments of class ``srcs[b]`` (a
+    trial's first excepted) by ``deltas[b]``; while that breaks a length
+    bound, the moves of the segments breaking one, or whose successor breaks
+    one, are dropped, four rounds at most
+    (:meth:`~sksew.segmentation._gphsmm_gibbs._PackedSegments.moved`'s
+    rule). Integer arithmetic only: the same rows as ``MoveSearch._moved_all``.
+
+    Parameters
+    ----------
+    starts, lengths, classes : ndarray of shape (n_segments,)
+        The segments (int64).
+    first : ndarray of shape (n_segments,)
+        Whether a segment is its trial's first (bool).
+    kmin, kmax : ndarray of shape (n_segments,)
+        Length bounds of each segment (int64).
+    srcs, deltas : ndarray of shape (n,)
+        The shifts (int64).
+    new_starts, new_lengths : ndarray of shape (n, n_segments)
+        Output: the moved starts and lengths (the current ones where no
+        version exists).
+    found : ndarray of shape (n,)
+        Output: whether a bound-keeping version exists (bool).
+    """
+    n_seg = starts.shape[0]
+    move = np.empty(n_seg, dtype=np.bool_)
+    bad = np.empty(n_seg, dtype=np.bool_)
+    for b in range(srcs.shape[0]):
+        src = srcs[b]
+        delta = deltas[b]
+        for s in range(n_seg):
+            move[s] = classes[s] == src and not first[s]
+        ok = False
+        for _ in range(4):
+            any_bad = False
+            for s in range(n_seg):
+                new = lengths[s] - (delta if move[s] else 0)
+                if s + 1 < n_seg and move[s + 1]:
+                    new += delta
+                bad[s] = new < kmin[s] or new > kmax[s]
+                any_bad = any_bad or bad[s]
+            if not any_bad:
+                ok = True
+                break
+            for s in range(n_seg):
+                if bad[s] or (s + 1 < n_seg and bad[s + 1]):
+                    move[s] = False
+        found[b] = ok
+        for s in range(n_seg):
+            shift = delta if ok and move[s] else 0
+            new_starts[b, s] = starts[s] + shift
+            new_lengths[b, s] = lengths[s] - shift
+        if ok:
+            for s in range(n_seg - 1):
+                if move[s + 1]:
+                    new_lengths[b, s] += delta

@@ -21,6 +21,7 @@ from sksew.segmentation._gphsmm_gibbs import (
 from sksew.segmentation._gphsmm_moves import (
     N_SHIFT_PAIRS,
     MoveSearch,
+    _class_masks,
     log_evidence_stack,
     merge_count_gains,
     pooled_evidence_bound,
@@ -151,6 +152,18 @@ def test_compiled_evidence_batch_equals_gp_log_evidence():
     )
 
 
+@pytest.mark.parametrize("n_classes", [5, 63, 64, 130])
+def test_class_masks_are_the_sets_of_classes(n_classes):
+    """The dependency masks of the moves: bit ``c`` of row ``r`` set exactly
+    for ``which[r, c]``, below and above 64 classes."""
+    which = np.random.default_rng(n_classes).random((6, n_classes)) < 0.3
+    which[0] = False
+    which[1, -1] = True
+    want = [sum(1 << int(c) for c in np.flatnonzero(row)) for row in which]
+    assert _class_masks(which) == want
+    assert all(type(m) is int for m in _class_masks(which))
+
+
 def test_merge_count_gains_closed_form():
     rng = np.random.default_rng(1)
     trans = rng.integers(0, 5, size=(6, 6)).astype(float)
@@ -276,6 +289,30 @@ def test_vectorised_shifts_equal_moved(units_task, seed):
         n_dropped += delta != 0 and np.count_nonzero(moved[0] != pk.starts) < movable
     # The case exercises the bounds: some shifts drop segments.
     assert n_dropped > 0
+
+
+@pytest.mark.kernels
+@pytest.mark.parametrize("seed", [0, 2])
+def test_compiled_shift_rows_equal_numpy_to_the_last_bit(units_task, seed):
+    """The kernel ``shifted_segments`` gives the NumPy path's moved segments,
+    and so the same rows and row statistics, exactly (the compiled moves
+    score the same rows), including shifts that drop segments or have no
+    bound-keeping version."""
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain)
+    classes = np.unique(search.pk.classes)
+    srcs = np.repeat(classes, 5).astype(np.int64)
+    deltas = np.tile(np.arange(-2, 3), len(classes)).astype(np.int64)
+    numpy_rows = search._shift_rows(srcs, deltas, compiled=False)
+    compiled_rows = search._shift_rows(srcs, deltas, compiled=True)
+    found = numpy_rows[2]
+    assert found.any() and not found.all()
+    for got, want in zip(compiled_rows[:-1], numpy_rows[:-1]):
+        np.testing.assert_array_equal(got, want)
+    assert numpy_rows[-1][0].shape[0] > len(classes)  # predecessors' rows too
+    for got, want in zip(compiled_rows[-1], numpy_rows[-1]):
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
 
 
 @pytest.mark.parametrize("seed", [0, 1])
