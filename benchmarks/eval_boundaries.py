@@ -383,8 +383,8 @@ def main(argv=None):
     parser.add_argument(
         "--min-regime-length",
         default=None,
-        help="RegimeSegmenter(min_regime_length=...): frames or a duration "
-        "(its default, 0, when omitted)",
+        help="RegimeSegmenter(min_regime_length=...): frames, a duration or auto "
+        "(its default when omitted); 0 leaves every run of units free",
     )
     parser.add_argument(
         "--unit-splits",

@@ -195,12 +195,14 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         change can fall anywhere inside the unit next to it); ``0`` keeps the
         unit boundaries. Regimes, their order and the unit model are
         unchanged.
-    min_regime_length : int or str, default=0
+    min_regime_length : int, str or "auto", default="auto"
         Fewest frames of a run of one regime, in frames or as a duration
-        (``"5s"``): the regimes are the most probable sequence among those
-        whose every run lasts at least this long (see Notes). Set it to the
-        shortest activity expected; ``0`` leaves every run of units free.
-        A trial shorter than this is one run.
+        (``"4s"``): the regimes are the most probable sequence among those
+        whose every run lasts at least this long (see Notes). ``"auto"``
+        means three mean unit lengths (``3 * segmenter_.mean_length_``): a
+        regime is a run of several units. Set it to about half the shortest
+        activity expected; ``0`` leaves every run of units free. A trial
+        shorter than this is one run.
     random_state : int, RandomState instance or None, default=None
         Seeds the regime restarts and, when its own is ``None``, the unit
         models. Pass an int for reproducible output across calls.
@@ -286,7 +288,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     well; the regime model decides which changes there are (see the user
     guide, :ref:`regime-boundaries`).
 
-    **Shortest regime.** With `min_regime_length` ``L > 0`` the regimes of
+    **Shortest regime.** With `min_regime_length` ``L > 0`` (by default
+    three mean unit lengths) the regimes of
     a trial are its most probable regime path under the fitted model among
     the paths in which every run of one regime covers at least ``L`` frames
     (the whole trial if it is shorter): a semi-Markov Viterbi search over the
@@ -360,7 +363,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         max_iter=100,
         tol=1e-6,
         boundary_window="auto",
-        min_regime_length=0,
+        min_regime_length="auto",
         random_state=None,
     ):
         self.n_regimes = n_regimes
@@ -449,6 +452,8 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         )
 
     def _resolve_min_length(self, segmenter):
+        if self.min_regime_length == "auto":
+            return int(round(3 * segmenter.mean_length_))
         return duration_frames(
             self.min_regime_length,
             segmenter.fs_,

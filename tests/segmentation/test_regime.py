@@ -402,7 +402,9 @@ def _shortest_runs(labels):
 
 def test_min_regime_length_removes_short_runs():
     X = _flicker_trials()
-    free = RegimeSegmenter(2, segmenter=_units(), random_state=0).fit(X)
+    free = RegimeSegmenter(
+        2, segmenter=_units(), min_regime_length=0, random_state=0
+    ).fit(X)
     # The two ramps, and units like them, make short runs of regime 1.
     assert min(_shortest_runs(free.labels_)) <= 18
     model = RegimeSegmenter(
@@ -427,6 +429,9 @@ def test_min_regime_length_as_a_duration_and_longer_than_a_trial():
         2, segmenter=units, min_regime_length="0.5s", random_state=0
     ).fit(X)
     assert model.min_regime_length_ == 30
+    auto = model.set_params(min_regime_length="auto").fit(X)
+    assert auto.min_regime_length_ == 3 * auto.segmenter_.mean_length_ == 18
+    assert min(_shortest_runs(auto.labels_)) >= 18
     whole = model.set_params(min_regime_length="10s").fit(X)
     assert whole.min_regime_length_ == 600
     for lab in whole.labels_ + whole.predict([X[0][:50], X[1][:70]]):
