@@ -1549,10 +1549,11 @@ def nearest_template(
         order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
         best_cost = np.inf
         best_d = np.inf
-        best_idx = -1
+        # (zero - 1, not a literal -1: _nearer then compiles for one type)
+        best_idx = zero - 1
         # A candidate waiting for a second, to be scored as a pair
         # (_dtw_rows_pair), once a first one has set the best cost.
-        pend_t = -1
+        pend_t = zero - 1
         pend_r = zero
         # One pass more than the candidates (oi == nt), so that the one
         # waiting is scored at one call site.
