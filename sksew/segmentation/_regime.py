@@ -29,6 +29,9 @@ __all__ = ["RegimeSegmenter"]
 # regime lasts at least about two units on average.
 _SWITCH_RANGE = (1e-6, 0.5)
 
+# Durations are turned into frames at the unit model's rate: messages name it.
+_UNIT_MODEL = "the unit model (RegimeSegmenter's segmenter)"
+
 
 def _transition_log_probs(n_regimes, switch):
     """Log transition matrix: stay with ``1 - switch``, else any other regime."""
@@ -448,7 +451,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             self.boundary_window,
             segmenter.fs_,
             "boundary_window",
-            who="RegimeSegmenter",
+            who=_UNIT_MODEL,
         )
 
     def _resolve_min_length(self, segmenter):
@@ -458,7 +461,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             self.min_regime_length,
             segmenter.fs_,
             "min_regime_length",
-            who="RegimeSegmenter",
+            who=_UNIT_MODEL,
         )
 
     @staticmethod

@@ -436,3 +436,11 @@ def test_min_regime_length_as_a_duration_and_longer_than_a_trial():
     assert whole.min_regime_length_ == 600
     for lab in whole.labels_ + whole.predict([X[0][:50], X[1][:70]]):
         assert np.unique(lab).size == 1  # a trial shorter than that is one run
+
+
+def test_durations_without_a_rate_name_the_unit_model():
+    X = _flicker_trials()
+    for name in ("min_regime_length", "boundary_window"):
+        model = RegimeSegmenter(2, segmenter=_units(), **{name: "0.5s"})
+        with pytest.raises(ValueError, match=r"fs= \(in Hz\) to the unit model"):
+            model.fit(X)
