@@ -160,7 +160,9 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         Number of regimes R.
     segmenter : GPHSMMSegmenter, default=None
         The unit model, cloned and fitted on `X`. ``None`` means
-        ``GPHSMMSegmenter()``. Its `n_classes` is the number of unit classes;
+        ``GPHSMMSegmenter(split_classes=False)``: the split moves divide the
+        unit classes anew in every unit model, which the regimes pay for (see
+        the user guide). Its `n_classes` is the number of unit classes;
         its `random_state`, if ``None``, is drawn from `random_state`.
     switch_probability : float in (0, 1) or "auto", default="auto"
         Probability that the regime changes between two consecutive units;
@@ -323,7 +325,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     >>> second = [[zero, ramp][i] for i in rng.integers(0, 2, 15)]
     >>> x = np.concatenate(first + second) + 0.02 * rng.normal(size=180)
     >>> units = GPHSMMSegmenter(3, min_length=4, max_length=8, mean_length=6,
-    ...                         use_velocity=False)
+    ...                         use_velocity=False, split_classes=False)
     >>> model = RegimeSegmenter(2, segmenter=units, random_state=0).fit([x])
     >>> model.labels_[0].shape
     (180,)
@@ -398,7 +400,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             Fitted estimator.
         """
         rng = check_random_state(self.random_state)
-        base = GPHSMMSegmenter() if self.segmenter is None else clone(self.segmenter)
+        if self.segmenter is None:
+            base = GPHSMMSegmenter(split_classes=False)
+        else:
+            base = clone(self.segmenter)
         if base.random_state is None:
             seeds = rng.randint(np.iinfo(np.int32).max, size=self.n_unit_models)
         else:
