@@ -294,11 +294,11 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     guide, :ref:`regime-boundaries`).
 
     **Shortest regime.** With `min_regime_length` ``L > 0`` (by default
-    three mean unit lengths) the regimes of
-    a trial are its most probable regime path under the fitted model among
-    the paths in which every run of one regime covers at least ``L`` frames
-    (the whole trial if it is shorter): a semi-Markov Viterbi search over the
-    units, exact, in ``O(M R²)``. The EM fit, `log_likelihood_` and
+    three mean unit lengths) the regimes of a trial are its most probable
+    regime path under the fitted model among the paths in which every run of
+    one regime covers at least ``L`` frames (the whole trial if it is
+    shorter): a semi-Markov Viterbi search over the units, exact, in
+    ``O(M R²)``. The EM fit, `log_likelihood_` and
     :meth:`score` are those of the unconstrained model; the refinement keeps
     every run at least ``L`` frames long. A regime model with few units per
     activity switches for short stretches where the unit classes briefly
