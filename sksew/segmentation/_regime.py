@@ -631,6 +631,15 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
             )
         return pd.concat(rows, ignore_index=True)
 
+    def __setstate__(self, state):
+        """Restore a pickled model; one saved before `min_regime_length`
+        existed decodes every run of units freely, as it did when fitted."""
+        state = dict(state)
+        state.setdefault("min_regime_length", 0)
+        if "labels_" in state:
+            state.setdefault("min_regime_length_", 0)
+        super().__setstate__(state)
+
     def __sklearn_tags__(self):
         """Estimator tags: those of the unit model's input.
 

@@ -444,3 +444,16 @@ def test_durations_without_a_rate_name_the_unit_model():
         model = RegimeSegmenter(2, segmenter=_units(), **{name: "0.5s"})
         with pytest.raises(ValueError, match=r"fs= \(in Hz\) to the unit model"):
             model.fit(X)
+
+
+def test_model_pickled_before_min_regime_length_decodes_freely():
+    X = _flicker_trials()
+    model = RegimeSegmenter(
+        2, segmenter=_units(), min_regime_length=0, random_state=0
+    ).fit(X)
+    old = copy.copy(model)
+    del old.min_regime_length, old.min_regime_length_  # as pickled before
+    restored = pickle.loads(pickle.dumps(old))
+    assert restored.get_params()["min_regime_length"] == 0
+    for a, b in zip(restored.predict(X), model.labels_, strict=True):
+        assert_array_equal(a, b)
