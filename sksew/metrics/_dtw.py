@@ -542,9 +542,7 @@ def _nearest_template(
     else:
         order = np.argsort(qlen, kind="stable")
     sorted_len = qlen[order]
-    qo = np.zeros(nq + 1, dtype=np.int64)
-    np.cumsum(sorted_len, out=qo[1:])
-    qv = np.concatenate([queries[i] for i in order], axis=0)
+    qv, qo = pack_trials([queries[i] for i in order], sorted_len)
     ex = exclude[order]
     lanes = _lane_search(tv, to, independent, nq)
     pairs = _pair_search(to, independent, nq, qlen)

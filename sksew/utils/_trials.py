@@ -635,13 +635,15 @@ def restore_form(trials, form, fs=None):
     return out
 
 
-def pack_trials(trials):
+def pack_trials(trials, lengths=None):
     """Stack ragged trials into one block for numba kernels.
 
     Parameters
     ----------
     trials : list of ndarray of shape (n_frames_i, n_channels)
         Validated trials (output of :func:`check_trials`).
+    lengths : ndarray of shape (n_trials,), default=None
+        Their numbers of frames, when the caller has them.
 
     Returns
     -------
@@ -660,7 +662,9 @@ def pack_trials(trials):
     ((5, 1), [0, 2, 5])
     """
     offsets = np.zeros(len(trials) + 1, dtype=np.int64)
-    np.cumsum([t.shape[0] for t in trials], out=offsets[1:])
+    if lengths is None:
+        lengths = [t.shape[0] for t in trials]
+    np.cumsum(lengths, out=offsets[1:])
     values = np.ascontiguousarray(np.concatenate(trials, axis=0), dtype=np.float64)
     return values, offsets
 
