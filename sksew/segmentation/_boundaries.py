@@ -154,13 +154,13 @@ def kernel_split(Z, lo, hi, first, last, *, all_splits=False):
     return int(t[best] + lo), float(gains[best])
 
 
-def refine_change_points(Z, edges, window, min_size, min_gain=0.0):
+def refine_change_points(Z, edges, window, min_size, min_gain=0.0, reach=None):
     """Move every change point to the best split of its neighbourhood.
 
     The change points ``edges[1:-1]`` are visited from the first; each moves
     by at most `window` frames to the split of :func:`kernel_split` between
-    ``edges[j] - 2 window`` and ``edges[j] + 2 window`` (clipped to the
-    previous, already refined, and the next change point), keeping at least
+    ``edges[j] - reach`` and ``edges[j] + reach`` (clipped to the previous,
+    already refined, and the next change point), keeping at least
     `min_size` frames on either side, if that split lowers the kernel cost of
     the stretch by more than `min_gain` below the cost of the split where
     the change point is.
@@ -177,6 +177,10 @@ def refine_change_points(Z, edges, window, min_size, min_gain=0.0):
         Fewest frames left between two change points (at least 1).
     min_gain : float, default=0.0
         Least decrease of the kernel cost that moves a change point.
+    reach : int, default=None
+        Frames compared on either side of a change point; ``None`` means
+        ``4 * window``. The kernel cost compares the distributions of the
+        frames on the two sides, which a few units per side estimate poorly.
 
     Returns
     -------
@@ -187,10 +191,11 @@ def refine_change_points(Z, edges, window, min_size, min_gain=0.0):
     min_size = max(1, int(min_size))
     if window <= 0:
         return edges
+    reach = 4 * window if reach is None else max(int(reach), window)
     for j in range(1, edges.size - 1):
         b = int(edges[j])
-        lo = max(int(edges[j - 1]), b - 2 * window)
-        hi = min(int(edges[j + 1]), b + 2 * window)
+        lo = max(int(edges[j - 1]), b - reach)
+        hi = min(int(edges[j + 1]), b + reach)
         first = max(b - window, int(edges[j - 1]) + min_size)
         last = min(b + window, int(edges[j + 1]) - min_size)
         if first > last:

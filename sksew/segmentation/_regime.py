@@ -279,7 +279,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     ``b`` (in order, the earlier ones already moved) is moved to the single
     change point ``t``, ``|t - b| <= w``, that best splits the unit model's
     features (standardised, smoothed positions, and velocities if used) of
-    the frames from ``b - 2w`` to ``b + 2w`` (clipped to the neighbouring
+    the frames from ``b - 4w`` to ``b + 4w`` (clipped to the neighbouring
     regime boundaries) into two segments under the Gaussian-kernel cost of
     kernel change-point detection: each segment costs ``sum ||phi(z_i) -
     mean phi||²`` in the kernel's feature space, the kernel width set by the
@@ -288,7 +288,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     split at the unit boundary, a BIC-style price for the one parameter the
     frames estimate: where the frames do not show the change, the unit
     boundary stays. Every regime keeps at least the unit model's
-    `min_length_` frames. The cost compares the distributions of the frames
+    `min_length_` frames and the shortest regime's (below). The cost compares the distributions of the frames
     on the two sides, which is how change-point search places boundaries
     well; the regime model decides which changes there are (see the user
     guide, :ref:`regime-boundaries`).

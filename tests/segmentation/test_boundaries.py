@@ -72,6 +72,35 @@ def test_refine_keeps_window_and_min_size():
     assert_array_equal(refine_change_points(Z, [0, 200], 10, 1), [0, 200])
 
 
+@pytest.mark.parametrize("reach", [None, 12, 40])
+def test_refine_compares_the_frames_within_reach(reach):
+    # The move is the best split of the frames within `reach` (default four
+    # windows) on either side, clipped to the neighbouring change points.
+    rng = np.random.default_rng(4)
+    Z = np.r_[rng.normal(0, 1, (90, 2)), rng.normal(0.8, 1.5, (110, 2))]
+    b, window = 100, 10
+    span = 4 * window if reach is None else reach
+    gains = kernel_split(Z, b - span, b + span, b - window, b + window, all_splits=True)
+    expected = b - window + int(np.argmax(gains))
+    edges = refine_change_points(Z, [0, b, 200], window, 1, reach=reach)
+    assert edges[1] == expected
+    clipped = refine_change_points(Z, [0, 80, b, 130, 200], window, 1, reach=reach)
+    gains = kernel_split(
+        Z,
+        max(int(clipped[1]), b - span),  # the previous one, already moved
+        min(130, b + span),
+        b - window,
+        b + window,
+        all_splits=True,
+    )
+    assert clipped[2] == b - window + int(np.argmax(gains))
+    if reach is None:  # four windows, not two: here the last change differs
+        wide = refine_change_points(Z, [0, 80, b, 130, 200], window, 1, reach=40)
+        narrow = refine_change_points(Z, [0, 80, b, 130, 200], window, 1, reach=20)
+        assert_array_equal(clipped, wide)
+        assert not np.array_equal(clipped, narrow)
+
+
 def test_refine_leaves_its_input_alone_and_is_deterministic():
     rng = np.random.default_rng(3)
     Z = rng.normal(size=(150, 2))
