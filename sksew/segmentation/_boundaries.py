@@ -2,7 +2,9 @@
 changes to the best kernel change point nearby."""
 
 import numpy as np
+from scipy.spatial.distance import pdist
 
+from sksew.segmentation._boundaries_kernels import gram_row_sums
 from sksew.segmentation._gphsmm_gibbs import Segments
 
 __all__ = ["kernel_split", "refine_boundaries", "refine_change_points", "stillness"]
@@ -80,15 +82,9 @@ def refine_boundaries(segments, positions, bounds, window):
     return Segments(edges[:-1].copy(), np.diff(edges), classes)
 
 
-# Frames per block of Gram rows, and most frames in the median heuristic:
-# memory stays O(n) per split whatever the stretch's length.
-_BLOCK = 512
+# Most frames in the median heuristic: its cost stays bounded whatever the
+# stretch's length.
 _MEDIAN_FRAMES = 1000
-
-
-def _sq_dists(A, B):
-    sa, sb = np.sum(A * A, axis=1), np.sum(B * B, axis=1)
-    return np.maximum(sa[:, None] + sb[None, :] - 2.0 * (A @ B.T), 0.0)
 
 
 def kernel_split(Z, lo, hi, first, last, *, all_splits=False):
@@ -103,8 +99,9 @@ def kernel_split(Z, lo, hi, first, last, *, all_splits=False):
     of a longer stretch). The split ``t`` in ``[first, last]`` minimises the
     cost of ``Z[lo:t]`` plus that of ``Z[t:hi]``: it maximises ``W(lo, t) /
     (t - lo) + W(t, hi) / (hi - t)`` with ``W`` the sums of the Gram matrix
-    over the two blocks, accumulated from its rows in blocks of 512 (time
-    ``O(n² d)``, memory ``O(n)`` for ``n = hi - lo`` frames).
+    over the two blocks, from its row sums below and above the diagonal,
+    computed pair by pair without holding the matrix (time ``O(n² d)``,
+    memory ``O(n)`` for ``n = hi - lo`` frames).
 
     Parameters
     ----------
@@ -127,22 +124,14 @@ def kernel_split(Z, lo, hi, first, last, *, all_splits=False):
         Only with `all_splits`: the gain of every split, in place of ``t``
         and ``gain``.
     """
-    W = Z[lo:hi]
+    W = np.ascontiguousarray(Z[lo:hi], dtype=np.float64)
     n = hi - lo
     step = -(-n // _MEDIAN_FRAMES)
-    sample = W[::step]
-    d2 = _sq_dists(sample, sample)
-    median = np.median(d2[np.triu_indices(sample.shape[0], 1)]) if n > 1 else 0.0
+    d2 = pdist(W[::step], "sqeuclidean")
+    median = np.median(d2) if d2.size else 0.0
     gamma = 1.0 / median if median > 0 else 0.0
     # below[u] = sum_{i < u} k(z_i, z_u), above[u] = sum_{j > u} k(z_u, z_j)
-    below, above = np.zeros(n), np.zeros(n)
-    for a in range(0, n, _BLOCK):
-        b = min(a + _BLOCK, n)
-        rows = np.exp(-gamma * _sq_dists(W[a:b], W[a:]))
-        inner = np.triu(rows[:, : b - a], 1)
-        below[a:b] += inner.sum(axis=0)
-        above[a:b] += inner.sum(axis=1) + rows[:, b - a :].sum(axis=1)
-        below[b:] += rows[:, b - a :].sum(axis=0)
+    below, above = gram_row_sums(W, gamma)
     # sums over the blocks [0, t) and [t, n), the diagonal k(z, z) = 1
     left = np.r_[0.0, np.cumsum(2.0 * below + 1.0)]
     right = np.r_[np.cumsum((2.0 * above + 1.0)[::-1])[::-1], 0.0]

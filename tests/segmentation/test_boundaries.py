@@ -5,6 +5,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sksew.segmentation._boundaries import kernel_split, refine_change_points
+from sksew.segmentation._boundaries_kernels import gram_row_sums
 
 
 def _rbf_cost(Z, gamma):
@@ -111,8 +112,19 @@ def test_refine_leaves_its_input_alone_and_is_deterministic():
     assert_array_equal(a, b)
 
 
-def test_kernel_split_in_blocks_matches_the_full_gram_matrix():
-    # 700 frames: two blocks of Gram rows; the reference holds the whole matrix.
+@pytest.mark.kernels
+@pytest.mark.parametrize("shape", [(1, 2), (2, 1), (9, 3)])
+def test_gram_row_sums_match_the_gram_matrix(shape):
+    rng = np.random.default_rng(5)
+    Z = rng.normal(size=shape)
+    gram = np.exp(-0.7 * ((Z[:, None, :] - Z[None, :, :]) ** 2).sum(-1))
+    below, above = gram_row_sums(Z, 0.7)
+    assert_allclose(below, np.tril(gram, -1).sum(axis=1), rtol=1e-12, atol=0)
+    assert_allclose(above, np.triu(gram, 1).sum(axis=1), rtol=1e-12, atol=0)
+
+
+def test_kernel_split_matches_the_full_gram_matrix():
+    # 700 frames, the kernel's row sums against the whole matrix held at once.
     rng = np.random.default_rng(4)
     Z = rng.normal(size=(700, 2))
     Z[430:] *= 2.0
