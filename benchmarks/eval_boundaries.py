@@ -38,8 +38,11 @@ over trials and series; ``F1(tol/2)`` is F1 at half the tolerance (how
 well the matched boundaries are placed). For every method the script also
 prints the signed
 offsets (predicted minus true, in tolerances) of the matched boundaries and
-of the nearest true boundary of each unmatched prediction, and the number of
-predicted segments shorter than the tolerance.
+of the nearest true boundary of each unmatched prediction, the number of
+predicted segments shorter than the tolerance and, for ``units`` and
+``regimes``, the classes on every frame: frame accuracy (classes matched one
+to one, :func:`sksew.metrics.frame_accuracy_score`) and the adjusted Rand
+index, their means over the runs (series) in the summary.
 
 Usage (one core; ``--regime-window`` chooses RegimeSegmenter's
 ``boundary_window``)::
@@ -61,7 +64,11 @@ from pathlib import Path
 import numpy as np
 
 from sksew.datasets._common import _keypoint_profile
-from sksew.metrics import boundaries_from_labels
+from sksew.metrics import (
+    adjusted_rand_score,
+    boundaries_from_labels,
+    frame_accuracy_score,
+)
 
 # the maximum one-to-one matching of boundary_precision_recall_f1, as counts
 from sksew.metrics._segmentation import _count_matches
@@ -408,12 +415,21 @@ def main(argv=None):
             seeds = args.seeds if method in ("units", "regimes") else [None]
             for seed in seeds:
                 tic = time.perf_counter()
-                pred = run_method(method, case, args, seed)
+                full = run_method(method, case, args, seed)
                 seconds = time.perf_counter() - tic
                 idx = [case["score_index"](t.size) for t in case["y"]]
                 true = [t[i] for t, i in zip(case["y"], idx)]
-                pred = [p[i] for p, i in zip(pred, idx)]
+                pred = [p[i] for p, i in zip(full, idx)]
                 st = diagnose(true, pred, case["tolerance"])
+                # classes, on every frame (change-point search has none)
+                st["classes"] = (
+                    (
+                        frame_accuracy_score(list(case["y"]), full),
+                        adjusted_rand_score(list(case["y"]), full),
+                    )
+                    if method in ("units", "regimes")
+                    else (np.nan, np.nan)
+                )
                 agg = totals.setdefault(method, [])
                 agg.append(st)
                 prec, rec, f1 = summary(st)
@@ -421,13 +437,15 @@ def main(argv=None):
                     f"{case['name']:24s} {method:8s} seed={seed} "
                     f"P={prec:.3f} R={rec:.3f} F1={f1:.3f} "
                     f"pred/true={st['n_pred']}/{st['n_true']} short={st['short']} "
+                    f"acc={st['classes'][0]:.3f} ARI={st['classes'][1]:.3f} "
                     f"tol={case['tolerance']} {seconds:.1f}s",
                     flush=True,
                 )
     print()
     print(
         "method    P      R      F1     F1(tol/2)  pred/true  short  "
-        "matched offset/tol (q10 q50 q90)  unmatched |offset|/tol (q50)"
+        "matched offset/tol (q10 q50 q90)  unmatched |offset|/tol (q50)  "
+        "accuracy  ARI"
     )
     for method, stats in totals.items():
         keys = ("n_true", "n_pred", "hits", "hits_half")
@@ -439,10 +457,12 @@ def main(argv=None):
         f1_half = summary(pooled, "hits_half")[2]
         q = np.quantile(offsets, [0.1, 0.5, 0.9]) if offsets.size else [np.nan] * 3
         fq = np.median(far) if far.size else np.nan
+        acc, ari = np.mean([s["classes"] for s in stats], axis=0)
         print(
             f"{method:8s}  {prec:.3f}  {rec:.3f}  {f1:.3f}  {f1_half:.3f}      "
             f"{pooled['n_pred']:4d}/{pooled['n_true']:<4d}  {pooled['short']:5d}  "
-            f"{q[0]:+.2f} {q[1]:+.2f} {q[2]:+.2f}                 {fq:.1f}"
+            f"{q[0]:+.2f} {q[1]:+.2f} {q[2]:+.2f}                 {fq:<4.1f}"
+            f"                            {acc:.3f}     {ari:.3f}"
         )
 
 
