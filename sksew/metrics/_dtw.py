@@ -165,6 +165,53 @@ def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None
     return run_blocks(func, blocks, n_workers)
 
 
+# Searches and distance matrices of at most this many cells (the summed
+# lengths of X times those of Y) are computed pair by pair by the full
+# recursion (_dtw_kernels.cdist_rows), which compiles _dtw_rows and little
+# else: the pruned 1-NN kernel compiles in about 4 s more of CPU on a cold
+# cache and the lane kernel in 3 s more, while such a search takes at most a
+# few milliseconds unpruned (about 2 ms at 2**19 cells). The answers are the
+# same, bitwise (every kernel's cost of a pair is _dtw_rows').
+_SMALL_CELLS = 1 << 19
+
+
+def _small_search(xo, yo):
+    """Whether packed X against packed Y is small enough for :func:`_cdist_rows`."""
+    return float(xo[-1] - xo[0]) * float(yo[-1] - yo[0]) <= _SMALL_CELLS
+
+
+def _cdist_rows(xv, xo, yt, yo, radius, frac, independent, upper):
+    """Accumulated costs of packed X against channel-major Y, pair by pair.
+
+    One call of :func:`_dtw_kernels.cdist_rows` (buffers and output made
+    here); ``upper``: X is Y, only the columns ``j > i`` (the rest is 0).
+    """
+    maxm = int(np.diff(yo).max())
+    maxn = int(np.diff(xo).max())
+    fw = np.empty(3 * maxm + maxn + 1)
+    out = np.zeros((len(xo) - 1, len(yo) - 1))
+    return _k.cdist_rows(
+        xv, xo, yt, yo, radius, frac, independent, 0, len(xo) - 1, upper, fw, out
+    )
+
+
+def _nearest_small(qv, qo, tvt, to, radius, frac, independent, exclude):
+    """Nearest template of each packed query from the full matrix.
+
+    The pruned search's answers for a small search (:func:`_small_search`):
+    each query's smallest distance over the templates it does not exclude,
+    the first of equal distances, index ``-1`` and cost inf when every cost
+    is inf. Returns ``(index, cost)``.
+    """
+    cost = _cdist_rows(qv, qo, tvt, to, radius, frac, independent, False)
+    rows = np.flatnonzero(exclude >= 0)
+    cost[rows, exclude[rows]] = np.inf
+    idx = np.sqrt(cost).argmin(axis=1)
+    best = cost[np.arange(len(idx)), idx]
+    idx[best == np.inf] = -1
+    return idx, best
+
+
 def _row_weights(xo, yo, symmetric):
     """Cost of each row of a distance matrix, in cells (length products)."""
     xlen = np.diff(xo).astype(np.float64)
@@ -238,8 +285,12 @@ def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
     """Accumulated DTW costs of packed X against packed Y, in row blocks.
 
     ``upper``: X is Y, only the columns ``j > i`` are computed (the rest is
-    0). Blocks are balanced by their number of cells.
+    0). Blocks are balanced by their number of cells. Small ones
+    (:func:`_small_search`) in one call, pair by pair.
     """
+    if _small_search(xo, yo):
+        yt = np.ascontiguousarray(yv.T)
+        return _cdist_rows(xv, xo, yt, yo, radius, frac, independent, upper)
     chunks = _lane_chunks(yv, yo, upper)
 
     def _block(lo, hi):
@@ -484,6 +535,56 @@ def _nearest_block(
     )  # fmt: skip
 
 
+def _nearest_pruned(
+    queries, tv, to, shared, max_len, total_len, radius, frac, independent, exclude,
+    n_jobs, qlen,
+):  # fmt: skip
+    """The pruned search of :func:`_nearest_template`, in balanced threads.
+
+    ``tv, to, shared, max_len, total_len``: the templates as packed by
+    :func:`_search_templates`; ``qlen``: the queries' int64 lengths. Returns
+    ``(index, cost)``.
+    """
+    nq = len(queries)
+    n_workers = _n_threads(n_jobs)
+    if n_workers > 1 and nq > 1:
+        order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
+    else:
+        order = np.argsort(qlen, kind="stable")
+    sorted_len = qlen[order]
+    qv, qo = pack_trials([queries[i] for i in order], sorted_len)
+    ex = exclude[order]
+    lanes = _lane_search(tv, to, independent, nq)
+    pairs = _pair_search(to, independent, nq, qlen)
+    # Everything a block needs but its rows is made here, once per call: each
+    # thread's buffers on its first block (sized for every block), the
+    # answers written in place. A block is then one kernel call, so the
+    # threads hardly meet on the GIL.
+    sizes = (len(to) - 1, tv.shape[1], max_len, int(qlen.max()))
+    sorted_idx = np.empty(nq, dtype=np.int64)
+    sorted_cost = np.empty(nq)
+    local = threading.local()
+
+    def _block(lo, hi):
+        buffers = getattr(local, "buffers", None)
+        if buffers is None:
+            buffers = local.buffers = _nearest_buffers(
+                *sizes, radius, frac, lanes, pairs
+            )
+        _nearest_kernel(
+            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes,
+            buffers, sorted_idx[lo:hi], sorted_cost[lo:hi],
+        )  # fmt: skip
+
+    weights = sorted_len * total_len
+    _run_blocks(_block, nq, n_jobs, weights, n_workers=n_workers)
+    idx = np.empty(nq, dtype=np.int64)
+    cost = np.empty(nq)
+    idx[order] = sorted_idx
+    cost[order] = sorted_cost
+    return idx, cost
+
+
 def _nearest_template(
     queries,
     templates,
@@ -534,44 +635,19 @@ def _nearest_template(
     if packed is None or packed[0] is not templates:
         packed = _search_templates(templates)
     _, tv, to, shared, max_len, total_len = packed
-    n_workers = _n_threads(n_jobs)
     if qlen is None:
         qlen = np.fromiter((q.shape[0] for q in queries), np.int64, nq)
-    if n_workers > 1 and nq > 1:
-        order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
+    if float(qlen.sum()) * total_len <= _SMALL_CELLS:
+        # Small: the full matrix (the same answers, compiles far less).
+        qv, qo = pack_trials(queries, qlen)
+        idx, cost = _nearest_small(
+            qv, qo, shared[0], to, radius, frac, independent, exclude
+        )
     else:
-        order = np.argsort(qlen, kind="stable")
-    sorted_len = qlen[order]
-    qv, qo = pack_trials([queries[i] for i in order], sorted_len)
-    ex = exclude[order]
-    lanes = _lane_search(tv, to, independent, nq)
-    pairs = _pair_search(to, independent, nq, qlen)
-    # Everything a block needs but its rows is made here, once per call: each
-    # thread's buffers on its first block (sized for every block), the
-    # answers written in place. A block is then one kernel call, so the
-    # threads hardly meet on the GIL.
-    sizes = (len(to) - 1, tv.shape[1], max_len, int(qlen.max()))
-    sorted_idx = np.empty(nq, dtype=np.int64)
-    sorted_cost = np.empty(nq)
-    local = threading.local()
-
-    def _block(lo, hi):
-        buffers = getattr(local, "buffers", None)
-        if buffers is None:
-            buffers = local.buffers = _nearest_buffers(
-                *sizes, radius, frac, lanes, pairs
-            )
-        _nearest_kernel(
-            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes,
-            buffers, sorted_idx[lo:hi], sorted_cost[lo:hi],
+        idx, cost = _nearest_pruned(
+            queries, tv, to, shared, max_len, total_len, radius, frac, independent,
+            exclude, n_jobs, qlen,
         )  # fmt: skip
-
-    weights = sorted_len * total_len
-    _run_blocks(_block, nq, n_jobs, weights, n_workers=n_workers)
-    idx = np.empty(nq, dtype=np.int64)
-    cost = np.empty(nq)
-    idx[order] = sorted_idx
-    cost[order] = sorted_cost
     dist = np.sqrt(cost)
     possible = (exclude < 0) | (len(templates) > 1)
     lost = np.flatnonzero((idx < 0) & possible)
@@ -580,19 +656,16 @@ def _nearest_template(
         s = _pow2_scale([queries[i] for i in lost] + list(templates))
         qv, qo = pack_trials([queries[i] * s for i in lost])
         tv, to = pack_trials([t * s for t in templates])
-        i2, c2 = _nearest_block(
-            qv,
-            qo,
-            tv,
-            to,
-            _template_arrays(tv, to),
-            radius,
-            frac,
-            independent,
-            exclude[lost],
-            0,
-            lost.size,
-        )
+        if _small_search(qo, to):
+            tvt = np.ascontiguousarray(tv.T)
+            i2, c2 = _nearest_small(
+                qv, qo, tvt, to, radius, frac, independent, exclude[lost]
+            )
+        else:
+            i2, c2 = _nearest_block(
+                qv, qo, tv, to, _template_arrays(tv, to), radius, frac, independent,
+                exclude[lost], 0, lost.size,
+            )  # fmt: skip
         idx[lost] = i2
         dist[lost] = np.sqrt(c2) / s
     return dist, idx

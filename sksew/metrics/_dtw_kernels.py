@@ -28,6 +28,7 @@ from numba import njit
 __all__ = [
     "LANES",
     "cdist_block",
+    "cdist_rows",
     "dtw_accumulated_matrix",
     "dtw_pair",
     "envelope",
@@ -509,6 +510,75 @@ def dtw_pair(a, b, radius, frac, independent):
     for k in range(a.shape[1]):
         total += _dtw_rows(a, bt, zero, m, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
     return total
+
+
+@njit(cache=True, nogil=True)
+def cdist_rows(xv, xo, yt, yo, radius, frac, independent, row0, row1, upper, fw, out):
+    """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y, pair by pair.
+
+    Every pair by the full recursion of :func:`_dtw_rows` (no threshold, no
+    lanes), so the costs are bitwise those of :func:`dtw_pair` and of
+    :func:`cdist_block`. The small inputs' kernel: it compiles :func:`_dtw_rows`
+    and little else, where :func:`cdist_block` and :func:`nearest_template`
+    compile seconds more (the first call after install; see
+    :func:`sksew.metrics._dtw._small_search`).
+
+    Parameters
+    ----------
+    xv, xo : ndarray
+        Packed values ``(n_frames_total, d)`` and offsets of X.
+    yt, yo : ndarray
+        Y channel-major ``(d, n_frames_total)`` and its offsets.
+    radius : int
+        Sakoe-Chiba radius in frames, ``< 0`` for no band.
+    frac : float
+        When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
+    independent : bool
+        Sum of per-channel costs (``True``) or one warping (``False``).
+    row0, row1 : int
+        Rows of X to compute.
+    upper : bool
+        Compute only columns ``j > i`` (X is Y; the rest is left as it was).
+    fw : ndarray of shape (>= 3 * max_m + max_n + 1,)
+        Float64 work buffer (``max_m``, ``max_n``: the longest trial of Y and
+        of the rows of X).
+    out : ndarray of shape (row1 - row0, n_y)
+        Receives the accumulated costs (returned).
+    """
+    ny = len(yo) - 1
+    d = xv.shape[1]
+    maxm = 1
+    for j in range(ny):
+        maxm = max(maxm, yo[j + 1] - yo[j])
+    maxn = 1
+    for i in range(row0, row1):
+        maxn = max(maxn, xo[i + 1] - xo[i])
+    prev = fw[0:maxm]
+    curr = fw[maxm : 2 * maxm]
+    cbuf = fw[2 * maxm : 3 * maxm]
+    tail = fw[3 * maxm : 3 * maxm + maxn + 1]
+    for i in range(maxn + 1):
+        tail[i] = 0.0
+    zero = d - d
+    for i in range(row0, row1):
+        a = xv[xo[i] : xo[i + 1]]
+        n = a.shape[0]
+        for j in range(i + 1 if upper else zero, ny):
+            off = yo[j]
+            m = yo[j + 1] - off
+            r = pair_radius(n, m, radius, frac)
+            if independent:
+                cost = 0.0
+                for k in range(d):
+                    cost += _dtw_rows(
+                        a, yt, off, m, k, k + 1, r, np.inf, tail, prev, curr, cbuf
+                    )
+            else:
+                cost = _dtw_rows(
+                    a, yt, off, m, zero, d, r, np.inf, tail, prev, curr, cbuf
+                )
+            out[i - row0, j] = cost
+    return out
 
 
 @njit(cache=True, nogil=True)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
+from sksew.metrics import _dtw
 from sksew.metrics._dtw import _cdist_block, _nearest_block, _template_arrays
 
 
@@ -27,3 +28,17 @@ def _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent, pairs=False)
 def assert_nearest_is_row_min():
     """:func:`_assert_nearest_is_row_min`, for the kernel tests."""
     return _assert_nearest_is_row_min
+
+
+@pytest.fixture(params=["small", "blocks"])
+def search_way(request, monkeypatch):
+    """Both ways of a search or a matrix through the public functions.
+
+    ``"small"``: every size takes the small inputs' path (the full matrix
+    pair by pair, :func:`sksew.metrics._dtw._small_search`); ``"blocks"``:
+    none does (the pruned 1-NN kernels, the lane kernel, in row blocks and
+    threads), whatever the test's size.
+    """
+    small = float("inf") if request.param == "small" else -1
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", small)
+    return request.param

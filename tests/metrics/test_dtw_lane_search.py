@@ -137,6 +137,7 @@ def test_nearest_template_lanes_equal_dtw_pair_by_pair(monkeypatch, window, n_jo
     # Through the public convention: the distance is dtw()'s, bitwise, and
     # the index the first of the smallest, for every n_jobs.
     monkeypatch.setattr(_dtw, "_LANE_SEARCH_MIN_PAIRS", 0)  # lanes for this size
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", -1)  # not the small inputs' path
     rng = np.random.default_rng(3)
     templates = [t[:, 0] for t in near_ties(rng, K.LANES + 11, 16)]
     queries = [q[:, 0] for q in near_ties(rng, 12, 16)] + [templates[1]]

@@ -51,7 +51,7 @@ def test_cdist_block_upper_bitwise_equal_to_scalar_kernel(radius, frac):
 
 @pytest.mark.parametrize("multivariate", ["dependent", "independent"])
 @pytest.mark.parametrize("window", [None, 3, 0.2])
-def test_cdist_dtw_bitwise_equal_to_dtw(window, multivariate):
+def test_cdist_dtw_bitwise_equal_to_dtw(window, multivariate, search_way):
     rng = np.random.default_rng(2)
     xs = ragged(rng, 5, (5, 40), 3)
     ys = ragged(rng, 2 * K.LANES + 1, (5, 40), 3)
@@ -63,7 +63,7 @@ def test_cdist_dtw_bitwise_equal_to_dtw(window, multivariate):
 
 
 @pytest.mark.parametrize("window", [None, 0.1])
-def test_cdist_dtw_within_x_bitwise_equal_to_dtw_and_symmetric(window):
+def test_cdist_dtw_within_x_bitwise_equal_to_dtw_and_symmetric(window, search_way):
     # The trials are sorted by length inside; the answer is in input order.
     rng = np.random.default_rng(3)
     xs = ragged(rng, K.LANES + 7, (5, 60), 1)
@@ -74,7 +74,7 @@ def test_cdist_dtw_within_x_bitwise_equal_to_dtw_and_symmetric(window):
     assert_array_equal(np.diag(got), 0.0)
 
 
-def test_cdist_dtw_equal_length_2d_bitwise_equal_to_dtw():
+def test_cdist_dtw_equal_length_2d_bitwise_equal_to_dtw(search_way):
     rng = np.random.default_rng(4)
     X = rng.normal(size=(4, 50)).cumsum(axis=1)
     Y = rng.normal(size=(K.LANES + 1, 50)).cumsum(axis=1)
@@ -82,7 +82,7 @@ def test_cdist_dtw_equal_length_2d_bitwise_equal_to_dtw():
 
 
 @pytest.mark.parametrize("symmetric", [False, True])
-def test_cdist_dtw_equal_across_n_jobs_cost_weighted_blocks(symmetric):
+def test_cdist_dtw_equal_across_n_jobs_cost_weighted_blocks(symmetric, search_way):
     rng = np.random.default_rng(5)
     xs = ragged(rng, 30, (3, 50), 2)
     ys = None if symmetric else ragged(rng, 20, (3, 50), 2)
@@ -92,7 +92,7 @@ def test_cdist_dtw_equal_across_n_jobs_cost_weighted_blocks(symmetric):
 
 
 @pytest.mark.parametrize("n_y", [1, 3, K.LANES + 4])
-def test_cdist_dtw_few_pairs_per_chunk_bitwise_equal_to_dtw(n_y):
+def test_cdist_dtw_few_pairs_per_chunk_bitwise_equal_to_dtw(n_y, search_way):
     # Chunks with at most LANES // 4 wanted pairs go one pair at a time.
     rng = np.random.default_rng(6)
     xs = ragged(rng, 3, (5, 30), 2)

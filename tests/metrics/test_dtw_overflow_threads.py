@@ -37,7 +37,7 @@ def test_dtw_overflowing_costs_are_exact(window, multivariate):
 
 
 @pytest.mark.parametrize("symmetric", [False, True])
-def test_cdist_dtw_overflowing_costs_are_exact(symmetric):
+def test_cdist_dtw_overflowing_costs_are_exact(symmetric, search_way):
     rng = np.random.default_rng(1)
     xs = ragged(rng, 5, (5, 20), 1)
     ys = None if symmetric else ragged(rng, 7, (5, 20), 1)
@@ -50,7 +50,9 @@ def test_cdist_dtw_overflowing_costs_are_exact(symmetric):
 
 
 @pytest.mark.parametrize("n_neighbors", [1, 3])
-def test_nearest_template_all_costs_overflow_gives_the_true_neighbour(n_neighbors):
+def test_nearest_template_all_costs_overflow_gives_the_true_neighbour(
+    n_neighbors, search_way
+):
     # Regression: every cost inf used to give index -1, distance inf and the
     # label of the last template.
     rng = np.random.default_rng(2)
@@ -67,7 +69,7 @@ def test_nearest_template_all_costs_overflow_gives_the_true_neighbour(n_neighbor
     assert_array_equal(big.predict([t * BIG for t in test]), clf.predict(test))
 
 
-def test_nearest_template_overflow_for_some_queries_only():
+def test_nearest_template_overflow_for_some_queries_only(search_way):
     rng = np.random.default_rng(3)
     train = ragged(rng, 8, (8, 20), 1)
     test = ragged(rng, 4, (8, 20), 1)
@@ -83,7 +85,7 @@ def test_nearest_template_overflow_for_some_queries_only():
 
 
 @pytest.mark.parametrize("window", [None, 0.1])
-def test_pruned_nearest_template_equal_across_n_jobs(window):
+def test_pruned_nearest_template_equal_across_n_jobs(window, search_way):
     # Ragged queries of repeated lengths (strided blocks), with exact ties:
     # duplicated templates and queries equal to a template.
     rng = np.random.default_rng(4)
@@ -105,7 +107,7 @@ def test_pruned_nearest_template_equal_across_n_jobs(window):
         assert_array_equal(j, j1)
 
 
-def test_pruned_nearest_template_equals_full_matrix():
+def test_pruned_nearest_template_equals_full_matrix(search_way):
     rng = np.random.default_rng(5)
     train = ragged(rng, 30, (10, 40), 1)
     test = ragged(rng, 25, (10, 40), 1)

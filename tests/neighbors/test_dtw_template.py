@@ -1,4 +1,4 @@
-"""DTWNearestTemplate: exactness of the pruned search, votes, API, bad input."""
+"""DTWNearestTemplate: exact search (pruned or small), votes, API, bad input."""
 
 import pickle
 
@@ -29,7 +29,7 @@ def brute_force(train, test, k, **kwargs):
 @pytest.mark.kernels
 @pytest.mark.parametrize("window", [None, 0, 3, 0.2])
 @pytest.mark.parametrize("multivariate", ["dependent", "independent"])
-def test_kneighbors_one_equals_full_matrix(window, multivariate):
+def test_kneighbors_one_equals_full_matrix(window, multivariate, search_way):
     rng = np.random.default_rng(0)
     train, test = random_trials(rng, 25), random_trials(rng, 15)
     y = rng.integers(0, 3, 25)
@@ -44,7 +44,7 @@ def test_kneighbors_one_equals_full_matrix(window, multivariate):
 
 
 @pytest.mark.kernels
-def test_predict_ties_go_to_first_fitted_template():
+def test_predict_ties_go_to_first_fitted_template(search_way):
     rng = np.random.default_rng(1)
     base = random_trials(rng, 4)
     # Templates 0 and 3 are the same trial with different labels; so are 1 and 4.
@@ -61,7 +61,7 @@ def test_predict_ties_go_to_first_fitted_template():
 
 
 @pytest.mark.kernels
-def test_predict_ties_at_equal_nonzero_distance():
+def test_predict_ties_at_equal_nonzero_distance(search_way):
     # Queries equidistant from two templates: both the pruned and the full
     # search pick the lower index.
     train = [np.array([0.0, 0.0, 0.0]), np.array([2.0, 2.0, 2.0])]
@@ -75,7 +75,7 @@ def test_predict_ties_at_equal_nonzero_distance():
 
 @pytest.mark.kernels
 @pytest.mark.parametrize("n_neighbors", [1, 3])
-def test_kneighbors_without_x_excludes_self(n_neighbors):
+def test_kneighbors_without_x_excludes_self(n_neighbors, search_way):
     rng = np.random.default_rng(2)
     train = random_trials(rng, 12)
     clf = DTWNearestTemplate(n_neighbors=n_neighbors).fit(train, rng.integers(0, 2, 12))
@@ -157,7 +157,7 @@ def test_score_is_accuracy():
     assert clf.score(test, y_test) == np.mean(clf.predict(test) == y_test)
 
 
-def test_variable_length_multivariate_queries():
+def test_variable_length_multivariate_queries(search_way):
     rng = np.random.default_rng(8)
     train = random_trials(rng, 8, channels=3, lengths=(10, 40))
     test = random_trials(rng, 4, channels=3, lengths=(2, 60))
@@ -177,7 +177,7 @@ def test_forms_of_input_agree():
     assert_array_equal(preds[0], preds[2])
 
 
-def test_n_jobs_same_result():
+def test_n_jobs_same_result(search_way):
     rng = np.random.default_rng(10)
     train, test = random_trials(rng, 30), random_trials(rng, 17)
     y = rng.integers(0, 3, 30)
@@ -321,7 +321,7 @@ def test_predict_window_larger_than_every_trial_raises():
         clf.predict([np.zeros(5)])
 
 
-def test_short_query_against_narrow_band_is_defined():
+def test_short_query_against_narrow_band_is_defined(search_way):
     # The band widens with the length difference (tslearn's convention), so
     # no query is too short for a band: a 1-frame query still has a path.
     train = [np.zeros((30, 1)), np.ones((30, 1))]
