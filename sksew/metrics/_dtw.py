@@ -180,32 +180,40 @@ def _small_search(xo, yo):
     return float(xo[-1] - xo[0]) * float(yo[-1] - yo[0]) <= _SMALL_CELLS
 
 
-def _cdist_rows(xv, xo, yt, yo, radius, frac, independent, upper):
+def _cdist_rows(xv, xo, yt, yo, radius, frac, independent, upper, exclude=None):
     """Accumulated costs of packed X against channel-major Y, pair by pair.
 
     One call of :func:`_dtw_kernels.cdist_rows` (buffers and output made
     here); ``upper``: X is Y, only the columns ``j > i`` (the rest is 0).
+    With ``exclude`` (the int64 column each row skips, ``-1`` for none),
+    for the nearest of each row only: costs above the row's minimum may be
+    inf.
     """
     maxm = int(np.diff(yo).max())
     maxn = int(np.diff(xo).max())
+    n = len(xo) - 1
     fw = np.empty(3 * maxm + maxn + 1)
-    out = np.zeros((len(xo) - 1, len(yo) - 1))
+    nearest = exclude is not None
+    if nearest:
+        out = np.full((n, len(yo) - 1), np.inf)
+    else:
+        out = np.zeros((n, len(yo) - 1))
+        exclude = np.full(n, -1, dtype=np.int64)
     return _k.cdist_rows(
-        xv, xo, yt, yo, radius, frac, independent, 0, len(xo) - 1, upper, fw, out
-    )
+        xv, xo, yt, yo, radius, frac, independent, exclude, nearest, 0, n, upper, fw,
+        out,
+    )  # fmt: skip
 
 
 def _nearest_small(qv, qo, tvt, to, radius, frac, independent, exclude):
-    """Nearest template of each packed query from the full matrix.
+    """Nearest template of each packed query, pair by pair with abandoning.
 
     The pruned search's answers for a small search (:func:`_small_search`):
     each query's smallest distance over the templates it does not exclude,
     the first of equal distances, index ``-1`` and cost inf when every cost
     is inf. Returns ``(index, cost)``.
     """
-    cost = _cdist_rows(qv, qo, tvt, to, radius, frac, independent, False)
-    rows = np.flatnonzero(exclude >= 0)
-    cost[rows, exclude[rows]] = np.inf
+    cost = _cdist_rows(qv, qo, tvt, to, radius, frac, independent, False, exclude)
     idx = np.sqrt(cost).argmin(axis=1)
     best = cost[np.arange(len(idx)), idx]
     idx[best == np.inf] = -1

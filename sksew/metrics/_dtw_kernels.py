@@ -513,15 +513,18 @@ def dtw_pair(a, b, radius, frac, independent):
 
 
 @njit(cache=True, nogil=True)
-def cdist_rows(xv, xo, yt, yo, radius, frac, independent, row0, row1, upper, fw, out):
+def cdist_rows(
+    xv, xo, yt, yo, radius, frac, independent, exclude, nearest, row0, row1, upper,
+    fw, out,
+):  # fmt: skip
     """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y, pair by pair.
 
-    Every pair by the full recursion of :func:`_dtw_rows` (no threshold, no
+    Every pair by the recursion of :func:`_dtw_rows` (no lower bound, no
     lanes), so the costs are bitwise those of :func:`dtw_pair` and of
-    :func:`cdist_block`. The small inputs' kernel: it compiles :func:`_dtw_rows`
-    and little else, where :func:`cdist_block` and :func:`nearest_template`
-    compile seconds more (the first call after install; see
-    :func:`sksew.metrics._dtw._small_search`).
+    :func:`cdist_block`. The small inputs' kernel: it compiles
+    :func:`_dtw_rows` and little else, where :func:`cdist_block` and
+    :func:`nearest_template` compile seconds more (the first call after
+    install; see :func:`sksew.metrics._dtw._small_search`).
 
     Parameters
     ----------
@@ -535,6 +538,16 @@ def cdist_rows(xv, xo, yt, yo, radius, frac, independent, row0, row1, upper, fw,
         When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
     independent : bool
         Sum of per-channel costs (``True``) or one warping (``False``).
+    exclude : ndarray of shape (n_x,)
+        Int64 column each row skips (its cost left inf), ``-1`` for none;
+        read only with ``nearest``.
+    nearest : bool
+        For the nearest of each row only: each recursion is abandoned once
+        it exceeds the row's smallest cost so far (times ``1 + _SLACK``),
+        its cost then inf. A cost that is not inf is exact, and every cost
+        of at most the row's minimum is kept (ties included), so the row's
+        minimum and the first of its equal distances are those of the full
+        row. Otherwise every cost is computed.
     row0, row1 : int
         Rows of X to compute.
     upper : bool
@@ -543,7 +556,8 @@ def cdist_rows(xv, xo, yt, yo, radius, frac, independent, row0, row1, upper, fw,
         Float64 work buffer (``max_m``, ``max_n``: the longest trial of Y and
         of the rows of X).
     out : ndarray of shape (row1 - row0, n_y)
-        Receives the accumulated costs (returned).
+        Receives the accumulated costs (returned); with ``nearest``, it must
+        hold inf.
     """
     ny = len(yo) - 1
     d = xv.shape[1]
@@ -563,21 +577,28 @@ def cdist_rows(xv, xo, yt, yo, radius, frac, independent, row0, row1, upper, fw,
     for i in range(row0, row1):
         a = xv[xo[i] : xo[i + 1]]
         n = a.shape[0]
+        skip = exclude[i] if nearest else zero - 1
+        best = np.inf
         for j in range(i + 1 if upper else zero, ny):
+            if j == skip:
+                continue
             off = yo[j]
             m = yo[j + 1] - off
             r = pair_radius(n, m, radius, frac)
+            thr = best * (1.0 + _SLACK) if nearest else np.inf
             if independent:
                 cost = 0.0
                 for k in range(d):
                     cost += _dtw_rows(
-                        a, yt, off, m, k, k + 1, r, np.inf, tail, prev, curr, cbuf
+                        a, yt, off, m, k, k + 1, r, thr - cost, tail, prev, curr, cbuf
                     )
+                    if cost > thr:
+                        cost = np.inf
+                        break
             else:
-                cost = _dtw_rows(
-                    a, yt, off, m, zero, d, r, np.inf, tail, prev, curr, cbuf
-                )
+                cost = _dtw_rows(a, yt, off, m, zero, d, r, thr, tail, prev, curr, cbuf)
             out[i - row0, j] = cost
+            best = min(best, cost)
     return out
 
 
