@@ -13,9 +13,14 @@ run or by the test suite is reused:
   max_length=20)`` (every other setting at its default) on two 2-D trials of
   300 frames;
 * the first DTW fit + predict: ``DTWNearestTemplate()`` fitted on 10 trials
-  of 20 to 40 frames (2 channels) and predicting them (the pruned 1-NN),
-  then the same with ``n_neighbors=3`` (the full matrix, lane kernel), as
-  ``bench_dtw.py``'s first-call line; the two calls are also shown apart.
+  of 20 to 40 frames (2 channels) and predicting them (1-NN), then the same
+  with ``n_neighbors=3`` (the full matrix), as ``bench_dtw.py``'s first-call
+  line; the two calls are also shown apart. Both are small searches (at most
+  ``sksew.metrics._dtw._SMALL_CELLS`` cells), computed pair by pair by one
+  small kernel;
+* ``dtwmedium``, the same calls on 40 trials of 50 to 100 frames, above that
+  size: the pruned 1-NN kernel, then the lane kernel of the full matrix
+  (each compiled on its first use).
 
 Each fit case runs cold (empty cache: numba compiles every kernel the call
 needs) and then warm (a second process that loads the kernels the cold run
@@ -32,6 +37,7 @@ Usage::
     python benchmarks/bench_first_call.py               # all cases, 3 rounds
     python benchmarks/bench_first_call.py --repeats 5 --cases gphsmm dtw
     python benchmarks/bench_first_call.py --cases imports --importtime 15
+    python benchmarks/bench_first_call.py --cases dtw dtwmedium --signatures
 
 ``--importtime N`` also prints, for each subpackage, the ``N`` modules with the
 largest own import time (``python -X importtime``, warm) and the same summed by
@@ -109,17 +115,26 @@ t0 = time.perf_counter()
 import numpy as np
 from sksew.neighbors import DTWNearestTemplate
 rng = np.random.default_rng(0)
-X = [rng.normal(size=(int(n), 2)) for n in rng.integers(20, 40, 10)]
+X = [rng.normal(size=(int(n), 2)) for n in rng.integers(@LOW@, @HIGH@, @COUNT@)]
+y = [0, 1] * (@COUNT@ // 2)
 t1, c1 = time.perf_counter(), time.process_time()
-DTWNearestTemplate().fit(X, [0, 1] * 5).predict(X)
+DTWNearestTemplate().fit(X, y).predict(X)
 tm, cm = time.perf_counter(), time.process_time()
-DTWNearestTemplate(n_neighbors=3).fit(X, [0, 1] * 5).predict(X)
+DTWNearestTemplate(n_neighbors=3).fit(X, y).predict(X)
 t2, c2 = time.perf_counter(), time.process_time()
 out = {{"import": t1 - t0, "call": t2 - t1, "call cpu": c2 - c1,
         "1-NN": tm - t1, "1-NN cpu": cm - c1, "k-NN": t2 - tm, "k-NN cpu": c2 - cm}}
 {signatures}
 print(json.dumps(out))
 """
+
+
+def _dtw_case(low, high, count):
+    """The DTW snippet on ``count`` trials of ``low`` to ``high`` frames."""
+    code = _DTW
+    for key, value in (("@LOW@", low), ("@HIGH@", high), ("@COUNT@", count)):
+        code = code.replace(key, str(value))
+    return code
 
 
 def run(code, cache_dir, *args):
@@ -198,7 +213,7 @@ def main(argv=None):
     parser.add_argument(
         "--cases",
         nargs="+",
-        choices=("imports", "gphsmm", "dtw"),
+        choices=("imports", "gphsmm", "dtw", "dtwmedium"),
         default=["imports", "gphsmm", "dtw"],
     )
     parser.add_argument(
@@ -234,10 +249,11 @@ def main(argv=None):
 
     cases = {
         "gphsmm": ("first GP-HSMM fit", _GPHSMM),
-        "dtw": ("first DTW fit+predict", _DTW),
+        "dtw": ("first DTW fit+predict", _dtw_case(20, 40, 10)),
+        "dtwmedium": ("  medium (40 x 50-100)", _dtw_case(50, 100, 40)),
     }
     rows = []
-    for key in ("gphsmm", "dtw"):
+    for key in ("gphsmm", "dtw", "dtwmedium"):
         if key in args.cases:
             label, template = cases[key]
             med, sigs = time_fit(template, args.repeats, args.signatures)
