@@ -606,6 +606,10 @@ def _nearest_template(
 ):
     """Exact nearest template of each query, pruned, in balanced threads.
 
+    A small search (:func:`_small_search` on the summed lengths) goes pair
+    by pair instead (:func:`_nearest_small`, the calling thread), with the
+    same answers.
+
     Parameters
     ----------
     queries, templates : list of ndarray of shape (n_frames_i, d)
@@ -853,7 +857,9 @@ def cdist_dtw(X, Y=None, *, window=None, multivariate="dependent", n_jobs=None):
     Each row is computed against 16 trials of `Y` at once (SIMD lanes, trials
     of similar lengths together), with the arithmetic of the one-pair
     recursion in the same order, so the values are bitwise those of
-    :func:`dtw`. Costs that overflow (values beyond about 1e154) are
+    :func:`dtw`. A small matrix (the summed lengths of `X` times those of
+    `Y` at most ``2**19``) is computed pair by pair in the calling thread,
+    with the same values. Costs that overflow (values beyond about 1e154) are
     recomputed exactly on copies scaled by a power of two.
 
     Examples

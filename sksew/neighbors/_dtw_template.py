@@ -86,7 +86,9 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         means 1 unless in a :obj:`joblib.parallel_backend` context; ``-1``
         means all processors. The threads are always local: under another
         backend's context (e.g. dask's, where the cross-validation folds are
-        the tasks), ``None`` means 1. Results do not depend on it.
+        the tasks), ``None`` means 1. Results do not depend on it. A small
+        search (queries times templates of at most about 5e5 frame pairs, a
+        millisecond's work) runs in the calling thread.
 
     Attributes
     ----------
