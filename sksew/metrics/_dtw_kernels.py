@@ -200,12 +200,42 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
         nps = j0 if v <= thr else -1
         npe = nps
         left = v
-        for j in range(j0 + 1, jmid + 1):
-            # An unsigned index: numba wraps negative signed ones, a dozen
-            # instructions per cell here (j - 1 >= j0 >= 0); the recursion
-            # then runs about 17 instead of 40 per cell, the same arithmetic.
+        # Two cells per step. The cell is c + min(left, up, diag); as
+        # rounding is monotone, c + min(p, q) == min(c + p, c + q) exactly,
+        # so with u = c + min(up, diag) (no wait on the left neighbour) the
+        # pair is va = min(ca + left, ua) and vb = min(cb + (ca + left),
+        # min(cb + ua, cb + min(up, diag))): bitwise the one-cell
+        # recursion's values, with
+        # two additions and one minimum on the chain through left per two
+        # cells instead of two of each. Unsigned indices: numba wraps
+        # negative signed ones, a dozen instructions per cell here
+        # (j - 1 >= j0 >= 0).
+        one = np.uint64(1)
+        j = j0 + 1
+        while j < jmid:
             uj = np.uint64(j)
-            v = cbuf[uj] + min(left, min(prev[uj], prev[uj - np.uint64(1)]))
+            ca = cbuf[uj]
+            cb = cbuf[uj + one]
+            ua = ca + min(prev[uj], prev[uj - one])
+            wb = min(cb + ua, cb + min(prev[uj + one], prev[uj]))
+            t = ca + left
+            va = min(t, ua)
+            vb = min(cb + t, wb)
+            curr[uj] = va
+            curr[uj + one] = vb
+            left = vb
+            if va <= thr:
+                if nps < 0:
+                    nps = j
+                npe = j
+            if vb <= thr:
+                if nps < 0:
+                    nps = j + 1
+                npe = j + 1
+            j += 2
+        if j == jmid:
+            uj = np.uint64(j)
+            v = cbuf[uj] + min(left, min(prev[uj], prev[uj - one]))
             curr[uj] = v
             left = v
             if v <= thr:
