@@ -28,6 +28,7 @@ from numba import njit
 __all__ = [
     "LANES",
     "cdist_block",
+    "cdist_rows",
     "dtw_accumulated_matrix",
     "dtw_pair",
     "envelope",
@@ -199,12 +200,42 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
         nps = j0 if v <= thr else -1
         npe = nps
         left = v
-        for j in range(j0 + 1, jmid + 1):
-            # An unsigned index: numba wraps negative signed ones, a dozen
-            # instructions per cell here (j - 1 >= j0 >= 0); the recursion
-            # then runs about 17 instead of 40 per cell, the same arithmetic.
+        # Two cells per step. The cell is c + min(left, up, diag); as
+        # rounding is monotone, c + min(p, q) == min(c + p, c + q) exactly,
+        # so with u = c + min(up, diag) (no wait on the left neighbour) the
+        # pair is va = min(ca + left, ua) and vb = min(cb + (ca + left),
+        # min(cb + ua, cb + min(up, diag))): bitwise the one-cell
+        # recursion's values, with
+        # two additions and one minimum on the chain through left per two
+        # cells instead of two of each. Unsigned indices: numba wraps
+        # negative signed ones, a dozen instructions per cell here
+        # (j - 1 >= j0 >= 0).
+        one = np.uint64(1)
+        j = j0 + 1
+        while j < jmid:
             uj = np.uint64(j)
-            v = cbuf[uj] + min(left, min(prev[uj], prev[uj - np.uint64(1)]))
+            ca = cbuf[uj]
+            cb = cbuf[uj + one]
+            ua = ca + min(prev[uj], prev[uj - one])
+            wb = min(cb + ua, cb + min(prev[uj + one], prev[uj]))
+            t = ca + left
+            va = min(t, ua)
+            vb = min(cb + t, wb)
+            curr[uj] = va
+            curr[uj + one] = vb
+            left = vb
+            if va <= thr:
+                if nps < 0:
+                    nps = j
+                npe = j
+            if vb <= thr:
+                if nps < 0:
+                    nps = j + 1
+                npe = j + 1
+            j += 2
+        if j == jmid:
+            uj = np.uint64(j)
+            v = cbuf[uj] + min(left, min(prev[uj], prev[uj - one]))
             curr[uj] = v
             left = v
             if v <= thr:
@@ -509,6 +540,96 @@ def dtw_pair(a, b, radius, frac, independent):
     for k in range(a.shape[1]):
         total += _dtw_rows(a, bt, zero, m, k, k + 1, r, np.inf, tail, prev, curr, cbuf)
     return total
+
+
+@njit(cache=True, nogil=True)
+def cdist_rows(
+    xv, xo, yt, yo, radius, frac, independent, exclude, nearest, row0, row1, upper,
+    fw, out,
+):  # fmt: skip
+    """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y, pair by pair.
+
+    Every pair by the recursion of :func:`_dtw_rows` (no lower bound, no
+    lanes), so the costs are bitwise those of :func:`dtw_pair` and of
+    :func:`cdist_block`. The small inputs' kernel: it compiles
+    :func:`_dtw_rows` and little else, where :func:`cdist_block` and
+    :func:`nearest_template` compile seconds more (the first call after
+    install; see :func:`sksew.metrics._dtw._small_search`).
+
+    Parameters
+    ----------
+    xv, xo : ndarray
+        Packed values ``(n_frames_total, d)`` and offsets of X.
+    yt, yo : ndarray
+        Y channel-major ``(d, n_frames_total)`` and its offsets.
+    radius : int
+        Sakoe-Chiba radius in frames, ``< 0`` for no band.
+    frac : float
+        When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
+    independent : bool
+        Sum of per-channel costs (``True``) or one warping (``False``).
+    exclude : ndarray of shape (n_x,)
+        Int64 column each row skips (its cost left inf), ``-1`` for none;
+        read only with ``nearest``.
+    nearest : bool
+        For the nearest of each row only: each recursion is abandoned once
+        it exceeds the row's smallest cost so far (times ``1 + _SLACK``),
+        its cost then inf. A cost that is not inf is exact, and every cost
+        of at most the row's minimum is kept (ties included), so the row's
+        minimum and the first of its equal distances are those of the full
+        row. Otherwise every cost is computed.
+    row0, row1 : int
+        Rows of X to compute.
+    upper : bool
+        Compute only columns ``j > i`` (X is Y; the rest is left as it was).
+    fw : ndarray of shape (>= 3 * max_m + max_n + 1,)
+        Float64 work buffer (``max_m``, ``max_n``: the longest trial of Y and
+        of the rows of X).
+    out : ndarray of shape (row1 - row0, n_y)
+        Receives the accumulated costs (returned); with ``nearest``, it must
+        hold inf.
+    """
+    ny = len(yo) - 1
+    d = xv.shape[1]
+    maxm = 1
+    for j in range(ny):
+        maxm = max(maxm, yo[j + 1] - yo[j])
+    maxn = 1
+    for i in range(row0, row1):
+        maxn = max(maxn, xo[i + 1] - xo[i])
+    prev = fw[0:maxm]
+    curr = fw[maxm : 2 * maxm]
+    cbuf = fw[2 * maxm : 3 * maxm]
+    tail = fw[3 * maxm : 3 * maxm + maxn + 1]
+    for i in range(maxn + 1):
+        tail[i] = 0.0
+    zero = d - d
+    for i in range(row0, row1):
+        a = xv[xo[i] : xo[i + 1]]
+        n = a.shape[0]
+        skip = exclude[i] if nearest else zero - 1
+        best = np.inf
+        for j in range(i + 1 if upper else zero, ny):
+            if j == skip:
+                continue
+            off = yo[j]
+            m = yo[j + 1] - off
+            r = pair_radius(n, m, radius, frac)
+            thr = best * (1.0 + _SLACK) if nearest else np.inf
+            if independent:
+                cost = 0.0
+                for k in range(d):
+                    cost += _dtw_rows(
+                        a, yt, off, m, k, k + 1, r, thr - cost, tail, prev, curr, cbuf
+                    )
+                    if cost > thr:
+                        cost = np.inf
+                        break
+            else:
+                cost = _dtw_rows(a, yt, off, m, zero, d, r, thr, tail, prev, curr, cbuf)
+            out[i - row0, j] = cost
+            best = min(best, cost)
+    return out
 
 
 @njit(cache=True, nogil=True)
