@@ -4,7 +4,6 @@ changes to the best kernel change point nearby."""
 import numpy as np
 from scipy.spatial.distance import pdist
 
-from sksew.segmentation._boundaries_kernels import gram_row_sums
 from sksew.segmentation._gphsmm_gibbs import Segments
 
 __all__ = ["kernel_split", "refine_boundaries", "refine_change_points", "stillness"]
@@ -130,6 +129,9 @@ def kernel_split(Z, lo, hi, first, last, *, all_splits=False):
     d2 = pdist(W[::step], "sqeuclidean")
     median = np.median(d2) if d2.size else 0.0
     gamma = 1.0 / median if median > 0 else 0.0
+    # numba with the first split, not with the GP-HSMM (which imports this)
+    from sksew.segmentation._boundaries_kernels import gram_row_sums
+
     # below[u] = sum_{i < u} k(z_i, z_u), above[u] = sum_{j > u} k(z_u, z_j)
     below, above = gram_row_sums(W, gamma)
     # sums over the blocks [0, t) and [t, n), the diagonal k(z, z) = 1
