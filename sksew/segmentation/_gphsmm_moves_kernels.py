@@ -76,23 +76,53 @@ def log_evidence_batch(counts, sums, sumsq, kernel, beta):
             for v in range(u + 1):
                 chol[u, v] = kernel[idx[u], idx[v]]
             chol[u, u] += 1.0 / (beta * counts[j, idx[u]])
+        # The Cholesky factor column by column (left-looking), four rows of a
+        # column at once: four independent sums where one sum's chain of
+        # subtractions set the pace. Entry (u, v) is still
+        # (G[u, v] - sum_{t < v} L[u, t] L[v, t]) / L[v, v] with the terms
+        # taken in the order of t, so every entry, and the result, is the
+        # row-by-row factorisation's to the last bit (tested).
         log_det = 0.0
         ok = True
-        for u in range(m):
-            for v in range(u + 1):
-                s = chol[u, v]
-                for t in range(v):
-                    s -= chol[u, t] * chol[v, t]
-                if u == v:
-                    if s <= 0.0:
-                        ok = False
-                        break
-                    chol[u, u] = np.sqrt(s)
-                    log_det += 2.0 * np.log(chol[u, u])
-                else:
-                    chol[u, v] = s / chol[v, v]
-            if not ok:
+        for v in range(m):
+            rv = chol[v]
+            s = rv[v]
+            for t in range(v):
+                s -= rv[t] * rv[t]
+            if s <= 0.0:
+                ok = False
                 break
+            diag = np.sqrt(s)
+            rv[v] = diag
+            log_det += 2.0 * np.log(diag)
+            u = v + 1
+            while u + 4 <= m:
+                r0 = chol[u]
+                r1 = chol[u + 1]
+                r2 = chol[u + 2]
+                r3 = chol[u + 3]
+                s0 = r0[v]
+                s1 = r1[v]
+                s2 = r2[v]
+                s3 = r3[v]
+                for t in range(v):
+                    x = rv[t]
+                    s0 -= r0[t] * x
+                    s1 -= r1[t] * x
+                    s2 -= r2[t] * x
+                    s3 -= r3[t] * x
+                r0[v] = s0 / diag
+                r1[v] = s1 / diag
+                r2[v] = s2 / diag
+                r3[v] = s3 / diag
+                u += 4
+            while u < m:
+                r0 = chol[u]
+                s0 = r0[v]
+                for t in range(v):
+                    s0 -= r0[t] * rv[t]
+                r0[v] = s0 / diag
+                u += 1
         if not ok:
             out[j] = np.nan
             continue

@@ -1,6 +1,7 @@
 """The incremental class moves of the GP-HSMM against the brute-force search."""
 
 import copy
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -150,6 +151,82 @@ def test_compiled_evidence_batch_equals_gp_log_evidence():
     assert_allclose(
         got, log_evidence_stack(counts, sums, sumsq, kernel, 3.0), rtol=1e-12
     )
+
+
+def _row_by_row_evidence(counts, sums, sumsq, kernel, beta):
+    """``log_evidence_batch`` as first written, in Python: the Cholesky
+    factor and the solve row by row, each entry's terms in the order of t
+    (the reference of the compiled kernel's column-by-column factor)."""
+    n_features = sums.shape[2]
+    out = []
+    for c, sm, sq in zip(counts, sums, sumsq):
+        idx = np.flatnonzero(c > 0).tolist()
+        m = len(idx)
+        if m == 0:
+            out.append(0.0)
+            continue
+        chol = [[float(kernel[idx[u], idx[v]]) for v in range(u + 1)] for u in range(m)]
+        log_det = 0.0
+        for u in range(m):
+            chol[u][u] += 1.0 / (beta * c[idx[u]])
+            for v in range(u + 1):
+                s = chol[u][v]
+                for t in range(v):
+                    s -= chol[u][t] * chol[v][t]
+                if u == v:
+                    chol[u][u] = math.sqrt(s)
+                    log_det += 2.0 * math.log(chol[u][u])
+                else:
+                    chol[u][v] = s / chol[v][v]
+        quad = 0.0
+        for d in range(n_features):
+            z = []
+            for u in range(m):
+                s = sm[idx[u], d] / c[idx[u]]
+                for t in range(u):
+                    s -= chol[u][t] * z[t]
+                z.append(s / chol[u][u])
+                quad += z[u] * z[u]
+        within, scatter = 0.0, 0.0
+        log_noise = math.log(2.0 * math.pi / beta)
+        for u in range(m):
+            n_u = c[idx[u]]
+            mean_sq = 0.0
+            for d in range(n_features):
+                mu = sm[idx[u], d] / n_u
+                mean_sq += mu * mu
+            sc = sq[idx[u]] - n_u * mean_sq
+            if sc > 0.0:
+                scatter += sc
+            within += -0.5 * n_features * (
+                n_u - 1.0
+            ) * log_noise - 0.5 * n_features * math.log(n_u)
+        value = (
+            -0.5 * (quad + n_features * (log_det + m * math.log(2.0 * math.pi)))
+            + within
+        )
+        out.append(value - 0.5 * beta * scatter)
+    return np.array(out)
+
+
+@pytest.mark.kernels
+def test_compiled_evidence_batch_equals_row_by_row_to_the_last_bit():
+    """The column-by-column factor (four rows at once) changes the order in
+    which entries are computed, not the arithmetic of any entry: the same
+    bits as the row-by-row factorisation, at sizes around the block of four."""
+    from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+
+    rng = np.random.default_rng(7)
+    for n_index, n_features in ((1, 1), (5, 2), (11, 1), (40, 3)):
+        kernel = index_kernel(n_index, [1.0, 1.0, 0.0, 16.0 / n_index**2])
+        counts = rng.integers(0, 5, size=(6, n_index)).astype(float)
+        counts[1] = 0.0  # an empty class
+        counts[2] = rng.integers(1, 5, size=n_index)  # every index seen
+        sums = rng.normal(size=(6, n_index, n_features)) * counts[:, :, None]
+        sumsq = (sums**2).sum(axis=2) / np.maximum(counts, 1) + counts
+        got = log_evidence_batch(counts, sums, sumsq, kernel, 5.0)
+        want = _row_by_row_evidence(counts, sums, sumsq, kernel, 5.0)
+        assert np.array_equal(got.view(np.int64), want.view(np.int64))
 
 
 @pytest.mark.parametrize("n_classes", [5, 63, 64, 130])
