@@ -70,7 +70,7 @@ and the Python around them.
 import numpy as np
 from scipy.special import gammaln
 
-from sksew.segmentation._gphsmm_kernels import add_statistics, segment_statistics
+from sksew.segmentation._gphsmm_kernels import segment_statistics
 
 __all__ = [
     "MoveSearch",
@@ -518,34 +518,34 @@ class MoveSearch:
         """The rows' statistics of :meth:`_shift_rows`: class
         ``row_class[r]``'s, with the moved segments ``seg`` (of shift
         ``b_idx``, row `rows`) taken out and put back at their shifted starts
-        and lengths. (A kernel doing the same in one call saved about 5 % of
-        the moves and cost 1.4 s of compilation on a cold cache.)"""
+        and lengths.
+
+        The arithmetic of ``add_statistics`` (the class's statistics, minus
+        the sum of the old segments, plus the sum of the new ones, each sum
+        over its segments in order; emptied rows cleared), with both sums
+        from one statistics pass (the old segments into rows ``r``, the new
+        into ``n + r``) and no temporaries: the same bits. (A kernel doing all
+        of it in one call saved about 5 % of the moves and cost 1.4 s of
+        compilation on a cold cache.)"""
         pk, st = self.pk, self.stats
-        counts = st.counts[row_class]
-        sums = st.sums[row_class]
-        sumsq = st.sumsq[row_class]
-        add_statistics(
-            counts,
-            sums,
-            sumsq,
-            *(
-                (
-                    segment_statistics(
-                        self.chain.packed,
-                        np.ascontiguousarray(seg_starts),
-                        np.ascontiguousarray(seg_lengths),
-                        rows,
-                        len(row_class),
-                        self.chain.settings.max_length,
-                    ),
-                    sign,
-                )
-                for seg_starts, seg_lengths, sign in (
-                    (pk.starts[seg], self.lengths[seg], -1.0),
-                    (starts[b_idx, seg], lengths[b_idx, seg], 1.0),
-                )
-            ),
+        n_rows = len(row_class)
+        both = segment_statistics(
+            self.chain.packed,
+            np.concatenate([pk.starts[seg], starts[b_idx, seg]]),
+            np.concatenate([self.lengths[seg], lengths[b_idx, seg]]),
+            np.concatenate([rows, rows + n_rows]),
+            2 * n_rows,
+            self.chain.settings.max_length,
         )
+        out = []
+        for base, part in zip(st[:3], both):
+            # x + (-1.0 * a) + (1.0 * b) is (x - a) + b, to the last bit.
+            row = np.subtract(base[row_class], part[:n_rows])
+            out.append(np.add(row, part[n_rows:], out=row))
+        counts, sums, sumsq = out
+        empty = counts <= 0.5
+        sums[empty] = 0.0
+        sumsq[empty] = 0.0
         return counts, sums, sumsq
 
     def _shift_rows(self, srcs, deltas, compiled=None):

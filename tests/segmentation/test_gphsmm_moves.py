@@ -392,6 +392,36 @@ def test_compiled_shift_rows_equal_numpy_to_the_last_bit(units_task, seed):
         assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
 
 
+@pytest.mark.parametrize("seed", [0, 2])
+def test_shift_rows_equal_the_moved_statistics_to_the_last_bit(units_task, seed):
+    """Each row of every shift is the statistics the chain's own update gives
+    that class once the shift is made (``_candidate_stats``), bit for bit:
+    the rows are summed as the move itself sums them."""
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain)
+    pk, lengths, stats = search.pk, search.lengths, search.stats
+    classes = np.unique(pk.classes)
+    srcs = np.repeat(classes, 4).astype(np.int64)
+    deltas = np.tile(np.array([-2, -1, 1, 2]), len(classes)).astype(np.int64)
+    rows = search._shift_rows(srcs, deltas, compiled=False)
+    found, row_base, row_class = rows[2], rows[6], rows[7]
+    counts, sums, sumsq = rows[-1]
+    n_checked = 0
+    for b in np.flatnonzero(found):
+        src, delta = int(srcs[b]), int(deltas[b])
+        moved = pk.moved(src, src, delta, lengths)
+        after = chain._candidate_stats(pk, lengths, stats, moved, src, src)
+        for r in np.flatnonzero(row_base == b):
+            c = row_class[r]
+            for got, want in ((counts, after.counts), (sums, after.sums)):
+                assert np.array_equal(got[r].view(np.uint64), want[c].view(np.uint64))
+            assert np.array_equal(
+                sumsq[r].view(np.uint64), after.sumsq[c].view(np.uint64)
+            )
+            n_checked += 1
+    assert n_checked > len(classes)  # the predecessors' rows too
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_merge_and_shift_gains_from_the_shared_shift(units_task, seed):
     """Every merge-and-shift gain, built from its ``(src, delta)`` shift, to
