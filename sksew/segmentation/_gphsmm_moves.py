@@ -328,6 +328,9 @@ class MoveSearch:
         # (dst, src, delta) -> (gain without counts, classes read as a bit mask)
         self._shifts = {}
         self._bounds = {}  # the same for the upper bounds of unscored ones
+        # (src, src, delta) -> (rows, shift) of the pure shifts scored in this
+        # state, for apply; dropped by every move
+        self._rows = {}
         self._count_gain = None  # (active classes, merge_count_gains of them)
         self._before = None  # per class, the classes before it (bit masks)
 
@@ -382,6 +385,7 @@ class MoveSearch:
         new._merged = {k: v for k, v in self._merged.items() if not set(k) & touched}
         new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & mask}
         new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & mask}
+        new._rows = {}
         new._before = None
         new._count_gain = None
         return new
@@ -602,7 +606,7 @@ class MoveSearch:
         srcs = np.array([b[0] for b in base_of], dtype=np.int64)
         deltas = np.array([b[1] for b in base_of], dtype=np.int64)
         rows = self._shift_rows(srcs, deltas)
-        _, lengths, found, changed, _, _, row_base, row_class, row_of, _ = rows
+        starts, lengths, found, changed, _, _, row_base, row_class, row_of, _ = rows
         counts, sums, sumsq = rows[-1]
         log_len = self.chain.log_len
         free = changed & pk.free[None, :]
@@ -610,6 +614,11 @@ class MoveSearch:
         length_gain = length_gain.sum(axis=1)
         values = self.class_evidence(counts, sums, sumsq)
         change = values - self.evidence[row_class]
+        # What apply needs of a pure shift scored here: its segments, its
+        # rows (the chain's own update of those classes, to the last bit)
+        # and their evidence.
+        first_row = np.searchsorted(row_base, np.arange(len(srcs) + 1))
+        batch = (starts, lengths, changed, row_class, counts, sums, sumsq, values)
         shift_gain = length_gain + np.bincount(
             row_base, weights=change, minlength=len(srcs)
         )
@@ -633,6 +642,7 @@ class MoveSearch:
                 self._shifts[key] = (-np.inf, depends[b] | (1 << int(dst)))
             elif dst == src:
                 self._shifts[key] = (gain_of[b], depends[b])
+                self._rows[key] = (batch, b, first_row[b], first_row[b + 1])
         merges = [k for k in pending if k[0] != k[1] and found_of[base_of[k[1:]]]]
         if not merges:
             return
@@ -793,22 +803,46 @@ class MoveSearch:
         """
         dst, src, delta = key
         depends = self._depends(src, dst)
-        moved = self.pk.moved(src, dst, delta, self.lengths)
-        changed = self._changed(moved)
+        scored = self._rows.get(key)
+        if scored is None:
+            moved = self.pk.moved(src, dst, delta, self.lengths)
+            changed = self._changed(moved)
+        else:
+            # A pure shift scored in this state: its segments, statistics and
+            # evidence are the rows it was scored on.
+            batch, b, lo, hi = scored
+            starts, lengths, shift_changed, row_class = batch[:4]
+            moved = (starts[b].copy(), lengths[b].copy(), self.pk.classes)
+            changed = shift_changed[b]
         touched = set(self.pk.classes[changed].tolist()) | set(
             moved[2][changed].tolist()
         )
         touched |= {c for c in range(self.n_classes) if depends >> c & 1}
         mask = sum(1 << c for c in touched)
-        self.stats = statistics(self.pk, self.lengths, self.stats, moved, src, dst)
+        if scored is None:
+            self.stats = statistics(self.pk, self.lengths, self.stats, moved, src, dst)
+        else:
+            st = self.stats
+            cls = row_class[lo:hi]
+            new = []
+            for table, rows in zip(st[:3], batch[4:7]):
+                table = table.copy()
+                table[cls] = rows[lo:hi]
+                new.append(table)
+            self.stats = type(st)(*new, st.trans, st.start, st.end)
         self._before = None
         self.pk.starts, self.pk.classes = moved[0], moved[2]
         self.lengths = moved[1]
-        idx = np.array(sorted(touched))
-        st = self.stats
-        self.evidence[idx] = self.class_evidence(
-            st.counts[idx], st.sums[idx], st.sumsq[idx]
-        )
+        if scored is None:
+            idx = np.array(sorted(touched))
+            st = self.stats
+            self.evidence[idx] = self.class_evidence(
+                st.counts[idx], st.sums[idx], st.sumsq[idx]
+            )
+        else:
+            # The other touched classes keep their statistics, and evidence.
+            self.evidence[cls] = batch[7][lo:hi]
+        self._rows = {}
         self._merged = {k: v for k, v in self._merged.items() if not (set(k) & touched)}
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.

@@ -422,6 +422,34 @@ def test_shift_rows_equal_the_moved_statistics_to_the_last_bit(units_task, seed)
     assert n_checked > len(classes)  # the predecessors' rows too
 
 
+@pytest.mark.parametrize("seed", [0, 2])
+def test_shift_applied_from_its_rows_equals_the_full_update(units_task, seed):
+    """A pure shift scored in the current state is applied from the rows it
+    was scored on (segments, statistics, evidence): the same state, bit for
+    bit, as the chain's own update with the evidence recomputed."""
+    chain = _chain(units_task, seed, n_classes=6)
+    reused, full = _search(chain), _search(chain)
+    n_reused = 0
+    for _ in range(6):
+        key, _ = reused.best(-np.inf)
+        assert full.best(-np.inf)[0] == key
+        n_reused += key in reused._rows
+        full._rows = {}  # the full path: moved, _candidate_stats, evidence
+        reused.apply(key, chain._candidate_stats)
+        full.apply(key, chain._candidate_stats)
+        for got, want in zip(
+            (reused.pk.starts, reused.pk.classes, reused.lengths, *reused.stats),
+            (full.pk.starts, full.pk.classes, full.lengths, *full.stats),
+        ):
+            assert np.array_equal(got, want)
+        for got, want in zip(reused.stats[:3], full.stats[:3]):
+            assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+        assert np.array_equal(
+            reused.evidence.view(np.uint64), full.evidence.view(np.uint64)
+        )
+    assert n_reused > 0
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_merge_and_shift_gains_from_the_shared_shift(units_task, seed):
     """Every merge-and-shift gain, built from its ``(src, delta)`` shift, to
