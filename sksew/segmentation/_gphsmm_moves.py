@@ -730,8 +730,11 @@ class MoveSearch:
         ----------
         floor : float or None
             Leave out the merge-and-shift candidates whose upper bound is
-            below ``max(floor, every gain scored)``: none of them can be the
-            best candidate or exceed `floor`. ``None`` scores them all.
+            below ``max(floor, every gain scored)``, and the pure merges not
+            solved yet whose upper bound is below that and below the pure
+            merges ranked for their variants (:meth:`_pruned_merges`): none
+            of them can be the best candidate or exceed `floor`. ``None``
+            scores them all.
 
         Returns
         -------
@@ -742,23 +745,39 @@ class MoveSearch:
         active = np.flatnonzero(st.counts.sum(axis=1) > 0)
         # A shift keeps the class sequence: the count gains stay until a merge.
         count_gain = self.count_gains(active)
-        merged = self.merge_evidence(active)
-        out = {}
-        pairs = []
         # Python scalars (the same float64 values, the same arithmetic).
         names, evidence = active.tolist(), self.evidence.tolist()
         count_of = count_gain.tolist()
+        n_pairs = len(names) * (len(names) - 1) // 2
+        n_top = n_pairs
+        if self.n_shift_pairs is not None:
+            n_top = min(n_pairs, max(self.n_shift_pairs, len(names)))
+        if floor is None:
+            merged = self.merge_evidence(active)
+        else:
+            merged = self._pruned_merges(active, count_of, n_top, floor)
+        out = {}
+        pairs = []
         for i, x in enumerate(names):
             for j in range(i + 1, len(names)):
                 y = names[j]
+                if (x, y) not in merged:
+                    continue  # below the floor and the n_top-th pure merge
                 g = merged[(x, y)] - evidence[x] - evidence[y] + count_of[i][j]
                 # Both names give the same joint; the lower one is kept.
                 out[(x, y, 0)] = g
                 pairs.append((g, i, j))
         shifts = [(x, x, delta) for x in names for delta in DELTAS]
-        pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
-        if self.n_shift_pairs is not None:
-            pairs = pairs[: max(self.n_shift_pairs, len(active))]
+        if n_top < n_pairs:
+            pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
+            pairs = pairs[:n_top]
+        else:
+            # Every pair's variants, whatever its pure merge.
+            pairs = [
+                (None, i, j)
+                for i in range(len(names))
+                for j in range(i + 1, len(names))
+            ]
         extra = dict.fromkeys(shifts, 0.0)
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
@@ -774,6 +793,107 @@ class MoveSearch:
             if value is not None:
                 out[key] = value + extra[key]
         return out
+
+    def _pruned_merges(self, active, count_of, n_top, floor):
+        """The pooled evidence of the pairs of `active` whose pure merge can
+        matter to :meth:`gains` with `floor`: ``{(x, y): evidence}``.
+
+        A pure merge matters as a candidate and, when only the `n_top` best
+        pure merges have their merge-and-shift variants scored, to that
+        ranking. Its gain is at most the same sum with the pooled evidence
+        replaced by :func:`pooled_evidence_bound`, from the statistics alone.
+        A pair not solved yet is left out when that bound is below the floor
+        every candidate must beat (`floor`, the pure merges solved and the
+        cached gains of the shifts) and, when the ranking matters, below the
+        `n_top`-th exact gain as well (the pairs are solved by bound, best
+        first, until that holds): it can then be neither the best candidate
+        nor among the ranked pairs, so the search takes the moves the
+        exhaustive one takes (less a rounding margin on every bound)."""
+        names = active.tolist()
+        n = len(names)
+        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+        merged = self._merged
+        missing = [(i, j) for i, j in pairs if (names[i], names[j]) not in merged]
+        if not missing:
+            return merged
+        evidence = self.evidence
+        xs = active[[i for i, _ in missing]]
+        ys = active[[j for _, j in missing]]
+        st = self.stats
+        beta = float(self.chain.beta)
+        if self.compiled:
+            from sksew.segmentation._gphsmm_moves_kernels import pooled_bound_batch
+
+            bound = np.empty(len(missing))
+            counts, sums, sumsq = (np.ascontiguousarray(a) for a in st[:3])
+            pooled_bound_batch(
+                counts, sums, sumsq, counts, sums, sumsq, xs, ys, ys, beta, bound
+            )
+        else:
+            bound = pooled_evidence_bound(
+                st.counts[xs], st.sums[xs], st.sumsq[xs],
+                st.counts[ys], st.sums[ys], st.sumsq[ys], beta,
+            )  # fmt: skip
+        bound_gain = (
+            bound
+            - evidence[xs]
+            - evidence[ys]
+            + np.array([count_of[i][j] for i, j in missing])
+        ).tolist()
+        margin = self._margin()
+        known = [
+            merged[(names[i], names[j])]
+            - evidence[active[i]]
+            - evidence[active[j]]
+            + count_of[i][j]
+            for i, j in pairs
+            if (names[i], names[j]) in merged
+        ]
+        # The floor every candidate must beat, before the missing pairs.
+        shifts = [
+            v[0] for k, v in self._shifts.items() if k[0] == k[1] and k[0] in names
+        ]
+        low = max([floor, *known, *shifts]) - margin
+        order = sorted(range(len(missing)), key=lambda m: -bound_gain[m])
+        if len(pairs) > n_top:
+            # Solved best bound first, a few at a time, until the n_top-th
+            # exact gain is above every bound left.
+            solved, exact = 0, sorted(known, reverse=True)
+            while solved < len(order):
+                # (Not the floor: a pair below it can still rank.)
+                if len(exact) >= n_top:
+                    if bound_gain[order[solved]] < exact[n_top - 1] - margin:
+                        break
+                step = max(n_top - len(exact), 4)
+                chunk = order[solved : solved + step]
+                self._solve_pairs(active, [missing[m] for m in chunk])
+                for m in chunk:
+                    i, j = missing[m]
+                    x, y = names[i], names[j]
+                    exact.append(
+                        merged[(x, y)] - evidence[x] - evidence[y] + count_of[i][j]
+                    )
+                exact.sort(reverse=True)
+                solved += len(chunk)
+        else:
+            self._solve_pairs(
+                active, [missing[m] for m in order if bound_gain[m] >= low]
+            )
+        return merged
+
+    def _solve_pairs(self, active, pairs):
+        """The pooled evidence of the pairs ``(i, j)`` of `active`, cached."""
+        if not pairs:
+            return
+        xs = active[[i for i, _ in pairs]]
+        ys = active[[j for _, j in pairs]]
+        st = self.stats
+        values = self.class_evidence(
+            st.counts[xs] + st.counts[ys],
+            st.sums[xs] + st.sums[ys],
+            st.sumsq[xs] + st.sumsq[ys],
+        )
+        self._merged.update(zip(zip(xs.tolist(), ys.tolist()), values.tolist()))
 
     def best(self, threshold):
         """The best candidate if its gain exceeds `threshold`, else ``None``.

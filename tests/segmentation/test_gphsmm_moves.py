@@ -559,6 +559,45 @@ def test_pruned_search_takes_the_moves_of_the_exhaustive_one(
     assert n_unscored > 0
 
 
+@pytest.mark.parametrize("seed, n_classes", [(1, 5), (2, 8)])
+def test_pure_merges_left_out_cannot_matter(units_task, seed, n_classes):
+    """The pure merges ``gains(floor)`` leaves unsolved are below the floor
+    and below every pure merge ranked for its merge-and-shift variants (the
+    best ``max(N_SHIFT_PAIRS, L)`` of the exhaustive search are all solved),
+    round by round; some are left out."""
+    chain = _chain(units_task, seed, n_classes=n_classes)
+    search = _search(chain, n_shift_pairs=N_SHIFT_PAIRS)
+    n_left, n_ranked_cases = 0, 0
+    for _ in range(6):
+        threshold = 1e-9
+        every = copy.deepcopy(search).gains()
+        pruned = copy.deepcopy(search).gains(floor=threshold)
+        merges = {k: g for k, g in every.items() if k[2] == 0 and k[0] != k[1]}
+        n_used = int(np.count_nonzero(search.stats.counts.sum(axis=1) > 0))
+        n_top = max(N_SHIFT_PAIRS, n_used)
+        ranked = sorted(merges, key=lambda k: (-merges[k], k[0], k[1]))[:n_top]
+        n_ranked_cases += len(merges) > n_top
+        if len(merges) > n_top:
+            assert set(ranked) <= set(pruned)
+            # Even above every gain, the ranked pairs are solved.
+            assert set(ranked) <= set(copy.deepcopy(search).gains(floor=np.inf))
+        left = set(merges) - set(pruned)
+        best = max([threshold, *pruned.values()])
+        for key in left:
+            assert merges[key] < best
+            if len(merges) > n_top:
+                assert merges[key] < merges[ranked[-1]]
+        for key, gain in pruned.items():
+            assert gain == pytest.approx(every[key], rel=1e-12, abs=1e-9)
+        n_left += len(left)
+        key, _ = search.best(threshold)
+        if key is None:
+            break
+        search.apply(key, chain._candidate_stats)
+    assert n_left > 0
+    assert n_ranked_cases > 0 or n_classes <= 5
+
+
 # -- split moves ----------------------------------------------------------------
 # Three motions of 8 frames; in the constructed trials A is always followed by B.
 _MOTIONS = {
