@@ -811,14 +811,22 @@ class MoveSearch:
         exhaustive one takes (less a rounding margin on every bound)."""
         names = active.tolist()
         n = len(names)
-        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
         merged = self._merged
-        missing = [(i, j) for i, j in pairs if (names[i], names[j]) not in merged]
+        evidence = self.evidence.tolist()
+        missing, known = [], []
+        for i in range(n):
+            x, row = names[i], count_of[i]
+            for j in range(i + 1, n):
+                y = names[j]
+                value = merged.get((x, y))
+                if value is None:
+                    missing.append((i, j))
+                else:
+                    known.append(value - evidence[x] - evidence[y] + row[j])
         if not missing:
             return merged
-        evidence = self.evidence
-        xs = active[[i for i, _ in missing]]
-        ys = active[[j for _, j in missing]]
+        pick = np.array(missing, dtype=np.int64)
+        xs, ys = active[pick[:, 0]], active[pick[:, 1]]
         st = self.stats
         beta = float(self.chain.beta)
         if self.compiled:
@@ -834,59 +842,46 @@ class MoveSearch:
                 st.counts[xs], st.sums[xs], st.sumsq[xs],
                 st.counts[ys], st.sums[ys], st.sumsq[ys], beta,
             )  # fmt: skip
-        bound_gain = (
-            bound
-            - evidence[xs]
-            - evidence[ys]
-            + np.array([count_of[i][j] for i, j in missing])
-        ).tolist()
+        count = np.array([count_of[i][j] for i, j in missing])
+        bound_gain = bound - self.evidence[xs] - self.evidence[ys] + count
         margin = self._margin()
-        known = [
+        # Best bound first.
+        order = np.argsort(-bound_gain, kind="stable")
+        if n * (n - 1) // 2 <= n_top:
+            # No ranking: only the floor every candidate must beat (`floor`,
+            # the pure merges solved, the cached shifts) leaves pairs out.
+            used = set(names)
+            shifts = [
+                v[0] for k, v in self._shifts.items() if k[0] == k[1] and k[0] in used
+            ]
+            low = max([floor, *known, *shifts]) - margin
+            self._solve_pairs(active, pick[order[bound_gain[order] >= low]])
+            return merged
+        # The ranking: enough pairs by bound for n_top exact gains, then every
+        # pair whose bound reaches the n_top-th exact gain (which solving only
+        # raises), so that every pair left has a bound below it. (Not the
+        # floor: a pair below it can still rank.)
+        first = max(n_top - len(known), 0)
+        self._solve_pairs(active, pick[order[:first]])
+        exact = known + [
             merged[(names[i], names[j])]
-            - evidence[active[i]]
-            - evidence[active[j]]
+            - evidence[names[i]]
+            - evidence[names[j]]
             + count_of[i][j]
-            for i, j in pairs
-            if (names[i], names[j]) in merged
+            for i, j in pick[order[:first]].tolist()
         ]
-        # The floor every candidate must beat, before the missing pairs.
-        shifts = [
-            v[0] for k, v in self._shifts.items() if k[0] == k[1] and k[0] in names
-        ]
-        low = max([floor, *known, *shifts]) - margin
-        order = sorted(range(len(missing)), key=lambda m: -bound_gain[m])
-        if len(pairs) > n_top:
-            # Solved best bound first, a few at a time, until the n_top-th
-            # exact gain is above every bound left.
-            solved, exact = 0, sorted(known, reverse=True)
-            while solved < len(order):
-                # (Not the floor: a pair below it can still rank.)
-                if len(exact) >= n_top:
-                    if bound_gain[order[solved]] < exact[n_top - 1] - margin:
-                        break
-                step = max(n_top - len(exact), 4)
-                chunk = order[solved : solved + step]
-                self._solve_pairs(active, [missing[m] for m in chunk])
-                for m in chunk:
-                    i, j = missing[m]
-                    x, y = names[i], names[j]
-                    exact.append(
-                        merged[(x, y)] - evidence[x] - evidence[y] + count_of[i][j]
-                    )
-                exact.sort(reverse=True)
-                solved += len(chunk)
-        else:
-            self._solve_pairs(
-                active, [missing[m] for m in order if bound_gain[m] >= low]
-            )
+        exact.sort(reverse=True)
+        rest = order[first:]
+        rest = rest[bound_gain[rest] >= exact[n_top - 1] - margin]
+        self._solve_pairs(active, pick[rest])
         return merged
 
     def _solve_pairs(self, active, pairs):
-        """The pooled evidence of the pairs ``(i, j)`` of `active`, cached."""
-        if not pairs:
+        """The pooled evidence of the pairs ``(i, j)`` (rows of `pairs`) of
+        `active`, cached."""
+        if len(pairs) == 0:
             return
-        xs = active[[i for i, _ in pairs]]
-        ys = active[[j for _, j in pairs]]
+        xs, ys = active[pairs[:, 0]], active[pairs[:, 1]]
         st = self.stats
         values = self.class_evidence(
             st.counts[xs] + st.counts[ys],
