@@ -899,7 +899,13 @@ class MoveSearch:
         gains = self.gains(floor=threshold)
         if not gains:
             return None, None
-        key = max(gains, key=lambda k: (gains[k], -k[0], -k[1], -k[2]))
+        values = list(gains.values())
+        if not any(v != v for v in values):
+            # The highest gain, then the lowest key: the order below.
+            top = max(values)
+            key = min(k for k, v in gains.items() if v == top)
+        else:  # a NaN gain: the ordering as the brute-force loop has it
+            key = max(gains, key=lambda k: (gains[k], -k[0], -k[1], -k[2]))
         if not gains[key] > threshold:
             return None, None
         return key, gains[key]
