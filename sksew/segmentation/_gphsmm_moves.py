@@ -501,18 +501,26 @@ class MoveSearch:
         plus count gain is below `floor` is not scored: its gain is ``None``.
         Pure shifts are always scored.
         """
+        self._score_missing(keys, floor, extra)
+        shifts = self._shifts
+        return [shifts[k][0] if k in shifts else None for k in keys]
+
+    def _score_missing(self, keys, floor, extra):
+        """:meth:`_shift_gains` without the list: scores the keys neither
+        cached nor left out by a cached bound."""
         pending = []
         cut = None if floor is None else floor - self._margin()
+        shifts, bounds = self._shifts, self._bounds
         for key in dict.fromkeys(keys):
-            if key in self._shifts:
+            if key in shifts:
                 continue
-            if cut is not None and key in self._bounds:
-                if self._bounds[key][0] + extra[key] < cut:
+            if cut is not None:
+                bound = bounds.get(key)
+                if bound is not None and bound[0] + extra[key] < cut:
                     continue
             pending.append(key)
         if pending:
             self._score(pending, cut, extra)
-        return [self._shifts[k][0] if k in self._shifts else None for k in keys]
 
     def _margin(self):
         """Rounding allowance of the bounds, far below any real slack."""
@@ -601,8 +609,8 @@ class MoveSearch:
     def _score(self, pending, cut, extra):
         pk, st = self.pk, self.stats
         base_of = {}
-        for _, src, delta in pending:
-            base_of.setdefault((src, delta), len(base_of))
+        # The shift (src, delta) of every key, by number.
+        key_base = [base_of.setdefault(key[1:], len(base_of)) for key in pending]
         srcs = np.array([b[0] for b in base_of], dtype=np.int64)
         deltas = np.array([b[1] for b in base_of], dtype=np.int64)
         rows = self._shift_rows(srcs, deltas)
@@ -635,20 +643,24 @@ class MoveSearch:
             depends.append(reads[src] | changes[len(depends)])
         # Python scalars for the loops over keys (the same float64 values).
         found_of, gain_of = found.tolist(), shift_gain.tolist()
-        for key in pending:
-            dst, src, delta = key
-            b = base_of[(src, delta)]
+        first_of = first_row.tolist()
+        shifts, scored_rows = self._shifts, self._rows
+        merges, base_list, dst_list = [], [], []
+        for key, b in zip(pending, key_base):
+            dst = key[0]
             if not found_of[b]:
-                self._shifts[key] = (-np.inf, depends[b] | (1 << int(dst)))
-            elif dst == src:
-                self._shifts[key] = (gain_of[b], depends[b])
-                self._rows[key] = (batch, b, first_row[b], first_row[b + 1])
-        merges = [k for k in pending if k[0] != k[1] and found_of[base_of[k[1:]]]]
+                shifts[key] = (-np.inf, depends[b] | (1 << int(dst)))
+            elif dst == key[1]:
+                shifts[key] = (gain_of[b], depends[b])
+                scored_rows[key] = (batch, b, first_of[b], first_of[b + 1])
+            else:
+                merges.append(key)
+                base_list.append(b)
+                dst_list.append(dst)
         if not merges:
             return
-        base_list = [base_of[k[1:]] for k in merges]
         m_base = np.array(base_list, dtype=np.int64)
-        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
+        m_dst = np.array(dst_list, dtype=np.int64)
         src_row = row_of[m_base, srcs[m_base]]
         dst_row = row_of[m_base, m_dst]
         has = dst_row >= 0
@@ -788,10 +800,12 @@ class MoveSearch:
                 [floor, *out.values()]
                 + [self._shifts[k][0] + extra[k] for k in extra if k in self._shifts]
             )
-        keys = list(extra)
-        for key, value in zip(keys, self._shift_gains(keys, floor, extra)):
+        self._score_missing(extra, floor, extra)
+        shifts = self._shifts
+        for key, count in extra.items():
+            value = shifts.get(key)
             if value is not None:
-                out[key] = value + extra[key]
+                out[key] = value[0] + count
         return out
 
     def _pruned_merges(self, active, count_of, n_top, floor):
