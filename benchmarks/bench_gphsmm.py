@@ -38,8 +38,9 @@ other processes' share of the cores)::
 ``--moves`` replays the class moves of one such default fit: the chain before
 each move round is recorded, and the rounds are replayed on copies, with the
 split moves as in the fit and without them, alternating; it reports their
-process CPU time per fit (median of ``--repeats``) beside the merge-free fit's.
-The same chains every time, so two versions of the moves compare without the
+process CPU time per fit (median and minimum of ``--repeats``: on the shared
+machine the minimum moves least with the load) beside the merge-free fit's. The
+same chains every time, so two versions of the moves compare without the
 noise of different fits::
 
     python benchmarks/bench_gphsmm.py --moves 3 5 10 20 50 --repeats 9
@@ -277,8 +278,8 @@ def run_moves(
     with the split moves as in the fit and without them
     (``merge_classes(split=False)``), alternating, ``repeats`` times. The
     same chains every time, so the figures differ by the code only (and by
-    the machine's load). The merge-free fit's CPU time (median of
-    ``repeats``) is printed beside them.
+    the machine's load). The merge-free fit's CPU time is printed beside
+    them (medians and minima of ``repeats``).
     """
     import copy
 
@@ -320,12 +321,15 @@ def run_moves(
                     chain.merge_classes(split=split and name == "with splits")
                 times[name].append(time.process_time() - cpu)
         med = {name: 1e3 * statistics.median(v) for name, v in times.items()}
+        low = {name: 1e3 * min(v) for name, v in times.items()}
         with_splits, free = med["with splits"], med["merge-free fit"]
         print(
             f"C={n_classes:2d} moves of one fit, CPU ms: with splits "
-            f"{with_splits:.1f}, without {med['without']:.1f} ({len(rounds)} "
-            f"rounds) | merge-free fit {free:.1f} | moves / merge-free fit "
-            f"{with_splits / free:.2f}",
+            f"{with_splits:.1f} (min {low['with splits']:.1f}), without "
+            f"{med['without']:.1f} (min {low['without']:.1f}) ({len(rounds)} "
+            f"rounds) | merge-free fit {free:.1f} (min {low['merge-free fit']:.1f})"
+            f" | moves / merge-free fit {with_splits / free:.2f} (of the minima "
+            f"{low['with splits'] / low['merge-free fit']:.2f})",
             flush=True,
         )
 
