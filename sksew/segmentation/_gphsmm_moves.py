@@ -41,10 +41,12 @@ every exact gain and the pruned search against the exhaustive one, round by
 round).
 
 Gains are cached between rounds and dropped only when a move changes a class
-they depend on. All pure merges and all pure shifts are scored every round;
-the merge-and-shift variants only for the ``max(10, L)`` pairs with the best
-pure-merge gain (``L`` classes with frames; the pure-merge gain is cheap), so a
-round costs ``O(L)`` GP solves after the first, not ``O(L^3)``. With at most 5
+they depend on. All pure shifts are scored every round, and every pure merge
+that can matter (:meth:`MoveSearch._pruned_merges`: the others are below the
+floor and the ranked pairs by the same kind of bound); the merge-and-shift
+variants only for the ``max(10, L)`` pairs with the best pure-merge gain (``L``
+classes with frames), so a round costs ``O(L)`` GP solves after the first, not
+``O(L^3)``. With at most 5
 classes in use every pair is scored: the search is the brute force's, move for
 move (ties go to the candidate the brute-force loop meets first). Every gain
 is exact (the tests compare each with a full recomputation).
@@ -64,7 +66,10 @@ every shift is scored again the next round (a row-level memo of the shifts'
 rows, compared bit for bit, found 10-50 % of them unchanged at 5-20 classes
 but cost about what it saved). What a round costs is then the exact GP
 evidence of a few dozen shifted rows (about a third of the moves at 5 classes)
-and the Python around them.
+and the Python around them. So the compiled evidence keeps the classes'
+Cholesky factors, and a shifted row starts from its class's where their Gram
+matrices agree (``log_evidence_factored``: the same bits), and a pure shift
+scored in the current state is applied from the rows it was scored on.
 """
 
 import numpy as np
