@@ -41,10 +41,12 @@ every exact gain and the pruned search against the exhaustive one, round by
 round).
 
 Gains are cached between rounds and dropped only when a move changes a class
-they depend on. All pure merges and all pure shifts are scored every round;
-the merge-and-shift variants only for the ``max(10, L)`` pairs with the best
-pure-merge gain (``L`` classes with frames; the pure-merge gain is cheap), so a
-round costs ``O(L)`` GP solves after the first, not ``O(L^3)``. With at most 5
+they depend on. All pure shifts are scored every round, and every pure merge
+that can matter (:meth:`MoveSearch._pruned_merges`: the others are below the
+floor and the ranked pairs by the same kind of bound); the merge-and-shift
+variants only for the ``max(10, L)`` pairs with the best pure-merge gain (``L``
+classes with frames), so a round costs ``O(L)`` GP solves after the first, not
+``O(L^3)``. With at most 5
 classes in use every pair is scored: the search is the brute force's, move for
 move (ties go to the candidate the brute-force loop meets first). Every gain
 is exact (the tests compare each with a full recomputation).
@@ -64,13 +66,16 @@ every shift is scored again the next round (a row-level memo of the shifts'
 rows, compared bit for bit, found 10-50 % of them unchanged at 5-20 classes
 but cost about what it saved). What a round costs is then the exact GP
 evidence of a few dozen shifted rows (about a third of the moves at 5 classes)
-and the Python around them.
+and the Python around them. So the compiled evidence keeps the classes'
+Cholesky factors, and a shifted row starts from its class's where their Gram
+matrices agree (``log_evidence_factored``: the same bits), and a pure shift
+scored in the current state is applied from the rows it was scored on.
 """
 
 import numpy as np
 from scipy.special import gammaln
 
-from sksew.segmentation._gphsmm_kernels import add_statistics, segment_statistics
+from sksew.segmentation._gphsmm_kernels import segment_statistics
 
 __all__ = [
     "MoveSearch",
@@ -323,11 +328,23 @@ class MoveSearch:
         self.compiled = (
             stats.counts.shape[1] > COMPILED_ABOVE[0] or n_used > COMPILED_ABOVE[1]
         )
-        self.evidence = self.class_evidence(stats.counts, stats.sums, stats.sumsq)
+        # The classes' Cholesky factors, which the shifted rows start from
+        # (compiled only; see log_evidence_factored).
+        self._factors = None
+        if self.compiled:
+            from sksew.segmentation._gphsmm_moves_kernels import empty_factors
+
+            self._factors = empty_factors(*stats.counts.shape)
+        self.evidence = self.class_evidence(
+            stats.counts, stats.sums, stats.sumsq, keep=np.arange(self.n_classes)
+        )
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         # (dst, src, delta) -> (gain without counts, classes read as a bit mask)
         self._shifts = {}
         self._bounds = {}  # the same for the upper bounds of unscored ones
+        # (src, src, delta) -> (rows, shift) of the pure shifts scored in this
+        # state, for apply; dropped by every move
+        self._rows = {}
         self._count_gain = None  # (active classes, merge_count_gains of them)
         self._before = None  # per class, the classes before it (bit masks)
 
@@ -372,16 +389,29 @@ class MoveSearch:
             # Another evidence routine: the same values only to rounding.
             same[:] = False
         changed = np.flatnonzero(~same)
+        new._factors = None
+        if new.compiled:
+            from sksew.segmentation._gphsmm_moves_kernels import empty_factors
+
+            new._factors = (
+                tuple(a.copy() for a in self._factors)
+                if self._factors is not None
+                else empty_factors(*stats.counts.shape)
+            )
         new.evidence = self.evidence.copy()
         if changed.size:
             new.evidence[changed] = new.class_evidence(
-                stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
+                stats.counts[changed],
+                stats.sums[changed],
+                stats.sumsq[changed],
+                keep=changed,
             )
         touched = set(changed.tolist())
         mask = sum(1 << c for c in touched)
         new._merged = {k: v for k, v in self._merged.items() if not set(k) & touched}
         new._shifts = {k: v for k, v in self._shifts.items() if not v[1] & mask}
         new._bounds = {k: v for k, v in self._bounds.items() if not v[1] & mask}
+        new._rows = {}
         new._before = None
         new._count_gain = None
         return new
@@ -397,23 +427,33 @@ class MoveSearch:
             )
         return self._count_gain[1]
 
-    def class_evidence(self, counts, sums, sumsq):
+    def class_evidence(self, counts, sums, sumsq, start=None, keep=None):
         """GP log evidence of each row of per-index statistics (one class each),
-        compiled above ``COMPILED_ABOVE``, in NumPy below."""
-        if self.compiled:
-            # numba is imported with the first compiled batch, not with the estimator
-            from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+        compiled above ``COMPILED_ABOVE``, in NumPy below.
 
-            evidence = log_evidence_batch
-        else:
-            evidence = log_evidence_stack
-        return evidence(
+        Compiled, row ``r`` starts its Cholesky factor from the kept factor
+        of class ``start[r]`` where their Gram matrices agree, and with
+        `keep` its factor is kept as class ``keep[r]``'s
+        (:func:`~sksew.segmentation._gphsmm_moves_kernels.log_evidence_factored`:
+        the same values to the last bit either way)."""
+        args = (
             np.ascontiguousarray(counts),
             np.ascontiguousarray(sums),
             np.ascontiguousarray(sumsq),
             self.chain.kernel,
             float(self.chain.beta),
         )
+        if not self.compiled:
+            return log_evidence_stack(*args)
+        # numba is imported with the first compiled batch, not with the estimator
+        from sksew.segmentation._gphsmm_moves_kernels import log_evidence_factored
+
+        def slots(which):
+            if which is None:
+                return np.full(len(args[0]), -1, dtype=np.int64)
+            return np.ascontiguousarray(which, dtype=np.int64)
+
+        return log_evidence_factored(*args, slots(start), slots(keep), *self._factors)
 
     # -- candidates -------------------------------------------------------------
     def merge_evidence(self, active):
@@ -497,18 +537,26 @@ class MoveSearch:
         plus count gain is below `floor` is not scored: its gain is ``None``.
         Pure shifts are always scored.
         """
+        self._score_missing(keys, floor, extra)
+        shifts = self._shifts
+        return [shifts[k][0] if k in shifts else None for k in keys]
+
+    def _score_missing(self, keys, floor, extra):
+        """:meth:`_shift_gains` without the list: scores the keys neither
+        cached nor left out by a cached bound."""
         pending = []
         cut = None if floor is None else floor - self._margin()
+        shifts, bounds = self._shifts, self._bounds
         for key in dict.fromkeys(keys):
-            if key in self._shifts:
+            if key in shifts:
                 continue
-            if cut is not None and key in self._bounds:
-                if self._bounds[key][0] + extra[key] < cut:
+            if cut is not None:
+                bound = bounds.get(key)
+                if bound is not None and bound[0] + extra[key] < cut:
                     continue
             pending.append(key)
         if pending:
             self._score(pending, cut, extra)
-        return [self._shifts[k][0] if k in self._shifts else None for k in keys]
 
     def _margin(self):
         """Rounding allowance of the bounds, far below any real slack."""
@@ -518,34 +566,34 @@ class MoveSearch:
         """The rows' statistics of :meth:`_shift_rows`: class
         ``row_class[r]``'s, with the moved segments ``seg`` (of shift
         ``b_idx``, row `rows`) taken out and put back at their shifted starts
-        and lengths. (A kernel doing the same in one call saved about 5 % of
-        the moves and cost 1.4 s of compilation on a cold cache.)"""
+        and lengths.
+
+        The arithmetic of ``add_statistics`` (the class's statistics, minus
+        the sum of the old segments, plus the sum of the new ones, each sum
+        over its segments in order; emptied rows cleared), with both sums
+        from one statistics pass (the old segments into rows ``r``, the new
+        into ``n + r``) and no temporaries: the same bits. (A kernel doing all
+        of it in one call saved about 5 % of the moves and cost 1.4 s of
+        compilation on a cold cache.)"""
         pk, st = self.pk, self.stats
-        counts = st.counts[row_class]
-        sums = st.sums[row_class]
-        sumsq = st.sumsq[row_class]
-        add_statistics(
-            counts,
-            sums,
-            sumsq,
-            *(
-                (
-                    segment_statistics(
-                        self.chain.packed,
-                        np.ascontiguousarray(seg_starts),
-                        np.ascontiguousarray(seg_lengths),
-                        rows,
-                        len(row_class),
-                        self.chain.settings.max_length,
-                    ),
-                    sign,
-                )
-                for seg_starts, seg_lengths, sign in (
-                    (pk.starts[seg], self.lengths[seg], -1.0),
-                    (starts[b_idx, seg], lengths[b_idx, seg], 1.0),
-                )
-            ),
+        n_rows = len(row_class)
+        both = segment_statistics(
+            self.chain.packed,
+            np.concatenate([pk.starts[seg], starts[b_idx, seg]]),
+            np.concatenate([self.lengths[seg], lengths[b_idx, seg]]),
+            np.concatenate([rows, rows + n_rows]),
+            2 * n_rows,
+            self.chain.settings.max_length,
         )
+        out = []
+        for base, part in zip(st[:3], both):
+            # x + (-1.0 * a) + (1.0 * b) is (x - a) + b, to the last bit.
+            row = np.subtract(base[row_class], part[:n_rows])
+            out.append(np.add(row, part[n_rows:], out=row))
+        counts, sums, sumsq = out
+        empty = counts <= 0.5
+        sums[empty] = 0.0
+        sumsq[empty] = 0.0
         return counts, sums, sumsq
 
     def _shift_rows(self, srcs, deltas, compiled=None):
@@ -597,19 +645,25 @@ class MoveSearch:
     def _score(self, pending, cut, extra):
         pk, st = self.pk, self.stats
         base_of = {}
-        for _, src, delta in pending:
-            base_of.setdefault((src, delta), len(base_of))
+        # The shift (src, delta) of every key, by number.
+        key_base = [base_of.setdefault(key[1:], len(base_of)) for key in pending]
         srcs = np.array([b[0] for b in base_of], dtype=np.int64)
         deltas = np.array([b[1] for b in base_of], dtype=np.int64)
         rows = self._shift_rows(srcs, deltas)
-        _, lengths, found, changed, _, _, row_base, row_class, row_of, _ = rows
+        starts, lengths, found, changed, _, _, row_base, row_class, row_of, _ = rows
         counts, sums, sumsq = rows[-1]
         log_len = self.chain.log_len
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
         length_gain = length_gain.sum(axis=1)
-        values = self.class_evidence(counts, sums, sumsq)
+        # Each row's factor starts from its class's (the same bits).
+        values = self.class_evidence(counts, sums, sumsq, start=row_class)
         change = values - self.evidence[row_class]
+        # What apply needs of a pure shift scored here: its segments, its
+        # rows (the chain's own update of those classes, to the last bit)
+        # and their evidence.
+        first_row = np.searchsorted(row_base, np.arange(len(srcs) + 1))
+        batch = (starts, lengths, changed, row_class, counts, sums, sumsq, values)
         shift_gain = length_gain + np.bincount(
             row_base, weights=change, minlength=len(srcs)
         )
@@ -626,19 +680,24 @@ class MoveSearch:
             depends.append(reads[src] | changes[len(depends)])
         # Python scalars for the loops over keys (the same float64 values).
         found_of, gain_of = found.tolist(), shift_gain.tolist()
-        for key in pending:
-            dst, src, delta = key
-            b = base_of[(src, delta)]
+        first_of = first_row.tolist()
+        shifts, scored_rows = self._shifts, self._rows
+        merges, base_list, dst_list = [], [], []
+        for key, b in zip(pending, key_base):
+            dst = key[0]
             if not found_of[b]:
-                self._shifts[key] = (-np.inf, depends[b] | (1 << int(dst)))
-            elif dst == src:
-                self._shifts[key] = (gain_of[b], depends[b])
-        merges = [k for k in pending if k[0] != k[1] and found_of[base_of[k[1:]]]]
+                shifts[key] = (-np.inf, depends[b] | (1 << int(dst)))
+            elif dst == key[1]:
+                shifts[key] = (gain_of[b], depends[b])
+                scored_rows[key] = (batch, b, first_of[b], first_of[b + 1])
+            else:
+                merges.append(key)
+                base_list.append(b)
+                dst_list.append(dst)
         if not merges:
             return
-        base_list = [base_of[k[1:]] for k in merges]
         m_base = np.array(base_list, dtype=np.int64)
-        m_dst = np.array([k[0] for k in merges], dtype=np.int64)
+        m_dst = np.array(dst_list, dtype=np.int64)
         src_row = row_of[m_base, srcs[m_base]]
         dst_row = row_of[m_base, m_dst]
         has = dst_row >= 0
@@ -720,8 +779,11 @@ class MoveSearch:
         ----------
         floor : float or None
             Leave out the merge-and-shift candidates whose upper bound is
-            below ``max(floor, every gain scored)``: none of them can be the
-            best candidate or exceed `floor`. ``None`` scores them all.
+            below ``max(floor, every gain scored)``, and the pure merges not
+            solved yet whose upper bound is below that and below the pure
+            merges ranked for their variants (:meth:`_pruned_merges`): none
+            of them can be the best candidate or exceed `floor`. ``None``
+            scores them all.
 
         Returns
         -------
@@ -732,23 +794,39 @@ class MoveSearch:
         active = np.flatnonzero(st.counts.sum(axis=1) > 0)
         # A shift keeps the class sequence: the count gains stay until a merge.
         count_gain = self.count_gains(active)
-        merged = self.merge_evidence(active)
-        out = {}
-        pairs = []
         # Python scalars (the same float64 values, the same arithmetic).
         names, evidence = active.tolist(), self.evidence.tolist()
         count_of = count_gain.tolist()
+        n_pairs = len(names) * (len(names) - 1) // 2
+        n_top = n_pairs
+        if self.n_shift_pairs is not None:
+            n_top = min(n_pairs, max(self.n_shift_pairs, len(names)))
+        if floor is None:
+            merged = self.merge_evidence(active)
+        else:
+            merged = self._pruned_merges(active, count_of, n_top, floor)
+        out = {}
+        pairs = []
         for i, x in enumerate(names):
             for j in range(i + 1, len(names)):
                 y = names[j]
+                if (x, y) not in merged:
+                    continue  # below the floor and the n_top-th pure merge
                 g = merged[(x, y)] - evidence[x] - evidence[y] + count_of[i][j]
                 # Both names give the same joint; the lower one is kept.
                 out[(x, y, 0)] = g
                 pairs.append((g, i, j))
         shifts = [(x, x, delta) for x in names for delta in DELTAS]
-        pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
-        if self.n_shift_pairs is not None:
-            pairs = pairs[: max(self.n_shift_pairs, len(active))]
+        if n_top < n_pairs:
+            pairs.sort(key=lambda p: (-p[0], p[1], p[2]))
+            pairs = pairs[:n_top]
+        else:
+            # Every pair's variants, whatever its pure merge.
+            pairs = [
+                (None, i, j)
+                for i in range(len(names))
+                for j in range(i + 1, len(names))
+            ]
         extra = dict.fromkeys(shifts, 0.0)
         for _, i, j in pairs:
             for a, b in ((i, j), (j, i)):
@@ -759,11 +837,109 @@ class MoveSearch:
                 [floor, *out.values()]
                 + [self._shifts[k][0] + extra[k] for k in extra if k in self._shifts]
             )
-        keys = list(extra)
-        for key, value in zip(keys, self._shift_gains(keys, floor, extra)):
+        self._score_missing(extra, floor, extra)
+        shifts = self._shifts
+        for key, count in extra.items():
+            value = shifts.get(key)
             if value is not None:
-                out[key] = value + extra[key]
+                out[key] = value[0] + count
         return out
+
+    def _pruned_merges(self, active, count_of, n_top, floor):
+        """The pooled evidence of the pairs of `active` whose pure merge can
+        matter to :meth:`gains` with `floor`: ``{(x, y): evidence}``.
+
+        A pure merge matters as a candidate and, when only the `n_top` best
+        pure merges have their merge-and-shift variants scored, to that
+        ranking. Its gain is at most the same sum with the pooled evidence
+        replaced by :func:`pooled_evidence_bound`, from the statistics alone.
+        A pair not solved yet is left out when that bound is below the floor
+        every candidate must beat (`floor`, the pure merges solved and the
+        cached gains of the shifts) and, when the ranking matters, below the
+        `n_top`-th exact gain as well (the pairs are solved by bound, best
+        first, until that holds): it can then be neither the best candidate
+        nor among the ranked pairs, so the search takes the moves the
+        exhaustive one takes (less a rounding margin on every bound)."""
+        names = active.tolist()
+        n = len(names)
+        merged = self._merged
+        evidence = self.evidence.tolist()
+        missing, known = [], []
+        for i in range(n):
+            x, row = names[i], count_of[i]
+            for j in range(i + 1, n):
+                y = names[j]
+                value = merged.get((x, y))
+                if value is None:
+                    missing.append((i, j))
+                else:
+                    known.append(value - evidence[x] - evidence[y] + row[j])
+        if not missing:
+            return merged
+        pick = np.array(missing, dtype=np.int64)
+        xs, ys = active[pick[:, 0]], active[pick[:, 1]]
+        st = self.stats
+        beta = float(self.chain.beta)
+        if self.compiled:
+            from sksew.segmentation._gphsmm_moves_kernels import pooled_bound_batch
+
+            bound = np.empty(len(missing))
+            counts, sums, sumsq = (np.ascontiguousarray(a) for a in st[:3])
+            pooled_bound_batch(
+                counts, sums, sumsq, counts, sums, sumsq, xs, ys, ys, beta, bound
+            )
+        else:
+            bound = pooled_evidence_bound(
+                st.counts[xs], st.sums[xs], st.sumsq[xs],
+                st.counts[ys], st.sums[ys], st.sumsq[ys], beta,
+            )  # fmt: skip
+        count = np.array([count_of[i][j] for i, j in missing])
+        bound_gain = bound - self.evidence[xs] - self.evidence[ys] + count
+        margin = self._margin()
+        # Best bound first.
+        order = np.argsort(-bound_gain, kind="stable")
+        if n * (n - 1) // 2 <= n_top:
+            # No ranking: only the floor every candidate must beat (`floor`,
+            # the pure merges solved, the cached shifts) leaves pairs out.
+            used = set(names)
+            shifts = [
+                v[0] for k, v in self._shifts.items() if k[0] == k[1] and k[0] in used
+            ]
+            low = max([floor, *known, *shifts]) - margin
+            self._solve_pairs(active, pick[order[bound_gain[order] >= low]])
+            return merged
+        # The ranking: enough pairs by bound for n_top exact gains, then every
+        # pair whose bound reaches the n_top-th exact gain (which solving only
+        # raises), so that every pair left has a bound below it. (Not the
+        # floor: a pair below it can still rank.)
+        first = max(n_top - len(known), 0)
+        self._solve_pairs(active, pick[order[:first]])
+        exact = known + [
+            merged[(names[i], names[j])]
+            - evidence[names[i]]
+            - evidence[names[j]]
+            + count_of[i][j]
+            for i, j in pick[order[:first]].tolist()
+        ]
+        exact.sort(reverse=True)
+        rest = order[first:]
+        rest = rest[bound_gain[rest] >= exact[n_top - 1] - margin]
+        self._solve_pairs(active, pick[rest])
+        return merged
+
+    def _solve_pairs(self, active, pairs):
+        """The pooled evidence of the pairs ``(i, j)`` (rows of `pairs`) of
+        `active`, cached."""
+        if len(pairs) == 0:
+            return
+        xs, ys = active[pairs[:, 0]], active[pairs[:, 1]]
+        st = self.stats
+        values = self.class_evidence(
+            st.counts[xs] + st.counts[ys],
+            st.sums[xs] + st.sums[ys],
+            st.sumsq[xs] + st.sumsq[ys],
+        )
+        self._merged.update(zip(zip(xs.tolist(), ys.tolist()), values.tolist()))
 
     def best(self, threshold):
         """The best candidate if its gain exceeds `threshold`, else ``None``.
@@ -774,7 +950,13 @@ class MoveSearch:
         gains = self.gains(floor=threshold)
         if not gains:
             return None, None
-        key = max(gains, key=lambda k: (gains[k], -k[0], -k[1], -k[2]))
+        values = list(gains.values())
+        if not any(v != v for v in values):
+            # The highest gain, then the lowest key: the order below.
+            top = max(values)
+            key = min(k for k, v in gains.items() if v == top)
+        else:  # a NaN gain: the ordering as the brute-force loop has it
+            key = max(gains, key=lambda k: (gains[k], -k[0], -k[1], -k[2]))
         if not gains[key] > threshold:
             return None, None
         return key, gains[key]
@@ -793,22 +975,46 @@ class MoveSearch:
         """
         dst, src, delta = key
         depends = self._depends(src, dst)
-        moved = self.pk.moved(src, dst, delta, self.lengths)
-        changed = self._changed(moved)
+        scored = self._rows.get(key)
+        if scored is None:
+            moved = self.pk.moved(src, dst, delta, self.lengths)
+            changed = self._changed(moved)
+        else:
+            # A pure shift scored in this state: its segments, statistics and
+            # evidence are the rows it was scored on.
+            batch, b, lo, hi = scored
+            starts, lengths, shift_changed, row_class = batch[:4]
+            moved = (starts[b].copy(), lengths[b].copy(), self.pk.classes)
+            changed = shift_changed[b]
         touched = set(self.pk.classes[changed].tolist()) | set(
             moved[2][changed].tolist()
         )
         touched |= {c for c in range(self.n_classes) if depends >> c & 1}
         mask = sum(1 << c for c in touched)
-        self.stats = statistics(self.pk, self.lengths, self.stats, moved, src, dst)
+        if scored is None:
+            self.stats = statistics(self.pk, self.lengths, self.stats, moved, src, dst)
+        else:
+            st = self.stats
+            cls = row_class[lo:hi]
+            new = []
+            for table, rows in zip(st[:3], batch[4:7]):
+                table = table.copy()
+                table[cls] = rows[lo:hi]
+                new.append(table)
+            self.stats = type(st)(*new, st.trans, st.start, st.end)
         self._before = None
         self.pk.starts, self.pk.classes = moved[0], moved[2]
         self.lengths = moved[1]
-        idx = np.array(sorted(touched))
-        st = self.stats
-        self.evidence[idx] = self.class_evidence(
-            st.counts[idx], st.sums[idx], st.sumsq[idx]
-        )
+        if scored is None:
+            idx = np.array(sorted(touched))
+            st = self.stats
+            self.evidence[idx] = self.class_evidence(
+                st.counts[idx], st.sums[idx], st.sumsq[idx], keep=idx
+            )
+        else:
+            # The other touched classes keep their statistics, and evidence.
+            self.evidence[cls] = batch[7][lo:hi]
+        self._rows = {}
         self._merged = {k: v for k, v in self._merged.items() if not (set(k) & touched)}
         # A cached shift stays valid when it reads none of the changed classes;
         # the classes reading a changed segment are in the move's `touched`.

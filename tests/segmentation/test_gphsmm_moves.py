@@ -1,6 +1,7 @@
 """The incremental class moves of the GP-HSMM against the brute-force search."""
 
 import copy
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -150,6 +151,137 @@ def test_compiled_evidence_batch_equals_gp_log_evidence():
     assert_allclose(
         got, log_evidence_stack(counts, sums, sumsq, kernel, 3.0), rtol=1e-12
     )
+
+
+def _row_by_row_evidence(counts, sums, sumsq, kernel, beta):
+    """``log_evidence_batch`` as first written, in Python: the Cholesky
+    factor and the solve row by row, each entry's terms in the order of t
+    (the reference of the compiled kernel's column-by-column factor)."""
+    n_features = sums.shape[2]
+    out = []
+    for c, sm, sq in zip(counts, sums, sumsq):
+        idx = np.flatnonzero(c > 0).tolist()
+        m = len(idx)
+        if m == 0:
+            out.append(0.0)
+            continue
+        chol = [[float(kernel[idx[u], idx[v]]) for v in range(u + 1)] for u in range(m)]
+        log_det = 0.0
+        for u in range(m):
+            chol[u][u] += 1.0 / (beta * c[idx[u]])
+            for v in range(u + 1):
+                s = chol[u][v]
+                for t in range(v):
+                    s -= chol[u][t] * chol[v][t]
+                if u == v:
+                    chol[u][u] = math.sqrt(s)
+                    log_det += 2.0 * math.log(chol[u][u])
+                else:
+                    chol[u][v] = s / chol[v][v]
+        quad = 0.0
+        for d in range(n_features):
+            z = []
+            for u in range(m):
+                s = sm[idx[u], d] / c[idx[u]]
+                for t in range(u):
+                    s -= chol[u][t] * z[t]
+                z.append(s / chol[u][u])
+                quad += z[u] * z[u]
+        within, scatter = 0.0, 0.0
+        log_noise = math.log(2.0 * math.pi / beta)
+        for u in range(m):
+            n_u = c[idx[u]]
+            mean_sq = 0.0
+            for d in range(n_features):
+                mu = sm[idx[u], d] / n_u
+                mean_sq += mu * mu
+            sc = sq[idx[u]] - n_u * mean_sq
+            if sc > 0.0:
+                scatter += sc
+            within += -0.5 * n_features * (
+                n_u - 1.0
+            ) * log_noise - 0.5 * n_features * math.log(n_u)
+        value = (
+            -0.5 * (quad + n_features * (log_det + m * math.log(2.0 * math.pi)))
+            + within
+        )
+        out.append(value - 0.5 * beta * scatter)
+    return np.array(out)
+
+
+@pytest.mark.kernels
+def test_compiled_evidence_batch_equals_row_by_row_to_the_last_bit():
+    """The column-by-column factor (four rows at once) changes the order in
+    which entries are computed, not the arithmetic of any entry: the same
+    bits as the row-by-row factorisation, at sizes around the block of four."""
+    from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
+
+    rng = np.random.default_rng(7)
+    for n_index, n_features in ((1, 1), (5, 2), (11, 1), (40, 3)):
+        kernel = index_kernel(n_index, [1.0, 1.0, 0.0, 16.0 / n_index**2])
+        counts = rng.integers(0, 5, size=(6, n_index)).astype(float)
+        counts[1] = 0.0  # an empty class
+        counts[2] = rng.integers(1, 5, size=n_index)  # every index seen
+        sums = rng.normal(size=(6, n_index, n_features)) * counts[:, :, None]
+        sumsq = (sums**2).sum(axis=2) / np.maximum(counts, 1) + counts
+        got = log_evidence_batch(counts, sums, sumsq, kernel, 5.0)
+        want = _row_by_row_evidence(counts, sums, sumsq, kernel, 5.0)
+        assert np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
+@pytest.mark.kernels
+@pytest.mark.parametrize("seed", [0, 2])
+def test_shifted_rows_from_kept_factors_equal_a_fresh_factor(units_task, seed):
+    """A shifted row started from a kept Cholesky factor (its class's, or one
+    of other counts: the factor of the state before a move) has the evidence
+    of a fresh factorisation to the last bit, and does start from it (a
+    spoilt factor changes some rows)."""
+    from sksew.segmentation._gphsmm_moves_kernels import (
+        empty_factors,
+        log_evidence_batch,
+        log_evidence_factored,
+    )
+
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain)
+    kernel, beta = chain.kernel, float(chain.beta)
+    before = search.stats
+    n_classes, n_index = before.counts.shape
+    factors = empty_factors(n_classes, n_index)
+    keep = np.arange(n_classes)
+    classes = log_evidence_factored(
+        before.counts, before.sums, before.sumsq, kernel, beta,
+        np.full(n_classes, -1), keep, *factors,
+    )  # fmt: skip
+    assert np.array_equal(
+        classes.view(np.uint64),
+        log_evidence_batch(before.counts, before.sums, before.sumsq, kernel, beta).view(
+            np.uint64
+        ),
+    )
+    n_reused = 0
+    for step in range(2):
+        used = np.unique(search.pk.classes)
+        srcs = np.repeat(used, 4).astype(np.int64)
+        deltas = np.tile(np.array([-2, -1, 1, 2]), len(used)).astype(np.int64)
+        rows = search._shift_rows(srcs, deltas, compiled=False)
+        row_class = rows[7].astype(np.int64)
+        counts, sums, sumsq = rows[-1]
+        want = log_evidence_batch(counts, sums, sumsq, kernel, beta)
+        none = np.full(len(row_class), -1)
+        got = log_evidence_factored(
+            counts, sums, sumsq, kernel, beta, row_class, none, *factors
+        )
+        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+        spoilt = (factors[0] * 1.5, *factors[1:])
+        other = log_evidence_factored(
+            counts, sums, sumsq, kernel, beta, row_class, none, *spoilt
+        )
+        n_reused += np.count_nonzero(other != want)
+        # The next state's rows start from these factors, of other counts.
+        key, _ = search.best(-np.inf)
+        search.apply(key, chain._candidate_stats)
+    assert n_reused > 0
 
 
 @pytest.mark.parametrize("n_classes", [5, 63, 64, 130])
@@ -315,6 +447,64 @@ def test_compiled_shift_rows_equal_numpy_to_the_last_bit(units_task, seed):
         assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
 
 
+@pytest.mark.parametrize("seed", [0, 2])
+def test_shift_rows_equal_the_moved_statistics_to_the_last_bit(units_task, seed):
+    """Each row of every shift is the statistics the chain's own update gives
+    that class once the shift is made (``_candidate_stats``), bit for bit:
+    the rows are summed as the move itself sums them."""
+    chain = _chain(units_task, seed, n_classes=6)
+    search = _search(chain)
+    pk, lengths, stats = search.pk, search.lengths, search.stats
+    classes = np.unique(pk.classes)
+    srcs = np.repeat(classes, 4).astype(np.int64)
+    deltas = np.tile(np.array([-2, -1, 1, 2]), len(classes)).astype(np.int64)
+    rows = search._shift_rows(srcs, deltas, compiled=False)
+    found, row_base, row_class = rows[2], rows[6], rows[7]
+    counts, sums, sumsq = rows[-1]
+    n_checked = 0
+    for b in np.flatnonzero(found):
+        src, delta = int(srcs[b]), int(deltas[b])
+        moved = pk.moved(src, src, delta, lengths)
+        after = chain._candidate_stats(pk, lengths, stats, moved, src, src)
+        for r in np.flatnonzero(row_base == b):
+            c = row_class[r]
+            for got, want in ((counts, after.counts), (sums, after.sums)):
+                assert np.array_equal(got[r].view(np.uint64), want[c].view(np.uint64))
+            assert np.array_equal(
+                sumsq[r].view(np.uint64), after.sumsq[c].view(np.uint64)
+            )
+            n_checked += 1
+    assert n_checked > len(classes)  # the predecessors' rows too
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_shift_applied_from_its_rows_equals_the_full_update(units_task, seed):
+    """A pure shift scored in the current state is applied from the rows it
+    was scored on (segments, statistics, evidence): the same state, bit for
+    bit, as the chain's own update with the evidence recomputed."""
+    chain = _chain(units_task, seed, n_classes=6)
+    reused, full = _search(chain), _search(chain)
+    n_reused = 0
+    for _ in range(6):
+        key, _ = reused.best(-np.inf)
+        assert full.best(-np.inf)[0] == key
+        n_reused += key in reused._rows
+        full._rows = {}  # the full path: moved, _candidate_stats, evidence
+        reused.apply(key, chain._candidate_stats)
+        full.apply(key, chain._candidate_stats)
+        for got, want in zip(
+            (reused.pk.starts, reused.pk.classes, reused.lengths, *reused.stats),
+            (full.pk.starts, full.pk.classes, full.lengths, *full.stats),
+        ):
+            assert np.array_equal(got, want)
+        for got, want in zip(reused.stats[:3], full.stats[:3]):
+            assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+        assert np.array_equal(
+            reused.evidence.view(np.uint64), full.evidence.view(np.uint64)
+        )
+    assert n_reused > 0
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_merge_and_shift_gains_from_the_shared_shift(units_task, seed):
     """Every merge-and-shift gain, built from its ``(src, delta)`` shift, to
@@ -422,6 +612,45 @@ def test_pruned_search_takes_the_moves_of_the_exhaustive_one(
         assert gain == pytest.approx(every[best_key], rel=1e-12, abs=1e-9)
         search.apply(key, chain._candidate_stats)
     assert n_unscored > 0
+
+
+@pytest.mark.parametrize("seed, n_classes", [(1, 5), (2, 8)])
+def test_pure_merges_left_out_cannot_matter(units_task, seed, n_classes):
+    """The pure merges ``gains(floor)`` leaves unsolved are below the floor
+    and below every pure merge ranked for its merge-and-shift variants (the
+    best ``max(N_SHIFT_PAIRS, L)`` of the exhaustive search are all solved),
+    round by round; some are left out."""
+    chain = _chain(units_task, seed, n_classes=n_classes)
+    search = _search(chain, n_shift_pairs=N_SHIFT_PAIRS)
+    n_left, n_ranked_cases = 0, 0
+    for _ in range(6):
+        threshold = 1e-9
+        every = copy.deepcopy(search).gains()
+        pruned = copy.deepcopy(search).gains(floor=threshold)
+        merges = {k: g for k, g in every.items() if k[2] == 0 and k[0] != k[1]}
+        n_used = int(np.count_nonzero(search.stats.counts.sum(axis=1) > 0))
+        n_top = max(N_SHIFT_PAIRS, n_used)
+        ranked = sorted(merges, key=lambda k: (-merges[k], k[0], k[1]))[:n_top]
+        n_ranked_cases += len(merges) > n_top
+        if len(merges) > n_top:
+            assert set(ranked) <= set(pruned)
+            # Even above every gain, the ranked pairs are solved.
+            assert set(ranked) <= set(copy.deepcopy(search).gains(floor=np.inf))
+        left = set(merges) - set(pruned)
+        best = max([threshold, *pruned.values()])
+        for key in left:
+            assert merges[key] < best
+            if len(merges) > n_top:
+                assert merges[key] < merges[ranked[-1]]
+        for key, gain in pruned.items():
+            assert gain == pytest.approx(every[key], rel=1e-12, abs=1e-9)
+        n_left += len(left)
+        key, _ = search.best(threshold)
+        if key is None:
+            break
+        search.apply(key, chain._candidate_stats)
+    assert n_left > 0
+    assert n_ranked_cases > 0 or n_classes <= 5
 
 
 # -- split moves ----------------------------------------------------------------
