@@ -328,16 +328,7 @@ class MoveSearch:
         self.compiled = (
             stats.counts.shape[1] > COMPILED_ABOVE[0] or n_used > COMPILED_ABOVE[1]
         )
-        # The classes' Cholesky factors, which the shifted rows start from
-        # (compiled only; see log_evidence_factored).
-        self._factors = None
-        if self.compiled:
-            from sksew.segmentation._gphsmm_moves_kernels import empty_factors
-
-            self._factors = empty_factors(*stats.counts.shape)
-        self.evidence = self.class_evidence(
-            stats.counts, stats.sums, stats.sumsq, keep=np.arange(self.n_classes)
-        )
+        self.evidence = self.class_evidence(stats.counts, stats.sums, stats.sumsq)
         self._merged = {}  # (x, y), x < y -> evidence of the pooled class
         # (dst, src, delta) -> (gain without counts, classes read as a bit mask)
         self._shifts = {}
@@ -389,22 +380,10 @@ class MoveSearch:
             # Another evidence routine: the same values only to rounding.
             same[:] = False
         changed = np.flatnonzero(~same)
-        new._factors = None
-        if new.compiled:
-            from sksew.segmentation._gphsmm_moves_kernels import empty_factors
-
-            new._factors = (
-                tuple(a.copy() for a in self._factors)
-                if self._factors is not None
-                else empty_factors(*stats.counts.shape)
-            )
         new.evidence = self.evidence.copy()
         if changed.size:
             new.evidence[changed] = new.class_evidence(
-                stats.counts[changed],
-                stats.sums[changed],
-                stats.sumsq[changed],
-                keep=changed,
+                stats.counts[changed], stats.sums[changed], stats.sumsq[changed]
             )
         touched = set(changed.tolist())
         mask = sum(1 << c for c in touched)
@@ -427,33 +406,23 @@ class MoveSearch:
             )
         return self._count_gain[1]
 
-    def class_evidence(self, counts, sums, sumsq, start=None, keep=None):
+    def class_evidence(self, counts, sums, sumsq):
         """GP log evidence of each row of per-index statistics (one class each),
-        compiled above ``COMPILED_ABOVE``, in NumPy below.
+        compiled above ``COMPILED_ABOVE``, in NumPy below."""
+        if self.compiled:
+            # numba is imported with the first compiled batch, not with the estimator
+            from sksew.segmentation._gphsmm_moves_kernels import log_evidence_batch
 
-        Compiled, row ``r`` starts its Cholesky factor from the kept factor
-        of class ``start[r]`` where their Gram matrices agree, and with
-        `keep` its factor is kept as class ``keep[r]``'s
-        (:func:`~sksew.segmentation._gphsmm_moves_kernels.log_evidence_factored`:
-        the same values to the last bit either way)."""
-        args = (
+            evidence = log_evidence_batch
+        else:
+            evidence = log_evidence_stack
+        return evidence(
             np.ascontiguousarray(counts),
             np.ascontiguousarray(sums),
             np.ascontiguousarray(sumsq),
             self.chain.kernel,
             float(self.chain.beta),
         )
-        if not self.compiled:
-            return log_evidence_stack(*args)
-        # numba is imported with the first compiled batch, not with the estimator
-        from sksew.segmentation._gphsmm_moves_kernels import log_evidence_factored
-
-        def slots(which):
-            if which is None:
-                return np.full(len(args[0]), -1, dtype=np.int64)
-            return np.ascontiguousarray(which, dtype=np.int64)
-
-        return log_evidence_factored(*args, slots(start), slots(keep), *self._factors)
 
     # -- candidates -------------------------------------------------------------
     def merge_evidence(self, active):
@@ -656,8 +625,7 @@ class MoveSearch:
         free = changed & pk.free[None, :]
         length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
         length_gain = length_gain.sum(axis=1)
-        # Each row's factor starts from its class's (the same bits).
-        values = self.class_evidence(counts, sums, sumsq, start=row_class)
+        values = self.class_evidence(counts, sums, sumsq)
         change = values - self.evidence[row_class]
         # What apply needs of a pure shift scored here: its segments, its
         # rows (the chain's own update of those classes, to the last bit)
@@ -1009,7 +977,7 @@ class MoveSearch:
             idx = np.array(sorted(touched))
             st = self.stats
             self.evidence[idx] = self.class_evidence(
-                st.counts[idx], st.sums[idx], st.sumsq[idx], keep=idx
+                st.counts[idx], st.sums[idx], st.sumsq[idx]
             )
         else:
             # The other touched classes keep their statistics, and evidence.

@@ -3,14 +3,11 @@
 Kernels compiled on their first call (``cache=True``), nothing at import;
 the moves call them above ``_gphsmm_moves.COMPILED_ABOVE`` only:
 
-* :func:`log_evidence_factored` (and :func:`log_evidence_batch`, the same
-  kernel without factors kept) computes exactly what
+* :func:`log_evidence_batch` computes exactly what
   :func:`sksew.segmentation._gp.gp_log_evidence` computes, for a stack of
   per-class statistics at once, without the per-call overhead of SciPy's
   LAPACK wrappers (which dominates at the sizes of the moves: a few dozen
-  indices); it keeps the classes' Cholesky factors, and a shifted row, whose
-  counts are its class's below the first index a moved segment's end reaches,
-  starts from its class's factor there (the same bits);
+  indices);
 * :func:`pooled_bound_batch` is
   :func:`sksew.segmentation._gphsmm_moves.pooled_evidence_bound` for rows
   picked by index from the shifted statistics (no gathered copies of the
@@ -30,64 +27,41 @@ from numba import njit
 
 __all__ = [
     "align_cuts_batch",
-    "empty_factors",
     "log_evidence_batch",
-    "log_evidence_factored",
     "pooled_bound_batch",
     "shifted_segments",
 ]
 
 
 @njit(cache=True, nogil=True)
-def log_evidence_factored(
-    counts, sums, sumsq, kernel, beta, src, dst,
-    fac, fac_idx, fac_m, fac_logdet, fac_counts,
-):  # fmt: skip
-    """GP log evidence of each of a stack of classes, reusing and keeping
-    Cholesky factors.
-
-    Row ``j``'s factor starts from the factor in slot ``src[j]`` (if ``>= 0``)
-    wherever that one's Gram matrix is the row's: below the first index
-    ``i`` where the row's counts differ from ``fac_counts[src[j]]``, the
-    leading block, and for every later index both have, its entries in those
-    leading columns (an entry in column ``v`` reads the diagonal only up to
-    ``v``); the rest is factored as without. Every entry is
-    :func:`log_evidence_batch`'s to the last bit. With ``dst[j] >= 0`` the
-    row's factor, indices, running log determinant and counts are written to
-    that slot (``fac_m`` -1 where the Gram matrix is not positive definite).
+def log_evidence_batch(counts, sums, sumsq, kernel, beta):
+    """GP log evidence of each of a stack of classes.
 
     Parameters
     ----------
-    counts, sums, sumsq, kernel, beta
-        As for :func:`log_evidence_batch`.
-    src, dst : ndarray of shape (n,)
-        Slot of each row's starting factor and of its own factor, or -1.
-    fac : ndarray of shape (S, K, K)
-        Lower Cholesky factors, one per slot (the leading ``fac_m`` rows).
-    fac_idx : ndarray of shape (S, K)
-        The indices with frames of each factor, in order.
-    fac_m : ndarray of shape (S,)
-        How many (0 for none, -1 for a slot without a factor).
-    fac_logdet : ndarray of shape (S, K)
-        The log determinant summed over the first ``v + 1`` columns, as the
-        factorisation sums it.
-    fac_counts : ndarray of shape (S, K)
-        The counts each factor is of.
+    counts : ndarray of shape (n, K)
+        Frames at each within-segment index, one row per class (or candidate).
+    sums : ndarray of shape (n, K, D)
+        Sum of those frames.
+    sumsq : ndarray of shape (n, K)
+        Sum over frames and features of the squared values.
+    kernel : ndarray of shape (K, K)
+        Kernel matrix over the indices.
+    beta : float
+        Noise precision.
 
     Returns
     -------
     log_evidence : ndarray of shape (n,)
-        As :func:`log_evidence_batch`'s.
+        ``gp_log_evidence`` of every row (0 for a row without frames, NaN if
+        the Gram matrix is not positive definite).
     """
     n, K = counts.shape
     D = sums.shape[2]
     out = np.zeros(n)
     chol = np.empty((K, K))
     idx = np.empty(K, dtype=np.int64)
-    pos = np.empty(K, dtype=np.int64)
-    have = np.empty(K, dtype=np.bool_)
     z = np.empty(K)
-    running = np.empty(K)
     log_2pi = np.log(2.0 * np.pi)
     log_noise = np.log(2.0 * np.pi / beta)
     for j in range(n):
@@ -96,63 +70,22 @@ def log_evidence_factored(
             if counts[j, i] > 0:
                 idx[m] = i
                 m += 1
-        d_slot = dst[j]
         if m == 0:
-            if d_slot >= 0:
-                fac_m[d_slot] = 0
             continue
-        # The leading block a factor of the same counts there gives.
-        u0 = 0
-        s_slot = src[j]
-        if s_slot >= 0 and fac_m[s_slot] > 0:
-            for i in range(K):
-                if counts[j, i] != fac_counts[s_slot, i]:
-                    break
-                if counts[j, i] > 0:
-                    u0 += 1
         for u in range(m):
-            have[u] = u < u0
-        if u0 > 0:
-            base = fac[s_slot]
-            m_old = fac_m[s_slot]
-            for i in range(K):
-                pos[i] = -1
-            for u in range(m_old):
-                pos[fac_idx[s_slot, u]] = u
-            for u in range(u0):
-                for v in range(u + 1):
-                    chol[u, v] = base[u, v]
-            for u in range(u0, m):
-                p = pos[idx[u]]
-                if p >= 0:
-                    for v in range(u0):
-                        chol[u, v] = base[p, v]
-                    have[u] = True
-        for u in range(m):
-            lo = u0 if have[u] else 0
-            for v in range(lo, u + 1):
+            for v in range(u + 1):
                 chol[u, v] = kernel[idx[u], idx[v]]
-            if u >= u0 or not have[u]:
-                chol[u, u] += 1.0 / (beta * counts[j, idx[u]])
+            chol[u, u] += 1.0 / (beta * counts[j, idx[u]])
+        # The Cholesky factor column by column (left-looking), four rows of a
+        # column at once: four independent sums where one sum's chain of
+        # subtractions set the pace. Entry (u, v) is still
+        # (G[u, v] - sum_{t < v} L[u, t] L[v, t]) / L[v, v] with the terms
+        # taken in the order of t, so every entry, and the result, is the
+        # row-by-row factorisation's to the last bit (tested).
         log_det = 0.0
-        if u0 > 0:
-            log_det = fac_logdet[s_slot, u0 - 1]
-            for v in range(u0):
-                running[v] = fac_logdet[s_slot, v]
         ok = True
         for v in range(m):
             rv = chol[v]
-            if v < u0:
-                # Rows without the prefix: their entry of column v.
-                diag = rv[v]
-                for u in range(u0, m):
-                    if not have[u]:
-                        r0 = chol[u]
-                        s0 = r0[v]
-                        for t in range(v):
-                            s0 -= r0[t] * rv[t]
-                        r0[v] = s0 / diag
-                continue
             s = rv[v]
             for t in range(v):
                 s -= rv[t] * rv[t]
@@ -162,7 +95,6 @@ def log_evidence_factored(
             diag = np.sqrt(s)
             rv[v] = diag
             log_det += 2.0 * np.log(diag)
-            running[v] = log_det
             u = v + 1
             while u + 4 <= m:
                 r0 = chol[u]
@@ -193,18 +125,7 @@ def log_evidence_factored(
                 u += 1
         if not ok:
             out[j] = np.nan
-            if d_slot >= 0:
-                fac_m[d_slot] = -1
             continue
-        if d_slot >= 0:
-            for u in range(m):
-                for v in range(u + 1):
-                    fac[d_slot, u, v] = chol[u, v]
-                fac_idx[d_slot, u] = idx[u]
-                fac_logdet[d_slot, u] = running[u]
-            for i in range(K):
-                fac_counts[d_slot, i] = counts[j, i]
-            fac_m[d_slot] = m
         quad = 0.0
         for d in range(D):
             for u in range(m):
@@ -228,49 +149,6 @@ def log_evidence_factored(
         out[j] = -0.5 * (quad + D * (log_det + m * log_2pi)) + within
         out[j] -= 0.5 * beta * scatter
     return out
-
-
-def log_evidence_batch(counts, sums, sumsq, kernel, beta):
-    """GP log evidence of each of a stack of classes.
-
-    :func:`log_evidence_factored` without factors kept or reused (one
-    compiled kernel for both).
-
-    Parameters
-    ----------
-    counts : ndarray of shape (n, K)
-        Frames at each within-segment index, one row per class (or candidate).
-    sums : ndarray of shape (n, K, D)
-        Sum of those frames.
-    sumsq : ndarray of shape (n, K)
-        Sum over frames and features of the squared values.
-    kernel : ndarray of shape (K, K)
-        Kernel matrix over the indices.
-    beta : float
-        Noise precision.
-
-    Returns
-    -------
-    log_evidence : ndarray of shape (n,)
-        ``gp_log_evidence`` of every row (0 for a row without frames, NaN if
-        the Gram matrix is not positive definite).
-    """
-    none = np.full(counts.shape[0], -1, dtype=np.int64)
-    return log_evidence_factored(
-        counts, sums, sumsq, kernel, beta, none, none, *empty_factors(0, 1)
-    )
-
-
-def empty_factors(n_slots, n_index):
-    """Factor slots for :func:`log_evidence_factored`, none filled:
-    ``(fac, fac_idx, fac_m, fac_logdet, fac_counts)``."""
-    return (
-        np.empty((n_slots, n_index, n_index)),
-        np.empty((n_slots, n_index), dtype=np.int64),
-        np.full(n_slots, -1, dtype=np.int64),
-        np.empty((n_slots, n_index)),
-        np.empty((n_slots, n_index)),
-    )
 
 
 @njit(cache=True, nogil=True)

@@ -229,61 +229,6 @@ def test_compiled_evidence_batch_equals_row_by_row_to_the_last_bit():
         assert np.array_equal(got.view(np.int64), want.view(np.int64))
 
 
-@pytest.mark.kernels
-@pytest.mark.parametrize("seed", [0, 2])
-def test_shifted_rows_from_kept_factors_equal_a_fresh_factor(units_task, seed):
-    """A shifted row started from a kept Cholesky factor (its class's, or one
-    of other counts: the factor of the state before a move) has the evidence
-    of a fresh factorisation to the last bit, and does start from it (a
-    spoilt factor changes some rows)."""
-    from sksew.segmentation._gphsmm_moves_kernels import (
-        empty_factors,
-        log_evidence_batch,
-        log_evidence_factored,
-    )
-
-    chain = _chain(units_task, seed, n_classes=6)
-    search = _search(chain)
-    kernel, beta = chain.kernel, float(chain.beta)
-    before = search.stats
-    n_classes, n_index = before.counts.shape
-    factors = empty_factors(n_classes, n_index)
-    keep = np.arange(n_classes)
-    classes = log_evidence_factored(
-        before.counts, before.sums, before.sumsq, kernel, beta,
-        np.full(n_classes, -1), keep, *factors,
-    )  # fmt: skip
-    assert np.array_equal(
-        classes.view(np.uint64),
-        log_evidence_batch(before.counts, before.sums, before.sumsq, kernel, beta).view(
-            np.uint64
-        ),
-    )
-    n_reused = 0
-    for step in range(2):
-        used = np.unique(search.pk.classes)
-        srcs = np.repeat(used, 4).astype(np.int64)
-        deltas = np.tile(np.array([-2, -1, 1, 2]), len(used)).astype(np.int64)
-        rows = search._shift_rows(srcs, deltas, compiled=False)
-        row_class = rows[7].astype(np.int64)
-        counts, sums, sumsq = rows[-1]
-        want = log_evidence_batch(counts, sums, sumsq, kernel, beta)
-        none = np.full(len(row_class), -1)
-        got = log_evidence_factored(
-            counts, sums, sumsq, kernel, beta, row_class, none, *factors
-        )
-        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
-        spoilt = (factors[0] * 1.5, *factors[1:])
-        other = log_evidence_factored(
-            counts, sums, sumsq, kernel, beta, row_class, none, *spoilt
-        )
-        n_reused += np.count_nonzero(other != want)
-        # The next state's rows start from these factors, of other counts.
-        key, _ = search.best(-np.inf)
-        search.apply(key, chain._candidate_stats)
-    assert n_reused > 0
-
-
 @pytest.mark.parametrize("n_classes", [5, 63, 64, 130])
 def test_class_masks_are_the_sets_of_classes(n_classes):
     """The dependency masks of the moves: bit ``c`` of row ``r`` set exactly
