@@ -66,10 +66,12 @@ every shift is scored again the next round (a row-level memo of the shifts'
 rows, compared bit for bit, found 10-50 % of them unchanged at 5-20 classes
 but cost about what it saved). What a round costs is then the exact GP
 evidence of a few dozen shifted rows (about a third of the moves at 5 classes)
-and the Python around them. So the compiled evidence keeps the classes'
-Cholesky factors, and a shifted row starts from its class's where their Gram
-matrices agree (``log_evidence_factored``: the same bits), and a pure shift
-scored in the current state is applied from the rows it was scored on.
+and the Python around them. So the compiled evidence factors four rows of
+a column at a time, and a pure shift scored in the current state is applied
+from the rows it was scored on. (Keeping the classes' Cholesky factors, so
+that a shifted row starts from its class's, saved a further 7-10 % of the
+moves but made the evidence kernel's cold compilation 4.3-4.5 s instead of
+2.4-2.7 s, paid by the first fit of any real take: not kept.)
 """
 
 import numpy as np
