@@ -169,9 +169,10 @@ def refine_change_points(Z, edges, window, min_size, min_gain=0.0, reach=None):
     min_gain : float, default=0.0
         Least decrease of the kernel cost that moves a change point.
     reach : int, default=None
-        Frames compared on either side of a change point; ``None`` means
-        ``4 * window``. The kernel cost compares the distributions of the
-        frames on the two sides, which a few units per side estimate poorly.
+        Frames compared on either side of a change point (at least
+        ``window + 1``); ``None`` means ``4 * window``. The kernel cost
+        compares the distributions of the frames on the two sides, which a
+        few units per side estimate poorly.
 
     Returns
     -------
@@ -182,7 +183,8 @@ def refine_change_points(Z, edges, window, min_size, min_gain=0.0, reach=None):
     min_size = max(1, int(min_size))
     if window <= 0:
         return edges
-    reach = 4 * window if reach is None else max(int(reach), window)
+    # at least one frame beyond the split's range on either side
+    reach = 4 * window if reach is None else max(int(reach), window + 1)
     for j in range(1, edges.size - 1):
         b = int(edges[j])
         lo = max(int(edges[j - 1]), b - reach)

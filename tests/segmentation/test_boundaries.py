@@ -1,5 +1,7 @@
 """Regime boundary refinement: kernel change-point split against brute force."""
 
+import warnings
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
@@ -73,7 +75,7 @@ def test_refine_keeps_window_and_min_size():
     assert_array_equal(refine_change_points(Z, [0, 200], 10, 1), [0, 200])
 
 
-@pytest.mark.parametrize("reach", [None, 12, 40])
+@pytest.mark.parametrize("reach", [None, 11, 40])
 def test_refine_compares_the_frames_within_reach(reach):
     # The move is the best split of the frames within `reach` (default four
     # windows) on either side, clipped to the neighbouring change points.
@@ -100,6 +102,15 @@ def test_refine_compares_the_frames_within_reach(reach):
         narrow = refine_change_points(Z, [0, 80, b, 130, 200], window, 1, reach=20)
         assert_array_equal(clipped, wide)
         assert not np.array_equal(clipped, narrow)
+
+
+def test_refine_reach_is_at_least_one_frame_beyond_the_window():
+    rng = np.random.default_rng(6)
+    Z = np.r_[rng.normal(0, 1, (90, 2)), rng.normal(2, 1, (110, 2))]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no 0 / 0 from an empty side
+        short = refine_change_points(Z, [0, 100, 200], 10, 1, reach=3)
+    assert_array_equal(short, refine_change_points(Z, [0, 100, 200], 10, 1, reach=11))
 
 
 def test_refine_leaves_its_input_alone_and_is_deterministic():
