@@ -242,24 +242,9 @@ def _dtw_rows(a, bt, off, m, c0, c1, radius, ub, tail, prev, curr, cbuf):
                 if nps < 0:
                     nps = j
                 npe = j
-        j = jmid + 1
-        if j == j0:
-            j += 1  # the first column was already the one right of pe
-        elif j <= hi:
-            v = cbuf[j] + min(left, prev[j - 1])
-            curr[j] = v
-            left = v
-            if v <= thr:
-                if nps < 0:
-                    nps = j
-                npe = j
-            j += 1
-        while j <= hi and left <= thr:
-            left = _cell_cost(a, i, bt, off + j, c0, c1) + left
-            curr[j] = left
-            if left <= thr:
-                npe = j
-            j += 1
+        nps, npe = _row_end(
+            a, i, bt, off, c0, c1, hi, thr, prev, curr, cbuf, j0, jmid, left, nps, npe
+        )
         if nps < 0:
             return inf
         ps = nps
