@@ -175,9 +175,10 @@ def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None
 _SMALL_CELLS = 1 << 19
 
 
-def _small_search(xo, yo):
-    """Whether packed X against packed Y is small enough for :func:`_cdist_rows`."""
-    return float(xo[-1] - xo[0]) * float(yo[-1] - yo[0]) <= _SMALL_CELLS
+def _small_search(x_frames, y_frames):
+    """Whether X against Y, of these summed lengths, is small enough for
+    :func:`_cdist_rows`."""
+    return float(x_frames) * float(y_frames) <= _SMALL_CELLS
 
 
 def _cdist_rows(xv, xo, yt, yo, radius, frac, independent, upper, exclude=None):
@@ -296,7 +297,7 @@ def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
     0). Blocks are balanced by their number of cells. Small ones
     (:func:`_small_search`) in one call, pair by pair.
     """
-    if _small_search(xo, yo):
+    if _small_search(xo[-1] - xo[0], yo[-1] - yo[0]):
         yt = np.ascontiguousarray(yv.T)
         return _cdist_rows(xv, xo, yt, yo, radius, frac, independent, upper)
     chunks = _lane_chunks(yv, yo, upper)
@@ -649,7 +650,7 @@ def _nearest_template(
     _, tv, to, shared, max_len, total_len = packed
     if qlen is None:
         qlen = np.fromiter((q.shape[0] for q in queries), np.int64, nq)
-    if float(qlen.sum()) * total_len <= _SMALL_CELLS:
+    if _small_search(qlen.sum(), total_len):
         # Small: the full matrix (the same answers, compiles far less).
         qv, qo = pack_trials(queries, qlen)
         idx, cost = _nearest_small(
@@ -668,7 +669,7 @@ def _nearest_template(
         s = _pow2_scale([queries[i] for i in lost] + list(templates))
         qv, qo = pack_trials([queries[i] * s for i in lost])
         tv, to = pack_trials([t * s for t in templates])
-        if _small_search(qo, to):
+        if _small_search(qo[-1] - qo[0], to[-1] - to[0]):
             tvt = np.ascontiguousarray(tv.T)
             i2, c2 = _nearest_small(
                 qv, qo, tvt, to, radius, frac, independent, exclude[lost]

@@ -91,7 +91,7 @@ def test_the_search_is_small_by_its_number_of_cells(monkeypatch, n_queries, smal
     queries = [rng.normal(size=(40, 2)) for _ in range(n_queries)]
     _, qo = pack_trials(queries)
     _, to = pack_trials(templates)
-    assert _small_search(qo, to) is small
+    assert _small_search(qo[-1] - qo[0], to[-1] - to[0]) is small
     exclude = np.full(n_queries, -1, dtype=np.int64)
     _nearest_template(queries, templates, -1, 0.0, False, exclude, 1)
     assert bool(calls) is not small
