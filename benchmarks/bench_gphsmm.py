@@ -52,6 +52,7 @@ default fit.
 """
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
@@ -194,6 +195,40 @@ def _classes_model(n_classes, merge, max_length, sweeps):
     )
 
 
+@contextlib.contextmanager
+def _timed_sweeps():
+    """Thread CPU time of the chains' iterations, summed, in ``out[0]``.
+
+    An iteration of a chain is its sweep, the class moves after it (when
+    scheduled), the update of beta and the joint log probability
+    (``_run_chain_single_thread``); the set-up, the initialisation and the
+    final pass are left out.
+    """
+    from sksew.segmentation._gphsmm_gibbs import GibbsChain
+
+    out = [0.0]
+    names = ("sweep", "merge_classes", "update_beta", "log_joint")
+    originals = {name: getattr(GibbsChain, name) for name in names}
+
+    def timed(method):
+        def run(*args, **kwargs):
+            cpu = time.thread_time()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                out[0] += time.thread_time() - cpu
+
+        return run
+
+    for name, method in originals.items():
+        setattr(GibbsChain, name, timed(method))
+    try:
+        yield out
+    finally:
+        for name, method in originals.items():
+            setattr(GibbsChain, name, method)
+
+
 def run_classes(
     class_counts, sweeps, repeats, n_frames=1275, max_length=60, n_channels=1
 ):
@@ -203,14 +238,14 @@ def run_classes(
 
     def fit(n_classes, merge):
         model = _classes_model(n_classes, merge, max_length, sweeps)
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _timed_sweeps() as sweep_cpu:
             warnings.simplefilter("ignore")
             tic, cpu = time.perf_counter(), time.process_time()
             model.fit(trials)
             elapsed = time.perf_counter() - tic
             cpu = time.process_time() - cpu
         used = int(np.count_nonzero(model.class_counts_.sum(axis=1) > 0))
-        return elapsed, cpu, used
+        return elapsed, cpu, used, sweep_cpu[0] / model.n_iter_, model.n_iter_
 
     fit(3, True)  # compile the kernels
     rows = []
@@ -234,17 +269,28 @@ def run_classes(
         row["ratio_paired"] = statistics.median(
             a[1] / b[1] for a, b in zip(runs[True], runs[False])
         )
+        # The chains may stop after different numbers of sweeps: the cost of
+        # one sweep and what follows it (moves, beta, joint), CPU time.
+        for merge, name in ((True, "default"), (False, "merge_free")):
+            row[name + "_sweep"] = statistics.median(r[3] for r in runs[merge])
+            row[name + "_sweeps"] = statistics.median(r[4] for r in runs[merge])
+        row["ratio_sweep"] = row["default_sweep"] / row["merge_free_sweep"]
         rows.append(row)
         print(
             f"C={n_classes:2d} default {row['default']:.3f} s "
             f"({row['used']} classes used) | merge-free {row['merge_free']:.3f} s "
             f"({row['used_merge_free']} used) | ratio {row['ratio']:.2f} "
-            f"(CPU time {row['ratio_cpu']:.2f}, paired {row['ratio_paired']:.2f})",
+            f"(CPU time {row['ratio_cpu']:.2f}, paired {row['ratio_paired']:.2f}) "
+            f"| per sweep {1e3 * row['default_sweep']:.1f} ms over "
+            f"{row['default_sweeps']:g} sweeps, merge-free "
+            f"{1e3 * row['merge_free_sweep']:.1f} ms over "
+            f"{row['merge_free_sweeps']:g}: ratio {row['ratio_sweep']:.2f}",
             flush=True,
         )
     headers = ["n_classes", "default fit s", "classes used", "merge-free fit s",
                "classes used (merge-free)", "default / merge-free",
-               "same, CPU time", "paired, CPU time"]  # fmt: skip
+               "same, CPU time", "paired, CPU time", "sweeps",
+               "per sweep, CPU time"]  # fmt: skip
     cells = [headers] + [
         [
             str(r["C"]),
@@ -255,6 +301,8 @@ def run_classes(
             f"{r['ratio']:.2f}",
             f"{r['ratio_cpu']:.2f}",
             f"{r['ratio_paired']:.2f}",
+            f"{r['default_sweeps']:g} / {r['merge_free_sweeps']:g}",
+            f"{r['ratio_sweep']:.2f}",
         ]  # fmt: skip
         for r in rows
     ]
