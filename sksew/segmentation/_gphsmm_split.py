@@ -199,7 +199,12 @@ def _align_cuts_numpy(curves, mask, cuts, min_length, n_iter):
     lengths = mask.sum(axis=1)
     cuts = np.clip(cuts, min_length, np.maximum(lengths - min_length, min_length))
     m = np.arange(n_index)
-    rows = np.arange(n)[None, :, None]
+    # Frame j of a tail cut at c is curves[i, c + j]; with the curves zero
+    # past each segment's end and K zero frames more, those are one gather
+    # of rows of the flattened curves (c + j < 2K), and zero past the end.
+    padded = np.concatenate([curves, np.zeros_like(curves)], axis=1)
+    padded = padded.reshape(-1, curves.shape[2])
+    row_of = (2 * n_index) * np.arange(n)[None, :, None] + m
     # corr[s, i, m] = sum_j curves[i, m + j] . tail[s, j] is entry m + K - 1
     # of the linear convolution of curves[i] with tail[s] reversed; the
     # curves' transform is taken once, the sum over features made before the
@@ -211,11 +216,11 @@ def _align_cuts_numpy(curves, mask, cuts, min_length, n_iter):
     # Tail power: frames m .. l_i - 1 of segment i.
     rest = power_cum[np.arange(n), lengths][:, None] - power_cum[:, :n_index]
     t_len = lengths[:, None] - m  # tail length of a cut at m
+    tail_at = np.clip(t_len, 0, n_index)
     for _ in range(n_iter):
         head_mask = m < cuts[:, :, None]
         tail_mask = m < (lengths - cuts)[:, :, None]
-        tail_idx = np.minimum(cuts[:, :, None] + m, n_index - 1)
-        tails = curves[rows, tail_idx] * tail_mask[..., None]
+        tails = np.take(padded, row_of + cuts[:, :, None], axis=0)
         h_n, t_n = head_mask.sum(axis=1), tail_mask.sum(axis=1)
         head = np.einsum("snk,nkd->skd", head_mask.astype(float), curves)
         head /= np.maximum(h_n, 1)[:, :, None]
@@ -238,15 +243,7 @@ def _align_cuts_numpy(curves, mask, cuts, min_length, n_iter):
             "nfd,sfd->snf", spectrum, sp_fft.rfft(tail[:, ::-1], n_fft, axis=1)
         )
         corr = sp_fft.irfft(product, n_fft, axis=2)[..., n_index - 1 : 2 * n_index - 1]
-        tail_cost = (
-            rest[None]
-            + np.take_along_axis(
-                tail_power[:, None, :],
-                np.clip(t_len, 0, n_index)[None].repeat(len(cuts), axis=0),
-                axis=2,
-            )
-            - 2.0 * corr
-        )
+        tail_cost = rest[None] + tail_power[:, tail_at] - 2.0 * corr
         ok = (m >= min_length) & (t_len >= min_length)
         ok = ok[None] & (m <= h_max) & (t_len[None] <= t_max)
         cost = np.where(ok, head_cost + tail_cost, np.inf)
