@@ -278,10 +278,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     by up to a unit. With `boundary_window` ``w > 0`` each regime boundary
     ``b`` (in order, the earlier ones already moved) is moved to the single
     change point ``t``, ``|t - b| <= w``, that best splits the unit model's
-    features (standardised, smoothed positions, and velocities if used) of
-    the frames from ``b - 4w`` to ``b + 4w`` (clipped to the neighbouring
-    regime boundaries) into two segments under the Gaussian-kernel cost of
-    kernel change-point detection: each segment costs ``sum ||phi(z_i) -
+    standardised, smoothed positions (not its velocities) of the frames
+    from ``b - 4w`` to ``b + 4w`` (clipped to the neighbouring regime
+    boundaries) into two segments under the Gaussian-kernel cost of kernel
+    change-point detection: each segment costs ``sum ||phi(z_i) -
     mean phi||²`` in the kernel's feature space, the kernel width set by the
     median heuristic on those frames. The move is made only if it lowers the
     cost by more than ``log n`` (``n`` frames in the trial) below that of the
@@ -485,12 +485,15 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         """First frame of every regime run and the trial's end, refined."""
         out = []
         width = max(self.segmenter_.min_length_, self.min_regime_length_)
+        # The positions only: the velocities, high on both sides of the move
+        # between two activities, pull the split towards the hand's stops.
+        n_positions = self.segmenter_.n_channels_in_
         for (starts, lengths, _), reg, Z in zip(segs, regimes, features):
             first = np.flatnonzero(np.r_[True, reg[1:] != reg[:-1]])
             edges = np.r_[starts[first], starts[-1] + lengths[-1]].astype(np.int64)
             if first.size > 1 and self.boundary_window_:
                 edges = refine_change_points(
-                    Z,
+                    np.ascontiguousarray(Z[:, :n_positions]),
                     edges,
                     self.boundary_window_,
                     width,

@@ -349,6 +349,26 @@ def test_regime_boundaries_move_from_the_unit_boundary_to_the_change():
     assert seg.n_units.tolist() == [9, 11, 9, 11]  # the units are unchanged
 
 
+def test_regime_boundaries_are_placed_on_the_positions_not_the_velocities():
+    # A level change at frames 102 and 114; the second activity's fast
+    # oscillation (a change of the velocities, not of the level) starts a
+    # unit later. The refinement splits the positions: with the velocities
+    # in its cost the first boundary moved 6 frames towards the oscillation.
+    rng = np.random.default_rng(0)
+    t = np.arange(240)
+    X = []
+    for change in (102, 114):
+        x = np.where(t < change, 0.0, 1.0)
+        x = x + np.where(t >= change + 12, 0.3 * np.sin(2 * np.pi * t / 3), 0.0)
+        X.append(x + 0.05 * rng.normal(size=240))
+    units = _fixed_units().set_params(use_velocity=True)
+    model = RegimeSegmenter(2, segmenter=units, random_state=0).fit(X)
+    assert [boundaries_from_labels(lab)[0].tolist() for lab in model.labels_] == [
+        [102],
+        [114],
+    ]
+
+
 def test_zero_boundary_window_keeps_the_unit_boundaries():
     X = _step_trials()
     model = RegimeSegmenter(
