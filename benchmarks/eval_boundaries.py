@@ -21,9 +21,12 @@ Methods, with the settings the docs recommend for that kind of data:
   the number of activities / classes;
 * ``regimes``: :class:`~sksew.segmentation.RegimeSegmenter` over it, as the
   RegimeSegmenter section of ``docs/segmentation.rst`` shows (unit model
-  with ``use_velocity=False, variance_as_std=True, theta=(1, 1, 0, 0)``,
-  ``n_regimes`` = the number of activities, ``n_unit_models`` from
-  ``--unit-models``, 5 by default as the guide recommends);
+  ``split_classes=False``, on ``activities`` otherwise the GP-HSMM's own
+  settings, the velocity term included, and on ``tssb`` the TSSB rule's
+  ``use_velocity=False, variance_as_std=True, theta=(1, 1, 0, 0)``;
+  ``--unit-set`` changes them; ``n_regimes`` = the number of activities,
+  ``n_unit_models`` from ``--unit-models``, 5 by default as the guide
+  recommends);
 * ``binseg``: ruptures ``Binseg(model="rbf")`` on the standardised channels
   with the BIC-style penalty ``pen = d log(n)`` (``d`` channels, ``n``
   frames; the kernel cost is in units of the kernel's unit variance), and
@@ -55,6 +58,7 @@ Usage (one core; ``--regime-window`` chooses RegimeSegmenter's
 """
 
 import argparse
+import ast
 import math
 import sys
 import time
@@ -226,20 +230,20 @@ def _binseg(x, jump, n_bkps=None):
     return np.repeat(np.arange(len(bkps)), np.diff(np.r_[0, bkps]))
 
 
-def _fit_sksew(method, X, unit_params, n_classes, args, seed):
+def _fit_sksew(method, X, unit_params, n_classes, args, seed, unit_settings=None):
     from sklearn.exceptions import ConvergenceWarning
 
     from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 
+    unit_settings = unit_settings or {}
     if method == "units":
         model = GPHSMMSegmenter(n_classes, **unit_params, random_state=seed)
     else:
+        settings = {**unit_settings, **args.unit_set}
         unit = GPHSMMSegmenter(
             args.unit_classes * n_classes,
             **unit_params,
-            use_velocity=False,
-            variance_as_std=True,
-            theta=(1.0, 1.0, 0.0, 0.0),
+            **settings,
             split_classes=args.unit_splits,
         )
         extra = {}
@@ -273,7 +277,9 @@ def run_method(method, case, args, seed):
             for x, b in zip(X, boundaries_from_labels(y))
         ]
     n_classes = int(np.unique(np.concatenate(y)).size)
-    return _fit_sksew(method, X, case["unit_params"], n_classes, args, seed)
+    return _fit_sksew(
+        method, X, case["unit_params"], n_classes, args, seed, case["unit_settings"]
+    )
 
 
 # -- cases ---------------------------------------------------------------------
@@ -296,6 +302,9 @@ def activity_cases(args):
                 "mean_length": "1.2s",
                 "fs": args.fs,
             },
+            # The guide's regime unit model for motion capture: the GP-HSMM's
+            # own settings (the velocity term included).
+            "unit_settings": {},
             # scored on labels at 10 Hz, tolerance 1 s
             "score_index": lambda n: np.round(np.arange(0, n, step)).astype(int),
             "tolerance": 10,
@@ -327,6 +336,13 @@ def tssb_cases(args):
                 "X": [item["values"][:, None]],
                 "y": [item["labels"]],
                 "unit_params": params,
+                # eval_tssb.py's regime rule: no velocity term, the noise a
+                # standard deviation, no linear kernel term.
+                "unit_settings": {
+                    "use_velocity": False,
+                    "variance_as_std": True,
+                    "theta": (1.0, 1.0, 0.0, 0.0),
+                },
                 "score_index": lambda n: np.arange(n),
                 "tolerance": tol,
                 # change points searched every ``jump`` points, well inside it
@@ -367,6 +383,14 @@ def summary(stats, hits="hits"):
     return prec, rec, f1
 
 
+def _literal_setting(item):
+    """``"name=value"`` as ``(name, value)``, the value a Python literal."""
+    name, sep, value = item.partition("=")
+    if not sep:
+        raise SystemExit(f"--unit-set takes NAME=VALUE items; got {item!r}")
+    return name, ast.literal_eval(value)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("data_kind", choices=["activities", "tssb"])
@@ -400,6 +424,16 @@ def main(argv=None):
         help="regimes: the unit model's split_classes (default: off, as the "
         "guide's regime settings)",
     )
+    parser.add_argument(
+        "--unit-set",
+        nargs="*",
+        default=[],
+        metavar="NAME=VALUE",
+        help="regimes: unit model parameters in place of the guide's (the "
+        "GP-HSMM's defaults on activities; on tssb use_velocity=False "
+        "variance_as_std=True theta=(1,1,0,0)), as Python literals, e.g. "
+        "use_velocity=False theta=(1,1,0,0)",
+    )
     parser.add_argument("--series", nargs="*", default=None, help="TSSB series")
     parser.add_argument("--data", default=None, help="TSSB folder")
     parser.add_argument("--subjects", type=int, default=4)
@@ -407,6 +441,7 @@ def main(argv=None):
     parser.add_argument("--fs", type=float, default=30.0)
     parser.add_argument("--data-seed", type=int, default=0)
     args = parser.parse_args(argv)
+    args.unit_set = dict(_literal_setting(item) for item in args.unit_set)
 
     cases = activity_cases(args) if args.data_kind == "activities" else tssb_cases(args)
     totals = {}

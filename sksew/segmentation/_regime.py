@@ -20,7 +20,7 @@ from sksew.segmentation._regime_kernels import (
 )
 from sksew.utils._sklearn_compat import Interval, StrOptions, _fit_context
 from sksew.utils._time import DURATION_TYPES, duration_frames
-from sksew.utils._trials import restore_labels
+from sksew.utils._trials import carried_rate, restore_labels
 from sksew.utils._warnings import warn
 
 __all__ = ["RegimeSegmenter"]
@@ -31,6 +31,18 @@ _SWITCH_RANGE = (1e-6, 0.5)
 
 # Durations are turned into frames at the unit model's rate: messages name it.
 _UNIT_MODEL = "the unit model (RegimeSegmenter's segmenter)"
+# The default unit model's lengths on trials that carry their rate: the
+# primitives of human motion (a reach, a stride), as in the user guide.
+_UNIT_DURATIONS = {"min_length": "0.4s", "max_length": "2.5s", "mean_length": "1.2s"}
+
+
+def _default_unit_model(fs):
+    """The unit model of ``segmenter=None``: ``GPHSMMSegmenter(split_classes=
+    False)``, with the lengths of `_UNIT_DURATIONS` when the trials carry a
+    rate ``fs`` (else its lengths in frames)."""
+    if fs is None:
+        return GPHSMMSegmenter(split_classes=False)
+    return GPHSMMSegmenter(split_classes=False, **_UNIT_DURATIONS)
 
 
 def _transition_log_probs(n_regimes, switch):
@@ -162,8 +174,12 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         The unit model, cloned and fitted on `X`. ``None`` means
         ``GPHSMMSegmenter(split_classes=False)``: the split moves divide the
         unit classes anew in every unit model, which the regimes pay for (see
-        the user guide). Its `n_classes` is the number of unit classes;
-        its `random_state`, if ``None``, is drawn from `random_state`.
+        the user guide). On a :class:`~sksew.io.Trials` that carries its
+        rate, its unit lengths are those of human motion, as durations
+        (``min_length="0.4s", max_length="2.5s", mean_length="1.2s"``); on
+        other input, the GP-HSMM's defaults in frames. Its `n_classes` is the
+        number of unit classes; its `random_state`, if ``None``, is drawn
+        from `random_state`.
     switch_probability : float in (0, 1) or "auto", default="auto"
         Probability that the regime changes between two consecutive units;
         a change goes to any other regime with equal probability. ``"auto"``
@@ -401,7 +417,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         """
         rng = check_random_state(self.random_state)
         if self.segmenter is None:
-            base = GPHSMMSegmenter(split_classes=False)
+            base = _default_unit_model(carried_rate(X))
         else:
             base = clone(self.segmenter)
         if base.random_state is None:

@@ -12,6 +12,7 @@ from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils._param_validation import InvalidParameterError
 
+from sksew.io import Trials
 from sksew.metrics import boundaries_from_labels, covering_score, frame_accuracy_score
 from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 from sksew.segmentation._regime import _mutual_agreement, _transition_log_probs
@@ -367,6 +368,17 @@ def test_regime_boundaries_are_placed_on_the_positions_not_the_velocities():
         [102],
         [114],
     ]
+
+
+def test_default_unit_model_takes_durations_from_the_trials_rate():
+    X = _step_trials()
+    rated = RegimeSegmenter(2, random_state=0).fit(Trials(X, fs=10.0))
+    units = rated.segmenter_
+    assert (units.min_length_, units.max_length_, units.mean_length_) == (4, 25, 12)
+    assert not units.split_classes
+    plain = RegimeSegmenter(2, random_state=0).fit(X)
+    assert (plain.segmenter_.min_length_, plain.segmenter_.max_length_) == (3, 20)
+    assert RegimeSegmenter().get_params()["segmenter"] is None
 
 
 def test_zero_boundary_window_keeps_the_unit_boundaries():
