@@ -52,6 +52,7 @@ _BLOCK = 4096  # frames per block when interleaving asset columns
 _NA_VALUES = ["", "NA", "NaN", "nan"]
 _MAX_FRAME = 2**53  # frame numbers beyond it are not exact as float64
 _ON_TRUNCATED = ("warn", "raise")
+_TIME_ROUNDING = 0.001  # s: Motive 3 writes times rounded to 1 ms
 
 
 def _data_extent(raw, start):
@@ -368,11 +369,18 @@ def _check_metadata(header, frame, time, source, on_truncated):
         return
     steps = np.diff(frame)
     per_frame = np.median(np.diff(time) / steps)
-    if per_frame > 0 and abs(per_frame * rate - 1) > 0.01:
+    if not (per_frame > 0 and abs(per_frame * rate - 1) > 0.01):
+        return
+    # Motive 3 rounds times to 1 ms, so at 360 Hz the steps read 0.002 or
+    # 0.003 s and their median is 333 Hz: judge the rate by the times' slope
+    # over the whole take, allowing for that rounding of its two ends.
+    span = float(time[-1] - time[0])
+    per_frame = span / float(frame[-1] - frame[0])
+    if per_frame > 0 and abs(per_frame * rate - 1) > 0.01 + _TIME_ROUNDING / span:
         header.notes.append(
             f"{source}: the frame rate the metadata gives is {rate:g} Hz; the "
-            f"times advance at {1 / per_frame:.6g} frames per second (median). "
-            "attrs['fs'] keeps the metadata's rate."
+            f"times advance at {1 / per_frame:.6g} frames per second (from the "
+            "first frame to the last). attrs['fs'] keeps the metadata's rate."
         )
 
 

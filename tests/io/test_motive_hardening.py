@@ -164,6 +164,21 @@ def test_times_that_disagree_with_the_frame_rate_warn():
         _read(_text(rows))
 
 
+@pytest.mark.parametrize("fs", [120, 240, 360])
+def test_times_rounded_to_1_ms_as_motive_3_writes_them_do_not_warn(fs, recwarn):
+    # Motive 3 rounds times to 1 ms: at 360 Hz the steps read 0.002 or 0.003 s,
+    # whose median is 333 Hz, yet the times keep to 360 Hz over the take.
+    rows = [[str(i), f"{round(i / fs, 3):.6f}", "1", "2", "3"] for i in range(400)]
+    _read(_text(rows, **{"Export Frame Rate": f"{fs:.6f}"}))
+    assert not [w for w in recwarn if "frame rate" in str(w.message)]
+
+
+def test_times_at_another_rate_warn_even_when_rounded_to_1_ms():
+    rows = [[str(i), f"{round(i / 100, 3):.6f}", "1", "2", "3"] for i in range(400)]
+    with pytest.warns(UserWarning, match="gives is 120 Hz; the times advance at 100 "):
+        _read(_text(rows))
+
+
 def test_nan_spellings_of_r_and_motive_are_empty_cells():
     rows = _rows(4)
     rows[1][2:] = ["NA", "NaN", "nan"]

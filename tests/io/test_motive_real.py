@@ -4,6 +4,7 @@ The values below were read off the files with ``sed``/``awk`` (line numbers are
 1-based file lines), not produced by the reader.
 """
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +33,10 @@ def _row(df, frame, marker):
 
 def test_header_only_export_gives_empty_frame_and_counts_frames():
     path = _real("ha5dzs_v1.23_motive3_no_assets_header_only.csv")
-    with pytest.warns(UserWarning, match="no assets.*1353 frames"):
+    with pytest.warns(UserWarning, match="no assets.*1353 frames") as caught:
         df = read_motive(path)
+    # Times rounded to 1 ms (Motive 3) that keep to 360 Hz: no rate warning.
+    assert not [w for w in caught if "frame rate" in str(w.message)]
     assert len(df) == 0
     assert {"trial", "frame", "time", "marker", "x", "y", "z"} <= set(df.columns)
     assert df.attrs["n_frames"] == 1353
@@ -46,7 +49,11 @@ def test_header_only_export_gives_empty_frame_and_counts_frames():
 
 def test_unlabeled_360hz_mm_values_and_occlusion():
     path = _real("ha5dzs_v1.23_motive3_unlabeled_360hz_mm.csv")
-    df = read_motive(path)
+    with warnings.catch_warnings():
+        # Its times are rounded to 1 ms (steps of 2 or 3 ms) but keep to 360 Hz:
+        # no warning that they disagree with the frame rate.
+        warnings.simplefilter("error")
+        df = read_motive(path)
     names = [f"Unlabeled {i}" for i in range(1036, 1054)]
     assert list(df["marker"].cat.categories) == names
     assert len(df) == 1353 * 18
