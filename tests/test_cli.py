@@ -343,6 +343,45 @@ def test_classify_prints_the_predictions_as_csv(force_model):
     assert lines[1:] == [f"{p},{c}" for p, c in zip(paths, expected, strict=True)]
 
 
+def _header_only(path, target):
+    lines = path.read_text().splitlines(keepends=True)
+    end = next(i for i, line in enumerate(lines) if line.startswith("time_s,"))
+    target.write_text(
+        "".join(line for line in lines[: end + 1] if "n_samples" not in line)
+    )
+    return target
+
+
+def test_classify_refuses_a_log_with_a_header_only_before_printing(
+    force_model, tmp_path
+):
+    # It gives no trial: the predictions of the files after it were printed
+    # against the wrong file names before the command failed.
+    model, paths, _ = force_model
+    empty = _header_only(paths[0], tmp_path / "empty.csv")
+    result = sksew_cmd(
+        "classify", "--model", model, paths[1], empty, paths[2], "--sensors", "thumb"
+    )
+    assert_one_line_error(result, f"{empty}: holds no samples")
+
+
+def test_classify_names_the_file_without_the_chosen_sensor(force_model, tmp_path):
+    model, paths, _ = force_model
+    result = sksew_cmd("classify", "--model", model, paths[0], "--sensors", "ring")
+    assert_one_line_error(result, f"{paths[0]}: holds no samples of sensor(s) ['ring']")
+
+
+def test_classify_prints_each_file_with_its_own_prediction(force_model):
+    model, paths, expected = force_model
+    order = [3, 0, 5, 1]
+    result = sksew_cmd(
+        "classify", "--model", model, *[paths[k] for k in order], "--sensors", "thumb"
+    )
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()[1:]
+    assert lines == [f"{paths[k]},{expected[k]}" for k in order]
+
+
 def test_classify_says_how_to_choose_the_channels(force_model):
     model, paths, _ = force_model
     result = sksew_cmd("classify", "--model", model, *paths[:2])

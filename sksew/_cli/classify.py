@@ -15,6 +15,33 @@ def _names(text, option):
     return names or None
 
 
+def _check_samples(force, paths, sensors):
+    """Every file holds samples of the sensors used, or the command fails.
+
+    A log with a header only would give no trial, and the predictions of the
+    files after it would be printed against the wrong file names.
+    """
+    import numpy as np
+
+    counts = np.bincount(force["trial"].to_numpy(dtype=np.int64), minlength=len(paths))
+    for path, count in zip(paths, counts, strict=True):
+        if count == 0:
+            raise CommandError(
+                f"{path}: holds no samples (a header only), so it is no trial to "
+                "classify. Leave it out, or record the trial again."
+            )
+    if sensors is None:
+        return
+    for k, path in enumerate(paths):
+        held = set(force.loc[force["trial"].to_numpy() == k, "sensor"])
+        missing = [s for s in sensors if s not in held]
+        if missing:
+            raise CommandError(
+                f"{path}: holds no samples of sensor(s) {missing}; it holds "
+                f"{sorted(held)}. Choose the sensors with --sensors."
+            )
+
+
 def run(args, progress):
     """Classify force trials; see ``sksew classify --help``."""
     (model_path,) = check_files([args.model], "model file")
@@ -44,7 +71,8 @@ def run(args, progress):
             f"{type(model).__name__}."
         )
     progress(f"reading {len(paths)} trial file(s)")
-    force = read_shokac([str(p) for p in paths])
+    force = read_shokac([str(p) for p in paths], trial=list(range(len(paths))))
+    _check_samples(force, paths, sensors)
     trials = to_trials(force, names=sensors, channels=channels)
     progress(f"classifying {len(trials)} trial(s)")
     try:
@@ -56,6 +84,7 @@ def run(args, progress):
         ) from None
     writer = csv.writer(sys.stdout, lineterminator="\n")
     writer.writerow(["file", "class"])
-    for path, label in zip(paths, predicted, strict=True):
-        writer.writerow([str(path), label])
+    # Each trial's id is the index of its file (one trial per file).
+    for k, label in zip(trials.ids, predicted, strict=True):
+        writer.writerow([str(paths[int(k)]), label])
     return 0
