@@ -525,6 +525,53 @@ def test_segment_shows_progress_of_reading_restarts_and_sweeps(tmp_path):
     assert rows and all(row.startswith(f"{path},0,") for row in rows)
 
 
+def _session_take(tmp_path, edit):
+    from sksew.datasets import make_sewing_session
+    from sksew.io import write_motive
+
+    markers, _ = make_sewing_session(1, random_state=0)
+    (path,) = write_motive(edit(markers.copy()), tmp_path / "task_{trial}.csv")
+    return path
+
+
+def test_segment_names_a_marker_occluded_throughout(tmp_path):
+    # The gap filler cannot fill it; the segmenter then asked for a gap filler.
+    def occlude(df):
+        df.loc[df["marker"] == "right_hand", ["x", "y", "z"]] = np.nan
+        return df
+
+    path = _session_take(tmp_path, occlude)
+    result = sksew_cmd("segment", path, "--markers", "left_hand,right_hand", *QUICK)
+    assert_one_line_error(
+        result, f"{path}: marker(s) right_hand have no position", "--markers"
+    )
+    assert "GapFiller" not in result.stderr
+
+
+def test_segment_leaves_out_a_stretch_too_short_to_filter_and_says_where(tmp_path):
+    # Frame numbers jump twice around 5 frames: the low-pass filter needs 16,
+    # which failed the whole command without naming the take.
+    def island(df):
+        frame = df["frame"].to_numpy().copy()
+        frame[frame >= 400] += 100
+        frame[frame >= 505] += 100
+        df["frame"] = frame
+        return df
+
+    path = _session_take(tmp_path, island)
+    result = sksew_cmd("segment", path, "--markers", "left_hand,right_hand", *QUICK)
+    assert result.returncode == 0, result.stderr
+    assert (
+        "warning: left out 1 continuous stretch(es) of frames with fewer than the 16 "
+        f"frames the low-pass filter needs (5 frame(s) in all; first: {path} frames "
+        "500-504); they get no segment."
+    ) in result.stderr
+    rows = [r.split(",") for r in result.stdout.strip().splitlines()[1:]]
+    # The stretches keep their numbers: 0 before the island, 2 after it.
+    assert sorted({r[1] for r in rows}) == ["0", "2"]
+    assert {r[2] for r in rows} >= {"0", "605"}
+
+
 @pytest.mark.parametrize(
     ("extra", "fragment"),
     [

@@ -131,6 +131,87 @@ def _read(paths, kinds, markers, length_units, progress):
     return df
 
 
+def _check_positions(df, paths, markers):
+    """Fail when a chosen marker has no position in any frame of a take.
+
+    The gap filler cannot fill a marker that is occluded throughout, and the
+    segmenter would then ask for a gap filler the pipeline already has.
+    """
+    import numpy as np
+
+    seen = df["x"].notna().to_numpy()
+    takes = df["trial"].to_numpy(dtype=np.int64)
+    names = df["marker"].astype(str).to_numpy()
+    for k, path in enumerate(paths):
+        here = takes == k
+        empty = [m for m in markers if not seen[here & (names == m)].any()]
+        if empty:
+            raise CommandError(
+                f"{path}: marker(s) {', '.join(empty)} have no position in any of "
+                "its frames (occluded throughout), so their gaps cannot be filled. "
+                f"Choose other --markers; 'sksew info {path}' shows how much of "
+                "each asset is occluded."
+            )
+
+
+def _frames_needed(model, fs):
+    """The fewest frames a trial needs to pass the model's low-pass filter."""
+    from sksew.preprocessing import LowPassFilter
+    from sksew.preprocessing._filter import butter_sos, default_padlen
+
+    for _, step in model.steps:
+        if isinstance(step, LowPassFilter):
+            if step.padlen is not None:
+                return int(step.padlen) + 1
+            return default_padlen(butter_sos(step.cutoff, fs, step.order)) + 1
+    return 1
+
+
+def _long_enough(trials, paths, needed):
+    """The trials with at least `needed` frames; the others are left out, warned.
+
+    A stretch between two frame-number jumps may hold only a few frames, too
+    few for the low-pass filter; rather than fail the whole command, it is
+    left out and the warning names its take and frames.
+    """
+    import numpy as np
+
+    from sksew.io import Trials
+    from sksew.utils._warnings import warn
+
+    keep = [i for i, t in enumerate(trials) if len(t) >= needed]
+    short = [i for i in range(len(trials)) if i not in set(keep)]
+    if not short:
+        return trials, None
+    ids = np.asarray(trials.ids)
+    number = [int((ids[:i] == ids[i]).sum()) for i in keep]  # within its take
+
+    def where(i):
+        frames = trials.frames[i]
+        return f"{paths[int(trials.ids[i])]} frames {frames[0]}-{frames[-1]}"
+
+    if not keep:
+        raise CommandError(
+            f"every stretch of the takes has fewer than the {needed} frames the "
+            f"low-pass filter needs (first: {where(short[0])}, {len(trials[short[0]])} "
+            "frame(s)). Segment longer takes."
+        )
+    n_left = sum(len(trials[i]) for i in short)
+    warn(
+        f"left out {len(short)} continuous stretch(es) of frames with fewer "
+        f"than the {needed} frames the low-pass filter needs ({n_left} frame(s) "
+        f"in all; first: {where(short[0])}); they get no segment.",
+        UserWarning,
+    )
+    kept = Trials(
+        [trials[i] for i in keep],
+        fs=trials.fs,
+        ids=ids[keep],
+        frames=[trials.frames[i] for i in keep],
+    )
+    return kept, number
+
+
 def _pipeline(settings, vertical_axis, jobs, progress):
     from sklearn.pipeline import make_pipeline
 
@@ -169,8 +250,13 @@ def _progress_to_stderr(progress):
         yield
 
 
-def segment_table(segments, trials, df, paths):
-    """The segments on the takes' own frame numbers and time axis."""
+def segment_table(segments, trials, df, paths, stretches=None):
+    """The segments on the takes' own frame numbers and time axis.
+
+    `stretches` gives, for each trial, its number among the stretches of its
+    take as ``to_trials`` cut them, from 0, when some were left out
+    (`_long_enough`); the ``trial`` column holds it.
+    """
     import numpy as np
     import pandas as pd
 
@@ -179,8 +265,9 @@ def segment_table(segments, trials, df, paths):
     columns = segments[["trial", "start", "stop", "class"]].to_numpy()
     for trial, start, stop, cls in columns:
         frames = trials.frames[trial]
+        place = trial if stretches is None else int(stretches[trial])
         rows.append(
-            (int(trials.ids[trial]), trial, frames[start], frames[stop - 1], cls)
+            (int(trials.ids[trial]), place, frames[start], frames[stop - 1], cls)
         )
     table = pd.DataFrame(
         rows, columns=["take", "trial", "first_frame", "last_frame", "class"]
@@ -199,9 +286,10 @@ def segment_table(segments, trials, df, paths):
     following = table.groupby(["take", "trial"])["start_s"].shift(-1)
     table["stop_s"] = following.fillna(table["stop_s"])
     table["file"] = [str(paths[t]) for t in table["take"]]
-    # Number the continuous stretches of each take from 0.
-    first_trial = table.groupby("take")["trial"].transform("min")
-    table["trial"] = table["trial"] - first_trial
+    if stretches is None:
+        # Number the continuous stretches of each take from 0.
+        first_trial = table.groupby("take")["trial"].transform("min")
+        table["trial"] = table["trial"] - first_trial
     return table[COLUMNS]
 
 
@@ -260,8 +348,8 @@ def run(args, progress):
     from sksew.io import load_model, save_model, to_trials
 
     df = _read(paths, kinds, markers, args.length_units, progress)
+    _check_positions(df, paths, markers)
     trials = to_trials(df, names=markers)
-    n_frames = sum(len(t) for t in trials)
     if model_path is not None:
         progress(f"loading {model_path}")
         model = load_model(model_path)
@@ -270,6 +358,11 @@ def run(args, progress):
                 f"{model_path}: expected a segmentation model saved by sksew "
                 f"segment; got a {type(model[-1]).__name__} as its last step."
             )
+    else:
+        model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
+    trials, stretches = _long_enough(trials, paths, _frames_needed(model, trials.fs))
+    n_frames = sum(len(t) for t in trials)
+    if model_path is not None:
         progress(f"segmenting {len(trials)} trial(s), {n_frames} frames")
         try:
             labels = model.predict(trials)
@@ -279,7 +372,6 @@ def run(args, progress):
             ) from None
         segments = model[-1].predict_segments(model[:-1].transform(trials))
     else:
-        model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
         progress(
             f"segmenting {len(trials)} trial(s), {n_frames} frames at "
             f"{trials.fs:g} Hz, {settings['restarts']} restart(s)"
@@ -287,7 +379,7 @@ def run(args, progress):
         with _progress_to_stderr(progress):
             labels = model.fit_predict(trials)
         segments = model[-1].segments_
-    table = segment_table(segments, trials, df, paths)
+    table = segment_table(segments, trials, df, paths, stretches)
     if out is None:
         table.to_csv(sys.stdout, index=False, lineterminator="\n")
         return 0
