@@ -119,7 +119,7 @@ def write_motive(
     path : str, path-like, or file object
         Where to write. With several trials in `df` and ``trial=None``, a
         path containing ``{trial}`` writes one file per trial, the trial value
-        filled in.
+        filled in (also for a single trial: 0 without a ``trial`` column).
     trial : object, default=None
         Value of the ``trial`` column to write, if `df` holds several trials.
     fs : float, default=None
@@ -222,6 +222,10 @@ def write_motive(
                 "write one, or a path containing '{trial}' to write one file "
                 "per trial."
             )
+    elif isinstance(path, str | os.PathLike) and "{trial}" in os.fspath(path):
+        # One trial: its value fills the pattern too, as for several trials.
+        value = df["trial"].iloc[0] if "trial" in df and len(df) else 0
+        jobs = [(None, os.fspath(path).replace("{trial}", str(value)))]
     else:
         jobs = [(None, path)]
     written = []

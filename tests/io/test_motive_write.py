@@ -186,6 +186,15 @@ def test_write_session_one_file_per_trial(tmp_path):
     assert back.attrs["fs"] == markers.attrs["fs"]
 
 
+def test_write_one_trial_fills_the_trial_pattern_too(tmp_path):
+    # It wrote a file named "task_{trial}.csv" when the frame held one trial.
+    markers, _ = make_sewing_session(n_tasks=1, random_state=0)
+    (path,) = write_motive(markers, tmp_path / "task_{trial}.csv")
+    assert Path(path).name == f"task_{markers['trial'].iloc[0]}.csv"
+    assert [p.name for p in tmp_path.iterdir()] == [Path(path).name]
+    _same(read_motive(path, trial=markers["trial"].iloc[0]), markers)
+
+
 def test_write_session_trial_selection(tmp_path):
     markers, _ = make_sewing_session(n_tasks=2, random_state=0)
     trial = pd.unique(markers["trial"])[1]
