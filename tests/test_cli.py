@@ -170,6 +170,26 @@ def test_info_names_the_file_and_line_of_a_bad_export(tmp_path):
     assert_one_line_error(sksew_cmd("info", bad), f"{bad}, line ")
 
 
+def test_info_lists_the_assets_of_an_export_without_data_rows(tmp_path):
+    # A header whose data rows are all gone: it said "assets none".
+    text = (
+        "Format Version,1.23,Export Frame Rate,120,Length Units,Meters,"
+        "Total Exported Frames,10\n\n,Type,Marker,Marker,Marker\n"
+        ",Name,hand,hand,hand\n,ID,1,1,1\n,,Position,Position,Position\n"
+        "Frame,Time (Seconds),X,Y,Z\n"
+    )
+    take = tmp_path / "empty.csv"
+    take.write_text(text)
+    result = sksew_cmd("info", "-q", take, check=True)
+    assert "  assets          1 Asset named in the header; no frames to show" in (
+        result.stdout
+    )
+    assert result.stdout.splitlines()[8].split() == ["hand", "-"]
+    assert "got 0, so 10 frame(s) are missing" in result.stdout
+    (report,) = json.loads(sksew_cmd("info", "--json", "-q", take).stdout)
+    assert report["assets"] == [{"name": "hand", "frames": 0, "occluded": None}]
+
+
 def test_info_refuses_a_file_of_no_known_format(tmp_path):
     odd = tmp_path / "notes.txt"
     odd.write_text("hello\n")

@@ -57,6 +57,12 @@ def _assets(df, entity, value):
         row["frames"] = int(len(part))
         row["occluded"] = float(part[value].isna().mean()) if len(part) else 0.0
         rows.append(row)
+    if not rows and hasattr(df[entity], "cat"):
+        # No frames, yet the header names the assets: list them, unseen.
+        rows = [
+            {"name": str(name), "frames": 0, "occluded": None}
+            for name in df[entity].cat.categories
+        ]
     # Markers named "Body:marker" (and Motive's rigid-body markers) belong to
     # the asset named before the colon.
     names = {r["name"] for r in rows}
@@ -112,6 +118,8 @@ def describe(path, kind=None, length_units=None):
     counts = {}
     for asset in assets:
         kind_name = asset.get("type", "Sensor" if kind == "shokac" else "Marker")
+        if asset["occluded"] is None:
+            kind_name = "Asset"  # of a type the frame cannot tell without rows
         counts[kind_name] = counts.get(kind_name, 0) + 1
     units = attrs.get("units") if kind == "shokac" else attrs.get("length_units")
     capture = attrs.get("capture_frame_rate")
@@ -186,6 +194,8 @@ def format_table(report):
         ("units", report["units"] or "not stated in the file"),
         (noun, counts or "none"),
     ]
+    if report["assets"] and all(a["occluded"] is None for a in report["assets"]):
+        fields[-1] = (noun, counts + " named in the header; no frames to show")
     lines = [report["file"]]
     lines += [f"  {key:<16}{val}" for key, val in fields if val is not None]
     assets = report["assets"]
@@ -200,7 +210,8 @@ def format_table(report):
             line = f"  {a['name']:<{width}}" + (f"{a['type']:<19}" if has_type else "")
             if has_markers:
                 line += f"{a.get('markers', '-'):>8}"
-            lines.append(line + f"{a['occluded']:>9.1%}")
+            occluded = "-" if a["occluded"] is None else f"{a['occluded']:.1%}"
+            lines.append(line + f"{occluded:>9}")
     lines += [f"  note: {note}" for note in report["notes"]]
     return "\n".join(lines)
 
