@@ -55,6 +55,12 @@ def _layout(df, names, channels, entity):
     else:
         names = [names] if isinstance(names, str) else list(names)
         missing = [n for n in names if n not in set(present)]
+        if missing and not len(df):
+            raise ValueError(
+                f"{entity} name(s) {missing} have no rows: the frame has none at "
+                "all (its recording holds no frames or samples, e.g. an export "
+                "with a header only)."
+            )
         if missing:
             raise ValueError(
                 f"{entity} name(s) {missing} are not in the frame; it holds {present}."

@@ -140,3 +140,13 @@ def test_to_trials_rejects_missing_channel():
     df = _rigid_frame()
     with pytest.raises(ValueError, match=r"Channel column\(s\) \['rw'\]"):
         to_trials(df, channels=["rw"])
+
+
+def test_to_trials_says_a_frame_without_rows_has_none(recwarn):
+    # An export with a header only: it said the markers "are not in the frame;
+    # it holds []", though the header names them.
+    text = motive_text(MARKER, [], meta={"Total Exported Frames": "0"})
+    df = read_motive(io.StringIO(text))
+    assert len(df) == 0
+    with pytest.raises(ValueError, match=r"have no rows: the frame has none at all"):
+        to_trials(df, names=list(df["marker"].cat.categories))
