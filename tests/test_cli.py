@@ -391,6 +391,16 @@ def test_classify_names_the_file_without_the_chosen_sensor(force_model, tmp_path
     assert_one_line_error(result, f"{paths[0]}: holds no samples of sensor(s) ['ring']")
 
 
+def test_classify_names_the_log_cut_inside_its_last_line(force_model, tmp_path):
+    # One sensor has a sample less: the error named "Trial 1", not the file.
+    model, paths, _ = force_model
+    text = paths[1].read_text()
+    cut = tmp_path / "cut.csv"
+    cut.write_text(text[: text.rstrip("\n").rfind("\n") + 12])
+    result = sksew_cmd("classify", "--model", model, paths[0], cut)
+    assert_one_line_error(result, f"{cut}: Trial 1 has no row for sensor", "--sensors")
+
+
 def test_classify_prints_each_file_with_its_own_prediction(force_model):
     model, paths, expected = force_model
     order = [3, 0, 5, 1]

@@ -42,6 +42,19 @@ def _check_samples(force, paths, sensors):
             )
 
 
+def _failing_file(force, paths, sensors, channels):
+    """``"FILE: "`` of the first log that to_trials refuses on its own, or ''."""
+    from sksew.io import to_trials
+
+    trial = force["trial"].to_numpy()
+    for k, path in enumerate(paths):
+        try:
+            to_trials(force[trial == k], names=sensors, channels=channels)
+        except ValueError:
+            return f"{path}: "
+    return ""
+
+
 def run(args, progress):
     """Classify force trials; see ``sksew classify --help``."""
     (model_path,) = check_files([args.model], "model file")
@@ -73,7 +86,13 @@ def run(args, progress):
     progress(f"reading {len(paths)} trial file(s)")
     force = read_shokac([str(p) for p in paths], trial=list(range(len(paths))))
     _check_samples(force, paths, sensors)
-    trials = to_trials(force, names=sensors, channels=channels)
+    try:
+        trials = to_trials(force, names=sensors, channels=channels)
+    except ValueError as error:
+        where = _failing_file(force, paths, sensors, channels)
+        raise CommandError(
+            f"{where}{error} Here: choose the --sensors, or leave the file out."
+        ) from None
     progress(f"classifying {len(trials)} trial(s)")
     try:
         predicted = model.predict(trials)

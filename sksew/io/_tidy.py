@@ -340,7 +340,7 @@ def to_trials(
                 f"{names[bad % n_names]!r} at {plan.key} "
                 f"{_plain(plan.frames[t][bad // n_names])!r}; a tidy frame needs "
                 f"exactly one row per trial, frame and {entity} (occluded frames are "
-                "rows of NaN)."
+                f"rows of NaN).{_ragged_end(counts, bad, n_names, plan, t, entity)}"
             )
         block = np.full((n_frames * n_names, n_channels), np.nan)
         block[cell] = values[rows]
@@ -350,6 +350,30 @@ def to_trials(
     if return_ids:
         return out, np.asarray(plan.ids)
     return out
+
+
+def _ragged_end(counts, bad, n_names, plan, t, entity):
+    """Say so when a name's rows stop before the trial's last frame, else ''.
+
+    A force log cut short (or one whose device lost samples of one sensor)
+    ends one sensor's rows a few frames before the others'.
+    """
+    if counts[bad] != 0:
+        return ""
+    name = bad % n_names
+    own = np.flatnonzero(counts.reshape(-1, n_names)[:, name])
+    if own.size and own[-1] >= bad // n_names:
+        return ""  # a hole inside the name's rows, not an early end
+    keys = plan.frames[t]
+    last = f"{plan.key} {_plain(keys[own[-1]])!r}" if own.size else "no frame"
+    n_absent = len(keys) - (own[-1] + 1 if own.size else 0)
+    return (
+        f" Its rows end at {last}, {n_absent} frame(s) before the trial's last "
+        f"({_plain(keys[-1])!r}). For a recording cut short, pass jumps='pad' "
+        "to take the frames it lacks as NaN; where the device lost samples (the "
+        "reader warns), its later frames do not line up with the others', so "
+        f"select the {entity}s that go on."
+    )
 
 
 def from_trials(

@@ -150,3 +150,21 @@ def test_to_trials_says_a_frame_without_rows_has_none(recwarn):
     assert len(df) == 0
     with pytest.raises(ValueError, match=r"have no rows: the frame has none at all"):
         to_trials(df, names=list(df["marker"].cat.categories))
+
+
+def test_to_trials_names_the_fix_when_one_sensors_rows_end_early():
+    # A two-sensor force log cut inside its last line: one sensor has a row
+    # less, and the error said only that a row was missing.
+    df = _tidy(n_frames=5, names=("thumb", "index"), n_trials=1)
+    df = df.rename(columns={"marker": "sensor", "x": "fx", "y": "fy", "z": "fz"})
+    cut = df.iloc[:-1]
+    with pytest.raises(
+        ValueError,
+        match=r"sensor 'index' at frame 4; .* Its rows end at frame 3, 1 frame\(s\) "
+        r"before the trial's last \(4\)\. For a recording cut short, pass "
+        r"jumps='pad'",
+    ):
+        to_trials(cut)
+    (padded,) = to_trials(cut, jumps="pad")
+    assert_array_equal(padded[:4], to_trials(df)[0][:4])
+    assert np.isnan(padded[4, 3:]).all() and not np.isnan(padded[4, :3]).any()
