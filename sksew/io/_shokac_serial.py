@@ -345,6 +345,7 @@ class _Parser:
             )
         keep = ~repeated & ~corrupt
         fields, seq, frame = fields[keep], seq[keep], frame[keep]
+        self._warn_saturated(fields, rows[keep], first, stacklevel)
         ids = fields[:, 0]
         unique_ids = pd.unique(ids)
         labels = pd.Series([self.names(int(i)) for i in unique_ids], dtype=str)
@@ -372,6 +373,28 @@ class _Parser:
         )
         df.attrs = self.attrs()
         return df
+
+    def _warn_saturated(self, fields, lines, first, stacklevel):
+        """Warn about samples whose X, Y or Z sits at a rail of the 10-bit range.
+
+        A reading of 0x000 or 0x3FF is where the sensor's converter clips, so
+        the force there may be larger than the value says.
+        """
+        at_rail = (fields[:, 2:5] == 0) | (fields[:, 2:5] == _MAX_10BIT)
+        hit = at_rail.any(axis=1)
+        if not hit.any():
+            return
+        j = int(np.flatnonzero(hit)[0])
+        axes = [a for a, col in zip("XYZ", at_rail.T, strict=True) if col.any()]
+        sensors = sorted({self.names(int(i)) for i in fields[hit, 0]})
+        warnings.warn(
+            f"{self.name}: {int(hit.sum())} sample(s) of sensor(s) {sensors} read "
+            f"{'/'.join(axes)} at the end of the 10-bit range (0x000 or 0x3FF; first "
+            f"on line {first + int(lines[j])}): the sensor saturated there, so the "
+            "force may be larger than it reads. The samples are kept.",
+            UserWarning,
+            stacklevel=stacklevel,
+        )
 
     def attrs(self):
         """Return the stream's metadata and running counters as a dict."""

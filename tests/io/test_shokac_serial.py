@@ -100,6 +100,28 @@ def test_read_shokac_serial_gap_warns_with_count():
     assert df.attrs["n_samples_lost"] == 3
 
 
+def test_read_shokac_serial_warns_of_samples_at_the_10_bit_rails():
+    # Z at 0x3FF on lines 2 and 3 (sensor 01), X at 0x000 on line 4 (sensor 02):
+    # the sensor saturated; the values were read as if they were forces.
+    data = (
+        b"0100000200020002000200\n0100010200020003FF0200\n"
+        b"0100020200020003FF0200\n0200020000020002000200\n"
+    )
+    with pytest.warns(
+        UserWarning,
+        match=r"3 sample\(s\) of sensor\(s\) \['01', '02'\] read X/Z at the end of "
+        r"the 10-bit range \(0x000 or 0x3FF; first on line 2\).*samples are kept",
+    ):
+        df = read_shokac_serial(io.BytesIO(data), fs=100.0)
+    assert len(df) == 4 and df["fz"].max() == 0x3FF
+
+
+@pytest.mark.filterwarnings("error")
+def test_read_shokac_serial_values_inside_the_range_do_not_warn():
+    data = b"0100000200020002000200\n0100010001020003FE0200\n"
+    assert len(read_shokac_serial(io.BytesIO(data), fs=100.0)) == 2
+
+
 @pytest.mark.filterwarnings("error")
 def test_read_shokac_serial_blank_lines_ignored():
     data, _ = make_stream(n=2, end="\n\n")
