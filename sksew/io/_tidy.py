@@ -228,6 +228,14 @@ class _Plan:
 def _check_fs(df, fs):
     carried = df.attrs.get("fs")
     fs = check_rate(fs)
+    if fs is None and isinstance(carried, list | tuple) and len(set(carried)) > 1:
+        # Files read together at different rates (read_motive of a list): the
+        # rate was dropped without a word, and the filters then asked for it.
+        raise ValueError(
+            f"df.attrs['fs'] holds one rate per file, and they differ: {carried} Hz; "
+            "a trial collection has one rate. Read and convert the files of each "
+            "rate separately, or pass fs= if the selected rows share one."
+        )
     try:
         carried = check_rate(carried, "df.attrs['fs']")
     except (TypeError, ValueError):

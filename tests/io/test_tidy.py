@@ -168,3 +168,19 @@ def test_to_trials_names_the_fix_when_one_sensors_rows_end_early():
     (padded,) = to_trials(cut, jumps="pad")
     assert_array_equal(padded[:4], to_trials(df)[0][:4])
     assert np.isnan(padded[4, 3:]).all() and not np.isnan(padded[4, :3]).any()
+
+
+def test_to_trials_refuses_files_read_together_at_different_rates(tmp_path):
+    # The rate was dropped without a word (Trials.fs None); the filters then
+    # said to_trials keeps the recording's rate.
+    paths = []
+    for fs in (120, 100):
+        rows = [[str(i), f"{i / fs:.6f}", "1", "2", "3"] for i in range(3)]
+        meta = {"Export Frame Rate": f"{fs:.6f}", "Total Exported Frames": "3"}
+        paths.append(tmp_path / f"take_{fs}.csv")
+        paths[-1].write_text(motive_text(MARKER, rows, meta=meta))
+    df = read_motive(paths)
+    assert df.attrs["fs"] == [120.0, 100.0]
+    with pytest.raises(ValueError, match=r"one rate per file, and they differ: \[120"):
+        to_trials(df)
+    assert to_trials(df[df["trial"] == 1], fs=100.0).fs == 100.0
