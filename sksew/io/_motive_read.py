@@ -219,6 +219,11 @@ def _check_row_lengths(arr, header, source):
         hint = " The file looks cut short."
     if counts[i] == 1 and (";" in text or "\t" in text):
         hint = " The cells seem separated by ';' or tabs, not commas."
+    if text.startswith("Format Version,"):
+        hint = (
+            " It is the first line of another export: were files joined end to "
+            "end? Read them as a list, read_motive([first, second])."
+        )
     raise format_error(
         source,
         line,

@@ -44,6 +44,11 @@ def test_bad_empty_file(tmp_path):
     _fails(tmp_path, b"\r\n  \n", 1, "the file is empty")
 
 
+def test_bad_two_exports_joined_end_to_end(tmp_path):
+    # cat a.csv b.csv: the second export's first line sits among the data rows.
+    _fails(tmp_path, GOOD + GOOD, 12, r"another export: were files joined end to end")
+
+
 def test_bad_byte_order_mark(tmp_path):
     _fails(tmp_path, b"\xef\xbb\xbf" + GOOD.encode(), 1, "byte-order mark")
 
