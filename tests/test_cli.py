@@ -272,6 +272,28 @@ def test_calibrate_prints_the_rmse_before_and_after_and_saves(sweep_file, tmp_pa
     assert "fitting" in result.stderr and f"wrote {out}" in result.stderr
 
 
+def test_calibrate_names_the_sweep_it_cannot_fit_and_prints_no_table(
+    sweep_file, tmp_path
+):
+    # The first 0.5 s of a sweep never saturates: the error named no file,
+    # after the table's header had been printed.
+    pytest.importorskip("skops")
+    path, sweep = sweep_file
+    short = tmp_path / "short.csv"
+    sweep.iloc[:49].to_csv(short, index=False)
+    result = sksew_cmd("calibrate", path, short, "--out", tmp_path / "c.skops")
+    assert_one_line_error(result, f"{short}: The data of channel 0 cannot follow")
+
+
+def test_calibrate_says_a_sweep_is_not_comma_separated(sweep_file, tmp_path):
+    pytest.importorskip("skops")
+    path, sweep = sweep_file
+    german = tmp_path / "sweep.csv"
+    sweep.to_csv(german, index=False, sep=";", decimal=",")
+    result = sksew_cmd("calibrate", german, "--out", tmp_path / "c.skops")
+    assert_one_line_error(result, "separated by ';' or tabs", "'.' as decimal point")
+
+
 def test_calibrate_names_the_missing_column_and_the_option(sweep_file, tmp_path):
     path, _ = sweep_file
     result = sksew_cmd("calibrate", path, "--out", tmp_path / "m", "--raw", "z")

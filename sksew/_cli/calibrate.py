@@ -29,10 +29,15 @@ def read_sweep(path, raw_column, force_column):
     columns = []
     for wanted, option in ((raw_column, "--raw"), (force_column, "--force")):
         if wanted not in names:
+            fix = f"Name the column with {option}."
+            if len(names) == 1 and (";" in header or "\t" in header):
+                fix = (
+                    "The cells seem separated by ';' or tabs: save the sweep as "
+                    "comma-separated CSV, with '.' as decimal point."
+                )
             raise CommandError(
                 f"{path}, line {header_line}: expected a column {wanted!r} in the "
-                f"header; got {', '.join(repr(n) for n in names)}. Name the "
-                f"column with {option}."
+                f"header; got {', '.join(repr(n) for n in names)}. {fix}"
             )
         columns.append(names.index(wanted))
     values = np.empty((len(numbered) - 1, 2))
@@ -78,23 +83,28 @@ def run(args, progress):
         combine_calibrators,
     )
 
-    print(
-        "sweep, a (N), b (raw), "
-        + ", ".join(f"RMSE {lo:g}-{hi:g} N before, after (N)" for lo, hi in _RANGES)
-    )
-    fitted = []
+    fitted, rows = [], []
     for path, (raw, force) in zip(paths, sweeps, strict=True):
         progress(f"fitting {path} ({raw.size} samples)")
         X, y = [raw[:, None]], [force]
-        calibrator = FingerWidthCalibrator(method=args.method).fit(X, y)
+        try:
+            calibrator = FingerWidthCalibrator(method=args.method).fit(X, y)
+        except ValueError as error:
+            raise CommandError(f"{path}: {error}") from None
         table = calibration_rmse(
             calibrator, X, y, ranges=_RANGES, nominal_gain=args.nominal_gain
         )
         errors = ", ".join(
             f"{r.rmse_before:.2f}, {r.rmse_after:.2f}" for r in table.itertuples()
         )
-        print(f"{path}, {calibrator.a_[0]:.3f}, {calibrator.b_[0]:.3f}, {errors}")
+        rows.append(f"{path}, {calibrator.a_[0]:.3f}, {calibrator.b_[0]:.3f}, {errors}")
         fitted.append(calibrator)
+    # Printed once every sweep is fitted: a sweep that fails prints no table.
+    print(
+        "sweep, a (N), b (raw), "
+        + ", ".join(f"RMSE {lo:g}-{hi:g} N before, after (N)" for lo, hi in _RANGES)
+    )
+    print("\n".join(rows))
     # One curve per sweep, applied to consecutive channels: channel k of the
     # trials is the finger of SWEEP k.
     model = fitted[0] if len(fitted) == 1 else combine_calibrators(fitted)
