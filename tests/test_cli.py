@@ -190,6 +190,37 @@ def test_info_lists_the_assets_of_an_export_without_data_rows(tmp_path):
     assert report["assets"] == [{"name": "hand", "frames": 0, "occluded": None}]
 
 
+def test_info_table_lines_up_japanese_asset_names(tmp_path):
+    # Each CJK character takes two terminal columns; the table was padded by
+    # characters, so the columns after a Japanese name were two per character off.
+    text = (
+        "Format Version,1.23,Export Frame Rate,120,Length Units,Meters,"
+        "Total Exported Frames,2\n\n,Type,Marker,Marker,Marker,Marker,Marker,Marker\n"
+        ",Name,右手,右手,右手,left,left,left\n,ID,1,1,1,2,2,2\n"
+        ",,Position,Position,Position,Position,Position,Position\n"
+        "Frame,Time (Seconds),X,Y,Z,X,Y,Z\n0,0,1,2,3,1,2,3\n1,0.008333,1,2,3,,,\n"
+    )
+    take = tmp_path / "take.csv"
+    take.write_text(text, encoding="utf-8")
+    lines = sksew_cmd("info", "-q", take, check=True).stdout.splitlines()
+    rows = [line for line in lines if line.startswith(("  右手", "  left"))]
+    assert [r.index("Marker") + sum(ord(c) > 0x3000 for c in r) for r in rows] == [
+        rows[1].index("Marker")
+    ] * 2
+
+
+def test_info_names_a_c3d_file_once(tmp_path):
+    pytest.importorskip("ezc3d")
+    from sksew.datasets import make_sewing_session
+    from sksew.io import write_c3d
+
+    markers, _ = make_sewing_session(1, random_state=0)
+    path = tmp_path / "take.c3d"
+    write_c3d(markers, path)
+    result = sksew_cmd("info", "-q", path, check=True)
+    assert result.stdout.splitlines()[1] == "  format          C3D"
+
+
 def test_info_refuses_a_file_of_no_known_format(tmp_path):
     odd = tmp_path / "notes.txt"
     odd.write_text("hello\n")

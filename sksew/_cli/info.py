@@ -166,6 +166,13 @@ def _span(report):
     return f" of frames; the numbers span {_duration(n / report['fs'])}"
 
 
+def _width(text):
+    """Columns `text` takes in a terminal: CJK characters take two."""
+    import unicodedata
+
+    return sum(2 if unicodedata.east_asian_width(c) in "WF" else 1 for c in text)
+
+
 def format_table(report):
     """The readable text of one report."""
     noun = "sensors" if report["format"] == "ShokacChip log" else "assets"
@@ -183,7 +190,9 @@ def format_table(report):
     if report["capture_fs"] is not None:
         rate += f" (captured at {report['capture_fs']:g} Hz)"
     counts = ", ".join(f"{n} {t}" for t, n in report["asset_counts"].items())
-    version = f" {report['version']}" if report["version"] else ""
+    version = report["version"]
+    # read_c3d's format_version is "c3d": "C3D c3d" would say it twice.
+    version = f" {version}" if version and version != report["format"].lower() else ""
     fields = [
         ("format", report["format"] + version),
         ("take", report["take"]),
@@ -200,14 +209,15 @@ def format_table(report):
     lines += [f"  {key:<16}{val}" for key, val in fields if val is not None]
     assets = report["assets"]
     if assets:
-        width = max(8, max(len(a["name"]) for a in assets) + 2)
+        width = max(8, max(_width(a["name"]) for a in assets) + 2)
         has_type = "type" in assets[0]
         has_markers = any("markers" in a for a in assets)
         head = f"  {'name':<{width}}" + (f"{'type':<19}" if has_type else "")
         head += f"{'markers':>8}" if has_markers else ""
         lines.append(head + f"{'missing' if noun == 'sensors' else 'occluded':>9}")
         for a in assets:
-            line = f"  {a['name']:<{width}}" + (f"{a['type']:<19}" if has_type else "")
+            name = a["name"] + " " * (width - _width(a["name"]))
+            line = f"  {name}" + (f"{a['type']:<19}" if has_type else "")
             if has_markers:
                 line += f"{a.get('markers', '-'):>8}"
             occluded = "-" if a["occluded"] is None else f"{a['occluded']:.1%}"
