@@ -536,11 +536,23 @@ def _check_samples(raw, name, first_line, fs):
     gaps = same & (dseq > 1)
     if gaps.any():
         lost = int((dseq[gaps] - 1).sum())
-        warnings.warn(
+        first = first_line + int(order[int(np.flatnonzero(gaps)[0])])
+        message = (
             f"{name}: the sample counter seq skips {lost} sample(s) in "
-            f"{int(gaps.sum())} gap(s) (first after line "
-            f"{first_line + int(order[int(np.flatnonzero(gaps)[0])])}); the "
-            "device lost them. The rows read are all kept.",
+            f"{int(gaps.sum())} gap(s) (first after line {first}"
+        )
+        if len(names) > 1:
+            hit = [str(names[c]) for c in pd.unique(codes[order][1:][gaps])]
+            message += (
+                f", sensor(s) {hit}); the device lost them. The rows read are all "
+                "kept; frame counts each sensor's own samples, so after the gap "
+                f"the frames of {hit} no longer line up with the other sensors' "
+                "(to_trials refuses to pair them)."
+            )
+        else:
+            message += "); the device lost them. The rows read are all kept."
+        warnings.warn(
+            message,
             UserWarning,
             stacklevel=4,
         )

@@ -184,6 +184,17 @@ def test_read_shokac_seq_gap_warns_with_count():
     assert len(df) == 4
 
 
+def test_read_shokac_seq_gap_names_the_sensor_whose_frames_no_longer_line_up():
+    text = GOOD.replace("0.01,thumb,11,", "0.01,thumb,13,")
+    with pytest.warns(
+        UserWarning,
+        match=r"\(first after line 8, sensor\(s\) \['thumb'\]\); the device lost "
+        r"them\. The rows read are all kept; frame counts each sensor's own "
+        r"samples, so after the gap the frames of \['thumb'\] no longer line up",
+    ):
+        read_shokac(io.StringIO(text))
+
+
 @pytest.mark.filterwarnings("error")
 def test_read_shokac_no_warning_without_gaps():
     read_shokac(io.StringIO(GOOD))
