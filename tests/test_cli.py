@@ -655,6 +655,45 @@ def test_segment_leaves_out_a_stretch_too_short_to_filter_and_says_where(tmp_pat
     assert {r[2] for r in rows} >= {"0", "605"}
 
 
+@pytest.mark.slow
+def test_segment_figure_numbers_the_stretches_as_segments_csv(tmp_path, monkeypatch):
+    # The panels were numbered by position among all trials: with a stretch
+    # left out (or a second take), not as segments.csv numbers them.
+    pytest.importorskip("skops")
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    def island(df):
+        frame = df["frame"].to_numpy().copy()
+        frame[frame >= 400] += 100
+        frame[frame >= 505] += 100
+        df["frame"] = frame
+        return df
+
+    path = _session_take(tmp_path, island)
+    drawn = []
+    save = Figure.savefig
+
+    def record(fig, *args, **kwargs):
+        drawn.append([axis.get_ylabel() for axis in fig.axes])
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", record)
+    out = tmp_path / "out"
+    args = ["segment", str(path), "--markers", "left_hand,right_hand", *QUICK]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main([*args, "--out", str(out)]) == 0
+    assert drawn == [["trial 0", "trial 2"]]
+    assert sorted(
+        set(
+            np.loadtxt(
+                out / "segments.csv", delimiter=",", skiprows=1, usecols=1, dtype=int
+            )
+        )
+    ) == [0, 2]
+
+
 @pytest.mark.parametrize(
     ("extra", "fragment"),
     [

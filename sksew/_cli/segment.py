@@ -298,7 +298,9 @@ def _channel_names(markers, vertical_axis):
     return [f"{m} {a}" for m in markers for a in axes]
 
 
-def _figures(model, trials, labels, out, paths, markers, vertical_axis, progress):
+def _figures(
+    model, trials, labels, out, paths, markers, vertical_axis, progress, stretches
+):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -318,6 +320,10 @@ def _figures(model, trials, labels, out, paths, markers, vertical_axis, progress
         fig = plot_segmentation(
             planar, labels, trials=shown, channel_names=names, fs=trials.fs
         )
+        # Each panel by its stretch's number within the take, as segments.csv
+        # numbers it (plot_segmentation counts the trials of all takes).
+        for k, (axis, i) in enumerate(zip(fig.axes, shown)):
+            axis.set_ylabel(f"trial {k if stretches is None else stretches[i]}")
         fig.suptitle(str(path))
         fig.savefig(target, dpi=100)
         plt.close(fig)
@@ -389,5 +395,15 @@ def run(args, progress):
     if model_path is None:
         save_model(model, out / "model.skops")
         progress(f"wrote {out / 'model.skops'}")
-    _figures(model, trials, labels, out, paths, markers, args.vertical_axis, progress)
+    _figures(
+        model,
+        trials,
+        labels,
+        out,
+        paths,
+        markers,
+        args.vertical_axis,
+        progress,
+        stretches,
+    )
     return 0
