@@ -4,6 +4,7 @@ import json
 import pickle
 import subprocess
 import sys
+import types
 import warnings
 from pathlib import Path
 
@@ -30,6 +31,14 @@ def sksew_cmd(*args, check=False):
     if check and result.returncode != 0:
         raise AssertionError(f"exit {result.returncode}: {result.stderr}")
     return result
+
+
+def sksew_main(capsys, *args):
+    """Run ``sksew ARGS`` in this process (no interpreter start-up); as sksew_cmd."""
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return types.SimpleNamespace(returncode=code, stdout=out, stderr=err)
 
 
 def assert_one_line_error(result, *fragments):
@@ -170,7 +179,7 @@ def test_info_names_the_file_and_line_of_a_bad_export(tmp_path):
     assert_one_line_error(sksew_cmd("info", bad), f"{bad}, line ")
 
 
-def test_info_lists_the_assets_of_an_export_without_data_rows(tmp_path):
+def test_info_lists_the_assets_of_an_export_without_data_rows(tmp_path, capsys):
     # A header whose data rows are all gone: it said "assets none".
     text = (
         "Format Version,1.23,Export Frame Rate,120,Length Units,Meters,"
@@ -180,17 +189,17 @@ def test_info_lists_the_assets_of_an_export_without_data_rows(tmp_path):
     )
     take = tmp_path / "empty.csv"
     take.write_text(text)
-    result = sksew_cmd("info", "-q", take, check=True)
+    result = sksew_main(capsys, "info", "-q", take)
     assert "  assets          1 Asset named in the header; no frames to show" in (
         result.stdout
     )
     assert result.stdout.splitlines()[8].split() == ["hand", "-"]
     assert "got 0, so 10 frame(s) are missing" in result.stdout
-    (report,) = json.loads(sksew_cmd("info", "--json", "-q", take).stdout)
+    (report,) = json.loads(sksew_main(capsys, "info", "--json", "-q", take).stdout)
     assert report["assets"] == [{"name": "hand", "frames": 0, "occluded": None}]
 
 
-def test_info_table_lines_up_japanese_asset_names(tmp_path):
+def test_info_table_lines_up_japanese_asset_names(tmp_path, capsys):
     # Each CJK character takes two terminal columns; the table was padded by
     # characters, so the columns after a Japanese name were two per character off.
     text = (
@@ -202,14 +211,14 @@ def test_info_table_lines_up_japanese_asset_names(tmp_path):
     )
     take = tmp_path / "take.csv"
     take.write_text(text, encoding="utf-8")
-    lines = sksew_cmd("info", "-q", take, check=True).stdout.splitlines()
+    lines = sksew_main(capsys, "info", "-q", take).stdout.splitlines()
     rows = [line for line in lines if line.startswith(("  右手", "  left"))]
     assert [r.index("Marker") + sum(ord(c) > 0x3000 for c in r) for r in rows] == [
         rows[1].index("Marker")
     ] * 2
 
 
-def test_info_names_a_c3d_file_once(tmp_path):
+def test_info_names_a_c3d_file_once(tmp_path, capsys):
     pytest.importorskip("ezc3d")
     from sksew.datasets import make_sewing_session
     from sksew.io import write_c3d
@@ -217,7 +226,7 @@ def test_info_names_a_c3d_file_once(tmp_path):
     markers, _ = make_sewing_session(1, random_state=0)
     path = tmp_path / "take.c3d"
     write_c3d(markers, path)
-    result = sksew_cmd("info", "-q", path, check=True)
+    result = sksew_main(capsys, "info", "-q", path)
     assert result.stdout.splitlines()[1] == "  format          C3D"
 
 
@@ -304,7 +313,7 @@ def test_calibrate_prints_the_rmse_before_and_after_and_saves(sweep_file, tmp_pa
 
 
 def test_calibrate_names_the_sweep_it_cannot_fit_and_prints_no_table(
-    sweep_file, tmp_path
+    sweep_file, tmp_path, capsys
 ):
     # The first 0.5 s of a sweep never saturates: the error named no file,
     # after the table's header had been printed.
@@ -312,16 +321,16 @@ def test_calibrate_names_the_sweep_it_cannot_fit_and_prints_no_table(
     path, sweep = sweep_file
     short = tmp_path / "short.csv"
     sweep.iloc[:49].to_csv(short, index=False)
-    result = sksew_cmd("calibrate", path, short, "--out", tmp_path / "c.skops")
+    result = sksew_main(capsys, "calibrate", path, short, "--out", tmp_path / "c.skops")
     assert_one_line_error(result, f"{short}: The data of channel 0 cannot follow")
 
 
-def test_calibrate_says_a_sweep_is_not_comma_separated(sweep_file, tmp_path):
+def test_calibrate_says_a_sweep_is_not_comma_separated(sweep_file, tmp_path, capsys):
     pytest.importorskip("skops")
     path, sweep = sweep_file
     german = tmp_path / "sweep.csv"
     sweep.to_csv(german, index=False, sep=";", decimal=",")
-    result = sksew_cmd("calibrate", german, "--out", tmp_path / "c.skops")
+    result = sksew_main(capsys, "calibrate", german, "--out", tmp_path / "c.skops")
     assert_one_line_error(result, "separated by ';' or tabs", "'.' as decimal point")
 
 
@@ -426,39 +435,57 @@ def _header_only(path, target):
 
 
 def test_classify_refuses_a_log_with_a_header_only_before_printing(
-    force_model, tmp_path
+    force_model, tmp_path, capsys
 ):
     # It gives no trial: the predictions of the files after it were printed
     # against the wrong file names before the command failed.
     model, paths, _ = force_model
     empty = _header_only(paths[0], tmp_path / "empty.csv")
-    result = sksew_cmd(
-        "classify", "--model", model, paths[1], empty, paths[2], "--sensors", "thumb"
+    result = sksew_main(
+        capsys,
+        "classify",
+        "--model",
+        model,
+        paths[1],
+        empty,
+        paths[2],
+        "--sensors",
+        "thumb",
     )
     assert_one_line_error(result, f"{empty}: holds no samples")
 
 
-def test_classify_names_the_file_without_the_chosen_sensor(force_model, tmp_path):
+def test_classify_names_the_file_without_the_chosen_sensor(
+    force_model, tmp_path, capsys
+):
     model, paths, _ = force_model
-    result = sksew_cmd("classify", "--model", model, paths[0], "--sensors", "ring")
+    result = sksew_main(
+        capsys, "classify", "--model", model, paths[0], "--sensors", "ring"
+    )
     assert_one_line_error(result, f"{paths[0]}: holds no samples of sensor(s) ['ring']")
 
 
-def test_classify_names_the_log_cut_inside_its_last_line(force_model, tmp_path):
+def test_classify_names_the_log_cut_inside_its_last_line(force_model, tmp_path, capsys):
     # One sensor has a sample less: the error named "Trial 1", not the file.
     model, paths, _ = force_model
     text = paths[1].read_text()
     cut = tmp_path / "cut.csv"
     cut.write_text(text[: text.rstrip("\n").rfind("\n") + 12])
-    result = sksew_cmd("classify", "--model", model, paths[0], cut)
+    result = sksew_main(capsys, "classify", "--model", model, paths[0], cut)
     assert_one_line_error(result, f"{cut}: Trial 1 has no row for sensor", "--sensors")
 
 
-def test_classify_prints_each_file_with_its_own_prediction(force_model):
+def test_classify_prints_each_file_with_its_own_prediction(force_model, capsys):
     model, paths, expected = force_model
     order = [3, 0, 5, 1]
-    result = sksew_cmd(
-        "classify", "--model", model, *[paths[k] for k in order], "--sensors", "thumb"
+    result = sksew_main(
+        capsys,
+        "classify",
+        "--model",
+        model,
+        *[paths[k] for k in order],
+        "--sensors",
+        "thumb",
     )
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()[1:]
@@ -617,21 +644,25 @@ def _session_take(tmp_path, edit):
     return path
 
 
-def test_segment_names_a_marker_occluded_throughout(tmp_path):
+def test_segment_names_a_marker_occluded_throughout(tmp_path, capsys):
     # The gap filler cannot fill it; the segmenter then asked for a gap filler.
     def occlude(df):
         df.loc[df["marker"] == "right_hand", ["x", "y", "z"]] = np.nan
         return df
 
     path = _session_take(tmp_path, occlude)
-    result = sksew_cmd("segment", path, "--markers", "left_hand,right_hand", *QUICK)
+    result = sksew_main(
+        capsys, "segment", path, "--markers", "left_hand,right_hand", *QUICK
+    )
     assert_one_line_error(
         result, f"{path}: marker(s) right_hand have no position", "--markers"
     )
     assert "GapFiller" not in result.stderr
 
 
-def test_segment_leaves_out_a_stretch_too_short_to_filter_and_says_where(tmp_path):
+def test_segment_leaves_out_a_stretch_too_short_to_filter_and_says_where(
+    tmp_path, capsys
+):
     # Frame numbers jump twice around 5 frames: the low-pass filter needs 16,
     # which failed the whole command without naming the take.
     def island(df):
@@ -642,7 +673,9 @@ def test_segment_leaves_out_a_stretch_too_short_to_filter_and_says_where(tmp_pat
         return df
 
     path = _session_take(tmp_path, island)
-    result = sksew_cmd("segment", path, "--markers", "left_hand,right_hand", *QUICK)
+    result = sksew_main(
+        capsys, "segment", path, "--markers", "left_hand,right_hand", *QUICK
+    )
     assert result.returncode == 0, result.stderr
     assert (
         "warning: left out 1 continuous stretch(es) of frames with fewer than the 16 "
