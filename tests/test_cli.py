@@ -644,6 +644,14 @@ def _session_take(tmp_path, edit):
     return path
 
 
+def test_segment_names_its_option_for_an_export_without_a_unit(capsys):
+    # The reader's error said "Pass length_units='m'", the Python argument.
+    take = ROOT / "tests/data/motive/rbm_v1.22_euler_240to60hz_resaved.csv"
+    result = sksew_main(capsys, "segment", take, "--markers", "RigidBody 01", *QUICK)
+    assert_one_line_error(result, f"{take}, line 1:", "--length-units m, cm or mm")
+    assert "length_units=" not in result.stderr
+
+
 def test_segment_names_a_marker_occluded_throughout(tmp_path, capsys):
     # The gap filler cannot fill it; the segmenter then asked for a gap filler.
     def occlude(df):

@@ -9,7 +9,13 @@ import contextlib
 import sys
 from pathlib import Path
 
-from sksew._cli._common import CommandError, check_files, need_module, sniff
+from sksew._cli._common import (
+    CommandError,
+    check_files,
+    has_length_units,
+    need_module,
+    sniff,
+)
 
 _FIT_OPTIONS = ("classes", "min", "max", "mean", "restarts", "cutoff", "seed")
 _DEFAULTS = {
@@ -94,6 +100,15 @@ def _read(paths, kinds, markers, length_units, progress):
     from sksew.exceptions import FormatError
     from sksew.io import read_c3d, read_motive
 
+    if length_units is None:
+        for path, kind in zip(paths, kinds, strict=True):
+            if kind == "motive" and not has_length_units(path):
+                # The reader's error names its Python argument, length_units=.
+                raise CommandError(
+                    f"{path}, line 1: expected a 'Length Units' key in the metadata "
+                    "row; this export has none, so its unit is unknown. Say which "
+                    "it is with --length-units m, cm or mm."
+                )
     frames = []
     for k, (path, kind) in enumerate(zip(paths, kinds, strict=True)):
         progress(f"reading {path} ({k + 1}/{len(paths)})")
