@@ -373,8 +373,10 @@ def _ragged_end(counts, bad, n_names, plan, t, entity):
     if own.size and own[-1] >= bad // n_names:
         return ""  # a hole inside the name's rows, not an early end
     keys = plan.frames[t]
-    last = f"{plan.key} {_plain(keys[own[-1]])!r}" if own.size else "no frame"
-    n_absent = len(keys) - (own[-1] + 1 if own.size else 0)
+    if not own.size:
+        return f" The trial has no row of it at all; select the {entity}s it holds."
+    last = f"{plan.key} {_plain(keys[own[-1]])!r}"
+    n_absent = len(keys) - (own[-1] + 1)
     return (
         f" Its rows end at {last}, {n_absent} frame(s) before the trial's last "
         f"({_plain(keys[-1])!r}). For a recording cut short, pass jumps='pad' "

@@ -184,3 +184,15 @@ def test_to_trials_refuses_files_read_together_at_different_rates(tmp_path):
     with pytest.raises(ValueError, match=r"one rate per file, and they differ: \[120"):
         to_trials(df)
     assert to_trials(df[df["trial"] == 1], fs=100.0).fs == 100.0
+
+
+def test_to_trials_says_a_trial_lacks_a_sensor_altogether():
+    df = _tidy(n_frames=3, names=("thumb", "index"), n_trials=2)
+    df = df.rename(columns={"marker": "sensor", "x": "fx", "y": "fy", "z": "fz"})
+    df = df[(df["trial"] == 0) | (df["sensor"] == "thumb")]
+    with pytest.raises(
+        ValueError,
+        match=r"Trial 1 has no row for sensor 'index' at frame 0; .* The trial has no "
+        r"row of it at all; select the sensors it holds\.$",
+    ):
+        to_trials(df)
