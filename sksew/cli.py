@@ -141,6 +141,14 @@ def _build_parser():
     segment.add_argument(
         "--cutoff", type=float, metavar="HZ", help="low-pass cut-off (default 6 Hz)"
     )
+    segment.add_argument(
+        "--max-gap",
+        type=float,
+        metavar="SECONDS",
+        help="cut the takes at occlusions longer than this, whose frames then get "
+        "no segment (default: fill every gap, however long, by linear "
+        "interpolation)",
+    )
     segment.add_argument("--seed", type=int, help="random seed (default 0)")
     segment.add_argument(
         "--jobs",

@@ -644,6 +644,29 @@ def _session_take(tmp_path, edit):
     return path
 
 
+def test_segment_max_gap_cuts_the_take_at_a_long_occlusion(tmp_path, capsys):
+    # Without it, a 1 s occlusion is bridged by a straight line and segmented.
+    def occlude(df):
+        frame = df["frame"].to_numpy()
+        hidden = (df["marker"] == "right_hand") & (frame >= 200) & (frame < 320)
+        df.loc[hidden, ["x", "y", "z"]] = np.nan
+        return df
+
+    path = _session_take(tmp_path, occlude)
+    args = ["segment", path, "--markers", "left_hand,right_hand", *QUICK]
+    result = sksew_main(capsys, *args, "--max-gap", "0.5")
+    assert result.returncode == 0, result.stderr
+    assert "cut out 3 gap(s) longer than max_gap='0.5s'" in result.stderr
+    rows = [r.split(",") for r in result.stdout.strip().splitlines()[1:]]
+    spans = {(int(r[1]), int(r[2]), int(r[3])) for r in rows}
+    assert {t for t, _, _ in spans} == {0, 1}
+    assert min(f for t, f, _ in spans if t == 1) == 320
+    assert max(last for t, _, last in spans if t == 0) == 199
+    assert_one_line_error(
+        sksew_main(capsys, *args, "--max-gap", "0"), "--max-gap must be a positive"
+    )
+
+
 def test_segment_names_its_option_for_an_export_without_a_unit(capsys):
     # The reader's error said "Pass length_units='m'", the Python argument.
     take = ROOT / "tests/data/motive/rbm_v1.22_euler_240to60hz_resaved.csv"

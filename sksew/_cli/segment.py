@@ -74,6 +74,10 @@ def _settings(args):
             f"seconds; got --min {s['min']:g}, --mean {s['mean']:g}, --max "
             f"{s['max']:g}."
         )
+    if args.max_gap is not None and not args.max_gap > 0:
+        raise CommandError(
+            f"--max-gap must be a positive number of seconds; got {args.max_gap:g}."
+        )
     if not s["cutoff"] > 0:
         raise CommandError(
             f"--cutoff must be a positive frequency in Hz; got {s['cutoff']:g}."
@@ -167,6 +171,18 @@ def _check_positions(df, paths, markers):
                 f"Choose other --markers; 'sksew info {path}' shows how much of "
                 "each asset is occluded."
             )
+
+
+def _cut_long_gaps(trials, max_gap):
+    """Cut the trials at occlusions longer than `max_gap` seconds.
+
+    The frames of a long occlusion are left out (GapFiller's
+    ``long_gaps="split"``, which warns how many and where); the shorter gaps
+    are filled. Each piece keeps its take and its frame numbers.
+    """
+    from sksew.preprocessing import GapFiller
+
+    return GapFiller(max_gap=f"{max_gap}s", long_gaps="split").fit_transform(trials)
 
 
 def _frames_needed(model, fs):
@@ -381,6 +397,8 @@ def run(args, progress):
             )
     else:
         model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
+    if args.max_gap is not None:
+        trials = _cut_long_gaps(trials, args.max_gap)
     trials, stretches = _long_enough(trials, paths, _frames_needed(model, trials.fs))
     n_frames = sum(len(t) for t in trials)
     if model_path is not None:
