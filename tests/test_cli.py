@@ -4,6 +4,7 @@ import json
 import pickle
 import subprocess
 import sys
+import types
 import warnings
 from pathlib import Path
 
@@ -30,6 +31,14 @@ def sksew_cmd(*args, check=False):
     if check and result.returncode != 0:
         raise AssertionError(f"exit {result.returncode}: {result.stderr}")
     return result
+
+
+def sksew_main(capsys, *args):
+    """Run ``sksew ARGS`` in this process (no interpreter start-up); as sksew_cmd."""
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return types.SimpleNamespace(returncode=code, stdout=out, stderr=err)
 
 
 def assert_one_line_error(result, *fragments):
@@ -170,6 +179,57 @@ def test_info_names_the_file_and_line_of_a_bad_export(tmp_path):
     assert_one_line_error(sksew_cmd("info", bad), f"{bad}, line ")
 
 
+def test_info_lists_the_assets_of_an_export_without_data_rows(tmp_path, capsys):
+    # A header whose data rows are all gone: it said "assets none".
+    text = (
+        "Format Version,1.23,Export Frame Rate,120,Length Units,Meters,"
+        "Total Exported Frames,10\n\n,Type,Marker,Marker,Marker\n"
+        ",Name,hand,hand,hand\n,ID,1,1,1\n,,Position,Position,Position\n"
+        "Frame,Time (Seconds),X,Y,Z\n"
+    )
+    take = tmp_path / "empty.csv"
+    take.write_text(text)
+    result = sksew_main(capsys, "info", "-q", take)
+    assert "  assets          1 Asset named in the header; no frames to show" in (
+        result.stdout
+    )
+    assert result.stdout.splitlines()[8].split() == ["hand", "-"]
+    assert "got 0, so 10 frame(s) are missing" in result.stdout
+    (report,) = json.loads(sksew_main(capsys, "info", "--json", "-q", take).stdout)
+    assert report["assets"] == [{"name": "hand", "frames": 0, "occluded": None}]
+
+
+def test_info_table_lines_up_japanese_asset_names(tmp_path, capsys):
+    # Each CJK character takes two terminal columns; the table was padded by
+    # characters, so the columns after a Japanese name were two per character off.
+    text = (
+        "Format Version,1.23,Export Frame Rate,120,Length Units,Meters,"
+        "Total Exported Frames,2\n\n,Type,Marker,Marker,Marker,Marker,Marker,Marker\n"
+        ",Name,右手,右手,右手,left,left,left\n,ID,1,1,1,2,2,2\n"
+        ",,Position,Position,Position,Position,Position,Position\n"
+        "Frame,Time (Seconds),X,Y,Z,X,Y,Z\n0,0,1,2,3,1,2,3\n1,0.008333,1,2,3,,,\n"
+    )
+    take = tmp_path / "take.csv"
+    take.write_text(text, encoding="utf-8")
+    lines = sksew_main(capsys, "info", "-q", take).stdout.splitlines()
+    rows = [line for line in lines if line.startswith(("  右手", "  left"))]
+    assert [r.index("Marker") + sum(ord(c) > 0x3000 for c in r) for r in rows] == [
+        rows[1].index("Marker")
+    ] * 2
+
+
+def test_info_names_a_c3d_file_once(tmp_path, capsys):
+    pytest.importorskip("ezc3d")
+    from sksew.datasets import make_sewing_session
+    from sksew.io import write_c3d
+
+    markers, _ = make_sewing_session(1, random_state=0)
+    path = tmp_path / "take.c3d"
+    write_c3d(markers, path)
+    result = sksew_main(capsys, "info", "-q", path)
+    assert result.stdout.splitlines()[1] == "  format          C3D"
+
+
 def test_info_refuses_a_file_of_no_known_format(tmp_path):
     odd = tmp_path / "notes.txt"
     odd.write_text("hello\n")
@@ -250,6 +310,28 @@ def test_calibrate_prints_the_rmse_before_and_after_and_saves(sweep_file, tmp_pa
     loaded = load_model(out)
     np.testing.assert_allclose(loaded.transform(X)[0], expected.transform(X)[0])
     assert "fitting" in result.stderr and f"wrote {out}" in result.stderr
+
+
+def test_calibrate_names_the_sweep_it_cannot_fit_and_prints_no_table(
+    sweep_file, tmp_path, capsys
+):
+    # The first 0.5 s of a sweep never saturates: the error named no file,
+    # after the table's header had been printed.
+    pytest.importorskip("skops")
+    path, sweep = sweep_file
+    short = tmp_path / "short.csv"
+    sweep.iloc[:49].to_csv(short, index=False)
+    result = sksew_main(capsys, "calibrate", path, short, "--out", tmp_path / "c.skops")
+    assert_one_line_error(result, f"{short}: The data of channel 0 cannot follow")
+
+
+def test_calibrate_says_a_sweep_is_not_comma_separated(sweep_file, tmp_path, capsys):
+    pytest.importorskip("skops")
+    path, sweep = sweep_file
+    german = tmp_path / "sweep.csv"
+    sweep.to_csv(german, index=False, sep=";", decimal=",")
+    result = sksew_main(capsys, "calibrate", german, "--out", tmp_path / "c.skops")
+    assert_one_line_error(result, "separated by ';' or tabs", "'.' as decimal point")
 
 
 def test_calibrate_names_the_missing_column_and_the_option(sweep_file, tmp_path):
@@ -341,6 +423,73 @@ def test_classify_prints_the_predictions_as_csv(force_model):
     lines = result.stdout.strip().splitlines()
     assert lines[0] == "file,class"
     assert lines[1:] == [f"{p},{c}" for p, c in zip(paths, expected, strict=True)]
+
+
+def _header_only(path, target):
+    lines = path.read_text().splitlines(keepends=True)
+    end = next(i for i, line in enumerate(lines) if line.startswith("time_s,"))
+    target.write_text(
+        "".join(line for line in lines[: end + 1] if "n_samples" not in line)
+    )
+    return target
+
+
+def test_classify_refuses_a_log_with_a_header_only_before_printing(
+    force_model, tmp_path, capsys
+):
+    # It gives no trial: the predictions of the files after it were printed
+    # against the wrong file names before the command failed.
+    model, paths, _ = force_model
+    empty = _header_only(paths[0], tmp_path / "empty.csv")
+    result = sksew_main(
+        capsys,
+        "classify",
+        "--model",
+        model,
+        paths[1],
+        empty,
+        paths[2],
+        "--sensors",
+        "thumb",
+    )
+    assert_one_line_error(result, f"{empty}: holds no samples")
+
+
+def test_classify_names_the_file_without_the_chosen_sensor(
+    force_model, tmp_path, capsys
+):
+    model, paths, _ = force_model
+    result = sksew_main(
+        capsys, "classify", "--model", model, paths[0], "--sensors", "ring"
+    )
+    assert_one_line_error(result, f"{paths[0]}: holds no samples of sensor(s) ['ring']")
+
+
+def test_classify_names_the_log_cut_inside_its_last_line(force_model, tmp_path, capsys):
+    # One sensor has a sample less: the error named "Trial 1", not the file.
+    model, paths, _ = force_model
+    text = paths[1].read_text()
+    cut = tmp_path / "cut.csv"
+    cut.write_text(text[: text.rstrip("\n").rfind("\n") + 12])
+    result = sksew_main(capsys, "classify", "--model", model, paths[0], cut)
+    assert_one_line_error(result, f"{cut}: Trial 1 has no row for sensor", "--sensors")
+
+
+def test_classify_prints_each_file_with_its_own_prediction(force_model, capsys):
+    model, paths, expected = force_model
+    order = [3, 0, 5, 1]
+    result = sksew_main(
+        capsys,
+        "classify",
+        "--model",
+        model,
+        *[paths[k] for k in order],
+        "--sensors",
+        "thumb",
+    )
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()[1:]
+    assert lines == [f"{paths[k]},{expected[k]}" for k in order]
 
 
 def test_classify_says_how_to_choose_the_channels(force_model):
@@ -484,6 +633,129 @@ def test_segment_shows_progress_of_reading_restarts_and_sweeps(tmp_path):
     header, *rows = result.stdout.strip().splitlines()
     assert header == "file,trial,first_frame,last_frame,start_s,stop_s,class"
     assert rows and all(row.startswith(f"{path},0,") for row in rows)
+
+
+def _session_take(tmp_path, edit):
+    from sksew.datasets import make_sewing_session
+    from sksew.io import write_motive
+
+    markers, _ = make_sewing_session(1, random_state=0)
+    (path,) = write_motive(edit(markers.copy()), tmp_path / "task_{trial}.csv")
+    return path
+
+
+def test_segment_max_gap_cuts_the_take_at_a_long_occlusion(tmp_path, capsys):
+    # Without it, a 1 s occlusion is bridged by a straight line and segmented.
+    def occlude(df):
+        frame = df["frame"].to_numpy()
+        hidden = (df["marker"] == "right_hand") & (frame >= 200) & (frame < 320)
+        df.loc[hidden, ["x", "y", "z"]] = np.nan
+        return df
+
+    path = _session_take(tmp_path, occlude)
+    args = ["segment", path, "--markers", "left_hand,right_hand", *QUICK]
+    result = sksew_main(capsys, *args, "--max-gap", "0.5")
+    assert result.returncode == 0, result.stderr
+    assert "cut out 3 gap(s) longer than max_gap='0.5s'" in result.stderr
+    rows = [r.split(",") for r in result.stdout.strip().splitlines()[1:]]
+    spans = {(int(r[1]), int(r[2]), int(r[3])) for r in rows}
+    assert {t for t, _, _ in spans} == {0, 1}
+    assert min(f for t, f, _ in spans if t == 1) == 320
+    assert max(last for t, _, last in spans if t == 0) == 199
+    assert_one_line_error(
+        sksew_main(capsys, *args, "--max-gap", "0"), "--max-gap must be a positive"
+    )
+
+
+def test_segment_names_its_option_for_an_export_without_a_unit(capsys):
+    # The reader's error said "Pass length_units='m'", the Python argument.
+    take = ROOT / "tests/data/motive/rbm_v1.22_euler_240to60hz_resaved.csv"
+    result = sksew_main(capsys, "segment", take, "--markers", "RigidBody 01", *QUICK)
+    assert_one_line_error(result, f"{take}, line 1:", "--length-units m, cm or mm")
+    assert "length_units=" not in result.stderr
+
+
+def test_segment_names_a_marker_occluded_throughout(tmp_path, capsys):
+    # The gap filler cannot fill it; the segmenter then asked for a gap filler.
+    def occlude(df):
+        df.loc[df["marker"] == "right_hand", ["x", "y", "z"]] = np.nan
+        return df
+
+    path = _session_take(tmp_path, occlude)
+    result = sksew_main(
+        capsys, "segment", path, "--markers", "left_hand,right_hand", *QUICK
+    )
+    assert_one_line_error(
+        result, f"{path}: marker(s) right_hand have no position", "--markers"
+    )
+    assert "GapFiller" not in result.stderr
+
+
+def test_segment_leaves_out_a_stretch_too_short_to_filter_and_says_where(
+    tmp_path, capsys
+):
+    # Frame numbers jump twice around 5 frames: the low-pass filter needs 16,
+    # which failed the whole command without naming the take.
+    def island(df):
+        frame = df["frame"].to_numpy().copy()
+        frame[frame >= 400] += 100
+        frame[frame >= 505] += 100
+        df["frame"] = frame
+        return df
+
+    path = _session_take(tmp_path, island)
+    result = sksew_main(
+        capsys, "segment", path, "--markers", "left_hand,right_hand", *QUICK
+    )
+    assert result.returncode == 0, result.stderr
+    assert (
+        "warning: left out 1 continuous stretch(es) of frames with fewer than the 16 "
+        f"frames the low-pass filter needs (5 frame(s) in all; first: {path} frames "
+        "500-504); they get no segment."
+    ) in result.stderr
+    rows = [r.split(",") for r in result.stdout.strip().splitlines()[1:]]
+    # The stretches keep their numbers: 0 before the island, 2 after it.
+    assert sorted({r[1] for r in rows}) == ["0", "2"]
+    assert {r[2] for r in rows} >= {"0", "605"}
+
+
+@pytest.mark.slow
+def test_segment_figure_numbers_the_stretches_as_segments_csv(tmp_path, monkeypatch):
+    # The panels were numbered by position among all trials: with a stretch
+    # left out (or a second take), not as segments.csv numbers them.
+    pytest.importorskip("skops")
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    def island(df):
+        frame = df["frame"].to_numpy().copy()
+        frame[frame >= 400] += 100
+        frame[frame >= 505] += 100
+        df["frame"] = frame
+        return df
+
+    path = _session_take(tmp_path, island)
+    drawn = []
+    save = Figure.savefig
+
+    def record(fig, *args, **kwargs):
+        drawn.append([axis.get_ylabel() for axis in fig.axes])
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", record)
+    out = tmp_path / "out"
+    args = ["segment", str(path), "--markers", "left_hand,right_hand", *QUICK]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main([*args, "--out", str(out)]) == 0
+    assert drawn == [["trial 0", "trial 2"]]
+    assert sorted(
+        set(
+            np.loadtxt(
+                out / "segments.csv", delimiter=",", skiprows=1, usecols=1, dtype=int
+            )
+        )
+    ) == [0, 2]
 
 
 @pytest.mark.parametrize(

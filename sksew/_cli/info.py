@@ -57,6 +57,12 @@ def _assets(df, entity, value):
         row["frames"] = int(len(part))
         row["occluded"] = float(part[value].isna().mean()) if len(part) else 0.0
         rows.append(row)
+    if not rows and hasattr(df[entity], "cat"):
+        # No frames, yet the header names the assets: list them, unseen.
+        rows = [
+            {"name": str(name), "frames": 0, "occluded": None}
+            for name in df[entity].cat.categories
+        ]
     # Markers named "Body:marker" (and Motive's rigid-body markers) belong to
     # the asset named before the colon.
     names = {r["name"] for r in rows}
@@ -112,6 +118,8 @@ def describe(path, kind=None, length_units=None):
     counts = {}
     for asset in assets:
         kind_name = asset.get("type", "Sensor" if kind == "shokac" else "Marker")
+        if asset["occluded"] is None:
+            kind_name = "Asset"  # of a type the frame cannot tell without rows
         counts[kind_name] = counts.get(kind_name, 0) + 1
     units = attrs.get("units") if kind == "shokac" else attrs.get("length_units")
     capture = attrs.get("capture_frame_rate")
@@ -158,6 +166,13 @@ def _span(report):
     return f" of frames; the numbers span {_duration(n / report['fs'])}"
 
 
+def _width(text):
+    """Columns `text` takes in a terminal: CJK characters take two."""
+    import unicodedata
+
+    return sum(2 if unicodedata.east_asian_width(c) in "WF" else 1 for c in text)
+
+
 def format_table(report):
     """The readable text of one report."""
     noun = "sensors" if report["format"] == "ShokacChip log" else "assets"
@@ -175,7 +190,9 @@ def format_table(report):
     if report["capture_fs"] is not None:
         rate += f" (captured at {report['capture_fs']:g} Hz)"
     counts = ", ".join(f"{n} {t}" for t, n in report["asset_counts"].items())
-    version = f" {report['version']}" if report["version"] else ""
+    version = report["version"]
+    # read_c3d's format_version is "c3d": "C3D c3d" would say it twice.
+    version = f" {version}" if version and version != report["format"].lower() else ""
     fields = [
         ("format", report["format"] + version),
         ("take", report["take"]),
@@ -186,21 +203,25 @@ def format_table(report):
         ("units", report["units"] or "not stated in the file"),
         (noun, counts or "none"),
     ]
+    if report["assets"] and all(a["occluded"] is None for a in report["assets"]):
+        fields[-1] = (noun, counts + " named in the header; no frames to show")
     lines = [report["file"]]
     lines += [f"  {key:<16}{val}" for key, val in fields if val is not None]
     assets = report["assets"]
     if assets:
-        width = max(8, max(len(a["name"]) for a in assets) + 2)
+        width = max(8, max(_width(a["name"]) for a in assets) + 2)
         has_type = "type" in assets[0]
         has_markers = any("markers" in a for a in assets)
         head = f"  {'name':<{width}}" + (f"{'type':<19}" if has_type else "")
         head += f"{'markers':>8}" if has_markers else ""
         lines.append(head + f"{'missing' if noun == 'sensors' else 'occluded':>9}")
         for a in assets:
-            line = f"  {a['name']:<{width}}" + (f"{a['type']:<19}" if has_type else "")
+            name = a["name"] + " " * (width - _width(a["name"]))
+            line = f"  {name}" + (f"{a['type']:<19}" if has_type else "")
             if has_markers:
                 line += f"{a.get('markers', '-'):>8}"
-            lines.append(line + f"{a['occluded']:>9.1%}")
+            occluded = "-" if a["occluded"] is None else f"{a['occluded']:.1%}"
+            lines.append(line + f"{occluded:>9}")
     lines += [f"  note: {note}" for note in report["notes"]]
     return "\n".join(lines)
 

@@ -9,7 +9,13 @@ import contextlib
 import sys
 from pathlib import Path
 
-from sksew._cli._common import CommandError, check_files, need_module, sniff
+from sksew._cli._common import (
+    CommandError,
+    check_files,
+    has_length_units,
+    need_module,
+    sniff,
+)
 
 _FIT_OPTIONS = ("classes", "min", "max", "mean", "restarts", "cutoff", "seed")
 _DEFAULTS = {
@@ -68,6 +74,10 @@ def _settings(args):
             f"seconds; got --min {s['min']:g}, --mean {s['mean']:g}, --max "
             f"{s['max']:g}."
         )
+    if args.max_gap is not None and not args.max_gap > 0:
+        raise CommandError(
+            f"--max-gap must be a positive number of seconds; got {args.max_gap:g}."
+        )
     if not s["cutoff"] > 0:
         raise CommandError(
             f"--cutoff must be a positive frequency in Hz; got {s['cutoff']:g}."
@@ -94,6 +104,15 @@ def _read(paths, kinds, markers, length_units, progress):
     from sksew.exceptions import FormatError
     from sksew.io import read_c3d, read_motive
 
+    if length_units is None:
+        for path, kind in zip(paths, kinds, strict=True):
+            if kind == "motive" and not has_length_units(path):
+                # The reader's error names its Python argument, length_units=.
+                raise CommandError(
+                    f"{path}, line 1: expected a 'Length Units' key in the metadata "
+                    "row; this export has none, so its unit is unknown. Say which "
+                    "it is with --length-units m, cm or mm."
+                )
     frames = []
     for k, (path, kind) in enumerate(zip(paths, kinds, strict=True)):
         progress(f"reading {path} ({k + 1}/{len(paths)})")
@@ -129,6 +148,99 @@ def _read(paths, kinds, markers, length_units, progress):
     df = pd.concat(frames, ignore_index=True)
     df.attrs = attrs
     return df
+
+
+def _check_positions(df, paths, markers):
+    """Fail when a chosen marker has no position in any frame of a take.
+
+    The gap filler cannot fill a marker that is occluded throughout, and the
+    segmenter would then ask for a gap filler the pipeline already has.
+    """
+    import numpy as np
+
+    seen = df["x"].notna().to_numpy()
+    takes = df["trial"].to_numpy(dtype=np.int64)
+    names = df["marker"].astype(str).to_numpy()
+    for k, path in enumerate(paths):
+        here = takes == k
+        empty = [m for m in markers if not seen[here & (names == m)].any()]
+        if empty:
+            raise CommandError(
+                f"{path}: marker(s) {', '.join(empty)} have no position in any of "
+                "its frames (occluded throughout), so their gaps cannot be filled. "
+                f"Choose other --markers; 'sksew info {path}' shows how much of "
+                "each asset is occluded."
+            )
+
+
+def _cut_long_gaps(trials, max_gap):
+    """Cut the trials at occlusions longer than `max_gap` seconds.
+
+    The frames of a long occlusion are left out (GapFiller's
+    ``long_gaps="split"``, which warns how many and where); the shorter gaps
+    are filled. Each piece keeps its take and its frame numbers.
+    """
+    from sksew.preprocessing import GapFiller
+
+    return GapFiller(max_gap=f"{max_gap}s", long_gaps="split").fit_transform(trials)
+
+
+def _frames_needed(model, fs):
+    """The fewest frames a trial needs to pass the model's low-pass filter."""
+    from sksew.preprocessing import LowPassFilter
+    from sksew.preprocessing._filter import butter_sos, default_padlen
+
+    for _, step in model.steps:
+        if isinstance(step, LowPassFilter):
+            if step.padlen is not None:
+                return int(step.padlen) + 1
+            return default_padlen(butter_sos(step.cutoff, fs, step.order)) + 1
+    return 1
+
+
+def _long_enough(trials, paths, needed):
+    """The trials with at least `needed` frames; the others are left out, warned.
+
+    A stretch between two frame-number jumps may hold only a few frames, too
+    few for the low-pass filter; rather than fail the whole command, it is
+    left out and the warning names its take and frames.
+    """
+    import numpy as np
+
+    from sksew.io import Trials
+    from sksew.utils._warnings import warn
+
+    keep = [i for i, t in enumerate(trials) if len(t) >= needed]
+    short = [i for i in range(len(trials)) if i not in set(keep)]
+    if not short:
+        return trials, None
+    ids = np.asarray(trials.ids)
+    number = [int((ids[:i] == ids[i]).sum()) for i in keep]  # within its take
+
+    def where(i):
+        frames = trials.frames[i]
+        return f"{paths[int(trials.ids[i])]} frames {frames[0]}-{frames[-1]}"
+
+    if not keep:
+        raise CommandError(
+            f"every stretch of the takes has fewer than the {needed} frames the "
+            f"low-pass filter needs (first: {where(short[0])}, {len(trials[short[0]])} "
+            "frame(s)). Segment longer takes."
+        )
+    n_left = sum(len(trials[i]) for i in short)
+    warn(
+        f"left out {len(short)} continuous stretch(es) of frames with fewer "
+        f"than the {needed} frames the low-pass filter needs ({n_left} frame(s) "
+        f"in all; first: {where(short[0])}); they get no segment.",
+        UserWarning,
+    )
+    kept = Trials(
+        [trials[i] for i in keep],
+        fs=trials.fs,
+        ids=ids[keep],
+        frames=[trials.frames[i] for i in keep],
+    )
+    return kept, number
 
 
 def _pipeline(settings, vertical_axis, jobs, progress):
@@ -169,8 +281,13 @@ def _progress_to_stderr(progress):
         yield
 
 
-def segment_table(segments, trials, df, paths):
-    """The segments on the takes' own frame numbers and time axis."""
+def segment_table(segments, trials, df, paths, stretches=None):
+    """The segments on the takes' own frame numbers and time axis.
+
+    `stretches` gives, for each trial, its number among the stretches of its
+    take as ``to_trials`` cut them, from 0, when some were left out
+    (`_long_enough`); the ``trial`` column holds it.
+    """
     import numpy as np
     import pandas as pd
 
@@ -179,8 +296,9 @@ def segment_table(segments, trials, df, paths):
     columns = segments[["trial", "start", "stop", "class"]].to_numpy()
     for trial, start, stop, cls in columns:
         frames = trials.frames[trial]
+        place = trial if stretches is None else int(stretches[trial])
         rows.append(
-            (int(trials.ids[trial]), trial, frames[start], frames[stop - 1], cls)
+            (int(trials.ids[trial]), place, frames[start], frames[stop - 1], cls)
         )
     table = pd.DataFrame(
         rows, columns=["take", "trial", "first_frame", "last_frame", "class"]
@@ -199,9 +317,10 @@ def segment_table(segments, trials, df, paths):
     following = table.groupby(["take", "trial"])["start_s"].shift(-1)
     table["stop_s"] = following.fillna(table["stop_s"])
     table["file"] = [str(paths[t]) for t in table["take"]]
-    # Number the continuous stretches of each take from 0.
-    first_trial = table.groupby("take")["trial"].transform("min")
-    table["trial"] = table["trial"] - first_trial
+    if stretches is None:
+        # Number the continuous stretches of each take from 0.
+        first_trial = table.groupby("take")["trial"].transform("min")
+        table["trial"] = table["trial"] - first_trial
     return table[COLUMNS]
 
 
@@ -210,7 +329,9 @@ def _channel_names(markers, vertical_axis):
     return [f"{m} {a}" for m in markers for a in axes]
 
 
-def _figures(model, trials, labels, out, paths, markers, vertical_axis, progress):
+def _figures(
+    model, trials, labels, out, paths, markers, vertical_axis, progress, stretches
+):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -230,6 +351,10 @@ def _figures(model, trials, labels, out, paths, markers, vertical_axis, progress
         fig = plot_segmentation(
             planar, labels, trials=shown, channel_names=names, fs=trials.fs
         )
+        # Each panel by its stretch's number within the take, as segments.csv
+        # numbers it (plot_segmentation counts the trials of all takes).
+        for k, (axis, i) in enumerate(zip(fig.axes, shown)):
+            axis.set_ylabel(f"trial {k if stretches is None else stretches[i]}")
         fig.suptitle(str(path))
         fig.savefig(target, dpi=100)
         plt.close(fig)
@@ -260,8 +385,8 @@ def run(args, progress):
     from sksew.io import load_model, save_model, to_trials
 
     df = _read(paths, kinds, markers, args.length_units, progress)
+    _check_positions(df, paths, markers)
     trials = to_trials(df, names=markers)
-    n_frames = sum(len(t) for t in trials)
     if model_path is not None:
         progress(f"loading {model_path}")
         model = load_model(model_path)
@@ -270,6 +395,13 @@ def run(args, progress):
                 f"{model_path}: expected a segmentation model saved by sksew "
                 f"segment; got a {type(model[-1]).__name__} as its last step."
             )
+    else:
+        model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
+    if args.max_gap is not None:
+        trials = _cut_long_gaps(trials, args.max_gap)
+    trials, stretches = _long_enough(trials, paths, _frames_needed(model, trials.fs))
+    n_frames = sum(len(t) for t in trials)
+    if model_path is not None:
         progress(f"segmenting {len(trials)} trial(s), {n_frames} frames")
         try:
             labels = model.predict(trials)
@@ -279,7 +411,6 @@ def run(args, progress):
             ) from None
         segments = model[-1].predict_segments(model[:-1].transform(trials))
     else:
-        model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
         progress(
             f"segmenting {len(trials)} trial(s), {n_frames} frames at "
             f"{trials.fs:g} Hz, {settings['restarts']} restart(s)"
@@ -287,7 +418,7 @@ def run(args, progress):
         with _progress_to_stderr(progress):
             labels = model.fit_predict(trials)
         segments = model[-1].segments_
-    table = segment_table(segments, trials, df, paths)
+    table = segment_table(segments, trials, df, paths, stretches)
     if out is None:
         table.to_csv(sys.stdout, index=False, lineterminator="\n")
         return 0
@@ -297,5 +428,15 @@ def run(args, progress):
     if model_path is None:
         save_model(model, out / "model.skops")
         progress(f"wrote {out / 'model.skops'}")
-    _figures(model, trials, labels, out, paths, markers, args.vertical_axis, progress)
+    _figures(
+        model,
+        trials,
+        labels,
+        out,
+        paths,
+        markers,
+        args.vertical_axis,
+        progress,
+        stretches,
+    )
     return 0

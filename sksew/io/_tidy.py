@@ -55,6 +55,12 @@ def _layout(df, names, channels, entity):
     else:
         names = [names] if isinstance(names, str) else list(names)
         missing = [n for n in names if n not in set(present)]
+        if missing and not len(df):
+            raise ValueError(
+                f"{entity} name(s) {missing} have no rows: the frame has none at "
+                "all (its recording holds no frames or samples, e.g. an export "
+                "with a header only)."
+            )
         if missing:
             raise ValueError(
                 f"{entity} name(s) {missing} are not in the frame; it holds {present}."
@@ -222,6 +228,14 @@ class _Plan:
 def _check_fs(df, fs):
     carried = df.attrs.get("fs")
     fs = check_rate(fs)
+    if fs is None and isinstance(carried, list | tuple) and len(set(carried)) > 1:
+        # Files read together at different rates (read_motive of a list): the
+        # rate was dropped without a word, and the filters then asked for it.
+        raise ValueError(
+            f"df.attrs['fs'] holds one rate per file, and they differ: {carried} Hz; "
+            "a trial collection has one rate. Read and convert the files of each "
+            "rate separately, or pass fs= if the selected rows share one."
+        )
     try:
         carried = check_rate(carried, "df.attrs['fs']")
     except (TypeError, ValueError):
@@ -334,7 +348,7 @@ def to_trials(
                 f"{names[bad % n_names]!r} at {plan.key} "
                 f"{_plain(plan.frames[t][bad // n_names])!r}; a tidy frame needs "
                 f"exactly one row per trial, frame and {entity} (occluded frames are "
-                "rows of NaN)."
+                f"rows of NaN).{_ragged_end(counts, bad, n_names, plan, t, entity)}"
             )
         block = np.full((n_frames * n_names, n_channels), np.nan)
         block[cell] = values[rows]
@@ -344,6 +358,32 @@ def to_trials(
     if return_ids:
         return out, np.asarray(plan.ids)
     return out
+
+
+def _ragged_end(counts, bad, n_names, plan, t, entity):
+    """Say so when a name's rows stop before the trial's last frame, else ''.
+
+    A force log cut short (or one whose device lost samples of one sensor)
+    ends one sensor's rows a few frames before the others'.
+    """
+    if counts[bad] != 0:
+        return ""
+    name = bad % n_names
+    own = np.flatnonzero(counts.reshape(-1, n_names)[:, name])
+    if own.size and own[-1] >= bad // n_names:
+        return ""  # a hole inside the name's rows, not an early end
+    keys = plan.frames[t]
+    if not own.size:
+        return f" The trial has no row of it at all; select the {entity}s it holds."
+    last = f"{plan.key} {_plain(keys[own[-1]])!r}"
+    n_absent = len(keys) - (own[-1] + 1)
+    return (
+        f" Its rows end at {last}, {n_absent} frame(s) before the trial's last "
+        f"({_plain(keys[-1])!r}). For a recording cut short, pass jumps='pad' "
+        "to take the frames it lacks as NaN; where the device lost samples (the "
+        "reader warns), its later frames do not line up with the others', so "
+        f"select the {entity}s that go on."
+    )
 
 
 def from_trials(

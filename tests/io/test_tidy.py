@@ -140,3 +140,59 @@ def test_to_trials_rejects_missing_channel():
     df = _rigid_frame()
     with pytest.raises(ValueError, match=r"Channel column\(s\) \['rw'\]"):
         to_trials(df, channels=["rw"])
+
+
+def test_to_trials_says_a_frame_without_rows_has_none(recwarn):
+    # An export with a header only: it said the markers "are not in the frame;
+    # it holds []", though the header names them.
+    text = motive_text(MARKER, [], meta={"Total Exported Frames": "0"})
+    df = read_motive(io.StringIO(text))
+    assert len(df) == 0
+    with pytest.raises(ValueError, match=r"have no rows: the frame has none at all"):
+        to_trials(df, names=list(df["marker"].cat.categories))
+
+
+def test_to_trials_names_the_fix_when_one_sensors_rows_end_early():
+    # A two-sensor force log cut inside its last line: one sensor has a row
+    # less, and the error said only that a row was missing.
+    df = _tidy(n_frames=5, names=("thumb", "index"), n_trials=1)
+    df = df.rename(columns={"marker": "sensor", "x": "fx", "y": "fy", "z": "fz"})
+    cut = df.iloc[:-1]
+    with pytest.raises(
+        ValueError,
+        match=r"sensor 'index' at frame 4; .* Its rows end at frame 3, 1 frame\(s\) "
+        r"before the trial's last \(4\)\. For a recording cut short, pass "
+        r"jumps='pad'",
+    ):
+        to_trials(cut)
+    (padded,) = to_trials(cut, jumps="pad")
+    assert_array_equal(padded[:4], to_trials(df)[0][:4])
+    assert np.isnan(padded[4, 3:]).all() and not np.isnan(padded[4, :3]).any()
+
+
+def test_to_trials_refuses_files_read_together_at_different_rates(tmp_path):
+    # The rate was dropped without a word (Trials.fs None); the filters then
+    # said to_trials keeps the recording's rate.
+    paths = []
+    for fs in (120, 100):
+        rows = [[str(i), f"{i / fs:.6f}", "1", "2", "3"] for i in range(3)]
+        meta = {"Export Frame Rate": f"{fs:.6f}", "Total Exported Frames": "3"}
+        paths.append(tmp_path / f"take_{fs}.csv")
+        paths[-1].write_text(motive_text(MARKER, rows, meta=meta))
+    df = read_motive(paths)
+    assert df.attrs["fs"] == [120.0, 100.0]
+    with pytest.raises(ValueError, match=r"one rate per file, and they differ: \[120"):
+        to_trials(df)
+    assert to_trials(df[df["trial"] == 1], fs=100.0).fs == 100.0
+
+
+def test_to_trials_says_a_trial_lacks_a_sensor_altogether():
+    df = _tidy(n_frames=3, names=("thumb", "index"), n_trials=2)
+    df = df.rename(columns={"marker": "sensor", "x": "fx", "y": "fy", "z": "fz"})
+    df = df[(df["trial"] == 0) | (df["sensor"] == "thumb")]
+    with pytest.raises(
+        ValueError,
+        match=r"Trial 1 has no row for sensor 'index' at frame 0; .* The trial has no "
+        r"row of it at all; select the sensors it holds\.$",
+    ):
+        to_trials(df)
