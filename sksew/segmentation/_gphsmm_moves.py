@@ -625,7 +625,13 @@ class MoveSearch:
         counts, sums, sumsq = rows[-1]
         log_len = self.chain.log_len
         free = changed & pk.free[None, :]
-        length_gain = np.where(free, log_len[lengths] - log_len[self.lengths], 0.0)
+        # Only the segments with a length prior: the others' lengths may have
+        # none (-inf, a trial shorter than min_length), and -inf - -inf is NaN.
+        length_gain = np.zeros(lengths.shape)
+        shift, seg = np.nonzero(free)
+        length_gain[shift, seg] = (
+            log_len[lengths[shift, seg]] - log_len[self.lengths[seg]]
+        )
         length_gain = length_gain.sum(axis=1)
         values = self.class_evidence(counts, sums, sumsq)
         change = values - self.evidence[row_class]

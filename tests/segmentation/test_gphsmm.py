@@ -185,6 +185,21 @@ def test_short_trial_warns_and_is_one_segment():
     assert len(set(model.labels_[1])) == 1
 
 
+def test_short_trial_raises_no_numerical_warning_in_the_moves():
+    # The short trial's one segment has no length prior (-inf); the shifts'
+    # length gains leave it out rather than subtract -inf from -inf.
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 6 * np.pi, 300)
+    X = [np.c_[np.sin(t), np.cos(2 * t)] + 0.05 * rng.normal(size=(300, 2))]
+    X.append(rng.normal(size=(2, 2)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        warnings.filterwarnings("ignore", "1 trial", UserWarning)
+        model = GPHSMMSegmenter(3, min_length=5, max_length=20, random_state=0)
+        model.fit(X)
+    assert len(set(model.labels_[1])) == 1
+
+
 def test_too_few_frames_for_classes_warns():
     with pytest.warns(UserWarning, match=r"fewer than n_classes=8"):
         GPHSMMSegmenter(8, min_length=5, max_length=10, max_iter=1).fit(
