@@ -666,7 +666,9 @@ class GPHSMMSegmenter(ClusterMixin, BaseEstimator):
                 f"frame(s) in that trial, {n_bad.sum()} in all). "
                 "GPHSMMSegmenter needs complete frames: put a "
                 "sksew.preprocessing.GapFiller before it (or pass "
-                "interpolate_gaps=True to fill the gaps linearly), or cut the trial."
+                "interpolate_gaps=True to fill the gaps linearly), or cut the trial "
+                "(a GapFiller with max_gap leaves longer gaps NaN; its "
+                "long_gaps='split' cuts the trials there)."
             )
         filled, gaps = interpolate_gaps(trials)
         if not gaps["filled"].all():

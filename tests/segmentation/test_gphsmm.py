@@ -210,7 +210,9 @@ def test_too_few_frames_for_classes_warns():
 def test_nan_frame_raises_naming_trial_and_frame():
     X = [np.zeros(20), np.r_[np.zeros(7), np.nan, np.zeros(12)]]
     with pytest.raises(
-        ValueError, match=r"Trial 1 contains NaN at frame 7.*interpolate_gaps=True"
+        ValueError,
+        match=r"Trial 1 contains NaN at frame 7.*interpolate_gaps=True.*"
+        r"long_gaps='split' cuts the trials there",
     ):
         GPHSMMSegmenter().fit(X)
 
