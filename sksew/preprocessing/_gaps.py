@@ -273,7 +273,8 @@ class GapFiller(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
                 f"gap(s) (longest {int(length[done].max())} frames"
                 f"{seconds(int(length[done].max()))}) in "
                 f"{np.unique(gaps['trial'][done]).size} of {n_trials} trial(s) by "
-                f"{self.method} interpolation"
+                f"{self.method} interpolation (at a trial's start or end, the "
+                "nearest value held)"
             )
         if (~done).any():
             k = int(np.flatnonzero(~done)[0])
