@@ -212,7 +212,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         best change point of the frames around it (a kernel change-point
         search, see Notes), in `labels_`, `segments_` and :meth:`predict`,
         where that lowers the kernel cost of the frames by more than
-        ``log n``. ``"auto"`` means the unit model's `max_length_` (a regime
+        ``log(n) / 2``. ``"auto"`` means the unit model's `max_length_` (a regime
         change can fall anywhere inside the unit next to it); ``0`` keeps the
         unit boundaries. Regimes, their order and the unit model are
         unchanged.
@@ -300,10 +300,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     change-point detection: each segment costs ``sum ||phi(z_i) -
     mean phi||²`` in the kernel's feature space, the kernel width set by the
     median heuristic on those frames. The move is made only if it lowers the
-    cost by more than ``log n`` (``n`` frames in the trial) below that of the
-    split at the unit boundary, a BIC-style price for the one parameter the
-    frames estimate: where the frames do not show the change, the unit
-    boundary stays. Every regime keeps at least the unit model's
+    cost by more than ``log(n) / 2`` (``n`` frames in the trial) below that
+    of the split at the unit boundary, the BIC price (in log-likelihood
+    units) of the one parameter the frames estimate: where the frames do not
+    show the change, the unit boundary stays. Every regime keeps at least the unit model's
     `min_length_` frames and the shortest regime's (below). The cost
     compares the distributions of the frames on the two sides, which is how
     change-point search places boundaries well; the regime model decides
@@ -513,7 +513,7 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
                     edges,
                     self.boundary_window_,
                     width,
-                    min_gain=np.log(Z.shape[0]),
+                    min_gain=0.5 * np.log(Z.shape[0]),
                 )
             out.append(edges)
         return out
