@@ -691,19 +691,21 @@ def test_segment_names_a_marker_occluded_throughout(tmp_path, capsys):
     assert "GapFiller" not in result.stderr
 
 
+def _five_frame_island(df):
+    """Frame numbers jump by 100 at frame 400 and again 5 frames later (500-504)."""
+    frame = df["frame"].to_numpy().copy()
+    frame[frame >= 400] += 100
+    frame[frame >= 505] += 100
+    df["frame"] = frame
+    return df
+
+
 def test_segment_leaves_out_a_stretch_too_short_to_filter_and_says_where(
     tmp_path, capsys
 ):
     # Frame numbers jump twice around 5 frames: the low-pass filter needs 16,
     # which failed the whole command without naming the take.
-    def island(df):
-        frame = df["frame"].to_numpy().copy()
-        frame[frame >= 400] += 100
-        frame[frame >= 505] += 100
-        df["frame"] = frame
-        return df
-
-    path = _session_take(tmp_path, island)
+    path = _session_take(tmp_path, _five_frame_island)
     result = sksew_main(
         capsys, "segment", path, "--markers", "left_hand,right_hand", *QUICK
     )
@@ -727,14 +729,7 @@ def test_segment_figure_numbers_the_stretches_as_segments_csv(tmp_path, monkeypa
     pytest.importorskip("matplotlib")
     from matplotlib.figure import Figure
 
-    def island(df):
-        frame = df["frame"].to_numpy().copy()
-        frame[frame >= 400] += 100
-        frame[frame >= 505] += 100
-        df["frame"] = frame
-        return df
-
-    path = _session_take(tmp_path, island)
+    path = _session_take(tmp_path, _five_frame_island)
     drawn = []
     save = Figure.savefig
 
