@@ -212,9 +212,9 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
         best change point of the frames around it (a kernel change-point
         search, see Notes), in `labels_`, `segments_` and :meth:`predict`,
         where that lowers the kernel cost of the frames by more than
-        ``log(n) / 2``. ``"auto"`` means the unit model's `max_length_` (a regime
-        change can fall anywhere inside the unit next to it); ``0`` keeps the
-        unit boundaries. Regimes, their order and the unit model are
+        ``log(n) / 2``. ``"auto"`` means the unit model's `max_length_` (a
+        regime change can fall anywhere inside the unit next to it); ``0``
+        keeps the unit boundaries. Regimes, their order and the unit model are
         unchanged.
     min_regime_length : int, str or "auto", default="auto"
         Fewest frames of a run of one regime, in frames or as a duration
@@ -303,8 +303,9 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     cost by more than ``log(n) / 2`` (``n`` frames in the trial) below that
     of the split at the unit boundary, the BIC price (in log-likelihood
     units) of the one parameter the frames estimate: where the frames do not
-    show the change, the unit boundary stays. Every regime keeps at least the unit model's
-    `min_length_` frames and the shortest regime's (below). The cost
+    show the change, the unit boundary stays. Every regime keeps at least
+    the unit model's `min_length_` frames and the shortest regime's (below).
+    The cost
     compares the distributions of the frames on the two sides, which is how
     change-point search places boundaries well; the regime model decides
     which changes there are (see the user guide, :ref:`regime-boundaries`).
