@@ -305,10 +305,10 @@ class RegimeSegmenter(ClusterMixin, BaseEstimator):
     units) of the one parameter the frames estimate: where the frames do not
     show the change, the unit boundary stays. Every regime keeps at least
     the unit model's `min_length_` frames and the shortest regime's (below).
-    The cost
-    compares the distributions of the frames on the two sides, which is how
-    change-point search places boundaries well; the regime model decides
-    which changes there are (see the user guide, :ref:`regime-boundaries`).
+    The cost compares the distributions of the frames on the two sides,
+    which is how change-point search places boundaries well; the regime
+    model decides which changes there are (see the user guide,
+    :ref:`regime-boundaries`).
 
     **Shortest regime.** With `min_regime_length` ``L > 0`` (by default
     three mean unit lengths) the regimes of a trial are its most probable
