@@ -211,7 +211,7 @@ def _long_enough(trials, paths, needed):
     from sksew.utils._warnings import warn
 
     keep = [i for i, t in enumerate(trials) if len(t) >= needed]
-    short = [i for i in range(len(trials)) if i not in set(keep)]
+    short = [i for i, t in enumerate(trials) if len(t) < needed]
     if not short:
         return trials, None
     ids = np.asarray(trials.ids)
