@@ -31,7 +31,9 @@ fits after one warm-up fit (default and merge-free fits alternate, so that a
 change of the shared machine's load falls on both), the classes left with
 frames, and the ratio of the two fit times, in wall-clock and in process CPU
 time (the fit runs on one thread, so CPU time is the wall time without the
-other processes' share of the cores)::
+other processes' share of the cores), and the ratio per sweep: the chain's
+iterations (sweep, moves, beta, joint; thread CPU time) over their number,
+since the two chains may stop after different numbers of sweeps::
 
     python benchmarks/bench_gphsmm.py --classes
 
@@ -202,7 +204,8 @@ def _timed_sweeps():
     An iteration of a chain is its sweep, the class moves after it (when
     scheduled), the update of beta and the joint log probability
     (``_run_chain_single_thread``); the set-up, the initialisation and the
-    final pass are left out.
+    final pass are left out. Summed over every chain: for fits of one
+    restart, as ``_classes_model``'s.
     """
     from sksew.segmentation._gphsmm_gibbs import GibbsChain
 
