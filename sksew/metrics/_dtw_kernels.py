@@ -72,6 +72,15 @@ def pair_radius(n, m, radius, frac):
 
 
 @_helper
+def _longest(offsets, lo, hi):
+    """Frames of the longest of packed trials ``lo <= i < hi``, at least 1."""
+    longest = 1
+    for i in range(lo, hi):
+        longest = max(longest, offsets[i + 1] - offsets[i])
+    return longest
+
+
+@_helper
 def _row_band(i, n, m, radius):
     if radius < 0:
         return 0, m - 1
@@ -576,12 +585,8 @@ def cdist_rows(
     """
     ny = len(yo) - 1
     d = xv.shape[1]
-    maxm = 1
-    for j in range(ny):
-        maxm = max(maxm, yo[j + 1] - yo[j])
-    maxn = 1
-    for i in range(row0, row1):
-        maxn = max(maxn, xo[i + 1] - xo[i])
+    maxm = _longest(yo, 0, ny)
+    maxn = _longest(xo, row0, row1)
     prev = fw[0:maxm]
     curr = fw[maxm : 2 * maxm]
     cbuf = fw[2 * maxm : 3 * maxm]
@@ -964,9 +969,7 @@ def cdist_block(
     if ny == 0 or row1 <= row0:
         return out
     width = values.shape[2] // LANES
-    max_n = 1
-    for i in range(row0, row1):
-        max_n = max(max_n, xo[i + 1] - xo[i])
+    max_n = _longest(xo, row0, row1)
     p = 0
     prev = fw[p : p + (width + 1) * LANES]
     p += (width + 1) * LANES
@@ -1593,12 +1596,8 @@ def nearest_template(
     """
     nt = len(to) - 1
     d = tv.shape[1]
-    maxm = 1
-    for t in range(nt):
-        maxm = max(maxm, to[t + 1] - to[t])
-    maxn = 1
-    for q in range(row0, row1):
-        maxn = max(maxn, qo[q + 1] - qo[q])
+    maxm = _longest(to, 0, nt)
+    maxn = _longest(qo, row0, row1)
     # Buffers, carved out of the caller's work arrays.
     p = 0
     prev = fw[p : p + maxm]
@@ -1877,12 +1876,8 @@ def nearest_template_lanes(
     """
     nt = len(to) - 1
     d = tv.shape[1]
-    maxm = 1
-    for t in range(nt):
-        maxm = max(maxm, to[t + 1] - to[t])
-    maxn = 1
-    for q in range(row0, row1):
-        maxn = max(maxn, qo[q + 1] - qo[q])
+    maxm = _longest(to, 0, nt)
+    maxn = _longest(qo, row0, row1)
     # Buffers, carved out of the caller's work arrays.
     p = 0
     prev = fw[p : p + maxm]
