@@ -5,6 +5,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 from sksew.metrics import _dtw
+from sksew.metrics import _dtw_kernels as K
 from sksew.metrics._dtw import _cdist_block, _nearest_block, _template_arrays
 
 
@@ -42,3 +43,23 @@ def search_way(request, monkeypatch):
     small = float("inf") if request.param == "small" else -1
     monkeypatch.setattr(_dtw, "_SMALL_CELLS", small)
     return request.param
+
+
+@pytest.fixture
+def kernel_calls(monkeypatch):
+    """``kernel_calls(name)``: a list that grows by one at every call of the
+    kernel ``_dtw_kernels.<name>`` (which still runs), for the tests of which
+    kernel a search takes."""
+
+    def watch(name):
+        calls = []
+        kernel = getattr(K, name)
+
+        def counted(*args):
+            calls.append(1)
+            return kernel(*args)
+
+        monkeypatch.setattr(K, name, counted)
+        return calls
+
+    return watch

@@ -73,15 +73,8 @@ def test_lane_search_only_for_short_univariate_equal_lengths():
 
 
 @pytest.mark.parametrize("n_queries, used", [(3, False), (300, True)])
-def test_the_search_takes_lanes_by_its_number_of_pairs(monkeypatch, n_queries, used):
-    calls = []
-    lanes_kernel = K.nearest_template_lanes
-
-    def counted(*args):
-        calls.append(1)
-        return lanes_kernel(*args)
-
-    monkeypatch.setattr(K, "nearest_template_lanes", counted)
+def test_the_search_takes_lanes_by_its_number_of_pairs(kernel_calls, n_queries, used):
+    calls = kernel_calls("nearest_template_lanes")
     rng = np.random.default_rng(6)
     templates = [rng.normal(size=(20, 1)).cumsum(axis=0) for _ in range(16)]
     queries = [rng.normal(size=(20, 1)).cumsum(axis=0) for _ in range(n_queries)]

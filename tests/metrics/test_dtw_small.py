@@ -77,15 +77,8 @@ def test_small_cdist_equals_lanes_bitwise(monkeypatch, symmetric, independent):
 
 
 @pytest.mark.parametrize("n_queries, small", [(3, True), (200, False)])
-def test_the_search_is_small_by_its_number_of_cells(monkeypatch, n_queries, small):
-    calls = []
-    pruned = K.nearest_template
-
-    def counted(*args):
-        calls.append(1)
-        return pruned(*args)
-
-    monkeypatch.setattr(K, "nearest_template", counted)
+def test_the_search_is_small_by_its_number_of_cells(kernel_calls, n_queries, small):
+    calls = kernel_calls("nearest_template")
     rng = np.random.default_rng(2)
     templates = [rng.normal(size=(40, 2)) for _ in range(40)]
     queries = [rng.normal(size=(40, 2)) for _ in range(n_queries)]
