@@ -230,12 +230,11 @@ def _binseg(x, jump, n_bkps=None):
     return np.repeat(np.arange(len(bkps)), np.diff(np.r_[0, bkps]))
 
 
-def _fit_sksew(method, X, unit_params, n_classes, args, seed, unit_settings=None):
+def _fit_sksew(method, X, unit_params, unit_settings, n_classes, args, seed):
     from sklearn.exceptions import ConvergenceWarning
 
     from sksew.segmentation import GPHSMMSegmenter, RegimeSegmenter
 
-    unit_settings = unit_settings or {}
     if method == "units":
         model = GPHSMMSegmenter(n_classes, **unit_params, random_state=seed)
     else:
@@ -278,7 +277,7 @@ def run_method(method, case, args, seed):
         ]
     n_classes = int(np.unique(np.concatenate(y)).size)
     return _fit_sksew(
-        method, X, case["unit_params"], n_classes, args, seed, case["unit_settings"]
+        method, X, case["unit_params"], case["unit_settings"], n_classes, args, seed
     )
 
 
