@@ -188,13 +188,10 @@ def _cut_long_gaps(trials, max_gap):
 def _frames_needed(model, fs):
     """The fewest frames a trial needs to pass the model's low-pass filter."""
     from sksew.preprocessing import LowPassFilter
-    from sksew.preprocessing._filter import butter_sos, default_padlen
 
     for _, step in model.steps:
         if isinstance(step, LowPassFilter):
-            if step.padlen is not None:
-                return int(step.padlen) + 1
-            return default_padlen(butter_sos(step.cutoff, fs, step.order)) + 1
+            return step._frames_needed(fs)
     return 1
 
 

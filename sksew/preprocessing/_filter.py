@@ -221,6 +221,10 @@ class LowPassFilter(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None)
     def _padlen(self, sos):
         return default_padlen(sos) if self.padlen is None else int(self.padlen)
 
+    def _frames_needed(self, fs):
+        """Fewest frames of a trial without gaps that the filter takes at `fs`."""
+        return self._padlen(self._sos(fs)) + 1
+
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y=None):
         """Check the parameters and record the rate and the number of channels.
