@@ -364,19 +364,75 @@ def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False)
     return dist
 
 
+# Value bins of the lane search's column bound (_value_bins). More bins bound
+# tighter and cost a longer table per query (0.9 us at 256 bins, 24 frames):
+# replaying ItalyPowerDemand's search one candidate at a time, 31.2, 29.7,
+# 28.7 and 28.1 recursions per query are left at 64, 128, 256 and 512 bins
+# (27.8 at 4096), against 35.5 with the reverse LB_Keogh.
+_VALUE_BINS = 256
+
+
+def _value_bins(tv):
+    """Bins of the templates' values, for the column bound with no band.
+
+    Univariate templates only (empty arrays otherwise). Value ``x`` goes to
+    bin ``floor((x - lo) * scale)``, clipped to ``0 .. n_bins - 1`` (``lo``
+    the smallest value, ``scale = n_bins / (hi - lo)``): a rule monotone in
+    ``x`` under rounding, which the kernel applies to query values too
+    (:func:`_dtw_kernels._value_bin`). Each bin's interval is the smallest
+    and largest value it holds, so it holds them exactly whatever the
+    rounding (empty bins are ``inf``, ``-inf``). See
+    :func:`_dtw_kernels._value_table`.
+
+    Returns
+    -------
+    tbin : ndarray of shape (n_frames_total,)
+        Int64 bin of each frame.
+    grid : ndarray of shape (2,)
+        The rule's ``lo`` and ``scale``.
+    bin_lo, bin_hi : ndarray of shape (n_bins,)
+        Smallest and largest value of each bin.
+    """
+    if tv.shape[1] != 1 or tv.shape[0] == 0:
+        return np.zeros(0, np.int64), np.zeros(2), np.zeros(0), np.zeros(0)
+    x = tv[:, 0]
+    lo, hi = x.min(), x.max()
+    with np.errstate(all="ignore"):
+        scale = _VALUE_BINS / (hi - lo)
+    n_bins = _VALUE_BINS
+    if not (np.isfinite(scale) and scale > 0):
+        n_bins, scale = 1, 0.0
+    with np.errstate(all="ignore"):
+        pos = np.floor((x - lo) * scale)
+    tbin = np.clip(np.nan_to_num(pos), 0, n_bins - 1).astype(np.int64)
+    order = np.argsort(x, kind="stable")
+    sorted_bins = tbin[order]
+    keys = np.arange(n_bins)
+    first = np.searchsorted(sorted_bins, keys, side="left")
+    stop = np.searchsorted(sorted_bins, keys, side="right")
+    held = stop > first
+    bin_lo = np.full(n_bins, np.inf)
+    bin_hi = np.full(n_bins, -np.inf)
+    bin_lo[held] = x[order[first[held]]]
+    bin_hi[held] = x[order[stop[held] - 1]]
+    return tbin, np.array([lo, scale]), bin_lo, bin_hi
+
+
 def _template_arrays(tv, to):
     """What every block of a pruned search shares about the templates.
 
     Returns ``tv`` channel-major, each template's per-channel minimum and
-    maximum (its envelope with no band) and its first and last frames
-    ``(n_templates, 2, d)`` (LB_Kim's, contiguous), computed once per search
-    in NumPy rather than once per block in the kernel.
+    maximum (its envelope with no band), its first and last frames
+    ``(n_templates, 2, d)`` (LB_Kim's, contiguous), and the value bins of
+    the lane search's column bound (:func:`_value_bins`), computed once per
+    search in NumPy rather than once per block in the kernel. The one-pair
+    kernel takes the first four.
     """
     tvt = np.ascontiguousarray(tv.T)
     gmin = np.ascontiguousarray(np.minimum.reduceat(tv, to[:-1], axis=0))
     gmax = np.ascontiguousarray(np.maximum.reduceat(tv, to[:-1], axis=0))
     ends = np.ascontiguousarray(np.stack([tv[to[:-1]], tv[to[1:] - 1]], axis=1))
-    return tvt, gmin, gmax, ends
+    return (tvt, gmin, gmax, ends, *_value_bins(tv))
 
 
 # Longest templates whose candidates the pruned 1-NN scores in lanes.
@@ -463,6 +519,15 @@ def _search_templates(trials):
     )
 
 
+def _packs(packed, templates):
+    """Whether ``packed`` (from :func:`_search_templates`) packs ``templates``.
+
+    By identity (pickle keeps it); a tuple packed by an older sksew, without
+    every array of :func:`_template_arrays`, does not count.
+    """
+    return packed is not None and packed[0] is templates and len(packed[3]) == 8
+
+
 def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes, pairs=False):
     """Work buffers of the pruned 1-NN kernels for blocks of queries.
 
@@ -481,8 +546,11 @@ def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes, pairs=False):
     if not lanes:
         return fw, iw, env, None, None, pair_fw
     n_lanes = _k.LANES
-    lw = np.zeros((d + 3) * maxm * n_lanes + (maxn + 3) * n_lanes + 2 * n_lanes)
-    liw = np.zeros(5 * n_lanes, dtype=np.int64)
+    lw = np.zeros(
+        (d + 3) * maxm * n_lanes + (maxn + 3) * n_lanes + 2 * n_lanes
+        + _VALUE_BINS + maxn
+    )  # fmt: skip
+    liw = np.zeros(5 * n_lanes + maxn, dtype=np.int64)
     return fw, iw, env, lw, liw, None
 
 
@@ -507,11 +575,11 @@ def _nearest_kernel(
         )  # fmt: skip
     if pair_fw is None:
         return _k.nearest_template(
-            qv, qo, tv, to, *shared, radius, frac, independent, exclude, fw, iw,
+            qv, qo, tv, to, *shared[:4], radius, frac, independent, exclude, fw, iw,
             env[0], env[1], idx, cost, lo, hi,
         )  # fmt: skip
     return _k.nearest_template(
-        qv, qo, tv, to, *shared, radius, frac, independent, exclude, fw, iw,
+        qv, qo, tv, to, *shared[:4], radius, frac, independent, exclude, fw, iw,
         env[0], env[1], idx, cost, lo, hi, pair_fw,
     )  # fmt: skip
 
@@ -645,7 +713,7 @@ def _nearest_template(
         on copies scaled by a power of two, exactly (:func:`_pow2_scale`).
     """
     nq = len(queries)
-    if packed is None or packed[0] is not templates:
+    if not _packs(packed, templates):
         packed = _search_templates(templates)
     _, tv, to, shared, max_len, total_len = packed
     if qlen is None:

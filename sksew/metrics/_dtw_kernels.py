@@ -1309,6 +1309,99 @@ def _keogh_reverse(bt, off, m, qlo, qhi):
     return total
 
 
+@_helper
+def _value_table(a, sq, kq, grid, bin_lo, bin_hi, table):
+    """Squared distance of each value bin to the nearest value of a query.
+
+    ``table[k]`` is at most ``(x - q) ** 2`` for every value ``q`` of the
+    univariate query ``a`` and every template value ``x`` of bin ``k``, whose
+    values lie in ``[bin_lo[k], bin_hi[k]]`` (empty bins, ``bin_lo >
+    bin_hi``, are not read); the bins come from the monotone rule of
+    :func:`sksew.metrics._dtw._value_bins` with ``grid = (lo, scale)``. A
+    template value is matched with some query value on every warping path,
+    so the entries of its values bound its cost there, rounding included
+    (``x - q`` is rounded monotonically). ``sq`` and ``kq`` receive the
+    query's values sorted and their bins.
+
+    By the rule's monotony, the values of a bin below that of the smallest
+    query value are below every query value, and those of a bin between the
+    bins of two neighbouring query values lie between them; only a bin that
+    holds query values compares them, and their two neighbours, with its
+    values.
+    """
+    n = a.shape[0]
+    n_bins = bin_lo.shape[0]
+    for i in range(n):
+        x = a[i, 0]
+        j = i
+        while j > 0 and sq[j - 1] > x:
+            sq[j] = sq[j - 1]
+            j -= 1
+        sq[j] = x
+    for i in range(n):
+        kq[i] = _value_bin(sq[i], grid, n_bins)
+    above = sq[0]
+    for k in range(kq[0]):
+        e = above - bin_hi[k]
+        table[k] = e * e
+    below = sq[n - 1]
+    for k in range(kq[n - 1] + 1, n_bins):
+        e = bin_lo[k] - below
+        table[k] = e * e
+    i = 0
+    while i < n:
+        # Values i..last - 1 share bin k; the next value lies above it.
+        k = kq[i]
+        last = i + 1
+        while last < n and kq[last] == k:
+            last += 1
+        lo_k = bin_lo[k]
+        hi_k = bin_hi[k]
+        e = np.inf
+        for j in range(max(i - 1, 0), min(last + 1, n)):
+            q = sq[j]
+            u = q - hi_k
+            v = lo_k - q
+            f = u if u > v else v
+            f = f if f > 0.0 else 0.0
+            e = min(e, f)
+        table[k] = e * e
+        if last < n:
+            below = sq[last - 1]
+            above = sq[last]
+            for b in range(k + 1, kq[last]):
+                e = min(bin_lo[b] - below, above - bin_hi[b])
+                table[b] = e * e
+        i = last
+
+
+@_helper
+def _value_bin(x, grid, n_bins):
+    """Bin of value ``x``: the rule of :func:`sksew.metrics._dtw._value_bins`."""
+    pos = np.floor((x - grid[0]) * grid[1])
+    if pos != pos:
+        return 0
+    if pos < 0.0:
+        return 0
+    if pos > n_bins - 1:
+        return n_bins - 1
+    return int(pos)
+
+
+@_helper
+def _column_bound(kim, tbin, off, m, table):
+    """Lower bound of a template's DTW cost from its columns (no band).
+
+    Every column of the cost matrix holds a cell of every warping path: the
+    first and the last those of LB_Kim (``kim``), the others at least the
+    :func:`_value_table` entry of the template value's bin.
+    """
+    s = kim
+    for j in range(off + 1, off + m - 1):
+        s += table[tbin[j]]
+    return s
+
+
 @njit(cache=True, nogil=True)
 def lb_keogh_pair(q, lower, upper):
     """LB_Keogh of query ``q`` (n, d) against a template envelope.
@@ -1807,6 +1900,10 @@ def nearest_template_lanes(
     gmin,
     gmax,
     ends,
+    tbin,
+    grid,
+    bin_lo,
+    bin_hi,
     radius,
     frac,
     exclude,
@@ -1824,9 +1921,10 @@ def nearest_template_lanes(
     """:func:`nearest_template` scoring its candidates in lanes.
 
     For the ``"dependent"`` distance. The search is that of
-    :func:`nearest_template` (LB_Kim order, LB_Keogh, the reverse bound on
-    one channel with no band), but once a first candidate has set the best
-    cost, the candidates left are gathered ``LANES`` at a time and scored
+    :func:`nearest_template` (LB_Kim order, LB_Keogh; with no band, the
+    column bound of :func:`_column_bound` instead of the reverse bound), but
+    once a first candidate has set the best cost, the candidates left are
+    gathered ``LANES`` at a time and scored
     together (:func:`_score_lanes`: one chunk of lanes, abandoned once no
     lane can beat the best; at most ``LANES // 4`` candidates one by one).
     Costs are exact or above the best so far, so the answers are those of
@@ -1846,8 +1944,13 @@ def nearest_template_lanes(
         Each template's smallest and largest value per channel (the envelope
         with no band).
     ends : ndarray of shape (n_templates, 2, d)
-        Each template's first and last frame (for LB_Kim). The four are
-        shared by every block of queries.
+        Each template's first and last frame (for LB_Kim).
+    tbin, grid, bin_lo, bin_hi : ndarray
+        The value bin of each template frame ``(n_frames_total,)``, the
+        bins' rule ``(lo, scale)`` and each bin's smallest and largest value
+        ``(n_bins,)`` (:func:`sksew.metrics._dtw._value_bins`), for the
+        column bound with no band. The eight are shared by every block of
+        queries.
     radius : int
         Sakoe-Chiba radius in frames, ``< 0`` for no band.
     frac : float
@@ -1861,7 +1964,8 @@ def nearest_template_lanes(
         Int64 work buffer.
     lw, liw : ndarray
         Lane buffers: ``lw`` float64, ``>= (d + 3) * max_m * LANES + (max_n
-        + 3) * LANES + 2 * LANES``, zeros; ``liw`` int64, ``>= 5 * LANES``.
+        + 3) * LANES + 2 * LANES + n_bins + max_n``, zeros; ``liw`` int64,
+        ``>= 5 * LANES + max_n``.
     env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
         Band envelopes: ``n_slots = n_templates`` caches them per query
         length (a band and room for them), otherwise one slot recomputed per
@@ -1919,11 +2023,16 @@ def nearest_template_lanes(
     lout = lw[p : p + LANES]
     p += LANES
     rm = lw[p : p + LANES]
+    p += LANES
+    table = lw[p : p + bin_lo.shape[0]]
+    p += bin_lo.shape[0]
+    sq = lw[p : p + maxn]
     lane_t = liw[0:LANES]
     mlen = liw[LANES : 2 * LANES]
     rad = liw[2 * LANES : 3 * LANES]
     llo = liw[3 * LANES : 4 * LANES]
     lhi = liw[4 * LANES : 5 * LANES]
+    kq = liw[5 * LANES : 5 * LANES + maxn]
     banded = radius >= 0 or frac > 0.0
     n_slots = env_lo.shape[0]
     cached = banded and n_slots == nt
@@ -1946,6 +2055,7 @@ def nearest_template_lanes(
         best_d = np.inf
         best_idx = -1
         n_pend = 0
+        table_ready = False
         # One pass more than the candidates (oi == nt), so that the lanes
         # are scored at one call site (a second one doubles the compile
         # time of this kernel).
@@ -1974,12 +2084,15 @@ def nearest_template_lanes(
                     up_env = env_up[slot]
                 if _keogh_terms(a, lo_env, up_env, terms, zero, d, thr) > thr:
                     continue
-                if (
-                    full_band
-                    and d == 1
-                    and _keogh_reverse(tvt, to[t], m, qlo, qhi) > thr
-                ):
-                    continue
+                if full_band:
+                    # The column bound (tighter than the reverse LB_Keogh
+                    # but for a bin's width: 35 to 29 candidates scored per
+                    # query on ItalyPowerDemand).
+                    if not table_ready:
+                        _value_table(a, sq, kq, grid, bin_lo, bin_hi, table)
+                        table_ready = True
+                    if _column_bound(lbs[t], tbin, to[t], m, table) > thr:
+                        continue
                 acc = 0.0
                 tail[n] = 0.0
                 for i in range(n - 1, -1, -1):

@@ -11,6 +11,7 @@ from sklearn.utils.validation import check_is_fitted
 from sksew.metrics._dtw import (
     _cdist_distances,
     _nearest_template,
+    _packs,
     _search_templates,
     _window_args,
 )
@@ -293,7 +294,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         hand).
         """
         cache = getattr(self, "_search_cache", None)
-        if cache is None or cache[0] is not self.templates_:
+        if not _packs(cache, self.templates_):
             cache = _search_templates(self.templates_)
         return cache
 

@@ -49,3 +49,24 @@ def test_refit_with_other_templates_repacks():
     clf.set_params(templates="medoid").fit(train, y)
     full = cdist_dtw(test, clf.templates_)
     assert_array_equal(clf.kneighbors(test)[1][:, 0], full.argmin(axis=1))
+
+
+def test_a_cache_packed_by_an_older_version_is_packed_again(monkeypatch):
+    # A model pickled by an sksew whose cache had four template arrays (no
+    # value bins): predict repacks rather than call the lane kernel with
+    # arrays missing. Enough pairs for the lane kernel at this size.
+    from sksew.metrics import _dtw
+
+    monkeypatch.setattr(_dtw, "_LANE_SEARCH_MIN_PAIRS", 0)
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", -1)
+    rng = np.random.default_rng(43)
+    train = [rng.normal(size=(12, 1)).cumsum(axis=0) for _ in range(20)]
+    test = [rng.normal(size=(12, 1)).cumsum(axis=0) for _ in range(6)]
+    clf = DTWNearestTemplate().fit(train, [0, 1] * 10)
+    trials, tv, to, shared, max_len, total_len = clf._search_cache
+    clf._search_cache = (trials, tv, to, shared[:4], max_len, total_len)
+    assert clf._packed_templates() is not clf._search_cache
+    full = cdist_dtw(test, train)
+    dist, idx = clf.kneighbors(test)
+    assert_array_equal(idx[:, 0], full.argmin(axis=1))
+    assert_array_equal(dist[:, 0], full.min(axis=1))
