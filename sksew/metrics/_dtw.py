@@ -547,7 +547,7 @@ def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes, pairs=False):
         return fw, iw, env, None, None, pair_fw
     n_lanes = _k.LANES
     lw = np.zeros(
-        (d + 3) * maxm * n_lanes + (maxn + 3) * n_lanes + 2 * n_lanes
+        (d + 3) * maxm * n_lanes + (maxn + 4) * n_lanes + 2 * n_lanes
         + _VALUE_BINS + maxn
     )  # fmt: skip
     liw = np.zeros(5 * n_lanes + maxn, dtype=np.int64)

@@ -767,21 +767,34 @@ def _lane_recursion(prev, curr, cb, q0, q1):
 
 
 @_helper
-def _lane_row_min(row, q0, q1, rm):
-    """``rm[lane]``: smallest cell of each lane in ``row[q0 + LANES : q1 + LANES]``.
+def _lane_search_row(prev, curr, x, bl, c, q0, q1, mw):
+    """One row of a univariate chunk: costs, recursion and lane minima at once.
 
-    The row in the flat layout of :func:`_dtw_lanes` (column ``j`` of lane
-    ``l`` at ``(j + 1) * LANES + l``); a loop of fixed length ``LANES`` per
-    column, which LLVM vectorises.
+    The cells ``q0 <= q < q1`` of the row of query value ``x`` against the
+    lane-major template row ``bl[c]``, as :func:`_lane_costs` then
+    :func:`_lane_recursion` compute them (the same arithmetic, so the same
+    bits), with a running minimum of each lane along the row in the same
+    flat loop: ``mw[q1 - q0 + lane]`` receives the lane's smallest cell. The
+    separate passes cost 1.5x as much (a row of 24 columns: 200 against
+    135 ns): the recursion waits on its left neighbour, and the costs and
+    the minima fill that wait. Unsigned indices, not views: no reference
+    counting per row, and no negative-index wrapping in the loop.
     """
-    first = row[q0 + LANES : q0 + 2 * LANES]
-    for lane in range(LANES):
-        rm[lane] = first[lane]
-    for c in range(1, (q1 - q0) // LANES):
-        blk = row[q0 + (c + 1) * LANES : q0 + (c + 2) * LANES]
-        for lane in range(LANES):
-            v = blk[lane]
-            rm[lane] = v if v < rm[lane] else rm[lane]
+    lanes = np.uint64(LANES)
+    base = np.uint64(q0)
+    for lane in range(lanes):
+        mw[lane] = np.inf
+    for q in range(np.uint64(q1 - q0)):
+        up = prev[base + q + lanes]
+        diag = prev[base + q]
+        best = up if up < diag else diag
+        left = curr[base + q]
+        best = left if left < best else best
+        e = x - bl[c, base + q]
+        v = e * e + best
+        curr[base + q + lanes] = v
+        low = mw[q]
+        mw[q + lanes] = v if v < low else low
 
 
 @_helper
@@ -826,19 +839,23 @@ def _dtw_lanes(
     prev, curr : ndarray of shape (>= (max_len + 1) * LANES,)
         Work rows, flat: ``[(j + 1) * LANES + lane]`` holds column ``j``,
         ``[lane]`` column -1.
-    cb : ndarray of shape (>= max_len * LANES,)
-        Local costs of one row, ``cb[j * LANES + l]``.
+    cb : ndarray of shape (>= (max_len + 1) * LANES,)
+        Local costs of one row, ``cb[j * LANES + l]``; the lanes' running
+        minima instead (:func:`_lane_search_row`) when the chunk, of one
+        channel and one band, may be abandoned (``n_live > 0``).
     lo, hi : ndarray of shape (LANES,)
         Int64 work buffers (band of each lane in the current row).
     out : ndarray of shape (LANES,)
         Receives the accumulated cost of each lane.
     tails, thr, n_live : ndarray of shape (>= (n + 1) * LANES,), float, int
-        Early abandoning, when ``n_live > 0``: ``tails[i * LANES + l]`` is a
-        lower bound of the cost of rows ``i..n-1`` of lane ``l``; once, after
-        some row ``i``, every lane ``l < n_live`` has its smallest cell plus
-        ``tails[(i + 1) * LANES + l]`` above ``thr``, no lane can end at or
-        under ``thr``, and every ``out`` is inf. Otherwise the costs are
-        exact (no cell is dropped). ``n_live = 0``: no abandoning.
+        Early abandoning, when ``n_live > 0`` (for a chunk of one channel
+        whose lanes share one length and band; others are not abandoned):
+        ``tails[i * LANES + l]`` is a lower bound of the cost of rows
+        ``i..n-1`` of lane ``l``; once, after some row ``i``, every lane ``l
+        < n_live`` has its smallest cell plus ``tails[(i + 1) * LANES + l]``
+        above ``thr``, no lane can end at or under ``thr``, and every ``out``
+        is inf. Otherwise the costs are exact (no cell is dropped). ``n_live
+        = 0``: no abandoning.
     rm : ndarray of shape (LANES,)
         Work buffer (row minima).
 
@@ -860,6 +877,8 @@ def _dtw_lanes(
         curr[q] = inf
     for lane in range(LANES):
         prev[lane] = 0.0  # cell (0, 0) starts from a cost of zero
+    if not (uniform and c1 - c0 == 1):
+        n_live = 0  # abandoning needs the lane minima of _lane_search_row
     for i in range(n):
         if uniform:
             band_lo, band_hi = _row_band(i, n, mlen[0], rad[0])
@@ -874,22 +893,26 @@ def _dtw_lanes(
                 band_hi = max(band_hi, x1)
         q0 = band_lo * LANES
         q1 = (band_hi + 1) * LANES
-        _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
-        if not uniform:
-            for j in range(band_lo, band_hi + 1):
-                for lane in range(LANES):
-                    if j < lo[lane] or j > hi[lane]:
-                        cb[j * LANES + lane] = inf
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
             curr[q0 + lane] = inf
-        _lane_recursion(prev, curr, cb, q0, q1)
+        if n_live > 0:
+            _lane_search_row(prev, curr, a[i, c0], bl, c0, q0, q1, cb)
+        else:
+            _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
+            if not uniform:
+                for j in range(band_lo, band_hi + 1):
+                    for lane in range(LANES):
+                        if j < lo[lane] or j > hi[lane]:
+                            cb[j * LANES + lane] = inf
+            _lane_recursion(prev, curr, cb, q0, q1)
         prev, curr = curr, prev
         if i == 0:
             for lane in range(LANES):
                 curr[lane] = inf
         if n_live > 0 and i < n - 1:
-            _lane_row_min(prev, q0, q1, rm)
+            for lane in range(LANES):
+                rm[lane] = cb[q1 - q0 + lane]
             alive = False
             base = (i + 1) * LANES
             for lane in range(n_live):
@@ -1276,6 +1299,28 @@ def _keogh_terms(q, lower, upper, out, c0, c1, stop):
             e = u if u > v else v
             e = e if e > 0.0 else 0.0
             s += e * e
+        out[r] = s
+        total += s
+        if total > stop:
+            return total
+    return total
+
+
+@_helper
+def _keogh_range(a, lo_v, hi_v, out, stop):
+    """:func:`_keogh_terms` of a univariate query against one range.
+
+    The envelope of a template with no band, given as two numbers: the same
+    terms (``out``) and sum, without a view of the shared envelope arrays.
+    """
+    total = 0.0
+    for r in range(a.shape[0]):
+        x = a[r, 0]
+        u = x - hi_v
+        v = lo_v - x
+        e = u if u > v else v
+        e = e if e > 0.0 else 0.0
+        s = e * e
         out[r] = s
         total += s
         if total > stop:
@@ -1964,7 +2009,7 @@ def nearest_template_lanes(
         Int64 work buffer.
     lw, liw : ndarray
         Lane buffers: ``lw`` float64, ``>= (d + 3) * max_m * LANES + (max_n
-        + 3) * LANES + 2 * LANES + n_bins + max_n``, zeros; ``liw`` int64,
+        + 4) * LANES + 2 * LANES + n_bins + max_n``, zeros; ``liw`` int64,
         ``>= 5 * LANES + max_n``.
     env_lo, env_up : ndarray of shape (n_slots, max_n or 1, d)
         Band envelopes: ``n_slots = n_templates`` caches them per query
@@ -2016,8 +2061,8 @@ def nearest_template_lanes(
     p += (maxm + 1) * LANES
     lcurr = lw[p : p + (maxm + 1) * LANES]
     p += (maxm + 1) * LANES
-    lcb = lw[p : p + maxm * LANES]
-    p += maxm * LANES
+    lcb = lw[p : p + (maxm + 1) * LANES]
+    p += (maxm + 1) * LANES
     tails = lw[p : p + (maxn + 1) * LANES]
     p += (maxn + 1) * LANES
     lout = lw[p : p + LANES]
@@ -2068,21 +2113,24 @@ def nearest_template_lanes(
                 thr = best_cost * (1.0 + _SLACK)
                 last = lbs[t] > thr
             if not last:
-                b = tv[to[t] : to[t + 1]]
-                m = b.shape[0]
+                # (No views of the shared arrays per candidate: each would
+                # count a reference, an atomic add, on an array that the
+                # other threads count too.)
+                m = to[t + 1] - to[t]
                 r = pair_radius(n, m, radius, frac)
                 full_band = r < 0 or r >= max(n, m)
-                slot = t if cached else 0
-                if not full_band and not cached:
-                    _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
                 # LB_Keogh, per row (for early abandoning).
                 if full_band:
-                    lo_env = gmin[t : t + 1]
-                    up_env = gmax[t : t + 1]
+                    keogh = _keogh_range(a, gmin[t, 0], gmax[t, 0], terms, thr)
                 else:
-                    lo_env = env_lo[slot]
-                    up_env = env_up[slot]
-                if _keogh_terms(a, lo_env, up_env, terms, zero, d, thr) > thr:
+                    slot = t if cached else 0
+                    if not cached:
+                        b = tv[to[t] : to[t + 1]]
+                        _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
+                    keogh = _keogh_terms(
+                        a, env_lo[slot], env_up[slot], terms, zero, d, thr
+                    )
+                if keogh > thr:
                     continue
                 if full_band:
                     # The column bound (tighter than the reverse LB_Keogh
@@ -2125,10 +2173,8 @@ def nearest_template_lanes(
                 for i in range(n + 1):
                     tails[i * LANES + n_pend] = tail[i]
                 for k in range(d):
-                    src = tvt[k, to[t] : to[t] + m]
-                    row = bl[k]
                     for j in range(m):
-                        row[j * LANES + n_pend] = src[j]
+                        bl[k, j * LANES + n_pend] = tvt[k, to[t] + j]
                 n_pend += 1
                 if n_pend < LANES:
                     continue
