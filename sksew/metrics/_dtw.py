@@ -402,20 +402,24 @@ def _value_bins(tv):
     n_bins = _VALUE_BINS
     if not (np.isfinite(scale) and scale > 0):
         n_bins, scale = 1, 0.0
-    with np.errstate(all="ignore"):
-        pos = np.floor((x - lo) * scale)
-    tbin = np.clip(np.nan_to_num(pos), 0, n_bins - 1).astype(np.int64)
-    order = np.argsort(x, kind="stable")
-    sorted_bins = tbin[order]
+
+    def rule(v):
+        with np.errstate(all="ignore"):
+            pos = np.floor((v - lo) * scale)
+        return np.clip(np.nan_to_num(pos), 0, n_bins - 1).astype(np.int64)
+
+    # The rule is monotone: the sorted values' bins ascend.
+    ascending = np.sort(x)
+    sorted_bins = rule(ascending)
     keys = np.arange(n_bins)
     first = np.searchsorted(sorted_bins, keys, side="left")
     stop = np.searchsorted(sorted_bins, keys, side="right")
     held = stop > first
     bin_lo = np.full(n_bins, np.inf)
     bin_hi = np.full(n_bins, -np.inf)
-    bin_lo[held] = x[order[first[held]]]
-    bin_hi[held] = x[order[stop[held] - 1]]
-    return tbin, np.array([lo, scale]), bin_lo, bin_hi
+    bin_lo[held] = ascending[first[held]]
+    bin_hi[held] = ascending[stop[held] - 1]
+    return rule(x), np.array([lo, scale]), bin_lo, bin_hi
 
 
 def _template_arrays(tv, to):
