@@ -1307,20 +1307,25 @@ def _keogh_terms(q, lower, upper, out, c0, c1, stop):
 
 
 @_helper
-def _keogh_range(a, lo_v, hi_v, out, stop):
-    """:func:`_keogh_terms` of a univariate query against one range.
+def _keogh_box(a, gmin, gmax, t, out, c0, c1, stop):
+    """:func:`_keogh_terms` of ``a`` against template ``t``'s range (no band).
 
-    The envelope of a template with no band, given as two numbers: the same
-    terms (``out``) and sum, without a view of the shared envelope arrays.
+    The envelope with no band is the template's smallest and largest value
+    per channel (rows ``t`` of ``gmin`` and ``gmax``); the same terms
+    (``out``) and sum, read in place: a view of those shared arrays per
+    candidate would count a reference on them, an atomic add on a cache
+    line that the other threads' views count too.
     """
     total = 0.0
     for r in range(a.shape[0]):
-        x = a[r, 0]
-        u = x - hi_v
-        v = lo_v - x
-        e = u if u > v else v
-        e = e if e > 0.0 else 0.0
-        s = e * e
+        s = 0.0
+        for k in range(c0, c1):
+            x = a[r, k]
+            u = x - gmax[t, k]
+            v = gmin[t, k] - x
+            e = u if u > v else v
+            e = e if e > 0.0 else 0.0
+            s += e * e
         out[r] = s
         total += s
         if total > stop:
@@ -1820,20 +1825,20 @@ def nearest_template(
                             pend_t, cost, best_idx, best_d, best_cost
                         )
                 break
-            b = tv[to[t] : to[t + 1]]
-            r = pair_radius(n, b.shape[0], radius, frac)
-            full_band = r < 0 or r >= max(n, b.shape[0])
+            # (No views of the shared arrays per candidate: see _keogh_box.)
+            m = to[t + 1] - to[t]
+            r = pair_radius(n, m, radius, frac)
+            full_band = r < 0 or r >= max(n, m)
             slot = t if cached else 0
             if not full_band and not cached:
+                b = tv[to[t] : to[t + 1]]
                 _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
             # LB_Keogh, per row (for early abandoning) or per channel.
             if independent:
                 keogh = 0.0
                 for k in range(d):
                     if full_band:
-                        lk = _keogh_terms(
-                            a, gmin[t : t + 1], gmax[t : t + 1], terms, k, k + 1, np.inf
-                        )
+                        lk = _keogh_box(a, gmin, gmax, t, terms, k, k + 1, np.inf)
                     else:
                         lk = _keogh_terms(
                             a, env_lo[slot], env_up[slot], terms, k, k + 1, np.inf
@@ -1842,9 +1847,7 @@ def nearest_template(
                     keogh += lk
             else:
                 if full_band:
-                    keogh = _keogh_terms(
-                        a, gmin[t : t + 1], gmax[t : t + 1], terms, zero, d, thr
-                    )
+                    keogh = _keogh_box(a, gmin, gmax, t, terms, zero, d, thr)
                 else:
                     keogh = _keogh_terms(
                         a, env_lo[slot], env_up[slot], terms, zero, d, thr
@@ -1856,7 +1859,7 @@ def nearest_template(
                 if (
                     full_band
                     and d == 1
-                    and _keogh_reverse(tvt, to[t], b.shape[0], qlo, qhi) > thr
+                    and _keogh_reverse(tvt, to[t], m, qlo, qhi) > thr
                 ):
                     continue
                 acc = 0.0
@@ -1875,7 +1878,7 @@ def nearest_template(
                         a,
                         tvt,
                         to[t],
-                        b.shape[0],
+                        m,
                         k,
                         k + 1,
                         r,
@@ -1908,7 +1911,7 @@ def nearest_template(
                             a, tvt, zero, d, thr,
                             to[pend_t], to[pend_t + 1] - to[pend_t], pend_r, ptail,
                             prev2, curr2, cbuf2,
-                            to[t], b.shape[0], r, tail, prev, curr, cbuf,
+                            to[t], m, r, tail, prev, curr, cbuf,
                         )  # fmt: skip
                         best_idx, best_d, best_cost = _nearer(
                             pend_t, cost_p, best_idx, best_d, best_cost
@@ -1916,7 +1919,7 @@ def nearest_template(
                         pend_t = -1
                         paired = True
                 if not paired:
-                    if best_cost == np.inf and b.shape[0] == n:
+                    if best_cost == np.inf and m == n:
                         # The first candidate's diagonal path (a warping path
                         # in every band): an upper bound of its cost, summed
                         # as the recursion sums (rounding is monotone), so
@@ -1926,7 +1929,7 @@ def nearest_template(
                             diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
                         thr = diag * (1.0 + _SLACK)
                     cost = _dtw_rows(
-                        a, tvt, to[t], b.shape[0], zero, d, r, thr, tail, prev, curr,
+                        a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr,
                         cbuf,
                     )  # fmt: skip
             best_idx, best_d, best_cost = _nearer(t, cost, best_idx, best_d, best_cost)
@@ -2113,15 +2116,14 @@ def nearest_template_lanes(
                 thr = best_cost * (1.0 + _SLACK)
                 last = lbs[t] > thr
             if not last:
-                # (No views of the shared arrays per candidate: each would
-                # count a reference, an atomic add, on an array that the
-                # other threads count too.)
+                # (No views of the shared arrays per candidate: see
+                # _keogh_box.)
                 m = to[t + 1] - to[t]
                 r = pair_radius(n, m, radius, frac)
                 full_band = r < 0 or r >= max(n, m)
                 # LB_Keogh, per row (for early abandoning).
                 if full_band:
-                    keogh = _keogh_range(a, gmin[t, 0], gmax[t, 0], terms, thr)
+                    keogh = _keogh_box(a, gmin, gmax, t, terms, zero, d, thr)
                 else:
                     slot = t if cached else 0
                     if not cached:
