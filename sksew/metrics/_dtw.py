@@ -633,7 +633,7 @@ def _nearest_pruned(
     else:
         order = np.argsort(qlen, kind="stable")
     sorted_len = qlen[order]
-    qv, qo = pack_trials([queries[i] for i in order], sorted_len)
+    qv, qo = pack_trials([queries[i] for i in order.tolist()], sorted_len)
     ex = exclude[order]
     lanes = _lane_search(tv, to, independent, nq)
     pairs = _pair_search(to, independent, nq, qlen)
@@ -721,7 +721,7 @@ def _nearest_template(
         packed = _search_templates(templates)
     _, tv, to, shared, max_len, total_len = packed
     if qlen is None:
-        qlen = np.fromiter((q.shape[0] for q in queries), np.int64, nq)
+        qlen = np.fromiter(map(len, queries), np.int64, nq)
     if _small_search(qlen.sum(), total_len):
         # Small: the full matrix (the same answers, compiles far less).
         qv, qo = pack_trials(queries, qlen)

@@ -302,7 +302,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         """Validated queries, the band, the packed templates, query lengths."""
         queries = check_trials(self, X, reset=False)
         packed = self._packed_templates()
-        qlen = np.fromiter((t.shape[0] for t in queries), np.int64, len(queries))
+        qlen = np.fromiter(map(len, queries), np.int64, len(queries))
         max_len = max(int(qlen.max()), packed[4])
         return queries, _window_args(self.window, max_len), packed, qlen
 

@@ -446,7 +446,7 @@ def _checked_trials(
     # with one number of channels); the per-trial checks below, which name
     # the trial and frame, run only when something is wrong.
     finite = bool(np.isfinite(np.concatenate(trials, axis=0)).all())
-    short = min(t.shape[0] for t in trials) < max(min_frames, 1)
+    short = min(map(len, trials)) < max(min_frames, 1)
     for i, trial in enumerate(trials if short or not finite else ()):
         if trial.shape[0] == 0:
             raise ValueError(
