@@ -1274,21 +1274,24 @@ def envelope(t, n, radius):
 
 
 @njit(cache=True, nogil=True)
-def _keogh_terms(q, lower, upper, out, c0, c1, stop):
+def _keogh_terms(q, lower, upper, first, out, c0, c1, stop):
     """Per-row LB_Keogh terms of ``q`` (channels ``c0..c1-1``) into ``out``.
 
-    Only the first ``len(q)`` rows of the envelope are read; an envelope of
-    one row (a template's range, for no band) serves every row. ``c1 < 0``
-    means every channel. Stops (returning the partial sum, already above
-    ``stop``) once the sum exceeds ``stop``; ``out`` is then incomplete.
+    ``first < 0``: row ``r`` of ``q`` against row ``r`` of the envelope (a
+    band's; only the first ``len(q)`` rows are read). ``first >= 0``: every
+    row against envelope row ``first``: the range of template ``first`` for
+    no band, read in place in the shared ``(n_templates, d)`` arrays (a view
+    per candidate would count a reference on them, an atomic add on a cache
+    line that the other threads' views count too). ``c1 < 0`` means every
+    channel. Stops (returning the partial sum, already above ``stop``) once
+    the sum exceeds ``stop``; ``out`` is then incomplete.
     """
     n = q.shape[0]
     if c1 < 0:
         c1 = q.shape[1]
-    rows = lower.shape[0]
     total = 0.0
     for r in range(n):
-        i = r if rows > 1 else 0
+        i = first if first >= 0 else r
         s = 0.0
         for k in range(c0, c1):
             # Branch-free (vectorised): at most one of u, v is positive,
@@ -1296,33 +1299,6 @@ def _keogh_terms(q, lower, upper, out, c0, c1, stop):
             x = q[r, k]
             u = x - upper[i, k]
             v = lower[i, k] - x
-            e = u if u > v else v
-            e = e if e > 0.0 else 0.0
-            s += e * e
-        out[r] = s
-        total += s
-        if total > stop:
-            return total
-    return total
-
-
-@_helper
-def _keogh_box(a, gmin, gmax, t, out, c0, c1, stop):
-    """:func:`_keogh_terms` of ``a`` against template ``t``'s range (no band).
-
-    The envelope with no band is the template's smallest and largest value
-    per channel (rows ``t`` of ``gmin`` and ``gmax``); the same terms
-    (``out``) and sum, read in place: a view of those shared arrays per
-    candidate would count a reference on them, an atomic add on a cache
-    line that the other threads' views count too.
-    """
-    total = 0.0
-    for r in range(a.shape[0]):
-        s = 0.0
-        for k in range(c0, c1):
-            x = a[r, k]
-            u = x - gmax[t, k]
-            v = gmin[t, k] - x
             e = u if u > v else v
             e = e if e > 0.0 else 0.0
             s += e * e
@@ -1469,7 +1445,7 @@ def lb_keogh_pair(q, lower, upper):
         Lower bound of the accumulated DTW cost (squared scale).
     """
     terms = np.empty(q.shape[0])
-    return _keogh_terms(q, lower, upper, terms, 0, q.shape[1], np.inf)
+    return _keogh_terms(q, lower, upper, np.int64(-1), terms, 0, q.shape[1], np.inf)
 
 
 @_helper
@@ -1825,7 +1801,7 @@ def nearest_template(
                             pend_t, cost, best_idx, best_d, best_cost
                         )
                 break
-            # (No views of the shared arrays per candidate: see _keogh_box.)
+            # (No views of the shared arrays per candidate: see _keogh_terms.)
             m = to[t + 1] - to[t]
             r = pair_radius(n, m, radius, frac)
             full_band = r < 0 or r >= max(n, m)
@@ -1838,19 +1814,20 @@ def nearest_template(
                 keogh = 0.0
                 for k in range(d):
                     if full_band:
-                        lk = _keogh_box(a, gmin, gmax, t, terms, k, k + 1, np.inf)
+                        lk = _keogh_terms(a, gmin, gmax, t, terms, k, k + 1, np.inf)
                     else:
                         lk = _keogh_terms(
-                            a, env_lo[slot], env_up[slot], terms, k, k + 1, np.inf
-                        )
+                            a, env_lo[slot], env_up[slot], zero - 1, terms, k, k + 1,
+                            np.inf,
+                        )  # fmt: skip
                     lbch[k] = lk
                     keogh += lk
             else:
                 if full_band:
-                    keogh = _keogh_box(a, gmin, gmax, t, terms, zero, d, thr)
+                    keogh = _keogh_terms(a, gmin, gmax, t, terms, zero, d, thr)
                 else:
                     keogh = _keogh_terms(
-                        a, env_lo[slot], env_up[slot], terms, zero, d, thr
+                        a, env_lo[slot], env_up[slot], zero - 1, terms, zero, d, thr
                     )
                 if keogh > thr:
                     continue
@@ -2117,20 +2094,20 @@ def nearest_template_lanes(
                 last = lbs[t] > thr
             if not last:
                 # (No views of the shared arrays per candidate: see
-                # _keogh_box.)
+                # _keogh_terms.)
                 m = to[t + 1] - to[t]
                 r = pair_radius(n, m, radius, frac)
                 full_band = r < 0 or r >= max(n, m)
                 # LB_Keogh, per row (for early abandoning).
                 if full_band:
-                    keogh = _keogh_box(a, gmin, gmax, t, terms, zero, d, thr)
+                    keogh = _keogh_terms(a, gmin, gmax, t, terms, zero, d, thr)
                 else:
                     slot = t if cached else 0
                     if not cached:
                         b = tv[to[t] : to[t + 1]]
                         _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
                     keogh = _keogh_terms(
-                        a, env_lo[slot], env_up[slot], terms, zero, d, thr
+                        a, env_lo[slot], env_up[slot], zero - 1, terms, zero, d, thr
                     )
                 if keogh > thr:
                     continue

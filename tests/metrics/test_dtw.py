@@ -359,7 +359,7 @@ def test_kernel_abandon_with_keogh_tail_exact():
         full = K.dtw_pair(a, b, radius, 0.0, False)
         lower, upper = K.envelope(b, a.shape[0], radius)
         terms = np.empty(a.shape[0])
-        K._keogh_terms(a, lower, upper, terms, 0, a.shape[1], np.inf)
+        K._keogh_terms(a, lower, upper, -1, terms, 0, a.shape[1], np.inf)
         tail = np.append(np.cumsum(terms[::-1])[::-1], 0.0)
         ub = full * (1 + 1e-9)
         m = b.shape[0]

@@ -17,7 +17,7 @@ def _walks(rng, n, lengths, d):
 def _tail(a, b, radius):
     lower, upper = K.envelope(b, a.shape[0], radius)
     terms = np.empty(a.shape[0])
-    K._keogh_terms(a, lower, upper, terms, 0, a.shape[1], np.inf)
+    K._keogh_terms(a, lower, upper, -1, terms, 0, a.shape[1], np.inf)
     return np.append(np.cumsum(terms[::-1])[::-1], 0.0)
 
 
