@@ -251,10 +251,17 @@ def _lane_chunks(yv, yo, upper):
     index = np.where(slot < ny, trial, -1).reshape(n_chunks, lanes)
     lengths = np.ascontiguousarray(ylen[trial].reshape(n_chunks, lanes))
     width = int(ylen.max())
-    values = np.zeros((n_chunks, d, width, lanes))
-    for p, t in enumerate(trial):
-        values[p // lanes, :, : ylen[t], p % lanes] = yv[yo[t] : yo[t + 1]].T
-    values = values.reshape(n_chunks, d, width * lanes)
+    # The trials zero-padded to (ny, width, d) (a view when they share one
+    # length), gathered slot by slot and turned lane-major in NumPy: a loop
+    # over the slots took 1.4 us each, 2.8 ms for 2000 trials.
+    if ylen.min() == width:
+        padded = yv.reshape(ny, width, d)
+    else:
+        padded = np.zeros((ny, width, d))
+        owner = np.repeat(np.arange(ny), ylen)
+        padded[owner, np.arange(len(yv)) - yo[owner]] = yv
+    values = padded[trial].reshape(n_chunks, lanes, width, d).transpose(0, 3, 2, 1)
+    values = np.ascontiguousarray(values).reshape(n_chunks, d, width * lanes)
     return np.ascontiguousarray(yv.T), values, lengths, np.ascontiguousarray(index)
 
 
@@ -447,15 +454,24 @@ _LANE_SEARCH_MAX_LEN = 64
 # on a small input (a 2-D array of short univariate trials, scikit-learn's
 # checks) compiles nothing it does not need.
 _LANE_SEARCH_MIN_PAIRS = 4096
+# Fewer templates than two chunks of lanes: the one-pair kernel. A chunk costs
+# its 16 lanes whatever the number of candidates in it, and the query's value
+# table is made whether or not they are many. One-pair time over lane time,
+# the smallest of 15 searches of 400 queries (z-normalised sines and walks of
+# 24, 40 and 60 frames): 0.57-1.02 at 10 templates, 0.67-1.04 at 16,
+# 0.84-1.39 at 24, 1.04-1.43 at 32, 1.05-1.69 at 48 and 64; with 2-5
+# templates (one per class) and 3000 queries the lanes took 1.3-1.9x as long.
+_LANE_SEARCH_MIN_TEMPLATES = 32
 
 
 def _lane_search(tv, to, independent, n_queries):
     """Whether the pruned 1-NN scores its candidates in lanes (16 at a time).
 
     Only for univariate templates of one length, at most
-    ``_LANE_SEARCH_MAX_LEN`` frames, and one warping ("dependent"), in a
-    search of at least ``_LANE_SEARCH_MIN_PAIRS`` (query, template) pairs:
-    there a one-pair recursion, latency-bound on its row's chain of minima,
+    ``_LANE_SEARCH_MAX_LEN`` frames, and one warping ("dependent"), at
+    least ``_LANE_SEARCH_MIN_TEMPLATES`` of them, in a search of at least
+    ``_LANE_SEARCH_MIN_PAIRS`` (query, template) pairs: there a one-pair
+    recursion, latency-bound on its row's chain of minima,
     runs about half its rows before it is abandoned, and a chunk of 16
     (handing its last few survivors back to the one-pair recursion) costs
     less (ItalyPowerDemand, 24 frames: kernel 1.2x faster). Measured slower
@@ -468,7 +484,10 @@ def _lane_search(tv, to, independent, n_queries):
     """
     if independent or tv.shape[1] != 1:
         return False
-    if n_queries * (len(to) - 1) < _LANE_SEARCH_MIN_PAIRS:
+    n_templates = len(to) - 1
+    if n_templates < _LANE_SEARCH_MIN_TEMPLATES:
+        return False
+    if n_queries * n_templates < _LANE_SEARCH_MIN_PAIRS:
         return False
     lengths = np.diff(to)
     return bool(
@@ -666,6 +685,50 @@ def _nearest_pruned(
     return idx, cost
 
 
+# Univariate templates of at most this many frames in all: the 1-NN computes
+# every cost, the queries in lanes (_nearest_by_matrix), rather than the
+# pruned search. A few short templates leave the search little to prune and
+# the lanes little to fill: one template per class, say. Pruned time over
+# matrix time, the smallest of 9 searches of 1000 or 600 queries: with 2-8
+# templates of 24-60 frames (48-192 in all) 1.17-2.64 on z-normalised sines
+# and walks, 0.92-1.42 on noisy copies of random walks; above 300 frames the
+# pruned search was mostly faster (0.25-1.74 at 300-1200), and with several
+# channels always (0.07-0.85 from 2 x 15 frames on).
+_MATRIX_SEARCH_MAX_FRAMES = 200
+
+
+def _nearest_by_matrix(
+    queries, qlen, templates, radius, frac, independent, exclude, n_jobs
+):
+    """The nearest template of each query from every cost, queries in lanes.
+
+    ``cdist`` of the templates (rows) against the queries (in the lane
+    kernel's chunks, columns), each thread a block of queries: dtw(a, b) is
+    dtw(b, a) bitwise (the band and the recursion are symmetric), the first
+    of equal distances wins and excluded pairs cost inf, so the answers are
+    those of the pruned search. Returns ``(index, cost)``, index ``-1`` where
+    every cost is inf (excluded or overflowed).
+    """
+    nq = len(queries)
+    tv, to = pack_trials(templates)
+    qv, qo = pack_trials(queries, qlen)
+    cost = np.empty((len(templates), nq))
+
+    def _block(lo, hi):
+        cost[:, lo:hi] = _cdist_packed(
+            tv, to, qv[qo[lo] : qo[hi]], qo[lo : hi + 1] - qo[lo], radius, frac,
+            independent, False, 1,
+        )  # fmt: skip
+
+    _run_blocks(_block, nq, n_jobs, weights=qlen.astype(np.float64))
+    excluded = np.flatnonzero(exclude >= 0)
+    cost[exclude[excluded], excluded] = np.inf
+    idx = np.sqrt(cost).argmin(axis=0)
+    best = cost[idx, np.arange(nq)]
+    idx[np.isinf(best)] = -1
+    return idx, best
+
+
 def _nearest_template(
     queries,
     templates,
@@ -727,6 +790,10 @@ def _nearest_template(
         qv, qo = pack_trials(queries, qlen)
         idx, cost = _nearest_small(
             qv, qo, shared[0], to, radius, frac, independent, exclude
+        )
+    elif tv.shape[1] == 1 and total_len <= _MATRIX_SEARCH_MAX_FRAMES:
+        idx, cost = _nearest_by_matrix(
+            queries, qlen, templates, radius, frac, independent, exclude, n_jobs
         )
     else:
         idx, cost = _nearest_pruned(

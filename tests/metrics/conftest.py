@@ -31,18 +31,22 @@ def assert_nearest_is_row_min():
     return _assert_nearest_is_row_min
 
 
-@pytest.fixture(params=["small", "blocks"])
+@pytest.fixture(params=["small", "blocks", "matrix"])
 def search_way(request, monkeypatch):
-    """Both ways of a search or a matrix through the public functions.
+    """The ways of a search or a matrix through the public functions.
 
     ``"small"``: every size takes the small inputs' path (the full matrix
     pair by pair, :func:`sksew.metrics._dtw._small_search`); ``"blocks"``:
     none does (the pruned 1-NN kernels, the lane kernel, in row blocks and
-    threads), whatever the test's size.
+    threads), whatever the test's size, nor a univariate 1-NN from every
+    cost; ``"matrix"``: not the small path, and every univariate 1-NN from
+    every cost (:func:`sksew.metrics._dtw._nearest_by_matrix`).
     """
-    small = float("inf") if request.param == "small" else -1
-    monkeypatch.setattr(_dtw, "_SMALL_CELLS", small)
-    return request.param
+    way = request.param
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", float("inf") if way == "small" else -1)
+    matrix = float("inf") if way == "matrix" else -1
+    monkeypatch.setattr(_dtw, "_MATRIX_SEARCH_MAX_FRAMES", matrix)
+    return way
 
 
 @pytest.fixture

@@ -38,7 +38,8 @@ def search(queries, templates, radius, frac, exclude=None):
     n = len(queries)
     if exclude is None:
         exclude = np.full(n, -1, dtype=np.int64)
-    assert _lane_search(tv, to, False, _dtw._LANE_SEARCH_MIN_PAIRS)
+    # The lane kernel's kind of templates (whatever their number).
+    assert tv.shape[1] == 1 and np.ptp(np.diff(to)) == 0
     return _nearest_block(
         qv, qo, tv, to, _template_arrays(tv, to), radius, frac, False, exclude, 0, n,
         lanes=True,
@@ -58,25 +59,33 @@ def test_lane_search_only_for_short_univariate_equal_lengths():
     def packed(lengths, d=1):
         return pack_trials([rng.normal(size=(n, d)) for n in lengths])
 
-    assert _lane_search(*packed([24] * 5), False, many)
-    assert _lane_search(*packed([64] * 3), False, many)
-    assert not _lane_search(*packed([24] * 5), True, many)  # independent
-    assert not _lane_search(*packed([24] * 5, d=2), False, many)
-    assert not _lane_search(*packed([20, 24]), False, many)  # ragged
-    assert not _lane_search(*packed([65] * 3), False, many)  # long
+    enough = _dtw._LANE_SEARCH_MIN_TEMPLATES
+    assert _lane_search(*packed([24] * enough), False, many)
+    assert _lane_search(*packed([64] * enough), False, many)
+    assert not _lane_search(*packed([24] * enough), True, many)  # independent
+    assert not _lane_search(*packed([24] * enough, d=2), False, many)
+    assert not _lane_search(*packed([20] + [24] * enough), False, many)  # ragged
+    assert not _lane_search(*packed([65] * enough), False, many)  # long
+    # Fewer templates than two chunks: one by one (a chunk costs its lanes
+    # whatever the number of candidates in it).
+    assert not _lane_search(*packed([24] * (enough - 1)), False, 10**6)
     # A small search (a first call, scikit-learn's checks): the one-pair
     # kernel, so that the lane kernel is not compiled for it.
-    n_templates = 16
+    n_templates = 2 * enough
     few = -(-_dtw._LANE_SEARCH_MIN_PAIRS // n_templates)
     assert _lane_search(*packed([24] * n_templates), False, few)
     assert not _lane_search(*packed([24] * n_templates), False, few - 1)
 
 
-@pytest.mark.parametrize("n_queries, used", [(3, False), (300, True)])
-def test_the_search_takes_lanes_by_its_number_of_pairs(kernel_calls, n_queries, used):
+@pytest.mark.parametrize(
+    "n_templates, n_queries, used", [(32, 3, False), (32, 300, True), (16, 300, False)]
+)
+def test_the_search_takes_lanes_by_its_number_of_pairs_and_templates(
+    kernel_calls, n_templates, n_queries, used
+):
     calls = kernel_calls("nearest_template_lanes")
     rng = np.random.default_rng(6)
-    templates = [rng.normal(size=(20, 1)).cumsum(axis=0) for _ in range(16)]
+    templates = [rng.normal(size=(20, 1)).cumsum(axis=0) for _ in range(n_templates)]
     queries = [rng.normal(size=(20, 1)).cumsum(axis=0) for _ in range(n_queries)]
     exclude = np.full(n_queries, -1, dtype=np.int64)
     dist, idx = _nearest_template(queries, templates, -1, 0.0, False, exclude, 1)
@@ -130,6 +139,7 @@ def test_nearest_template_lanes_equal_dtw_pair_by_pair(monkeypatch, window, n_jo
     # Through the public convention: the distance is dtw()'s, bitwise, and
     # the index the first of the smallest, for every n_jobs.
     monkeypatch.setattr(_dtw, "_LANE_SEARCH_MIN_PAIRS", 0)  # lanes for this size
+    monkeypatch.setattr(_dtw, "_LANE_SEARCH_MIN_TEMPLATES", 0)
     monkeypatch.setattr(_dtw, "_SMALL_CELLS", -1)  # not the small inputs' path
     rng = np.random.default_rng(3)
     templates = [t[:, 0] for t in near_ties(rng, K.LANES + 11, 16)]

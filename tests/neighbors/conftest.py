@@ -5,12 +5,16 @@ import pytest
 from sksew.metrics import _dtw
 
 
-@pytest.fixture(params=["small", "blocks"])
+@pytest.fixture(params=["small", "blocks", "matrix"])
 def search_way(request, monkeypatch):
-    """Both ways of a search: every size on the small inputs' path (the full
-    matrix pair by pair, :func:`sksew.metrics._dtw._small_search`), or none
-    (the pruned 1-NN kernels and the lane kernel, in row blocks), whatever
-    the test's size (as ``tests/metrics/conftest.py``'s)."""
-    small = float("inf") if request.param == "small" else -1
-    monkeypatch.setattr(_dtw, "_SMALL_CELLS", small)
-    return request.param
+    """The three ways of a search, whatever the test's size (as
+    ``tests/metrics/conftest.py``'s): every size on the small inputs' path
+    (the full matrix pair by pair, :func:`sksew.metrics._dtw._small_search`);
+    none, and no univariate 1-NN from every cost (the pruned 1-NN kernels and
+    the lane kernel, in row blocks); or every univariate 1-NN from every cost
+    (:func:`sksew.metrics._dtw._nearest_by_matrix`)."""
+    way = request.param
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", float("inf") if way == "small" else -1)
+    matrix = float("inf") if way == "matrix" else -1
+    monkeypatch.setattr(_dtw, "_MATRIX_SEARCH_MAX_FRAMES", matrix)
+    return way

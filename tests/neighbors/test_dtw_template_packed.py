@@ -58,6 +58,7 @@ def test_a_cache_packed_by_an_older_version_is_packed_again(monkeypatch):
     from sksew.metrics import _dtw
 
     monkeypatch.setattr(_dtw, "_LANE_SEARCH_MIN_PAIRS", 0)
+    monkeypatch.setattr(_dtw, "_LANE_SEARCH_MIN_TEMPLATES", 0)
     monkeypatch.setattr(_dtw, "_SMALL_CELLS", -1)
     rng = np.random.default_rng(43)
     train = [rng.normal(size=(12, 1)).cumsum(axis=0) for _ in range(20)]

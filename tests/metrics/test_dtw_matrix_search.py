@@ -1,0 +1,94 @@
+"""The 1-NN of a few short univariate templates from every cost, queries in lanes."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from sksew.metrics import _dtw, dtw
+from sksew.metrics._dtw import _nearest_template
+from sksew.neighbors import DTWNearestTemplate
+
+
+@pytest.fixture
+def large(monkeypatch):
+    """Searches of any size off the small inputs' path."""
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", -1)
+
+
+def walks(rng, n, length, d=1):
+    return [rng.normal(size=(length, d)).cumsum(axis=0) for _ in range(n)]
+
+
+@pytest.mark.parametrize(
+    "n_templates, length, d, matrix",
+    [(3, 24, 1, True), (8, 25, 1, True), (9, 25, 1, False), (3, 24, 2, False)],
+)
+def test_the_search_takes_every_cost_for_few_short_univariate_templates(
+    large, kernel_calls, n_templates, length, d, matrix
+):
+    cdist = kernel_calls("cdist_block")
+    pruned = kernel_calls("nearest_template")
+    rng = np.random.default_rng(0)
+    templates = walks(rng, n_templates, length, d)
+    queries = walks(rng, 40, length, d)
+    exclude = np.full(len(queries), -1, dtype=np.int64)
+    _nearest_template(queries, templates, -1, 0.0, False, exclude, 1)
+    assert bool(cdist) is matrix and bool(pruned) is not matrix
+
+
+@pytest.mark.parametrize("window", [None, 3, 0.2])
+@pytest.mark.parametrize("n_jobs", [1, 2])
+def test_matrix_search_equals_dtw_pair_by_pair(large, window, n_jobs):
+    # Ties: a duplicated template (the first wins) and queries equal to a
+    # template (distance 0); queries of other lengths than the templates.
+    rng = np.random.default_rng(1)
+    templates = walks(rng, 4, 20)
+    templates.append(templates[1].copy())
+    queries = walks(rng, 30, 20) + walks(rng, 5, 13) + walks(rng, 5, 31)
+    queries += [templates[1], templates[3]]
+    clf = DTWNearestTemplate(window=window, n_jobs=n_jobs).fit(
+        templates, [0, 1, 2, 3, 4]
+    )
+    dist, idx = clf.kneighbors(queries, n_neighbors=1)
+    full = np.array([[dtw(q, t, window=window) for t in templates] for q in queries])
+    assert_array_equal(idx[:, 0], full.argmin(axis=1))
+    assert_array_equal(dist[:, 0], full.min(axis=1))
+    assert not np.isin(idx, [4]).any()  # the duplicate of template 1
+    assert idx[-2, 0] == 1 and dist[-2, 0] == 0.0
+
+
+def test_matrix_search_excludes_each_template_from_itself(large):
+    rng = np.random.default_rng(2)
+    templates = walks(rng, 5, 24)
+    templates.append(templates[2].copy())
+    clf = DTWNearestTemplate().fit(templates, [0, 1, 0, 1, 0, 1])
+    dist, idx = clf.kneighbors(n_neighbors=1)
+    full = np.array([[dtw(a, b) for b in templates] for a in templates])
+    np.fill_diagonal(full, np.inf)
+    assert_array_equal(idx[:, 0], full.argmin(axis=1))
+    assert_array_equal(dist[:, 0], full.min(axis=1))
+    assert idx[2, 0] == 5 and idx[5, 0] == 2 and dist[2, 0] == 0.0
+
+
+def test_matrix_search_of_one_template_excluded_is_none(large):
+    template = np.arange(6.0)[:, None]
+    exclude = np.zeros(1, dtype=np.int64)
+    dist, idx = _nearest_template([template], [template], -1, 0.0, False, exclude, 1)
+    assert idx[0] == -1 and dist[0] == np.inf
+
+
+def test_matrix_search_overflowing_costs_are_exact(large):
+    # Values beyond 1e154 overflow the squares: rescaled exactly, as the
+    # pruned search does (DTW is homogeneous, a power of two exact).
+    rng = np.random.default_rng(3)
+    templates = walks(rng, 3, 16)
+    queries = walks(rng, 12, 16)
+    scale = 2.0**600
+    exclude = np.full(len(queries), -1, dtype=np.int64)
+    d1, i1 = _nearest_template(queries, templates, -1, 0.0, False, exclude, 1)
+    d2, i2 = _nearest_template(
+        [q * scale for q in queries], [t * scale for t in templates], -1, 0.0, False,
+        exclude, 1,
+    )  # fmt: skip
+    assert_array_equal(i2, i1)
+    assert_array_equal(d2, d1 * scale)
