@@ -17,13 +17,15 @@ one run share the machine's load. The first-call time is measured in fresh
 processes with a warm numba cache: the import of ``sksew.neighbors`` and the
 first fit + predict.
 
-More sections (``--section nn`` / ``matrix`` / ``threads`` / ``balance``; ``all``
-by default):
+More sections (``--section nn`` / ``few`` / ``matrix`` / ``threads`` / ``balance``;
+``all`` by default):
 
 * **nn**: the pruned 1-NN (``DTWNearestTemplate`` fit + predict, one thread)
   against dtaidistance's matrix + argmin, wall and process CPU times (the CPU
   time of a one-thread call is what its wall time would be on a quiet
   machine, so its ratio holds under load);
+* **few**: the same on synthetic short univariate series against a few
+  templates (z-normalised sines with drift, four classes; ``FEW_CASES``);
 * **balance**: how evenly ``n_jobs=2`` shares the pruned 1-NN, from the CPU
   time of each kernel block replayed on two idle threads, and the predicted
   speed-up on two idle cores (load-insensitive; see ``balance_table``);
@@ -279,6 +281,71 @@ def _median_times(funcs, repeats, cpu=False):
     return wall, outs
 
 
+def _time_nn(train, y_train, test, repeats):
+    """Wall and CPU medians, smallest CPU times and answers of the pruned 1-NN
+    (fit + predict, one thread) and dtaidistance's matrix + argmin, taking
+    turns after a warm-up call each."""
+    from sksew.neighbors import DTWNearestTemplate
+
+    funcs = {
+        "nn": lambda: DTWNearestTemplate(n_jobs=1).fit(train, y_train).predict(test),
+        "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
+    }
+    out = {k: f() for k, f in funcs.items()}
+    wall = {k: [] for k in funcs}
+    cpu = {k: [] for k in funcs}
+    for _ in range(repeats):
+        for k, f in funcs.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            f()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    t = {k: statistics.median(v) for k, v in wall.items()}
+    c = {k: statistics.median(v) for k, v in cpu.items()}
+    low = {k: min(v) for k, v in cpu.items()}
+    return t, c, low, out
+
+
+# (templates, queries, frames) of the few-templates section.
+FEW_CASES = [(3, 2000, 24), (5, 1000, 24), (8, 1000, 24), (20, 600, 24), (3, 2000, 60)]
+FEW_CASES += [(67, 600, 24)]
+
+
+def _few_trials(rng, n, length):
+    """Z-normalised sines with drift, four classes (by frequency), and labels."""
+    t = np.linspace(0, 1, length)
+    trials, labels = [], np.arange(n) % 4
+    for c in labels:
+        s = np.sin(2 * np.pi * (c + 1) * (t + rng.uniform(-0.1, 0.1)))
+        s = s + 0.3 * rng.normal(size=length).cumsum() / np.sqrt(length)
+        trials.append(((s - s.mean()) / s.std())[:, None])
+    return trials, labels
+
+
+def few_table(repeats):
+    """Short univariate series against a few templates (synthetic, seed 0).
+
+    One template per class, or a handful: the case where the pruned search
+    has little to prune and the lanes little to fill.
+    """
+    print(
+        f"{'templates':>9} {'queries':>7} {'frames':>6} {'sksew cpu':>9} "
+        f"{'dtai cpu':>9} {'cpu ratio':>9} {'min ratio':>9}"
+    )
+    for n_templates, n_queries, length in FEW_CASES:
+        rng = np.random.default_rng(0)
+        train, y_train = _few_trials(rng, n_templates, length)
+        test, _ = _few_trials(rng, n_queries, length)
+        _, c, low, out = _time_nn(train, y_train, test, repeats)
+        assert np.array_equal(out["nn"], out["dtai"])
+        print(
+            f"{n_templates:>9} {n_queries:>7} {length:>6} {c['nn']:>9.4f} "
+            f"{c['dtai']:>9.4f} {c['dtai'] / c['nn']:>9.1f} "
+            f"{low['dtai'] / low['nn']:>9.1f}",
+            flush=True,
+        )
+
+
 def nn_table(names, repeats):
     """Pruned 1-NN (one thread) against dtaidistance's matrix + argmin.
 
@@ -286,7 +353,6 @@ def nn_table(names, repeats):
     ("min ratio"): on a shared machine the other jobs only ever add time, so
     the smallest of several rounds is the steadiest figure.
     """
-    from sksew.neighbors import DTWNearestTemplate
 
     print(
         f"{'dataset':<17} {'queries':>7} {'templ.':>6} {'length':>7} {'ch':>3} "
@@ -295,24 +361,7 @@ def nn_table(names, repeats):
     )
     for name in names:
         (train, y_train), (test, _) = load(name)
-        funcs = {
-            "nn": lambda: (
-                DTWNearestTemplate(n_jobs=1).fit(train, y_train).predict(test)
-            ),
-            "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
-        }
-        out = {k: f() for k, f in funcs.items()}
-        wall = {k: [] for k in funcs}
-        cpu = {k: [] for k in funcs}
-        for _ in range(repeats):
-            for k, f in funcs.items():
-                t0, c0 = time.perf_counter(), time.process_time()
-                f()
-                wall[k].append(time.perf_counter() - t0)
-                cpu[k].append(time.process_time() - c0)
-        t = {k: statistics.median(v) for k, v in wall.items()}
-        c = {k: statistics.median(v) for k, v in cpu.items()}
-        low = {k: min(v) for k, v in cpu.items()}
+        t, c, low, out = _time_nn(train, y_train, test, repeats)
         assert np.array_equal(out["nn"], out["dtai"]) or name == "JapaneseVowels"
         lens = [x.shape[0] for x in train + test]
         length = f"{min(lens)}-{max(lens)}" if min(lens) < max(lens) else str(lens[0])
@@ -575,18 +624,21 @@ def main(argv=None):
     parser.add_argument(
         "--section",
         nargs="+",
-        choices=("peers", "nn", "matrix", "threads", "balance", "all"),
+        choices=("peers", "nn", "few", "matrix", "threads", "balance", "all"),
         default=["all"],
     )
     parser.add_argument("--matrix-datasets", nargs="+", default=list(MATRIX_DATASETS))
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
-    all_sections = {"peers", "nn", "matrix", "threads", "balance"}
+    all_sections = {"peers", "nn", "few", "matrix", "threads", "balance"}
     sections = all_sections if "all" in args.section else set()
     sections |= set(args.section) - {"all"}
     print(f"# load: {os.getloadavg()}", flush=True)
     if "nn" in sections:
         nn_table(args.matrix_datasets, args.repeats)
+        print()
+    if "few" in sections:
+        few_table(args.repeats)
         print()
     if "balance" in sections:
         balance_table(args.matrix_datasets, args.repeats)
