@@ -743,8 +743,10 @@ def _nearest_template(
     """Exact nearest template of each query, pruned, in balanced threads.
 
     A small search (:func:`_small_search` on the summed lengths) goes pair
-    by pair instead (:func:`_nearest_small`, the calling thread), with the
-    same answers.
+    by pair instead (:func:`_nearest_small`, the calling thread), and a few
+    short univariate templates (at most ``_MATRIX_SEARCH_MAX_FRAMES`` frames
+    in all) from every cost (:func:`_nearest_by_matrix`), with the same
+    answers.
 
     Parameters
     ----------
