@@ -53,12 +53,15 @@ TEMPLATE_SETS = {
 }
 
 
+def binned(kind, rng):
+    """A template set's values and their bins: ``x, (tbin, grid, lo, hi)``."""
+    tv, _ = pack_trials(TEMPLATE_SETS[kind](rng))
+    return tv[:, 0], _value_bins(tv)
+
+
 @pytest.mark.parametrize("kind", list(TEMPLATE_SETS))
 def test_value_bins_hold_their_values_and_ascend(kind):
-    rng = np.random.default_rng(0)
-    tv, _ = pack_trials(TEMPLATE_SETS[kind](rng))
-    tbin, grid, bin_lo, bin_hi = _value_bins(tv)
-    x = tv[:, 0]
+    x, (tbin, grid, bin_lo, bin_hi) = binned(kind, np.random.default_rng(0))
     assert np.all(bin_lo[tbin] <= x) and np.all(x <= bin_hi[tbin])
     held = np.flatnonzero(bin_lo <= bin_hi)
     assert np.all(bin_hi[held[:-1]] < bin_lo[held[1:]])
@@ -78,9 +81,7 @@ def test_value_bins_of_several_channels_are_empty():
 @pytest.mark.parametrize("kind", list(TEMPLATE_SETS))
 def test_query_table_is_the_nearest_value_distance(kind):
     rng = np.random.default_rng(1)
-    tv, _ = pack_trials(TEMPLATE_SETS[kind](rng))
-    tbin, grid, bin_lo, bin_hi = _value_bins(tv)
-    x = tv[:, 0]
+    x, (tbin, grid, bin_lo, bin_hi) = binned(kind, rng)
     scale = min(np.ptp(x), 1e306) if np.ptp(x) > 0 else 1.0
     queries = [
         rng.choice(x, size=9)[:, None],  # values of the templates: zeros
