@@ -430,8 +430,16 @@ def _checked_trials(
     """
     name = _name(estimator)
     kind = form.kind
-    channel_counts = [t.shape[1] for t in trials]
-    if len(set(channel_counts)) > 1:
+    # One check of every value and every length at once; the per-trial checks
+    # below, which name the trial and frame, run only when something is
+    # wrong. Trials of other channel counts do not stack (counting them first
+    # took 0.2 us a trial).
+    try:
+        stacked = np.concatenate(trials, axis=0)
+    except ValueError:
+        channel_counts = [t.shape[1] for t in trials]
+        if len(set(channel_counts)) == 1:
+            raise
         shown = channel_counts if len(channel_counts) <= 10 else "..."
         first_odd = next(
             i for i, c in enumerate(channel_counts) if c != channel_counts[0]
@@ -441,11 +449,8 @@ def _checked_trials(
             f"{shown} (trial {first_odd} has {channel_counts[first_odd]}, trial 0 "
             f"has {channel_counts[0]}). Select the same markers and channels for "
             "every trial (sksew.io.to_trials does)."
-        )
-    # One check of every value and every length at once (the trials are 2-D
-    # with one number of channels); the per-trial checks below, which name
-    # the trial and frame, run only when something is wrong.
-    finite = bool(np.isfinite(np.concatenate(trials, axis=0)).all())
+        ) from None
+    finite = bool(np.isfinite(stacked).all())
     short = min(map(len, trials)) < max(min_frames, 1)
     for i, trial in enumerate(trials if short or not finite else ()):
         if trial.shape[0] == 0:
@@ -462,7 +467,7 @@ def _checked_trials(
     if not plain:
         trials = [np.ascontiguousarray(t, dtype=np.float64) for t in trials]
 
-    n_channels = channel_counts[0]
+    n_channels = trials[0].shape[1]
     if estimator is not None:
         if reset:
             estimator.n_channels_in_ = n_channels
