@@ -262,9 +262,11 @@ def _dtai_matrix(test, train, window=None):
 def _median_times(funcs, repeats, cpu=False):
     """Median time of each function, taking turns (one warm-up call each).
 
-    With ``cpu``, also the median process CPU time (``time.process_time``),
-    returned as a third item: for one-thread calls it is what the wall time
-    would be on a quiet machine, so ratios of CPU times hold under load.
+    With ``cpu``, also the median and the smallest process CPU times
+    (``time.process_time``), as a third and a fourth item: for one-thread
+    calls the CPU time is what the wall time would be on a quiet machine, so
+    ratios of CPU times hold under load, and since the other jobs only ever
+    add time, the smallest of several rounds is the steadiest figure.
     """
     outs = {name: f() for name, f in funcs.items()}
     times = {name: [] for name in funcs}
@@ -277,33 +279,22 @@ def _median_times(funcs, repeats, cpu=False):
             cpus[name].append(time.process_time() - c0)
     wall = {n: statistics.median(t) for n, t in times.items()}
     if cpu:
-        return wall, outs, {n: statistics.median(t) for n, t in cpus.items()}
+        median = {n: statistics.median(t) for n, t in cpus.items()}
+        return wall, outs, median, {n: min(t) for n, t in cpus.items()}
     return wall, outs
 
 
 def _time_nn(train, y_train, test, repeats):
-    """Wall and CPU medians, smallest CPU times and answers of the pruned 1-NN
-    (fit + predict, one thread) and dtaidistance's matrix + argmin, taking
-    turns after a warm-up call each."""
+    """:func:`_median_times` (with CPU) of the pruned 1-NN (fit + predict, one
+    thread) and dtaidistance's matrix + argmin."""
     from sksew.neighbors import DTWNearestTemplate
 
     funcs = {
         "nn": lambda: DTWNearestTemplate(n_jobs=1).fit(train, y_train).predict(test),
         "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
     }
-    out = {k: f() for k, f in funcs.items()}
-    wall = {k: [] for k in funcs}
-    cpu = {k: [] for k in funcs}
-    for _ in range(repeats):
-        for k, f in funcs.items():
-            t0, c0 = time.perf_counter(), time.process_time()
-            f()
-            wall[k].append(time.perf_counter() - t0)
-            cpu[k].append(time.process_time() - c0)
-    t = {k: statistics.median(v) for k, v in wall.items()}
-    c = {k: statistics.median(v) for k, v in cpu.items()}
-    low = {k: min(v) for k, v in cpu.items()}
-    return t, c, low, out
+    wall, out, cpu, low = _median_times(funcs, repeats, cpu=True)
+    return wall, cpu, low, out
 
 
 # (templates, queries, frames) of the few-templates section.
