@@ -195,24 +195,32 @@ def _frames_needed(model, fs):
     return 1
 
 
+def _stretch_numbers(ids):
+    """Each trial's number among the stretches of its take, from 0."""
+    import pandas as pd
+
+    return pd.Series(ids).groupby(list(ids)).cumcount().to_numpy()
+
+
 def _long_enough(trials, paths, needed):
     """The trials with at least `needed` frames; the others are left out, warned.
 
     A stretch between two frame-number jumps may hold only a few frames, too
     few for the low-pass filter; rather than fail the whole command, it is
-    left out and the warning names its take and frames.
+    left out and the warning names its take and frames. Returns the trials
+    kept and each one's number among the stretches of its take (counting
+    those left out, as ``segments.csv`` numbers them).
     """
     import numpy as np
 
     from sksew.io import Trials
     from sksew.utils._warnings import warn
 
+    numbers = _stretch_numbers(trials.ids)
     keep = [i for i, t in enumerate(trials) if len(t) >= needed]
     short = [i for i, t in enumerate(trials) if len(t) < needed]
     if not short:
-        return trials, None
-    ids = np.asarray(trials.ids)
-    number = [int((ids[:i] == ids[i]).sum()) for i in keep]  # within its take
+        return trials, numbers
 
     def where(i):
         frames = trials.frames[i]
@@ -234,10 +242,10 @@ def _long_enough(trials, paths, needed):
     kept = Trials(
         [trials[i] for i in keep],
         fs=trials.fs,
-        ids=ids[keep],
+        ids=np.asarray(trials.ids)[keep],
         frames=[trials.frames[i] for i in keep],
     )
-    return kept, number
+    return kept, numbers[keep]
 
 
 def _pipeline(settings, vertical_axis, jobs, progress):
@@ -282,18 +290,21 @@ def segment_table(segments, trials, df, paths, stretches=None):
     """The segments on the takes' own frame numbers and time axis.
 
     `stretches` gives, for each trial, its number among the stretches of its
-    take as ``to_trials`` cut them, from 0, when some were left out
-    (`_long_enough`); the ``trial`` column holds it.
+    take, from 0 (`_long_enough`'s, which counts those left out); the
+    ``trial`` column holds it. By default the trials' own order in each take.
     """
     import numpy as np
     import pandas as pd
+
+    if stretches is None:
+        stretches = _stretch_numbers(trials.ids)
 
     fs = trials.fs
     rows = []
     columns = segments[["trial", "start", "stop", "class"]].to_numpy()
     for trial, start, stop, cls in columns:
         frames = trials.frames[trial]
-        place = trial if stretches is None else int(stretches[trial])
+        place = int(stretches[trial])
         rows.append(
             (int(trials.ids[trial]), place, frames[start], frames[stop - 1], cls)
         )
@@ -314,10 +325,6 @@ def segment_table(segments, trials, df, paths, stretches=None):
     following = table.groupby(["take", "trial"])["start_s"].shift(-1)
     table["stop_s"] = following.fillna(table["stop_s"])
     table["file"] = [str(paths[t]) for t in table["take"]]
-    if stretches is None:
-        # Number the continuous stretches of each take from 0.
-        first_trial = table.groupby("take")["trial"].transform("min")
-        table["trial"] = table["trial"] - first_trial
     return table[COLUMNS]
 
 
@@ -350,8 +357,8 @@ def _figures(
         )
         # Each panel by its stretch's number within the take, as segments.csv
         # numbers it (plot_segmentation counts the trials of all takes).
-        for k, (axis, i) in enumerate(zip(fig.axes, shown)):
-            axis.set_ylabel(f"trial {k if stretches is None else stretches[i]}")
+        for axis, i in zip(fig.axes, shown, strict=False):
+            axis.set_ylabel(f"trial {stretches[i]}")
         fig.suptitle(str(path))
         fig.savefig(target, dpi=100)
         plt.close(fig)
