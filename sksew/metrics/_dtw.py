@@ -698,7 +698,7 @@ _MATRIX_SEARCH_MAX_FRAMES = 200
 
 
 def _nearest_by_matrix(
-    queries, qlen, templates, radius, frac, independent, exclude, n_jobs
+    queries, qlen, tv, to, radius, frac, independent, exclude, n_jobs
 ):
     """The nearest template of each query from every cost, queries in lanes.
 
@@ -706,13 +706,13 @@ def _nearest_by_matrix(
     kernel's chunks, columns), each thread a block of queries: dtw(a, b) is
     dtw(b, a) bitwise (the band and the recursion are symmetric), the first
     of equal distances wins and excluded pairs cost inf, so the answers are
-    those of the pruned search. Returns ``(index, cost)``, index ``-1`` where
-    every cost is inf (excluded or overflowed).
+    those of the pruned search. ``tv, to``: the templates as packed at fit
+    (:func:`_search_templates`). Returns ``(index, cost)``, index ``-1``
+    where every cost is inf (excluded or overflowed).
     """
     nq = len(queries)
-    tv, to = pack_trials(templates)
     qv, qo = pack_trials(queries, qlen)
-    cost = np.empty((len(templates), nq))
+    cost = np.empty((len(to) - 1, nq))
 
     def _block(lo, hi):
         cost[:, lo:hi] = _cdist_packed(
@@ -795,7 +795,7 @@ def _nearest_template(
         )
     elif tv.shape[1] == 1 and total_len <= _MATRIX_SEARCH_MAX_FRAMES:
         idx, cost = _nearest_by_matrix(
-            queries, qlen, templates, radius, frac, independent, exclude, n_jobs
+            queries, qlen, tv, to, radius, frac, independent, exclude, n_jobs
         )
     else:
         idx, cost = _nearest_pruned(
