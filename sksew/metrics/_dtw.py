@@ -519,7 +519,7 @@ def _pair_search(to, independent, n_queries, qlen):
     return bool(qlen.max() >= _k._PAIR_MIN_ROWS)
 
 
-def _search_templates(trials):
+def _search_templates(trials, packed=None):
     """Templates packed for the pruned 1-NN, made once (at ``fit``).
 
     What every search with these templates needs before its first kernel
@@ -528,9 +528,10 @@ def _search_templates(trials):
     the packed values and offsets, the arrays of :func:`_template_arrays`,
     the longest length and the summed lengths. A holder tells whether it
     still describes its templates by identity (``packed[0] is templates``,
-    which pickle keeps).
+    which pickle keeps). ``packed``: ``pack_trials(trials)``, when the caller
+    has it (:func:`~sksew.utils._trials.check_trials` returns it).
     """
-    tv, to = pack_trials(trials)
+    tv, to = pack_trials(trials) if packed is None else packed
     lengths = np.diff(to)
     return (
         trials,
@@ -635,24 +636,43 @@ def _nearest_block(
     )  # fmt: skip
 
 
+def _take_trials(values, offsets, order):
+    """Trials ``order`` of packed trials, packed: one gather, no Python loop.
+
+    ``values, offsets`` as :func:`~sksew.utils._trials.pack_trials` gives
+    them; returns the same for ``[trial[i] for i in order]``.
+    """
+    lengths = np.diff(offsets)[order]
+    new_offsets = np.zeros(len(order) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=new_offsets[1:])
+    d = values.shape[1]
+    if lengths.min() == lengths.max():
+        shaped = values.reshape(len(offsets) - 1, -1, d)
+        return shaped[order].reshape(-1, d), new_offsets
+    rows = np.repeat(offsets[:-1][order] - new_offsets[:-1], lengths)
+    rows += np.arange(new_offsets[-1])
+    return values[rows], new_offsets
+
+
 def _nearest_pruned(
-    queries, tv, to, shared, max_len, total_len, radius, frac, independent, exclude,
-    n_jobs, qlen,
+    qv, qo, tv, to, shared, max_len, total_len, radius, frac, independent, exclude,
+    n_jobs,
 ):  # fmt: skip
     """The pruned search of :func:`_nearest_template`, in balanced threads.
 
-    ``tv, to, shared, max_len, total_len``: the templates as packed by
-    :func:`_search_templates`; ``qlen``: the queries' int64 lengths. Returns
+    ``qv, qo``: the queries packed; ``tv, to, shared, max_len, total_len``:
+    the templates as packed by :func:`_search_templates`. Returns
     ``(index, cost)``.
     """
-    nq = len(queries)
+    qlen = np.diff(qo)
+    nq = len(qlen)
     n_workers = _n_threads(n_jobs)
     if n_workers > 1 and nq > 1:
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
     else:
         order = np.argsort(qlen, kind="stable")
     sorted_len = qlen[order]
-    qv, qo = pack_trials([queries[i] for i in order.tolist()], sorted_len)
+    qv, qo = _take_trials(qv, qo, order)
     ex = exclude[order]
     lanes = _lane_search(tv, to, independent, nq)
     pairs = _pair_search(to, independent, nq, qlen)
@@ -697,9 +717,7 @@ def _nearest_pruned(
 _MATRIX_SEARCH_MAX_FRAMES = 200
 
 
-def _nearest_by_matrix(
-    queries, qlen, tv, to, radius, frac, independent, exclude, n_jobs
-):
+def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_jobs):
     """The nearest template of each query from every cost, queries in lanes.
 
     ``cdist`` of the templates (rows) against the queries (in the lane
@@ -707,11 +725,12 @@ def _nearest_by_matrix(
     dtw(b, a) bitwise (the band and the recursion are symmetric), the first
     of equal distances wins and excluded pairs cost inf, so the answers are
     those of the pruned search. ``tv, to``: the templates as packed at fit
-    (:func:`_search_templates`). Returns ``(index, cost)``, index ``-1``
-    where every cost is inf (excluded or overflowed).
+    (:func:`_search_templates`), ``qv, qo`` the queries packed. Returns
+    ``(index, cost)``, index ``-1`` where every cost is inf (excluded or
+    overflowed).
     """
-    nq = len(queries)
-    qv, qo = pack_trials(queries, qlen)
+    qlen = np.diff(qo)
+    nq = len(qlen)
     cost = np.empty((len(to) - 1, nq))
 
     def _block(lo, hi):
@@ -738,7 +757,7 @@ def _nearest_template(
     exclude,
     n_jobs,
     packed=None,
-    qlen=None,
+    qpacked=None,
 ):
     """Exact nearest template of each query, pruned, in balanced threads.
 
@@ -768,8 +787,9 @@ def _nearest_template(
         The templates packed by :func:`_search_templates` (at ``fit``); used
         when it packs ``templates`` (the same list object), else they are
         packed here.
-    qlen : ndarray of shape (n_queries,), default=None
-        Int64 length of each query, when the caller has it.
+    qpacked : tuple, default=None
+        ``pack_trials(queries)``, when the caller has it
+        (:func:`~sksew.utils._trials.check_trials` returns it).
 
     Returns
     -------
@@ -781,26 +801,23 @@ def _nearest_template(
         of a query overflows (values beyond about 1e154), the search is rerun
         on copies scaled by a power of two, exactly (:func:`_pow2_scale`).
     """
-    nq = len(queries)
     if not _packs(packed, templates):
         packed = _search_templates(templates)
     _, tv, to, shared, max_len, total_len = packed
-    if qlen is None:
-        qlen = np.fromiter(map(len, queries), np.int64, nq)
-    if _small_search(qlen.sum(), total_len):
+    qv, qo = pack_trials(queries) if qpacked is None else qpacked
+    if _small_search(qo[-1], total_len):
         # Small: the full matrix (the same answers, compiles far less).
-        qv, qo = pack_trials(queries, qlen)
         idx, cost = _nearest_small(
             qv, qo, shared[0], to, radius, frac, independent, exclude
         )
     elif tv.shape[1] == 1 and total_len <= _MATRIX_SEARCH_MAX_FRAMES:
         idx, cost = _nearest_by_matrix(
-            queries, qlen, tv, to, radius, frac, independent, exclude, n_jobs
+            qv, qo, tv, to, radius, frac, independent, exclude, n_jobs
         )
     else:
         idx, cost = _nearest_pruned(
-            queries, tv, to, shared, max_len, total_len, radius, frac, independent,
-            exclude, n_jobs, qlen,
+            qv, qo, tv, to, shared, max_len, total_len, radius, frac, independent,
+            exclude, n_jobs,
         )  # fmt: skip
     dist = np.sqrt(cost)
     possible = (exclude < 0) | (len(templates) > 1)

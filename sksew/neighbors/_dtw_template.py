@@ -253,15 +253,19 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
                 f"{type(self).__name__} requires y to be passed, but the target y "
                 "is None."
             )
-        trials, y = check_trials(self, X, y, reset=True)
-        check_classification_targets(y)
+        trials, y, *trials_packed = check_trials(
+            self, X, y, reset=True, return_packed=True
+        )
+        if y.dtype.kind not in "biuU":
+            # Integer, boolean and string labels are always classes.
+            check_classification_targets(y)
         _window_args(self.window, max(t.shape[0] for t in trials))
         self.classes_, labels = np.unique(y, return_inverse=True)
         if self.templates == "all":
             self.templates_ = trials
             self.template_labels_ = labels
             self.template_indices_ = np.arange(len(trials), dtype=np.int64)
-            self._search_cache = _search_templates(trials)
+            self._search_cache = _search_templates(trials, trials_packed)
             return self
         templates, template_labels, indices = class_templates(
             trials,
@@ -299,14 +303,13 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         return cache
 
     def _check_queries(self, X):
-        """Validated queries, the band, the packed templates, query lengths."""
-        queries = check_trials(self, X, reset=False)
+        """Validated queries, the band, the packed templates, packed queries."""
+        queries, *qpacked = check_trials(self, X, reset=False, return_packed=True)
         packed = self._packed_templates()
-        qlen = np.fromiter(map(len, queries), np.int64, len(queries))
-        max_len = max(int(qlen.max()), packed[4])
-        return queries, _window_args(self.window, max_len), packed, qlen
+        max_len = max(int(np.diff(qpacked[1]).max()), packed[4])
+        return queries, _window_args(self.window, max_len), packed, qpacked
 
-    def _search(self, queries, window_args, n_neighbors, exclude_self, packed, qlen):
+    def _search(self, queries, window_args, n_neighbors, exclude_self, packed, qpacked):
         """Distances and indices of the nearest templates of each query."""
         radius, frac = window_args
         independent = self.multivariate == "independent"
@@ -334,7 +337,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
                 exclude,
                 self.n_jobs,
                 packed,
-                qlen,
+                qpacked,
             )
             return dist[:, np.newaxis], idx[:, np.newaxis]
 
@@ -384,12 +387,12 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         if X is None:
             queries = self.templates_
             packed = self._packed_templates()
-            qlen = np.diff(packed[2])
+            qpacked = packed[1:3]
             window_args = _window_args(self.window, packed[4])
         else:
-            queries, window_args, packed, qlen = self._check_queries(X)
+            queries, window_args, packed, qpacked = self._check_queries(X)
         dist, idx = self._search(
-            queries, window_args, int(n_neighbors), X is None, packed, qlen
+            queries, window_args, int(n_neighbors), X is None, packed, qpacked
         )
         return (dist, idx) if return_distance else idx
 
@@ -408,9 +411,9 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             the order of `classes_`; one-hot when ``n_neighbors=1``.
         """
         check_is_fitted(self)
-        queries, window_args, packed, qlen = self._check_queries(X)
+        queries, window_args, packed, qpacked = self._check_queries(X)
         dist, idx = self._search(
-            queries, window_args, self.n_neighbors, False, packed, qlen
+            queries, window_args, self.n_neighbors, False, packed, qpacked
         )
         return self._proba(dist, idx)
 
@@ -446,9 +449,9 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             with the largest weighted vote among the nearest templates.
         """
         check_is_fitted(self)
-        queries, window_args, packed, qlen = self._check_queries(X)
+        queries, window_args, packed, qpacked = self._check_queries(X)
         dist, idx = self._search(
-            queries, window_args, self.n_neighbors, False, packed, qlen
+            queries, window_args, self.n_neighbors, False, packed, qpacked
         )
         if self.n_neighbors == 1:
             return self.classes_[self.template_labels_[idx[:, 0]]]

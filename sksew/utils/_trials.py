@@ -237,6 +237,7 @@ def check_trials(
     min_frames=1,
     usable_frames=None,
     return_form=False,
+    return_packed=False,
 ):
     """Validate a trial collection and return it as a list of 2-D arrays.
 
@@ -269,6 +270,10 @@ def check_trials(
         bare). ``None`` means `min_frames`.
     return_form : bool, default=False
         Whether to also return the :class:`TrialForm` of ``X``.
+    return_packed : bool, default=False
+        Whether to also return the trials packed as :func:`pack_trials` packs
+        them: the validation stacks them anyway, so a caller that needs them
+        packed saves a second copy.
 
     Returns
     -------
@@ -278,6 +283,9 @@ def check_trials(
         Only when ``y`` is given.
     form : TrialForm
         Only when ``return_form=True``.
+    values, offsets : ndarray
+        Only when ``return_packed=True``: the output of
+        :func:`pack_trials` for ``trials``.
 
     Examples
     --------
@@ -289,8 +297,9 @@ def check_trials(
     """
     try:
         return _check_trials(
-            estimator, X, y, reset, allow_nan, min_frames, usable_frames, return_form
-        )
+            estimator, X, y, reset, allow_nan, min_frames, usable_frames, return_form,
+            return_packed,
+        )  # fmt: skip
     except OverflowError:
         raise ValueError(
             f"X holds a number too large for a float64 (beyond about 1.8e308) for "
@@ -325,8 +334,9 @@ def _plain_trials(X):
 
 
 def _check_trials(
-    estimator, X, y, reset, allow_nan, min_frames, usable_frames, return_form
-):
+    estimator, X, y, reset, allow_nan, min_frames, usable_frames, return_form,
+    return_packed,
+):  # fmt: skip
     name = _name(estimator)
     if _plain_trials(X):
         # Kind "list", every conversion the identity (see _plain_trials).
@@ -341,6 +351,7 @@ def _check_trials(
             allow_nan,
             min_frames,
             return_form,
+            return_packed,
             plain=True,
         )
     _check_not_a_frame(X, name)
@@ -416,13 +427,15 @@ def _check_trials(
             # A list has no fixed number of columns; forget a previous 2-D fit.
             del estimator.n_features_in_
     return _checked_trials(
-        estimator, trials, y, form, reset, allow_nan, min_frames, return_form
-    )
+        estimator, trials, y, form, reset, allow_nan, min_frames, return_form,
+        return_packed,
+    )  # fmt: skip
 
 
 def _checked_trials(
-    estimator, trials, y, form, reset, allow_nan, min_frames, return_form, plain=False
-):
+    estimator, trials, y, form, reset, allow_nan, min_frames, return_form,
+    return_packed, plain=False,
+):  # fmt: skip
     """The checks of :func:`check_trials` on a list of 2-D float arrays.
 
     ``plain``: the trials are C-contiguous float64 arrays already
@@ -451,7 +464,8 @@ def _checked_trials(
             "every trial (sksew.io.to_trials does)."
         ) from None
     finite = bool(np.isfinite(stacked).all())
-    short = min(map(len, trials)) < max(min_frames, 1)
+    lengths = np.fromiter(map(len, trials), np.int64, len(trials))
+    short = lengths.min() < max(min_frames, 1)
     for i, trial in enumerate(trials if short or not finite else ()):
         if trial.shape[0] == 0:
             raise ValueError(
@@ -487,6 +501,10 @@ def _checked_trials(
         out.append(y)
     if return_form:
         out.append(form)
+    if return_packed:
+        offsets = np.zeros(len(trials) + 1, dtype=np.int64)
+        np.cumsum(lengths, out=offsets[1:])
+        out += [np.ascontiguousarray(stacked, dtype=np.float64), offsets]
     return out[0] if len(out) == 1 else tuple(out)
 
 
@@ -507,7 +525,10 @@ def _check_univariate_reading(X, name, usable):
 def _check_trial_targets(y, n_trials):
     from sklearn.utils.validation import column_or_1d
 
-    y = column_or_1d(y, warn=True)
+    # A 1-D array of numbers, booleans or strings is what column_or_1d would
+    # return (it costs more than the validation of a few trials).
+    if type(y) is not np.ndarray or y.ndim != 1 or y.dtype.kind not in "biufU":
+        y = column_or_1d(y, warn=True)
     if len(y) != n_trials:
         raise ValueError(
             f"y must have one value per trial; got {len(y)} values for "

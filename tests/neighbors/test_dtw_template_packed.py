@@ -71,3 +71,17 @@ def test_a_cache_packed_by_an_older_version_is_packed_again(monkeypatch):
     dist, idx = clf.kneighbors(test)
     assert_array_equal(idx[:, 0], full.argmin(axis=1))
     assert_array_equal(dist[:, 0], full.min(axis=1))
+
+
+def test_packed_queries_are_reordered_by_one_gather():
+    from sksew.metrics._dtw import _take_trials
+    from sksew.utils._trials import pack_trials
+
+    rng = np.random.default_rng(42)
+    for lengths in ([5, 9, 3, 9, 1], [6] * 5):
+        trials = [rng.normal(size=(n, 2)) for n in lengths]
+        order = rng.permutation(len(trials))
+        values, offsets = _take_trials(*pack_trials(trials), order)
+        expected = pack_trials([trials[i] for i in order])
+        assert_array_equal(values, expected[0])
+        assert_array_equal(offsets, expected[1])

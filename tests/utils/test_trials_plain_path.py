@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sksew.utils._trials import check_trials
+from sksew.utils._trials import check_trials, pack_trials
 
 
 def _both(trials, **kwargs):
@@ -69,3 +69,38 @@ def test_plain_arrays_with_nan_allowed():
     fast, slow = _both(trials, allow_nan=True)
     assert fast[0] is trials[0]
     np.testing.assert_array_equal(fast[0], slow[0])
+
+
+@pytest.mark.parametrize(
+    "form", ["plain", "general", "nested", "padded", "univariate", "int"]
+)
+def test_returned_packing_is_that_of_pack_trials(form):
+    rng = np.random.default_rng(2)
+    trials = [rng.normal(size=(n, 2)) for n in (4, 7, 5)]
+    if form == "general":
+        X = _general(trials)
+    elif form == "nested":
+        X = [t.tolist() for t in trials]
+    elif form == "padded":
+        X = np.full((3, 7, 2), np.nan)
+        for i, t in enumerate(trials):
+            X[i, : len(t)] = t
+    elif form == "univariate":
+        X = rng.normal(size=(4, 6))
+    elif form == "int":
+        X = [rng.integers(-5, 5, size=(n, 2)) for n in (3, 6)]
+    else:
+        X = trials
+    out, values, offsets = check_trials(None, X, reset=True, return_packed=True)
+    expected_values, expected_offsets = pack_trials(out)
+    np.testing.assert_array_equal(values, expected_values)
+    np.testing.assert_array_equal(offsets, expected_offsets)
+    assert values.dtype == np.float64 and values.flags.c_contiguous
+    assert offsets.dtype == np.int64
+    # With y and the form too, the packing comes last.
+    y = np.arange(len(out))
+    *_, form_out, values2, _ = check_trials(
+        None, X, y, reset=True, return_form=True, return_packed=True
+    )
+    assert form_out.kind in ("list", "padded", "univariate")
+    np.testing.assert_array_equal(values2, expected_values)
