@@ -429,7 +429,7 @@ def _value_bins(tv):
     return rule(x), np.array([lo, scale]), bin_lo, bin_hi
 
 
-def _template_arrays(tv, to):
+def _template_arrays(tv, to, bins=None):
     """What every block of a pruned search shares about the templates.
 
     Returns ``tv`` channel-major, each template's per-channel minimum and
@@ -437,13 +437,17 @@ def _template_arrays(tv, to):
     ``(n_templates, 2, d)`` (LB_Kim's, contiguous), and the value bins of
     the lane search's column bound (:func:`_value_bins`), computed once per
     search in NumPy rather than once per block in the kernel. The one-pair
-    kernel takes the first four.
+    kernel takes the first four. ``bins``: whether to make the value bins
+    (else empty); ``None``, when the lanes may search these templates
+    (:func:`_lane_templates`).
     """
     tvt = np.ascontiguousarray(tv.T)
     gmin = np.ascontiguousarray(np.minimum.reduceat(tv, to[:-1], axis=0))
     gmax = np.ascontiguousarray(np.maximum.reduceat(tv, to[:-1], axis=0))
     ends = np.ascontiguousarray(np.stack([tv[to[:-1]], tv[to[1:] - 1]], axis=1))
-    return (tvt, gmin, gmax, ends, *_value_bins(tv))
+    if bins is None:
+        bins = _lane_templates(tv, to)
+    return (tvt, gmin, gmax, ends, *_value_bins(tv if bins else tv[:0]))
 
 
 # Longest templates whose candidates the pruned 1-NN scores in lanes.
@@ -482,12 +486,18 @@ def _lane_search(tv, to, independent, n_queries):
     only; on long series (BasicMotions, 100 frames), where it keeps a
     fraction of each row. Both kernels give the same answers, bitwise.
     """
-    if independent or tv.shape[1] != 1:
+    if independent or not _lane_templates(tv, to):
         return False
-    n_templates = len(to) - 1
-    if n_templates < _LANE_SEARCH_MIN_TEMPLATES:
-        return False
-    if n_queries * n_templates < _LANE_SEARCH_MIN_PAIRS:
+    return n_queries * (len(to) - 1) >= _LANE_SEARCH_MIN_PAIRS
+
+
+def _lane_templates(tv, to):
+    """Whether these templates may be searched in lanes (:func:`_lane_search`).
+
+    The templates' part of its conditions: univariate, one length of at most
+    ``_LANE_SEARCH_MAX_LEN`` frames, at least ``_LANE_SEARCH_MIN_TEMPLATES``.
+    """
+    if tv.shape[1] != 1 or len(to) - 1 < _LANE_SEARCH_MIN_TEMPLATES:
         return False
     lengths = np.diff(to)
     return bool(
@@ -591,6 +601,9 @@ def _nearest_kernel(
     """
     fw, iw, env, lw, liw, pair_fw = buffers
     if lanes:
+        if shared[4].shape[0] != tv.shape[0]:
+            # The kernel reads a bin per template frame, unchecked.
+            raise ValueError("The lane search needs the templates' value bins.")
         lw[:] = 0.0
         liw[:] = 0
         return _k.nearest_template_lanes(

@@ -7,6 +7,7 @@ from numpy.testing import assert_array_equal
 from sksew.metrics import _dtw, cdist_dtw, dtw
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics._dtw import (
+    _LANE_SEARCH_MIN_TEMPLATES,
     _cdist_block,
     _lane_search,
     _nearest_block,
@@ -41,8 +42,8 @@ def search(queries, templates, radius, frac, exclude=None):
     # The lane kernel's kind of templates (whatever their number).
     assert tv.shape[1] == 1 and np.ptp(np.diff(to)) == 0
     return _nearest_block(
-        qv, qo, tv, to, _template_arrays(tv, to), radius, frac, False, exclude, 0, n,
-        lanes=True,
+        qv, qo, tv, to, _template_arrays(tv, to, bins=True), radius, frac, False,
+        exclude, 0, n, lanes=True,
     )  # fmt: skip
 
 
@@ -193,3 +194,21 @@ def test_lane_search_abandons_a_whole_chunk(radius, frac):
     idx, cost = search([q], templates, radius, frac)
     assert idx[0] == 0 and full[0, 0] > 0
     assert cost[0] == full[0, 0] == full.min()
+
+
+def test_value_bins_only_for_templates_the_lanes_search():
+    # The bins cost a fit time; templates the lanes never search go without,
+    # and the lane kernel refuses templates without them.
+    rng = np.random.default_rng(7)
+    few = [rng.normal(size=(24, 1)) for _ in range(_LANE_SEARCH_MIN_TEMPLATES - 1)]
+    tv, to = pack_trials(few)
+    shared = _template_arrays(tv, to)
+    assert shared[4].size == 0 and shared[6].size == 0
+    assert _template_arrays(tv, to, bins=True)[4].shape == (tv.shape[0],)
+    tv2, to2 = pack_trials(few + few[:1])
+    assert _template_arrays(tv2, to2)[4].shape == (tv2.shape[0],)
+    qv, qo = pack_trials(few[:3])
+    with pytest.raises(ValueError, match="value bins"):
+        _nearest_block(
+            qv, qo, tv, to, shared, -1, 0.0, False, np.full(3, -1), 0, 3, lanes=True
+        )

@@ -143,8 +143,8 @@ def test_lane_search_with_the_bound_equals_full_matrix():
     n = len(queries)
     exclude = np.full(n, -1, dtype=np.int64)
     idx, cost = _dtw._nearest_block(
-        qv, qo, tv, to, _dtw._template_arrays(tv, to), -1, 0.0, False, exclude,
-        0, n, lanes=True,
+        qv, qo, tv, to, _dtw._template_arrays(tv, to, bins=True), -1, 0.0, False,
+        exclude, 0, n, lanes=True,
     )  # fmt: skip
     full = _dtw._cdist_block(qv, qo, tv, to, -1, 0.0, False, 0, n, False)
     assert_array_equal(idx, np.sqrt(full).argmin(axis=1))
