@@ -26,6 +26,8 @@ More sections (``--section nn`` / ``few`` / ``matrix`` / ``threads`` / ``balance
   machine, so its ratio holds under load);
 * **few**: the same on synthetic short univariate series against a few
   templates (z-normalised sines with drift, four classes; ``FEW_CASES``);
+  with ``--warm``, nn and few time each call after an untimed call of the same
+  method (repeated calls on warm caches; see ``_median_times``);
 * **balance**: how evenly ``n_jobs=2`` shares the pruned 1-NN, from the CPU
   time of each kernel block replayed on two idle threads, and the predicted
   speed-up on two idle cores (load-insensitive; see ``balance_table``);
@@ -259,7 +261,7 @@ def _dtai_matrix(test, train, window=None):
     return np.asarray(D)[: len(test), len(test) :]
 
 
-def _median_times(funcs, repeats, cpu=False):
+def _median_times(funcs, repeats, cpu=False, warm=False):
     """Median time of each function, taking turns (one warm-up call each).
 
     With ``cpu``, also the median and the smallest process CPU times
@@ -267,12 +269,19 @@ def _median_times(funcs, repeats, cpu=False):
     calls the CPU time is what the wall time would be on a quiet machine, so
     ratios of CPU times hold under load, and since the other jobs only ever
     add time, the smallest of several rounds is the steadiest figure.
+
+    With ``warm``, each timed call follows an untimed call of the same
+    function: the time of a call repeated on warm caches. Taking turns, each
+    call otherwise starts on caches the other method has just filled, which
+    costs a short call a larger share of its time than a long one.
     """
     outs = {name: f() for name, f in funcs.items()}
     times = {name: [] for name in funcs}
     cpus = {name: [] for name in funcs}
     for _ in range(repeats):
         for name, f in funcs.items():
+            if warm:
+                f()
             t0, c0 = time.perf_counter(), time.process_time()
             f()
             times[name].append(time.perf_counter() - t0)
@@ -284,7 +293,7 @@ def _median_times(funcs, repeats, cpu=False):
     return wall, outs
 
 
-def _time_nn(train, y_train, test, repeats):
+def _time_nn(train, y_train, test, repeats, warm=False):
     """:func:`_median_times` (with CPU) of the pruned 1-NN (fit + predict, one
     thread) and dtaidistance's matrix + argmin."""
     from sksew.neighbors import DTWNearestTemplate
@@ -293,7 +302,7 @@ def _time_nn(train, y_train, test, repeats):
         "nn": lambda: DTWNearestTemplate(n_jobs=1).fit(train, y_train).predict(test),
         "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
     }
-    wall, out, cpu, low = _median_times(funcs, repeats, cpu=True)
+    wall, out, cpu, low = _median_times(funcs, repeats, cpu=True, warm=warm)
     return wall, cpu, low, out
 
 
@@ -313,7 +322,7 @@ def _few_trials(rng, n, length):
     return trials, labels
 
 
-def few_table(repeats):
+def few_table(repeats, warm=False):
     """Short univariate series against a few templates (synthetic, seed 0).
 
     One template per class, or a handful: the case where the pruned search
@@ -327,7 +336,7 @@ def few_table(repeats):
         rng = np.random.default_rng(0)
         train, y_train = _few_trials(rng, n_templates, length)
         test, _ = _few_trials(rng, n_queries, length)
-        _, c, low, out = _time_nn(train, y_train, test, repeats)
+        _, c, low, out = _time_nn(train, y_train, test, repeats, warm)
         assert np.array_equal(out["nn"], out["dtai"])
         print(
             f"{n_templates:>9} {n_queries:>7} {length:>6} {c['nn']:>9.4f} "
@@ -337,7 +346,7 @@ def few_table(repeats):
         )
 
 
-def nn_table(names, repeats):
+def nn_table(names, repeats, warm=False):
     """Pruned 1-NN (one thread) against dtaidistance's matrix + argmin.
 
     Beside the medians, the ratio of the smallest CPU times of the rounds
@@ -352,7 +361,7 @@ def nn_table(names, repeats):
     )
     for name in names:
         (train, y_train), (test, _) = load(name)
-        t, c, low, out = _time_nn(train, y_train, test, repeats)
+        t, c, low, out = _time_nn(train, y_train, test, repeats, warm)
         assert np.array_equal(out["nn"], out["dtai"]) or name == "JapaneseVowels"
         lens = [x.shape[0] for x in train + test]
         length = f"{min(lens)}-{max(lens)}" if min(lens) < max(lens) else str(lens[0])
@@ -619,6 +628,11 @@ def main(argv=None):
         default=["all"],
     )
     parser.add_argument("--matrix-datasets", nargs="+", default=list(MATRIX_DATASETS))
+    parser.add_argument(
+        "--warm",
+        action="store_true",
+        help="nn and few: time each call after an untimed call of the same method",
+    )
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
     all_sections = {"peers", "nn", "few", "matrix", "threads", "balance"}
@@ -626,10 +640,10 @@ def main(argv=None):
     sections |= set(args.section) - {"all"}
     print(f"# load: {os.getloadavg()}", flush=True)
     if "nn" in sections:
-        nn_table(args.matrix_datasets, args.repeats)
+        nn_table(args.matrix_datasets, args.repeats, args.warm)
         print()
     if "few" in sections:
-        few_table(args.repeats)
+        few_table(args.repeats, args.warm)
         print()
     if "balance" in sections:
         balance_table(args.matrix_datasets, args.repeats)
