@@ -841,8 +841,8 @@ def _dtw_lanes(
         ``[lane]`` column -1.
     cb : ndarray of shape (>= (max_len + 1) * LANES,)
         Local costs of one row, ``cb[j * LANES + l]``; the lanes' running
-        minima instead (:func:`_lane_search_row`) when the chunk, of one
-        channel and one band, may be abandoned (``n_live > 0``).
+        minima instead (:func:`_lane_search_row`) when the chunk has one
+        channel and one band.
     lo, hi : ndarray of shape (LANES,)
         Int64 work buffers (band of each lane in the current row).
     out : ndarray of shape (LANES,)
@@ -877,8 +877,11 @@ def _dtw_lanes(
         curr[q] = inf
     for lane in range(LANES):
         prev[lane] = 0.0  # cell (0, 0) starts from a cost of zero
-    if not (uniform and c1 - c0 == 1):
-        n_live = 0  # abandoning needs the lane minima of _lane_search_row
+    # One channel and one band: one pass per row (_lane_search_row), whose
+    # lane minima abandoning needs; the costs are the same bits either way.
+    fused = uniform and c1 - c0 == 1
+    if not fused:
+        n_live = 0
     for i in range(n):
         if uniform:
             band_lo, band_hi = _row_band(i, n, mlen[0], rad[0])
@@ -896,7 +899,7 @@ def _dtw_lanes(
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
             curr[q0 + lane] = inf
-        if n_live > 0:
+        if fused:
             _lane_search_row(prev, curr, a[i, c0], bl, c0, q0, q1, cb)
         else:
             _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
