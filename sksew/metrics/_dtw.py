@@ -722,12 +722,14 @@ def _nearest_pruned(
 # every cost, the queries in lanes (_nearest_by_matrix), rather than the
 # pruned search. A few short templates leave the search little to prune and
 # the lanes little to fill: one template per class, say. Pruned time over
-# matrix time, the smallest of 9 searches of 1000 or 600 queries: with 2-8
-# templates of 24-60 frames (48-192 in all) 1.17-2.64 on z-normalised sines
-# and walks, 0.92-1.42 on noisy copies of random walks; above 300 frames the
-# pruned search was mostly faster (0.25-1.74 at 300-1200), and with several
-# channels always (0.07-0.85 from 2 x 15 frames on).
-_MATRIX_SEARCH_MAX_FRAMES = 200
+# matrix time, the smallest of 9 searches of 1000 queries, 3-24 templates of
+# 24, 40 and 60 frames: up to 300 frames in all 1.54-3.08 on z-normalised
+# sines and walks, 1.00-2.07 on noisy copies of random walks; from 320 on
+# 0.69-2.66 and 0.37-0.79 (the pruned search 1.3-2.7x faster on the
+# copies); with several channels the pruned search was always faster
+# (0.07-0.85 from 2 x 15 frames on). Measured after the lanes' one-pass rows
+# (before them, the limit was 200 frames).
+_MATRIX_SEARCH_MAX_FRAMES = 300
 
 
 def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_jobs):

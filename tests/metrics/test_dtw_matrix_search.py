@@ -21,11 +21,16 @@ def walks(rng, n, length, d=1):
 
 @pytest.mark.parametrize(
     "n_templates, length, d, matrix",
-    [(3, 24, 1, True), (8, 25, 1, True), (9, 25, 1, False), (3, 24, 2, False)],
+    # 25-frame templates up to the limit (12 x 25 = 300 frames), and one more.
+    [(3, 24, 1, True), ("limit", 25, 1, True), ("over", 25, 1, False)]
+    + [(3, 24, 2, False)],
 )
 def test_the_search_takes_every_cost_for_few_short_univariate_templates(
     large, kernel_calls, n_templates, length, d, matrix
 ):
+    if isinstance(n_templates, str):
+        over = n_templates == "over"
+        n_templates = _dtw._MATRIX_SEARCH_MAX_FRAMES // length + over
     cdist = kernel_calls("cdist_block")
     pruned = kernel_calls("nearest_template")
     rng = np.random.default_rng(0)
