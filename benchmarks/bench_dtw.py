@@ -17,7 +17,8 @@ one run share the machine's load. The first-call time is measured in fresh
 processes with a warm numba cache: the import of ``sksew.neighbors`` and the
 first fit + predict.
 
-More sections (``--section nn`` / ``few`` / ``matrix`` / ``threads`` / ``balance``;
+More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threads`` /
+``balance``;
 ``all`` by default):
 
 * **nn**: the pruned 1-NN (``DTWNearestTemplate`` fit + predict, one thread)
@@ -28,6 +29,9 @@ More sections (``--section nn`` / ``few`` / ``matrix`` / ``threads`` / ``balance
   templates (z-normalised sines with drift, four classes; ``FEW_CASES``);
   with ``--warm``, nn and few time each call after an untimed call of the same
   method (repeated calls on warm caches; see ``_median_times``);
+* **crossover**: for a few univariate templates, the pruned search's time over
+  that of every cost (``_nearest_by_matrix``), on a grid of template counts,
+  lengths and kinds of data: the grid behind ``_MATRIX_SEARCH_MAX_FRAMES``;
 * **balance**: how evenly ``n_jobs=2`` shares the pruned 1-NN, from the CPU
   time of each kernel block replayed on two idle threads, and the predicted
   speed-up on two idle cores (load-insensitive; see ``balance_table``);
@@ -346,6 +350,75 @@ def few_table(repeats, warm=False):
         )
 
 
+def _crossover_trials(rng, n, length, kind, templates=None):
+    """Trials of ``crossover_table``: z-normalised sines or walks, or noisy
+    copies of ``templates`` (random walks)."""
+    if kind == "noisy":
+        if templates is None:
+            return [rng.normal(size=(length, 1)).cumsum(axis=0) for _ in range(n)]
+        k = len(templates)
+        return [templates[i % k] + 0.8 * rng.normal(size=(length, 1)) for i in range(n)]
+    if kind == "sine":
+        return _few_trials(rng, n, length)[0]
+    t = np.linspace(0, 1, length)
+    walks = [rng.normal(size=length).cumsum() + (i % 4) * 2 * t for i in range(n)]
+    return [((s - s.mean()) / s.std())[:, None] for s in walks]
+
+
+def crossover_table(repeats):
+    """Pruned search time over matrix search time, few univariate templates.
+
+    The grid behind ``_MATRIX_SEARCH_MAX_FRAMES``: the smallest of
+    ``repeats`` (at least 9) calls of each way on the same packed trials,
+    1000 queries against 3-24 templates of 24, 40 and 60 frames, three kinds
+    of data (z-normalised sines and walks, noisy copies of random walks).
+    Above 1 the matrix is faster. Both ways give the same answers (checked).
+    """
+    from sksew.metrics import _dtw
+    from sksew.utils._trials import pack_trials
+
+    def smallest(f):
+        f()
+        best = np.inf
+        for _ in range(max(repeats, 9)):
+            t0 = time.perf_counter()
+            f()
+            best = min(best, time.perf_counter() - t0)
+        return best
+
+    n_queries = 1000
+    print("kind  frames  templates x frames = frames in all: pruned / matrix")
+    for kind in ("sine", "walk", "noisy"):
+        for length in (24, 40, 60):
+            row = []
+            for n_templates in (3, 5, 8, 12, 16, 20, 24):
+                rng = np.random.default_rng(n_templates + length)
+                templates = _crossover_trials(rng, n_templates, length, kind)
+                queries = _crossover_trials(
+                    rng, n_queries, length, kind, templates if kind == "noisy" else None
+                )
+                exclude = np.full(n_queries, -1, np.int64)
+                _, tv, to, shared, max_len, total = _dtw._search_templates(templates)
+                qv, qo = pack_trials(queries)
+
+                def pruned():
+                    return _dtw._nearest_pruned(
+                        qv, qo, tv, to, shared, max_len, total, -1, 0.0, False,
+                        exclude, 1,
+                    )  # fmt: skip
+
+                def matrix():
+                    return _dtw._nearest_by_matrix(
+                        qv, qo, tv, to, -1, 0.0, False, exclude, 1
+                    )
+
+                for a, b in zip(pruned(), matrix(), strict=True):
+                    assert np.array_equal(a, b)
+                ratio = smallest(pruned) / smallest(matrix)
+                row.append(f"{n_templates}x{length}={n_templates * length}:{ratio:.2f}")
+            print(f"{kind:<5} {length:>6}  " + " ".join(row), flush=True)
+
+
 def nn_table(names, repeats, warm=False):
     """Pruned 1-NN (one thread) against dtaidistance's matrix + argmin.
 
@@ -624,7 +697,16 @@ def main(argv=None):
     parser.add_argument(
         "--section",
         nargs="+",
-        choices=("peers", "nn", "few", "matrix", "threads", "balance", "all"),
+        choices=(
+            "peers",
+            "nn",
+            "few",
+            "crossover",
+            "matrix",
+            "threads",
+            "balance",
+            "all",
+        ),
         default=["all"],
     )
     parser.add_argument("--matrix-datasets", nargs="+", default=list(MATRIX_DATASETS))
@@ -635,7 +717,7 @@ def main(argv=None):
     )
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
-    all_sections = {"peers", "nn", "few", "matrix", "threads", "balance"}
+    all_sections = {"peers", "nn", "few", "crossover", "matrix", "threads", "balance"}
     sections = all_sections if "all" in args.section else set()
     sections |= set(args.section) - {"all"}
     print(f"# load: {os.getloadavg()}", flush=True)
@@ -644,6 +726,9 @@ def main(argv=None):
         print()
     if "few" in sections:
         few_table(args.repeats, args.warm)
+        print()
+    if "crossover" in sections:
+        crossover_table(args.repeats)
         print()
     if "balance" in sections:
         balance_table(args.matrix_datasets, args.repeats)

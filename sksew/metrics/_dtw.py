@@ -722,13 +722,13 @@ def _nearest_pruned(
 # every cost, the queries in lanes (_nearest_by_matrix), rather than the
 # pruned search. A few short templates leave the search little to prune and
 # the lanes little to fill: one template per class, say. Pruned time over
-# matrix time, the smallest of 9 searches of 1000 queries, 3-24 templates of
-# 24, 40 and 60 frames: up to 300 frames in all 1.54-3.08 on z-normalised
-# sines and walks, 1.00-2.07 on noisy copies of random walks; from 320 on
-# 0.69-2.66 and 0.37-0.79 (the pruned search 1.3-2.7x faster on the
-# copies); with several channels the pruned search was always faster
-# (0.07-0.85 from 2 x 15 frames on). Measured after the lanes' one-pass rows
-# (before them, the limit was 200 frames).
+# matrix time (``python benchmarks/bench_dtw.py --section crossover``: the
+# smallest of 9 searches of 1000 queries, 3-24 templates of 24, 40 and 60
+# frames): up to 300 frames in all 1.58-3.39 on z-normalised sines and walks,
+# 0.91-2.50 on noisy copies of random walks; from 320 on 0.67-2.26 and
+# 0.31-0.86 (the pruned search up to 3x faster on the copies); with several
+# channels the pruned search was always faster (0.07-0.85 from 2 x 15 frames
+# on). Measured after the lanes' one-pass rows (the limit was 200 before).
 _MATRIX_SEARCH_MAX_FRAMES = 300
 
 
