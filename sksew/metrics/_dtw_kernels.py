@@ -798,6 +798,25 @@ def _lane_search_row(prev, curr, x, bl, c, q0, q1, mw):
 
 
 @_helper
+def _lane_row(prev, curr, x, bl, c, q0, q1):
+    """One row of a univariate chunk: costs and recursion in one pass.
+
+    :func:`_lane_search_row` without the lane minima, for chunks that are
+    not abandoned (the full matrix): the same arithmetic, so the same bits.
+    """
+    lanes = np.uint64(LANES)
+    base = np.uint64(q0)
+    for q in range(np.uint64(q1 - q0)):
+        up = prev[base + q + lanes]
+        diag = prev[base + q]
+        best = up if up < diag else diag
+        left = curr[base + q]
+        best = left if left < best else best
+        e = x - bl[c, base + q]
+        curr[base + q + lanes] = e * e + best
+
+
+@_helper
 def _dtw_lanes(
     a,
     bl,
@@ -899,8 +918,10 @@ def _dtw_lanes(
         # Column band_lo - 1 of this row: outside the band.
         for lane in range(LANES):
             curr[q0 + lane] = inf
-        if fused:
+        if n_live > 0:
             _lane_search_row(prev, curr, a[i, c0], bl, c0, q0, q1, cb)
+        elif fused:
+            _lane_row(prev, curr, a[i, c0], bl, c0, q0, q1)
         else:
             _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
             if not uniform:
