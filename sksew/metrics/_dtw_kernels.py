@@ -767,6 +767,27 @@ def _lane_recursion(prev, curr, cb, q0, q1):
 
 
 @_helper
+def _lane_recursion_last(prev, curr, cb, x, bl, c, q0, q1):
+    """:func:`_lane_recursion` that adds the last channel's term first.
+
+    ``cb[q0:q1]`` holds the sums of the other channels' terms
+    (:func:`_lane_costs` up to channel ``c``); the cell is ``(cb + e * e) +
+    best``, the sum and the order of :func:`_lane_costs` then
+    :func:`_lane_recursion`, one pass over the row fewer.
+    """
+    lanes = np.uint64(LANES)
+    base = np.uint64(q0)
+    for q in range(np.uint64(q1 - q0)):
+        up = prev[base + q + lanes]
+        diag = prev[base + q]
+        best = up if up < diag else diag
+        left = curr[base + q]
+        best = left if left < best else best
+        e = x - bl[c, base + q]
+        curr[base + q + lanes] = (cb[base + q] + e * e) + best
+
+
+@_helper
 def _lane_search_row(prev, curr, x, bl, c, q0, q1, mw):
     """One row of a univariate chunk: costs, recursion and lane minima at once.
 
@@ -923,13 +944,18 @@ def _dtw_lanes(
         elif fused:
             _lane_row(prev, curr, a[i, c0], bl, c0, q0, q1)
         else:
-            _lane_costs(a, i, bl, c0, c1, q0, q1, cb)
+            # Several channels: the last one's term in the recursion's pass.
+            last = c1 - 1 if c1 - c0 > 1 else c1
+            _lane_costs(a, i, bl, c0, last, q0, q1, cb)
             if not uniform:
                 for j in range(band_lo, band_hi + 1):
                     for lane in range(LANES):
                         if j < lo[lane] or j > hi[lane]:
                             cb[j * LANES + lane] = inf
-            _lane_recursion(prev, curr, cb, q0, q1)
+            if last < c1:
+                _lane_recursion_last(prev, curr, cb, a[i, last], bl, last, q0, q1)
+            else:
+                _lane_recursion(prev, curr, cb, q0, q1)
         prev, curr = curr, prev
         if i == 0:
             for lane in range(LANES):
