@@ -640,27 +640,43 @@ def balance_table(names, repeats):
     to the first idle one of two threads, as the pool does on idle cores.
     ``imbalance`` is the busier replayed thread over the mean; the predicted
     speed-up on two idle cores is ``cpu(n_jobs=1) / (serial + busier
-    thread)``, the serial part measured with ``n_jobs=1``.
+    thread)``, the serial part measured with ``n_jobs=1``. The kernel's CPU
+    time is shown three ways: in one block (``n_jobs=1``), in the blocks of
+    ``n_jobs=2`` run one after the other on one thread (what splitting
+    costs), and in those blocks on two threads at once (what running
+    together costs: the cores' shared caches, clocks or host).
     """
+    from sksew.metrics import _dtw
     from sksew.neighbors import DTWNearestTemplate
+
+    def one_thread(func, blocks, n_threads):
+        return [func(*block) for block in blocks]
 
     print(
         f"{'dataset':<17} {'blocks':>6} {'thread busy (ms)':>17} {'imbalance':>9} "
-        f"{'kernel 1/2 (ms)':>15} {'serial (ms)':>11} {'predicted':>9}"
+        f"{'kernel 1/split/2 (ms)':>23} {'serial (ms)':>11} {'predicted':>9}"
     )
+    kernels = ("nearest_template", "nearest_template_lanes")
+    pooled = _dtw.run_blocks
     for name in names:
         (train, y_train), (test, _) = load(name)
         rows = []
         for _ in range(repeats + 1):
             res = {}
-            for n_jobs in (1, 2):
-                clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
-                res[n_jobs] = _recorded_blocks(
-                    lambda c=clf: c.predict(test),
-                    ("nearest_template", "nearest_template_lanes"),
-                )
+            for n_jobs in (1, 2, "split"):
+                clf = DTWNearestTemplate(n_jobs=1 if n_jobs == 1 else 2)
+                clf.fit(train, y_train)
+                if n_jobs == "split":
+                    _dtw.run_blocks = one_thread
+                try:
+                    res[n_jobs] = _recorded_blocks(
+                        lambda c=clf: c.predict(test), kernels
+                    )
+                finally:
+                    _dtw.run_blocks = pooled
             cpu1, b1 = res[1]
             k1 = sum(c for v in b1.values() for _, c in v)
+            k_split = sum(c for v in res["split"][1].values() for _, c in v)
             costs = [c for _, c in sorted(x for v in res[2][1].values() for x in v)]
             free = [0.0, 0.0]  # replay: next block to the first idle thread
             for c in costs:
@@ -675,16 +691,17 @@ def balance_table(names, repeats):
                     busy[1],
                     busy[0] / (k2 / 2),
                     k1,
+                    k_split,
                     k2,
                     serial,
                     cpu1 / (serial + busy[0]),
                 )
             )
-        med = [statistics.median(r[i] for r in rows[1:]) for i in range(8)]
+        med = [statistics.median(r[i] for r in rows[1:]) for i in range(9)]
         print(
             f"{name:<17} {med[0]:>6.0f} {1e3 * med[1]:>8.2f} {1e3 * med[2]:>8.2f} "
             f"{med[3]:>9.3f} {1e3 * med[4]:>7.1f} {1e3 * med[5]:>7.1f} "
-            f"{1e3 * med[6]:>11.2f} {med[7]:>9.2f}",
+            f"{1e3 * med[6]:>7.1f} {1e3 * med[7]:>11.2f} {med[8]:>9.2f}",
             flush=True,
         )
 
