@@ -10,7 +10,9 @@ calls ``DTWNearestTemplate.predict`` back to back for a while::
     perf report -i perf.data --no-children --sort symbol
 
 ``-D`` (milliseconds) leaves the imports and the compile out of the samples.
-The datasets are those of ``bench_dtw.py`` (aeon's bundled UCR sets).
+The datasets are those of ``bench_dtw.py`` (aeon's bundled UCR sets), or
+``few:T:Q:L``: its synthetic few-templates trials, ``T`` templates and ``Q``
+queries of ``L`` frames (``--section few``).
 """
 
 import argparse
@@ -57,16 +59,27 @@ def main(argv=None):
     # Compiled here, not loaded from the cache, so that the modules are kept.
     os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="sksew-profile-")
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from bench_dtw import load
+    import numpy as np
+    from bench_dtw import _few_trials, load
 
     from sksew.metrics import _dtw_kernels
     from sksew.neighbors import DTWNearestTemplate
 
-    (train, y), (test, _) = load(args.dataset)
+    if args.dataset.startswith("few:"):
+        n_templates, n_queries, length = map(int, args.dataset.split(":")[1:])
+        rng = np.random.default_rng(0)
+        train, y = _few_trials(rng, n_templates, length)
+        test, _ = _few_trials(rng, n_queries, length)
+    else:
+        (train, y), (test, _) = load(args.dataset)
     clf = DTWNearestTemplate(n_jobs=args.n_jobs).fit(train, y)
     clf.predict(test)
     n = write_perf_map(
-        [_dtw_kernels.nearest_template, _dtw_kernels.nearest_template_lanes]
+        [
+            _dtw_kernels.nearest_template,
+            _dtw_kernels.nearest_template_lanes,
+            _dtw_kernels.cdist_block,
+        ]
     )
     print(f"perf map: {n} functions; predicting for {args.seconds} s", file=sys.stderr)
     start = time.perf_counter()

@@ -684,8 +684,10 @@ def _nearest_pruned(
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
     else:
         order = np.argsort(qlen, kind="stable")
+    if n_workers > 1 or qlen.min() < qlen.max():
+        qv, qo = _take_trials(qv, qo, order)
+    # else: one thread, one length: the order is the identity (a stable sort).
     sorted_len = qlen[order]
-    qv, qo = _take_trials(qv, qo, order)
     ex = exclude[order]
     lanes = _lane_search(tv, to, independent, nq)
     pairs = _pair_search(to, independent, nq, qlen)
