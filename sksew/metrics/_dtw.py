@@ -331,11 +331,14 @@ def _pow2_scale(arrays):
     return float(np.ldexp(1.0, -int(np.frexp(peak)[1])))
 
 
-def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False):
+def _cdist_distances(
+    xs, ys, radius, frac, independent, n_jobs, _rescaled=False, packed=(None, None)
+):
     """DTW distances of validated trials ``xs`` against ``ys`` (``None``: xs).
 
     Costs that overflow (values beyond about 1e154) are recomputed exactly on
-    copies scaled by a power of two (:func:`_pow2_scale`).
+    copies scaled by a power of two (:func:`_pow2_scale`). ``packed``:
+    ``pack_trials`` of ``xs`` and of ``ys``, each when the caller has it.
     """
     symmetric = ys is None
     if symmetric:
@@ -346,8 +349,8 @@ def _cdist_distances(xs, ys, radius, frac, independent, n_jobs, _rescaled=False)
         xv, xo = pack_trials([xs[i] for i in order])
         yv, yo = xv, xo
     else:
-        xv, xo = pack_trials(xs)
-        yv, yo = pack_trials(ys)
+        xv, xo = pack_trials(xs) if packed[0] is None else packed[0]
+        yv, yo = pack_trials(ys) if packed[1] is None else packed[1]
     cost = _cdist_packed(xv, xo, yv, yo, radius, frac, independent, symmetric, n_jobs)
     if symmetric:
         cost = cost + cost.T

@@ -342,7 +342,13 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             return dist[:, np.newaxis], idx[:, np.newaxis]
 
         dist = _cdist_distances(
-            queries, self.templates_, radius, frac, independent, self.n_jobs
+            queries,
+            self.templates_,
+            radius,
+            frac,
+            independent,
+            self.n_jobs,
+            packed=(qpacked, packed[1:3]),
         )
         if exclude_self:
             dist[np.arange(n_queries), np.arange(n_queries)] = np.inf
