@@ -131,7 +131,9 @@ def _split_rows(n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
     """
     if n_workers is None:
         n_workers = _n_threads(n_jobs)
-    n_blocks = 1 if n_workers == 1 else min(n_rows, per_worker * n_workers)
+    if n_workers == 1:
+        return 1, [(0, n_rows)] if n_rows > 0 else []
+    n_blocks = min(n_rows, per_worker * n_workers)
     if weights is None or n_blocks == 1:
         bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
         return n_workers, [
