@@ -767,6 +767,21 @@ def _lane_recursion(prev, curr, cb, q0, q1):
 
 
 @_helper
+def _lane_neighbours(prev, curr, k, lanes):
+    """Smallest of a lane cell's up, diagonal and left neighbours.
+
+    Cell ``k + lanes`` of a flat row (:func:`_dtw_lanes`' layout): up is
+    ``prev[k + lanes]``, diagonal ``prev[k]``, left ``curr[k]``; the minima in
+    the order of :func:`_lane_recursion`.
+    """
+    up = prev[k + lanes]
+    diag = prev[k]
+    best = up if up < diag else diag
+    left = curr[k]
+    return left if left < best else best
+
+
+@_helper
 def _lane_recursion_last(prev, curr, cb, x, bl, c, q0, q1):
     """:func:`_lane_recursion` that adds the last channel's term first.
 
@@ -778,11 +793,7 @@ def _lane_recursion_last(prev, curr, cb, x, bl, c, q0, q1):
     lanes = np.uint64(LANES)
     base = np.uint64(q0)
     for q in range(np.uint64(q1 - q0)):
-        up = prev[base + q + lanes]
-        diag = prev[base + q]
-        best = up if up < diag else diag
-        left = curr[base + q]
-        best = left if left < best else best
+        best = _lane_neighbours(prev, curr, base + q, lanes)
         e = x - bl[c, base + q]
         curr[base + q + lanes] = (cb[base + q] + e * e) + best
 
@@ -806,11 +817,7 @@ def _lane_search_row(prev, curr, x, bl, c, q0, q1, mw):
     for lane in range(lanes):
         mw[lane] = np.inf
     for q in range(np.uint64(q1 - q0)):
-        up = prev[base + q + lanes]
-        diag = prev[base + q]
-        best = up if up < diag else diag
-        left = curr[base + q]
-        best = left if left < best else best
+        best = _lane_neighbours(prev, curr, base + q, lanes)
         e = x - bl[c, base + q]
         v = e * e + best
         curr[base + q + lanes] = v
@@ -828,11 +835,7 @@ def _lane_row(prev, curr, x, bl, c, q0, q1):
     lanes = np.uint64(LANES)
     base = np.uint64(q0)
     for q in range(np.uint64(q1 - q0)):
-        up = prev[base + q + lanes]
-        diag = prev[base + q]
-        best = up if up < diag else diag
-        left = curr[base + q]
-        best = left if left < best else best
+        best = _lane_neighbours(prev, curr, base + q, lanes)
         e = x - bl[c, base + q]
         curr[base + q + lanes] = e * e + best
 
