@@ -9,7 +9,7 @@ from joblib.parallel import get_active_backend
 
 from sksew.metrics import _dtw_kernels as _k
 from sksew.utils._threads import run_blocks
-from sksew.utils._trials import check_trials, pack_trials
+from sksew.utils._trials import check_trials, pack_trials, trial_offsets
 
 __all__ = ["cdist_dtw", "dtw", "dtw_path", "lb_envelope", "lb_keogh"]
 
@@ -658,11 +658,13 @@ def _take_trials(values, offsets, order):
     """Trials ``order`` of packed trials, packed: one gather, no Python loop.
 
     ``values, offsets`` as :func:`~sksew.utils._trials.pack_trials` gives
-    them; returns the same for ``[trial[i] for i in order]``.
+    them; returns the same for ``[trial[i] for i in order]`` (the arrays
+    given, when ``order`` is the identity).
     """
+    if np.array_equal(order, np.arange(len(order))):
+        return values, offsets
     lengths = np.diff(offsets)[order]
-    new_offsets = np.zeros(len(order) + 1, dtype=np.int64)
-    np.cumsum(lengths, out=new_offsets[1:])
+    new_offsets = trial_offsets(lengths)
     d = values.shape[1]
     if lengths.min() == lengths.max():
         shaped = values.reshape(len(offsets) - 1, -1, d)
@@ -689,9 +691,7 @@ def _nearest_pruned(
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
     else:
         order = np.argsort(qlen, kind="stable")
-    if n_workers > 1 or qlen.min() < qlen.max():
-        qv, qo = _take_trials(qv, qo, order)
-    # else: one thread, one length: the order is the identity (a stable sort).
+    qv, qo = _take_trials(qv, qo, order)
     sorted_len = qlen[order]
     ex = exclude[order]
     lanes = _lane_search(tv, to, independent, nq)

@@ -38,6 +38,7 @@ __all__ = [
     "interpolate_gaps",
     "restore_form",
     "restore_labels",
+    "trial_offsets",
 ]
 
 _FORMS = ("list", "list1d", "padded", "univariate")
@@ -502,9 +503,7 @@ def _checked_trials(
     if return_form:
         out.append(form)
     if return_packed:
-        offsets = np.zeros(len(trials) + 1, dtype=np.int64)
-        np.cumsum(lengths, out=offsets[1:])
-        out += [np.ascontiguousarray(stacked, dtype=np.float64), offsets]
+        out += [np.ascontiguousarray(stacked, dtype=np.float64), trial_offsets(lengths)]
     return out[0] if len(out) == 1 else tuple(out)
 
 
@@ -687,12 +686,27 @@ def pack_trials(trials, lengths=None):
     >>> values.shape, offsets.tolist()
     ((5, 1), [0, 2, 5])
     """
-    offsets = np.zeros(len(trials) + 1, dtype=np.int64)
     if lengths is None:
         lengths = [t.shape[0] for t in trials]
-    np.cumsum(lengths, out=offsets[1:])
     values = np.ascontiguousarray(np.concatenate(trials, axis=0), dtype=np.float64)
-    return values, offsets
+    return values, trial_offsets(lengths)
+
+
+def trial_offsets(lengths):
+    """Int64 start of each of trials of these lengths when packed, and the end.
+
+    The ``offsets`` of :func:`pack_trials`: ``offsets[i]`` is the sum of the
+    first ``i`` lengths.
+
+    Examples
+    --------
+    >>> from sksew.utils._trials import trial_offsets
+    >>> trial_offsets([2, 3]).tolist()
+    [0, 2, 5]
+    """
+    offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    return offsets
 
 
 def restore_labels(labels, form):

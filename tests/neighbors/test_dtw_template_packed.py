@@ -85,3 +85,12 @@ def test_packed_queries_are_reordered_by_one_gather():
         expected = pack_trials([trials[i] for i in order])
         assert_array_equal(values, expected[0])
         assert_array_equal(offsets, expected[1])
+
+
+def test_the_identity_order_takes_no_copy():
+    from sksew.metrics._dtw import _take_trials
+    from sksew.utils._trials import pack_trials
+
+    values, offsets = pack_trials([np.ones((3, 1)), np.zeros((5, 1))])
+    taken = _take_trials(values, offsets, np.arange(2))
+    assert taken[0] is values and taken[1] is offsets
