@@ -5,7 +5,6 @@ from numbers import Integral, Real
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
-from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted
 
 from sksew.metrics._dtw import (
@@ -23,7 +22,7 @@ from sksew.utils._sklearn_compat import (
     StrOptions,
     _fit_context,
 )
-from sksew.utils._trials import check_trials
+from sksew.utils._trials import check_class_targets, check_trials
 
 __all__ = ["DTWNearestTemplate"]
 
@@ -256,9 +255,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         trials, y, *trials_packed = check_trials(
             self, X, y, reset=True, return_packed=True
         )
-        if y.dtype.kind not in "biuU":
-            # Integer, boolean and string labels are always classes.
-            check_classification_targets(y)
+        check_class_targets(y)
         _window_args(self.window, max(t.shape[0] for t in trials))
         self.classes_, labels = np.unique(y, return_inverse=True)
         if self.templates == "all":

@@ -32,6 +32,7 @@ from sksew.utils._trial_list import Trials
 __all__ = [
     "TrialForm",
     "carried_rate",
+    "check_class_targets",
     "check_frame_targets",
     "check_trials",
     "pack_trials",
@@ -534,6 +535,27 @@ def _check_trial_targets(y, n_trials):
             f"{n_trials} trials."
         )
     return y
+
+
+def check_class_targets(y):
+    """Check that targets from :func:`check_trials` are class labels.
+
+    scikit-learn's ``check_classification_targets``, which a 1-D array of
+    integers, booleans or strings always passes (it costs more than the
+    validation of a few trials), so such an array skips it. Float and object
+    labels go through it, with its messages.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksew.utils._trials import check_class_targets
+    >>> check_class_targets(np.array(["one", "several"]))
+    """
+    if y.ndim == 1 and y.dtype.kind in "biuU":
+        return
+    from sklearn.utils.multiclass import check_classification_targets
+
+    check_classification_targets(y)
 
 
 def check_frame_targets(y, trials):

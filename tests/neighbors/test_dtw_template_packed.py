@@ -3,6 +3,7 @@
 import pickle
 
 import numpy as np
+import pytest
 from numpy.testing import assert_array_equal
 
 from sksew.metrics import cdist_dtw
@@ -94,3 +95,22 @@ def test_the_identity_order_takes_no_copy():
     values, offsets = pack_trials([np.ones((3, 1)), np.zeros((5, 1))])
     taken = _take_trials(values, offsets, np.arange(2))
     assert taken[0] is values and taken[1] is offsets
+
+
+@pytest.mark.parametrize(
+    "y, error",
+    [
+        (np.array([0.5, 1.5, 2.5, 3.5]), "Unknown label type"),
+        (np.array([0, 1, 0, 1]), None),
+        (np.array(["a", "b", "a", "b"]), None),
+        (np.array([True, False, True, False]), None),
+        (np.array([0.0, 1.0, 0.0, 1.0]), None),
+    ],
+)
+def test_labels_are_checked_as_classes(y, error):
+    X = [np.arange(5.0)[:, None] + i for i in range(4)]
+    if error is None:
+        assert_array_equal(DTWNearestTemplate().fit(X, y).classes_, np.unique(y))
+    else:
+        with pytest.raises(ValueError, match=error):
+            DTWNearestTemplate().fit(X, y)
