@@ -1,6 +1,8 @@
 """Dynamic time warping (DTW) distances and lower bounds between trials."""
 
+import functools
 import threading
+import time
 from numbers import Integral, Real
 
 import numpy as np
@@ -167,6 +169,30 @@ def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None
     return run_blocks(func, blocks, n_workers)
 
 
+# Per thread: while a probe of _nearest_probed runs, ``seconds`` sums the CPU
+# time of its kernel calls (its way's time without the Python around them,
+# which weighs more on a sample's few queries than on the rest of a search).
+_probe = threading.local()
+# The CPU time of the calling thread, whatever the other threads do.
+_thread_clock = time.thread_time
+
+
+def _probed_kernel(func):
+    """``func``, its thread CPU time added to ``_probe.seconds`` during a probe."""
+
+    @functools.wraps(func)
+    def timed(*args):
+        if getattr(_probe, "seconds", None) is None:
+            return func(*args)
+        c0 = _thread_clock()
+        try:
+            return func(*args)
+        finally:
+            _probe.seconds += _thread_clock() - c0
+
+    return timed
+
+
 # Searches and distance matrices of at most this many cells (the summed
 # lengths of X times those of Y) are computed pair by pair by the full
 # recursion (_dtw_kernels.cdist_rows), which compiles _dtw_rows and little
@@ -267,36 +293,39 @@ def _lane_chunks(yv, yo, upper):
     return np.ascontiguousarray(yv.T), values, lengths, np.ascontiguousarray(index)
 
 
-def _cdist_block(xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks=None):
+def _cdist_buffers(width, max_n):
+    """Work buffers of :func:`_dtw_kernels.cdist_block` (``width``: the
+    chunks' longest trial of Y, ``max_n``: the longest row of X)."""
+    lanes = _k.LANES
+    fw = np.empty((3 * width + 4) * lanes + 3 * width + max_n + 1)
+    return fw, np.empty(3 * lanes, dtype=np.int64)
+
+
+@_probed_kernel
+def _cdist_block(
+    xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks=None,
+    out=None, buffers=None,
+):  # fmt: skip
     """Accumulated costs of rows ``lo <= i < hi`` of X against Y (one kernel call).
 
-    Allocates the kernel's buffers and output; ``chunks`` from
-    :func:`_lane_chunks` (made here when ``None``).
+    ``chunks`` from :func:`_lane_chunks` (made here when ``None``; some of
+    its chunks only, to compute those columns); ``out`` of shape
+    ``(hi - lo, n_y)`` receives the costs (made here when ``None``) and
+    ``buffers`` are the kernel's (:func:`_cdist_buffers`, made here when
+    ``None``). Returns ``out``.
     """
     if chunks is None:
         chunks = _lane_chunks(yv, yo, upper)
-    lanes = _k.LANES
-    width = chunks[1].shape[2] // lanes
-    max_n = int(np.diff(xo[lo : hi + 1]).max()) if hi > lo else 1
-    fw = np.empty((3 * width + 4) * lanes + 3 * width + max_n + 1)
-    iw = np.empty(3 * lanes, dtype=np.int64)
-    out = np.zeros((hi - lo, len(yo) - 1))
+    if buffers is None:
+        width = chunks[1].shape[2] // _k.LANES
+        max_n = int(np.diff(xo[lo : hi + 1]).max()) if hi > lo else 1
+        buffers = _cdist_buffers(width, max_n)
+    if out is None:
+        out = np.zeros((hi - lo, len(yo) - 1))
     return _k.cdist_block(
-        xv,
-        xo,
-        yv,
-        yo,
-        *chunks,
-        radius,
-        frac,
-        independent,
-        lo,
-        hi,
-        upper,
-        fw,
-        iw,
+        xv, xo, yv, yo, *chunks, radius, frac, independent, lo, hi, upper, *buffers,
         out,
-    )
+    )  # fmt: skip
 
 
 def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
@@ -593,6 +622,7 @@ def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes, pairs=False):
     return fw, iw, env, lw, liw, None
 
 
+@_probed_kernel
 def _nearest_kernel(
     qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes,
     buffers, idx, cost,
@@ -658,16 +688,17 @@ def _take_trials(values, offsets, order):
     """Trials ``order`` of packed trials, packed: one gather, no Python loop.
 
     ``values, offsets`` as :func:`~sksew.utils._trials.pack_trials` gives
-    them; returns the same for ``[trial[i] for i in order]`` (the arrays
-    given, when ``order`` is the identity).
+    them; returns the same for ``[trial[i] for i in order]`` (``order`` may
+    also pick some trials only; the arrays given, when it is the identity).
     """
-    if np.array_equal(order, np.arange(len(order))):
+    if len(order) == len(offsets) - 1 and np.array_equal(order, np.arange(len(order))):
         return values, offsets
-    lengths = np.diff(offsets)[order]
+    all_lengths = np.diff(offsets)
+    lengths = all_lengths[order]
     new_offsets = trial_offsets(lengths)
     d = values.shape[1]
-    if lengths.min() == lengths.max():
-        shaped = values.reshape(len(offsets) - 1, -1, d)
+    if all_lengths.min() == all_lengths.max():
+        shaped = values.reshape(len(all_lengths), -1, d)
         return shaped[order].reshape(-1, d), new_offsets
     rows = np.repeat(offsets[:-1][order] - new_offsets[:-1], lengths)
     rows += np.arange(new_offsets[-1])
@@ -676,16 +707,19 @@ def _take_trials(values, offsets, order):
 
 def _nearest_pruned(
     qv, qo, tv, to, shared, max_len, total_len, radius, frac, independent, exclude,
-    n_jobs,
+    n_jobs, n_search=None,
 ):  # fmt: skip
     """The pruned search of :func:`_nearest_template`, in balanced threads.
 
     ``qv, qo``: the queries packed; ``tv, to, shared, max_len, total_len``:
-    the templates as packed by :func:`_search_templates`. Returns
+    the templates as packed by :func:`_search_templates`. ``n_search``: the
+    queries of the whole search these are part of, which choose the kernel
+    (:func:`_lane_search`, :func:`_pair_search`; default: these). Returns
     ``(index, cost)``.
     """
     qlen = np.diff(qo)
     nq = len(qlen)
+    n_search = nq if n_search is None else n_search
     n_workers = _n_threads(n_jobs)
     if n_workers > 1 and nq > 1:
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
@@ -694,8 +728,8 @@ def _nearest_pruned(
     qv, qo = _take_trials(qv, qo, order)
     sorted_len = qlen[order]
     ex = exclude[order]
-    lanes = _lane_search(tv, to, independent, nq)
-    pairs = _pair_search(to, independent, nq, qlen)
+    lanes = _lane_search(tv, to, independent, n_search)
+    pairs = _pair_search(to, independent, n_search, qlen)
     # Everything a block needs but its rows is made here, once per call: each
     # thread's buffers on its first block (sized for every block), the
     # answers written in place. A block is then one kernel call, so the
@@ -743,7 +777,7 @@ def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_job
     """The nearest template of each query from every cost, queries in lanes.
 
     ``cdist`` of the templates (rows) against the queries (in the lane
-    kernel's chunks, columns), each thread a block of queries: dtw(a, b) is
+    kernel's chunks, columns), each thread a block of chunks: dtw(a, b) is
     dtw(b, a) bitwise (the band and the recursion are symmetric), the first
     of equal distances wins and excluded pairs cost inf, so the answers are
     those of the pruned search. ``tv, to``: the templates as packed at fit
@@ -751,23 +785,101 @@ def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_job
     ``(index, cost)``, index ``-1`` where every cost is inf (excluded or
     overflowed).
     """
-    qlen = np.diff(qo)
-    nq = len(qlen)
-    cost = np.empty((len(to) - 1, nq))
+    nq = len(qo) - 1
+    nt = len(to) - 1
+    yt, values, lengths, index = _lane_chunks(qv, qo, False)
+    width = values.shape[2] // _k.LANES
+    max_n = int(np.diff(to).max())
+    # The chunks are made once and each block is one kernel call into the
+    # shared output (each thread its buffers): blocks that made their own
+    # chunks held the GIL in turns, two threads slower than one.
+    cost = np.empty((nt, nq))
+    local = threading.local()
 
     def _block(lo, hi):
-        cost[:, lo:hi] = _cdist_packed(
-            tv, to, qv[qo[lo] : qo[hi]], qo[lo : hi + 1] - qo[lo], radius, frac,
-            independent, False, 1,
+        buffers = getattr(local, "buffers", None)
+        if buffers is None:
+            buffers = local.buffers = _cdist_buffers(width, max_n)
+        chunks = (yt, values[lo:hi], lengths[lo:hi], index[lo:hi])
+        _cdist_block(
+            tv, to, qv, qo, radius, frac, independent, 0, nt, False, chunks, cost,
+            buffers,
         )  # fmt: skip
 
-    _run_blocks(_block, nq, n_jobs, weights=qlen.astype(np.float64))
+    weights = lengths.sum(axis=1).astype(np.float64)
+    _run_blocks(_block, len(lengths), n_jobs, weights)
     excluded = np.flatnonzero(exclude >= 0)
     cost[exclude[excluded], excluded] = np.inf
     idx = np.sqrt(cost).argmin(axis=0)
     best = cost[idx, np.arange(nq)]
     idx[np.isinf(best)] = -1
     return idx, best
+
+
+# Univariate templates of more frames in all, up to this many: the pruned
+# search or the matrix may be the faster, by up to 3x either way, as the data
+# let the search prune or not (noisy copies of walks against z-normalised
+# sines, in the grid above). A search of at least _PROBE_MIN_QUERIES queries
+# times both ways on a sample of them and takes the faster for the rest
+# (_nearest_probed); a smaller one takes the pruned search.
+_PROBE_MAX_FRAMES = 2048
+_PROBE_MIN_QUERIES = 256
+# Queries of the sample timed each way.
+_PROBE_QUERIES = 32
+
+
+def _nearest_probed(
+    qv, qo, tv, to, shared, max_len, total_len, radius, frac, independent, exclude,
+    n_jobs,
+):  # fmt: skip
+    """The 1-NN the faster way here: pruned, or from every cost, as measured.
+
+    A sample of ``2 * _PROBE_QUERIES`` queries spread evenly over the call is
+    searched half by :func:`_nearest_pruned`, half by
+    :func:`_nearest_by_matrix` (at once on two threads when ``n_jobs`` gives
+    two), each half timed by the CPU time of its kernel calls
+    (:func:`_probed_kernel`). The other queries go the way that took less
+    time per query frame, the pruned one on a tie. Both ways give the same
+    answers, bitwise: only the time of the call depends on the measurement.
+    Arguments as :func:`_nearest_pruned`'s; returns ``(index, cost)``.
+    """
+    nq = len(qo) - 1
+
+    def _pruned(rows, threads):
+        v, o = _take_trials(qv, qo, rows)
+        return _nearest_pruned(
+            v, o, tv, to, shared, max_len, total_len, radius, frac, independent,
+            exclude[rows], threads, n_search=nq,
+        )  # fmt: skip
+
+    def _matrix(rows, threads):
+        v, o = _take_trials(qv, qo, rows)
+        return _nearest_by_matrix(
+            v, o, tv, to, radius, frac, independent, exclude[rows], threads
+        )
+
+    sample = np.arange(2 * _PROBE_QUERIES) * nq // (2 * _PROBE_QUERIES)
+    probes = ((_pruned, sample[0::2]), (_matrix, sample[1::2]))
+
+    def _timed(way, rows):
+        _probe.seconds = 0.0
+        try:
+            found = way(rows, 1)
+            return found, _probe.seconds / (qo[rows + 1] - qo[rows]).sum()
+        finally:
+            _probe.seconds = None
+
+    timed = run_blocks(_timed, probes, min(2, _n_threads(n_jobs)))
+    faster = _matrix if timed[1][1] < timed[0][1] else _pruned
+    others = np.ones(nq, dtype=bool)
+    others[sample] = False
+    rest = np.flatnonzero(others)
+    idx = np.empty(nq, dtype=np.int64)
+    cost = np.empty(nq)
+    for (_, rows), (found, _) in zip(probes, timed):
+        idx[rows], cost[rows] = found
+    idx[rest], cost[rest] = faster(rest, n_jobs)
+    return idx, cost
 
 
 def _nearest_template(
@@ -784,9 +896,11 @@ def _nearest_template(
     """Exact nearest template of each query, pruned, in balanced threads.
 
     A small search (:func:`_small_search` on the summed lengths) goes pair
-    by pair instead (:func:`_nearest_small`, the calling thread), and a few
+    by pair instead (:func:`_nearest_small`, the calling thread), a few
     short univariate templates (at most ``_MATRIX_SEARCH_MAX_FRAMES`` frames
-    in all) from every cost (:func:`_nearest_by_matrix`), with the same
+    in all) from every cost (:func:`_nearest_by_matrix`), and somewhat more
+    of them (up to ``_PROBE_MAX_FRAMES``), for many queries, the faster of
+    the two ways on a sample (:func:`_nearest_probed`), with the same
     answers.
 
     Parameters
@@ -837,7 +951,13 @@ def _nearest_template(
             qv, qo, tv, to, radius, frac, independent, exclude, n_jobs
         )
     else:
-        idx, cost = _nearest_pruned(
+        probed = (
+            tv.shape[1] == 1
+            and total_len <= _PROBE_MAX_FRAMES
+            and len(qo) - 1 >= _PROBE_MIN_QUERIES
+        )
+        search = _nearest_probed if probed else _nearest_pruned
+        idx, cost = search(
             qv, qo, tv, to, shared, max_len, total_len, radius, frac, independent,
             exclude, n_jobs,
         )  # fmt: skip

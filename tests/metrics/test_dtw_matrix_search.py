@@ -97,3 +97,22 @@ def test_matrix_search_overflowing_costs_are_exact(large):
     )  # fmt: skip
     assert_array_equal(i2, i1)
     assert_array_equal(d2, d1 * scale)
+
+
+@pytest.mark.parametrize("n_jobs", [1, 2])
+def test_matrix_search_blocks_are_lane_kernel_calls_whatever_their_size(
+    kernel_calls, n_jobs
+):
+    # 3 templates x 2000 queries of 24 frames: above the small inputs' size,
+    # its blocks of two threads below it. Each block is one call of the lane
+    # kernel, none of the pair-by-pair kernel (3-5x slower per cell).
+    pairs = kernel_calls("cdist_rows")
+    lanes = kernel_calls("cdist_block")
+    rng = np.random.default_rng(5)
+    templates, queries = walks(rng, 3, 24), walks(rng, 2000, 24)
+    exclude = np.full(len(queries), -1, dtype=np.int64)
+    dist, idx = _nearest_template(queries, templates, -1, 0.0, False, exclude, n_jobs)
+    assert not pairs and (len(lanes) == 1) is (n_jobs == 1)
+    full = np.array([[dtw(q, t) for t in templates] for q in queries[:50]])
+    assert_array_equal(idx[:50], full.argmin(axis=1))
+    assert_array_equal(dist[:50], full.min(axis=1))

@@ -17,4 +17,5 @@ def search_way(request, monkeypatch):
     monkeypatch.setattr(_dtw, "_SMALL_CELLS", float("inf") if way == "small" else -1)
     matrix = float("inf") if way == "matrix" else -1
     monkeypatch.setattr(_dtw, "_MATRIX_SEARCH_MAX_FRAMES", matrix)
+    monkeypatch.setattr(_dtw, "_PROBE_MAX_FRAMES", -1)
     return way

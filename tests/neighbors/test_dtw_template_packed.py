@@ -74,18 +74,19 @@ def test_a_cache_packed_by_an_older_version_is_packed_again(monkeypatch):
     assert_array_equal(dist[:, 0], full.min(axis=1))
 
 
-def test_packed_queries_are_reordered_by_one_gather():
+def test_packed_queries_are_reordered_or_picked_by_one_gather():
     from sksew.metrics._dtw import _take_trials
     from sksew.utils._trials import pack_trials
 
     rng = np.random.default_rng(42)
     for lengths in ([5, 9, 3, 9, 1], [6] * 5):
         trials = [rng.normal(size=(n, 2)) for n in lengths]
-        order = rng.permutation(len(trials))
-        values, offsets = _take_trials(*pack_trials(trials), order)
-        expected = pack_trials([trials[i] for i in order])
-        assert_array_equal(values, expected[0])
-        assert_array_equal(offsets, expected[1])
+        # A permutation, some trials (the first ones: not the identity), one.
+        for order in (rng.permutation(len(trials)), np.arange(3), [4, 1], [2]):
+            values, offsets = _take_trials(*pack_trials(trials), np.array(order))
+            expected = pack_trials([trials[i] for i in order])
+            assert_array_equal(values, expected[0])
+            assert_array_equal(offsets, expected[1])
 
 
 def test_the_identity_order_takes_no_copy():
