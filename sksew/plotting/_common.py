@@ -74,9 +74,16 @@ def rate(fs, X=None):
     return chosen
 
 
-def time_axis(n_frames, fs):
-    """Frame times (s) when the rate is known, else frame indices, and a label."""
-    frames = np.arange(n_frames, dtype=float)
+def time_axis(n_frames, fs, frames=None):
+    """Frame times (s) when the rate is known, else frame indices, and a label.
+
+    ``frames``: the frames' numbers in their recording (a ``Trials``' own),
+    to place them in it; by default they count from 0.
+    """
+    if frames is None:
+        frames = np.arange(n_frames, dtype=float)
+    else:
+        frames = np.asarray(frames, dtype=float)
     if fs is None:
         return frames, "frame"
     return frames / fs, "time (s)"

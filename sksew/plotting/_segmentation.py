@@ -103,6 +103,16 @@ def plot_segmentation(
     fig : matplotlib.figure.Figure
         The figure drawn on.
 
+    Notes
+    -----
+    Trials that carry their frame numbers (a :class:`~sksew.io.Trials` from
+    :func:`~sksew.io.to_trials`, through the pipeline's transformers) are
+    drawn where they lie in their recording: frame number over `fs`, which
+    is Motive's time column, each panel over its own trial's span. A take cut
+    into stretches (at frame jumps or long occlusions) then shows each at its
+    own time, as ``sksew segment``'s ``segments.csv`` gives it. Other trials
+    start at 0 on a shared axis.
+
     See Also
     --------
     plot_hand_paths : The same classes along the 2-D hand paths.
@@ -121,6 +131,7 @@ def plot_segmentation(
     """
     pyplot()  # first, so a missing matplotlib is said at once
     fs = rate(fs, X)
+    numbers = getattr(X, "frames", None)
     X = as_trials(X)
     labels = check_labels(labels, X, "labels")
     if labels_true is not None:
@@ -138,11 +149,16 @@ def plot_segmentation(
         len(shown),
         name="one per drawn trial",
         figsize=(8.0, 0.6 + 1.9 * len(shown)),
-        sharex=True,
+        sharex=numbers is None,
     )
+    step = 1.0 / fs if fs is not None else 1.0
     used_pred, used_true = set(), set()
     for axis, i in zip(axes, shown, strict=True):
-        t, xlabel = time_axis(X[i].shape[0], fs)
+        own = None if numbers is None else numbers[i]
+        t, xlabel = time_axis(X[i].shape[0], fs, own)
+        if own is not None:
+            axis.set_xlim(t[0], t[-1] + step)
+            axis.set_xlabel(xlabel)
         lines = []
         for k in chosen:
             name = channel_names[k] if channel_names is not None else f"channel {k}"
@@ -172,9 +188,10 @@ def plot_segmentation(
         right.set_yticks(ticks, names)
         right.tick_params(length=0)
         axis.set_ylabel(f"trial {i}")
-    longest = max(X[i].shape[0] for i in shown)
-    axes[-1].set_xlim(0.0, longest / fs if fs is not None else longest)
-    axes[-1].set_xlabel(xlabel)
+    if numbers is None:
+        longest = max(X[i].shape[0] for i in shown)
+        axes[-1].set_xlim(0.0, longest * step)
+        axes[-1].set_xlabel(xlabel)
     axes[0].legend(
         handles=lines + _legend_handles(colours, used_pred, used_true),
         loc="upper left",

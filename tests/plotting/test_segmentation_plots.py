@@ -73,6 +73,26 @@ def test_segmentation_ribbon_has_a_bar_per_run_over_its_frames():
     assert len(_bar_spans(_ribbon(fig.axes[1], "found"))) == 3
 
 
+@pytest.mark.parametrize("fs", [10.0, None])
+def test_segmentation_draws_trials_carrying_frames_where_they_lie_in_the_take(fs):
+    from sksew.io import Trials
+
+    # Two stretches of one take, cut at an occlusion (frames 160-199).
+    frames = [np.arange(100, 160), np.arange(200, 245)]
+    X = Trials(_trials(), fs=fs, ids=[0, 0], frames=frames)
+    fig = plot_segmentation(X, FOUND)
+    step = 1.0 if fs is None else 1.0 / fs
+    for ax, numbers, found in zip(fig.axes, frames, FOUND, strict=True):
+        assert_allclose(ax.get_xlim(), (numbers[0] * step, (numbers[-1] + 1) * step))
+        starts = [x for x, _ in _bar_spans(_ribbon(ax, "found"))]
+        edges = np.flatnonzero(np.diff(found)) + 1
+        assert_allclose(starts, numbers[np.r_[0, edges]] * step)
+        assert ax.get_xlabel() == ("frame" if fs is None else "time (s)")
+    # Plain trials start at 0 on one shared axis.
+    fig = plot_segmentation(Trials(_trials(), fs=fs), FOUND)
+    assert_allclose(fig.axes[0].get_xlim(), (0.0, 60 * step))
+
+
 def _colour_of(ax, gid, labels):
     """Class -> colour of the bars of one ribbon, one bar per run of labels."""
     values = labels[_run_edges(labels)[:-1]]
