@@ -31,7 +31,9 @@ More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threa
   method (repeated calls on warm caches; see ``_median_times``);
 * **crossover**: for a few univariate templates, the pruned search's time over
   that of every cost (``_nearest_by_matrix``), on a grid of template counts,
-  lengths and kinds of data: the grid behind ``_MATRIX_SEARCH_MAX_FRAMES``;
+  lengths and kinds of data: the grid behind ``_MATRIX_SEARCH_MAX_FRAMES``,
+  with, where the search times both ways on a sample of the queries
+  (``_nearest_probed``), its time over that of the faster way;
 * **balance**: how evenly ``n_jobs=2`` shares the pruned 1-NN, from the CPU
   time of each kernel block replayed on two idle threads, and the predicted
   speed-up on two idle cores (load-insensitive; see ``balance_table``);
@@ -372,7 +374,12 @@ def crossover_table(repeats):
     ``repeats`` (at least 9) calls of each way on the same packed trials,
     1000 queries against 3-24 templates of 24, 40 and 60 frames, three kinds
     of data (z-normalised sines and walks, noisy copies of random walks).
-    Above 1 the matrix is faster. Both ways give the same answers (checked).
+    Above 1 the matrix is faster. Where the search times both ways on a
+    sample and takes the faster (``_nearest_probed``: more than
+    ``_MATRIX_SEARCH_MAX_FRAMES`` frames in all, up to ``_PROBE_MAX_FRAMES``),
+    its time over that of the faster way follows, after a slash (1.00: it
+    costs nothing and chose well). Every way gives the same answers
+    (checked).
     """
     from sksew.metrics import _dtw
     from sksew.utils._trials import pack_trials
@@ -387,7 +394,10 @@ def crossover_table(repeats):
         return best
 
     n_queries = 1000
-    print("kind  frames  templates x frames = frames in all: pruned / matrix")
+    print(
+        "kind  frames  templates x frames = frames in all: pruned / matrix"
+        "[/ probed over the faster]"
+    )
     for kind in ("sine", "walk", "noisy"):
         for length in (24, 40, 60):
             row = []
@@ -412,10 +422,19 @@ def crossover_table(repeats):
                         qv, qo, tv, to, -1, 0.0, False, exclude, 1
                     )
 
-                for a, b in zip(pruned(), matrix(), strict=True):
-                    assert np.array_equal(a, b)
-                ratio = smallest(pruned) / smallest(matrix)
-                row.append(f"{n_templates}x{length}={n_templates * length}:{ratio:.2f}")
+                def probed():
+                    return _dtw._nearest_probed(
+                        qv, qo, tv, to, shared, max_len, total, -1, 0.0, False,
+                        exclude, 1,
+                    )  # fmt: skip
+
+                for a, b, c in zip(pruned(), matrix(), probed(), strict=True):
+                    assert np.array_equal(a, b) and np.array_equal(a, c)
+                times = smallest(pruned), smallest(matrix)
+                cell = f"{n_templates}x{length}={int(total)}:{times[0] / times[1]:.2f}"
+                if _dtw._MATRIX_SEARCH_MAX_FRAMES < total <= _dtw._PROBE_MAX_FRAMES:
+                    cell += f"/{smallest(probed) / min(times):.2f}"
+                row.append(cell)
             print(f"{kind:<5} {length:>6}  " + " ".join(row), flush=True)
 
 
