@@ -117,9 +117,9 @@ def _build_parser():
     segment.add_argument("takes", nargs="+", metavar="TAKE", help="Motive or C3D")
     segment.add_argument(
         "--markers",
-        required=True,
         metavar="NAMES",
-        help="comma-separated markers or rigid bodies, e.g. left_hand,right_hand",
+        help="comma-separated markers or rigid bodies, e.g. left_hand,right_hand "
+        "(with --model: by default those it was fitted on)",
     )
     segment.add_argument(
         "--classes", type=int, metavar="N", help="motion classes (default 5)"

@@ -584,19 +584,27 @@ def test_segment_with_a_saved_model_predicts_the_same_segments(info_json, tmp_pa
     out = tmp_path / "fit"
     take = report["file"]
     sksew_cmd("segment", take, "--markers", markers, *QUICK, "--out", out, check=True)
-    result = sksew_cmd(
-        "segment", take, "--markers", markers, "--model", out / "model.skops", "-q"
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout == (out / "segments.csv").read_text()
+    # The model records its markers: --markers may be left out, or repeated.
+    for given in ([], ["--markers", markers]):
+        result = sksew_cmd(
+            "segment", take, *given, "--model", out / "model.skops", "-q"
+        )
+        assert result.returncode == 0, result.stderr
+        assert result.stdout == (out / "segments.csv").read_text()
+    first = markers.split(",")[0]
     wrong = sksew_cmd(
-        "segment",
-        take,
-        "--markers",
-        markers.split(",")[0],
-        "--model",
-        out / "model.skops",
+        "segment", take, "--markers", first, "--model", out / "model.skops"
     )
+    assert_one_line_error(
+        wrong, f"was fitted on --markers {markers}; got {first}", "Leave --markers out"
+    )
+    # A model saved without them (by save_model alone) still needs --markers.
+    from sksew.io import load_model, save_model
+
+    bare = save_model(load_model(out / "model.skops"), tmp_path / "bare.skops")
+    missing = sksew_cmd("segment", take, "--model", bare)
+    assert_one_line_error(missing, "does not record the markers", "--markers NAMES")
+    wrong = sksew_cmd("segment", take, "--markers", first, "--model", bare)
     assert_one_line_error(wrong, "Give the --markers the model was fitted on")
     fitting = sksew_cmd(
         "segment",
@@ -609,6 +617,13 @@ def test_segment_with_a_saved_model_predicts_the_same_segments(info_json, tmp_pa
         "4",
     )
     assert_one_line_error(fitting, "--classes set how a model is fitted")
+
+
+def test_segment_without_markers_or_model_says_what_to_give(capsys):
+    if not EXPORTS:
+        pytest.skip("no real Motive exports found")
+    result = sksew_main(capsys, "segment", EXPORTS[0], *QUICK)
+    assert_one_line_error(result, "--markers NAMES is required", "sksew info TAKE")
 
 
 def test_segment_shows_progress_of_reading_restarts_and_sweeps(tmp_path):

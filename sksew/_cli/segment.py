@@ -48,6 +48,34 @@ def _names(text):
     return names
 
 
+def _markers(args, model_path, saved):
+    """The markers to read: ``--markers``, or those the model was fitted on.
+
+    ``saved``: the ``markers`` a model file records (``None`` for none, or
+    without ``--model``).
+    """
+    if args.markers is None:
+        if saved is not None:
+            return list(saved)
+        if model_path is not None:
+            raise CommandError(
+                f"{model_path} does not record the markers it was fitted on (it was "
+                "not saved by sksew segment); give them with --markers NAMES."
+            )
+        raise CommandError(
+            "--markers NAMES is required: the comma-separated markers or rigid "
+            "bodies to segment, e.g. --markers left_hand,right_hand ('sksew info "
+            "TAKE' lists them)."
+        )
+    markers = _names(args.markers)
+    if saved is not None and markers != list(saved):
+        raise CommandError(
+            f"{model_path} was fitted on --markers {','.join(saved)}; got "
+            f"{','.join(markers)}. Leave --markers out to read the model's."
+        )
+    return markers
+
+
 def _settings(args):
     """The fitting options, with defaults; checked before any work."""
     given = [o for o in _FIT_OPTIONS if getattr(args, o) is not None]
@@ -375,7 +403,8 @@ def run(args, progress):
                 f"{path}: expected a Motive CSV export or a C3D file; got a "
                 "ShokacChip force log, which sksew classify reads."
             )
-    markers = _names(args.markers)
+    if args.markers is not None:
+        _names(args.markers)  # checked before any file is read
     settings = _settings(args)
     out = _out_dir(args.out)
     model_path = None
@@ -388,19 +417,22 @@ def run(args, progress):
 
     from sksew.io import load_model, save_model, to_trials
 
-    df = _read(paths, kinds, markers, args.length_units, progress)
-    _check_positions(df, paths, markers)
-    trials = to_trials(df, names=markers)
+    saved = None
     if model_path is not None:
         progress(f"loading {model_path}")
-        model = load_model(model_path)
+        model, metadata = load_model(model_path, return_metadata=True)
         if not hasattr(model[-1], "predict_segments"):
             raise CommandError(
                 f"{model_path}: expected a segmentation model saved by sksew "
                 f"segment; got a {type(model[-1]).__name__} as its last step."
             )
+        saved = metadata.get("markers")
     else:
         model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
+    markers = _markers(args, model_path, saved)
+    df = _read(paths, kinds, markers, args.length_units, progress)
+    _check_positions(df, paths, markers)
+    trials = to_trials(df, names=markers)
     if args.max_gap is not None:
         trials = _cut_long_gaps(trials, args.max_gap)
     trials, stretches = _long_enough(trials, paths, _frames_needed(model, trials.fs))
@@ -430,7 +462,7 @@ def run(args, progress):
     table.to_csv(out / "segments.csv", index=False, lineterminator="\n")
     progress(f"wrote {out / 'segments.csv'} ({len(table)} segments)")
     if model_path is None:
-        save_model(model, out / "model.skops")
+        save_model(model, out / "model.skops", metadata={"markers": markers})
         progress(f"wrote {out / 'model.skops'}")
     _figures(
         model,

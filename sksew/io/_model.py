@@ -18,8 +18,10 @@ from pathlib import Path
 
 __all__ = ["load_model", "save_model"]
 
-# Extra member of the zip: the versions the model was saved with.
+# Extra members of the zip: the versions the model was saved with, and the
+# caller's metadata (save_model's `metadata`).
 _VERSIONS = "sksew_versions.json"
+_METADATA = "sksew_metadata.json"
 
 
 def _skops():
@@ -80,7 +82,7 @@ def _message(refused, what):
     )
 
 
-def save_model(estimator, path):
+def save_model(estimator, path, *, metadata=None):
     """Save a fitted estimator or pipeline to a skops file.
 
     The file holds the estimator's parameters and fitted attributes as JSON
@@ -97,6 +99,12 @@ def save_model(estimator, path):
     path : str or path-like
         File to write, conventionally with the suffix ``.skops``; an existing
         file is replaced.
+    metadata : dict, default=None
+        Facts about the model to keep with it, as JSON (string keys; strings,
+        numbers, booleans, ``None``, lists and dicts of them), e.g. the
+        markers or sensors its input comes from, which the model itself does
+        not record (``sksew segment`` keeps its ``--markers`` there). Read
+        back by ``load_model(path, return_metadata=True)``.
 
     Returns
     -------
@@ -122,6 +130,7 @@ def save_model(estimator, path):
     >>> bool(np.array_equal(loaded.transform(X)[0], model.transform(X)[0]))
     True
     """
+    notes = None if metadata is None else _metadata_text(metadata)
     sio = _skops()
     data = sio.dumps(estimator)
     fix = (
@@ -137,9 +146,27 @@ def save_model(estimator, path):
     buffer = io.BytesIO(data)
     with zipfile.ZipFile(buffer, "a") as archive:
         archive.writestr(_VERSIONS, json.dumps(_versions()))
+        if notes is not None:
+            archive.writestr(_METADATA, notes)
     path = Path(os.fspath(path))
     path.write_bytes(buffer.getvalue())
     return path
+
+
+def _metadata_text(metadata):
+    """``metadata`` as JSON text, or an error naming what JSON cannot hold."""
+    if not isinstance(metadata, dict) or not all(isinstance(k, str) for k in metadata):
+        raise TypeError(
+            f"metadata must be a dict with string keys; got {type(metadata).__name__}."
+        )
+    try:
+        return json.dumps(metadata, allow_nan=False)
+    except (TypeError, ValueError) as error:
+        raise TypeError(
+            f"metadata must hold JSON values only (strings, numbers, booleans, "
+            f"None, lists and dicts of them): {error}. Convert arrays with "
+            ".tolist()."
+        ) from None
 
 
 def _read(path):
@@ -169,16 +196,25 @@ def _read(path):
     return data, name
 
 
+def _saved_json(data, member):
+    """``(text, value)`` of a JSON member of the zip (value None when it is
+    not JSON), or None when the file has no such member."""
+    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+        if member not in archive.namelist():
+            return None
+        text = archive.read(member)
+    try:
+        return text, json.loads(text)
+    except ValueError:
+        return text, None
+
+
 def _saved_versions(data, name):
     """The versions recorded by save_model, or None for a plain skops file."""
-    with zipfile.ZipFile(io.BytesIO(data)) as archive:
-        if _VERSIONS not in archive.namelist():
-            return None
-        text = archive.read(_VERSIONS)
-    try:
-        saved = json.loads(text)
-    except ValueError:
-        saved = None
+    found = _saved_json(data, _VERSIONS)
+    if found is None:
+        return None
+    text, saved = found
     if not (
         isinstance(saved, dict) and all(isinstance(v, str) for v in saved.values())
     ):
@@ -189,7 +225,21 @@ def _saved_versions(data, name):
     return saved
 
 
-def load_model(path):
+def _saved_metadata(data, name):
+    """The metadata save_model recorded, ``{}`` when there is none."""
+    found = _saved_json(data, _METADATA)
+    if found is None:
+        return {}
+    text, saved = found
+    if not isinstance(saved, dict):
+        raise ValueError(
+            f"{name}: {_METADATA} must hold a JSON object; got {text[:80]!r}. The "
+            "file was not written by save_model."
+        )
+    return saved
+
+
+def load_model(path, *, return_metadata=False):
     """Load a model saved by :func:`save_model`, trusting only known types.
 
     Before anything is built, every type the file names is checked: sksew's
@@ -205,11 +255,16 @@ def load_model(path):
     ----------
     path : str, path-like or binary file
         The model file.
+    return_metadata : bool, default=False
+        Also return the metadata given to :func:`save_model`.
 
     Returns
     -------
     estimator : estimator instance
         The estimator or pipeline as it was saved.
+    metadata : dict
+        Only with ``return_metadata=True``: the metadata given to
+        :func:`save_model` (``{}`` when none was).
 
     Raises
     ------
@@ -234,6 +289,17 @@ def load_model(path):
     ...     path = save_model(DTWNearestTemplate().fit(X, y), f"{folder}/m.skops")
     ...     load_model(path).predict(X).tolist()
     ['up', 'down']
+
+    Metadata kept with the model:
+
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = save_model(
+    ...         DTWNearestTemplate().fit(X, y), f"{folder}/m.skops",
+    ...         metadata={"sensors": ["thumb"]},
+    ...     )
+    ...     model, metadata = load_model(path, return_metadata=True)
+    >>> metadata
+    {'sensors': ['thumb']}
     """
     sio = _skops()
     data, name = _read(path)
@@ -246,6 +312,7 @@ def load_model(path):
     if error is not None:
         raise error
     saved = _saved_versions(data, name)
+    metadata = _saved_metadata(data, name)
     model = sio.loads(data, trusted=untrusted)
     now = _versions()
     if saved is not None and saved != now:
@@ -258,4 +325,4 @@ def load_model(path):
             UserWarning,
             stacklevel=2,
         )
-    return model
+    return (model, metadata) if return_metadata else model

@@ -225,3 +225,44 @@ def test_a_plain_skops_file_of_sksew_estimators_loads(tmp_path):
     sio.dump(model, path)
     with open(path, "rb") as f:
         assert load_model(f).get_params() == model.get_params()
+
+
+def test_metadata_is_kept_beside_the_model(tmp_path):
+    model = LowPassFilter(4.0, fs=100.0).fit(_trials(2))
+    notes = {"markers": ["left_hand", "right hand"], "rate": 120.0, "x": None}
+    path = save_model(model, tmp_path / "m.skops", metadata=notes)
+    loaded, metadata = load_model(path, return_metadata=True)
+    assert metadata == notes
+    assert loaded.get_params() == model.get_params()
+    assert load_model(path).get_params() == model.get_params()
+    # None recorded, or a plain skops file: empty.
+    bare = save_model(model, tmp_path / "bare.skops")
+    assert load_model(bare, return_metadata=True)[1] == {}
+    sio.dump(model, tmp_path / "plain.skops")
+    assert load_model(tmp_path / "plain.skops", return_metadata=True)[1] == {}
+
+
+@pytest.mark.parametrize(
+    "metadata, fragment",
+    [
+        (["markers"], "must be a dict with string keys; got list"),
+        ({1: "a"}, "must be a dict with string keys"),
+        ({"a": np.arange(2)}, "JSON values only"),
+        ({"a": float("nan")}, "JSON values only"),
+    ],
+)
+def test_metadata_json_cannot_hold_is_refused_before_writing(
+    tmp_path, metadata, fragment
+):
+    model = LowPassFilter(4.0, fs=100.0).fit(_trials(2))
+    with pytest.raises(TypeError, match=fragment):
+        save_model(model, tmp_path / "m.skops", metadata=metadata)
+    assert not (tmp_path / "m.skops").exists()
+
+
+def test_tampered_metadata_is_named(tmp_path):
+    path = save_model(LowPassFilter(4.0, fs=100.0).fit(_trials(2)), tmp_path / "m")
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr("sksew_metadata.json", b"[1, 2]")
+    with pytest.raises(ValueError, match="sksew_metadata.json must hold a JSON object"):
+        load_model(path)
