@@ -153,8 +153,8 @@ def make_pickup_trials(
         ``sensor`` the finger name, forces in raw sensor units (``fz`` normal
         to the finger pad, ``fx`` along the rubbing direction, ``fy`` along the
         finger). ``force.attrs`` holds ``fs``, ``units`` ("raw"),
-        ``operator``, ``calibration`` (``{finger: (a, b)}``), ``fingers`` and
-        ``source``.
+        ``operator``, ``force_curves`` (``{finger: (a, b)}`` of the curve
+        ``F = a(1 - exp(-x / b))``), ``fingers`` and ``source``.
     labels : ndarray of shape (2 * n_per_class,)
         Class of each trial in trial order, "one" or "several"; the classes
         are balanced and shuffled.
@@ -264,7 +264,9 @@ def make_pickup_trials(
         "fs": fs,
         "units": "raw",
         "operator": operator,
-        "calibration": {finger: (a, b) for finger in fingers},
+        # Not "calibration": write_shokac reads that key as the log's
+        # per-axis polynomials, and these are the operator's force curves.
+        "force_curves": {finger: (a, b) for finger in fingers},
         "fingers": list(fingers),
         "source": "sksew.datasets.make_pickup_trials",
     }

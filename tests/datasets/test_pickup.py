@@ -15,7 +15,7 @@ def pickup():
 
 
 def _newtons(force, finger):
-    a, b = force.attrs["calibration"][finger]
+    a, b = force.attrs["force_curves"][finger]
     raw = to_trials(force, names=[finger], channels=["fz"])
     return [a * (1 - np.exp(-x[:, 0] / b)) for x in raw]
 
@@ -45,7 +45,7 @@ def test_force_attrs(pickup):
     assert force.attrs["fs"] == 100.0
     assert force.attrs["units"] == "raw"
     assert force.attrs["operator"] == 0
-    assert force.attrs["calibration"] == {"thumb": (a, b), "index": (a, b)}
+    assert force.attrs["force_curves"] == {"thumb": (a, b), "index": (a, b)}
 
 
 def test_labels_balanced_and_one_per_trial(pickup):
@@ -141,7 +141,7 @@ def test_other_fingers_and_operator():
     )
     assert list(force["sensor"].unique()) == ["index", "middle"]
     a, b = calibration_parameters(3)["a"], calibration_parameters(3)["b"]
-    assert force.attrs["calibration"] == {"index": (a, b), "middle": (a, b)}
+    assert force.attrs["force_curves"] == {"index": (a, b), "middle": (a, b)}
     assert force.attrs["operator"] == 3
 
 
@@ -185,3 +185,18 @@ def test_fingers_share_the_same_pinch(pickup):
 def test_invalid_arguments_raise(kwargs, error, match):
     with pytest.raises(error, match=match):
         make_pickup_trials(**kwargs)
+
+
+def test_a_pickup_trial_writes_as_a_shokac_log_without_warnings(tmp_path):
+    # Its force curves are not a log's calibration polynomials.
+    import warnings
+
+    from sksew.io import read_shokac, write_shokac
+
+    force, _ = make_pickup_trials(n_per_class=1, random_state=0)
+    first = force[force["trial"] == force["trial"].iloc[0]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_shokac(first, tmp_path / "trial.csv")
+    back = read_shokac(tmp_path / "trial.csv")
+    assert len(back) == len(first)
