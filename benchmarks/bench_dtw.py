@@ -26,7 +26,9 @@ More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threa
   time of a one-thread call is what its wall time would be on a quiet
   machine, so its ratio holds under load);
 * **few**: the same on synthetic short univariate series against a few
-  templates (z-normalised sines with drift, four classes; ``FEW_CASES``);
+  templates (z-normalised sines with drift, four classes; ``FEW_CASES``), and
+  on real ones ("UCR 20": the 20 training series of aeon's UnitTest part of
+  Chinatown, 24 frames, against 600 perturbed copies of its series);
   with ``--warm``, nn and few time each call after an untimed call of the same
   method (repeated calls on warm caches; see ``_median_times``);
 * **crossover**: for a few univariate templates, the pruned search's time over
@@ -328,20 +330,53 @@ def _few_trials(rng, n, length):
     return trials, labels
 
 
+def _chinatown_trials(rng, n_queries):
+    """Real short series, many queries: aeon's UnitTest set (a part of UCR's
+    Chinatown, hourly pedestrian counts, 24 frames) gives the 20 training
+    series as templates; the queries are copies of its 42 series, each warped
+    in time (up to 5 % of its length), scaled by 0.9-1.1 and given noise of
+    5 % of its spread."""
+    import warnings
+
+    from aeon import datasets
+
+    series, labels = [], []
+    for split in ("train", "test"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            X, y = datasets.load_unit_test(split=split)
+        series += [np.asarray(x, float)[0] for x in X]
+        labels += list(y)
+    t = np.linspace(0.0, 1.0, len(series[0]))
+    queries = []
+    for i in range(n_queries):
+        s = series[i % len(series)]
+        phase = rng.uniform(0.0, 2 * np.pi)
+        warp = np.clip(t + 0.05 * np.sin(phase + 2 * np.pi * t), 0.0, 1.0)
+        q = np.interp(warp, t, s) * rng.uniform(0.9, 1.1)
+        queries.append((q + rng.normal(scale=0.05 * s.std(), size=len(s)))[:, None])
+    templates = [x[:, None] for x in series[:20]]
+    return templates, np.asarray(labels[:20]), queries
+
+
 def few_table(repeats, warm=False):
     """Short univariate series against a few templates (synthetic, seed 0).
 
     One template per class, or a handful: the case where the pruned search
-    has little to prune and the lanes little to fill.
+    has little to prune and the lanes little to fill. The last row is real
+    series (:func:`_chinatown_trials`): 20 templates, 600 queries.
     """
     print(
         f"{'templates':>9} {'queries':>7} {'frames':>6} {'sksew cpu':>9} "
         f"{'dtai cpu':>9} {'cpu ratio':>9} {'min ratio':>9}"
     )
-    for n_templates, n_queries, length in FEW_CASES:
+    for n_templates, n_queries, length in FEW_CASES + [("UCR 20", 600, 24)]:
         rng = np.random.default_rng(0)
-        train, y_train = _few_trials(rng, n_templates, length)
-        test, _ = _few_trials(rng, n_queries, length)
+        if n_templates == "UCR 20":
+            train, y_train, test = _chinatown_trials(rng, n_queries)
+        else:
+            train, y_train = _few_trials(rng, n_templates, length)
+            test, _ = _few_trials(rng, n_queries, length)
         _, c, low, out = _time_nn(train, y_train, test, repeats, warm)
         assert np.array_equal(out["nn"], out["dtai"])
         print(
