@@ -821,7 +821,10 @@ def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_job
 # let the search prune or not (noisy copies of walks against z-normalised
 # sines, in the grid above). A search of at least _PROBE_MIN_QUERIES queries
 # times both ways on a sample of them and takes the faster for the rest
-# (_nearest_probed); a smaller one takes the pruned search.
+# (_nearest_probed); a smaller one takes the pruned search, and so does one
+# that scores its candidates in lanes (_lane_search: 32 templates or more),
+# which the matrix seldom beat by more than the sample costs (67 x 24 frames:
+# pruned over matrix 0.81-1.10, the probe 0.5-1.5 ms over the faster way).
 _PROBE_MAX_FRAMES = 2048
 _PROBE_MIN_QUERIES = 256
 # Queries of the sample timed each way.
@@ -899,9 +902,9 @@ def _nearest_template(
     by pair instead (:func:`_nearest_small`, the calling thread), a few
     short univariate templates (at most ``_MATRIX_SEARCH_MAX_FRAMES`` frames
     in all) from every cost (:func:`_nearest_by_matrix`), and somewhat more
-    of them (up to ``_PROBE_MAX_FRAMES``), for many queries, the faster of
-    the two ways on a sample (:func:`_nearest_probed`), with the same
-    answers.
+    of them (up to ``_PROBE_MAX_FRAMES``, too few for the lane search), for
+    many queries, the faster of the two ways on a sample
+    (:func:`_nearest_probed`), with the same answers.
 
     Parameters
     ----------
@@ -955,6 +958,7 @@ def _nearest_template(
             tv.shape[1] == 1
             and total_len <= _PROBE_MAX_FRAMES
             and len(qo) - 1 >= _PROBE_MIN_QUERIES
+            and not _lane_search(tv, to, independent, len(qo) - 1)
         )
         search = _nearest_probed if probed else _nearest_pruned
         idx, cost = search(

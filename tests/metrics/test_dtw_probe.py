@@ -28,19 +28,22 @@ def search(queries, templates, window=None, exclude=None, n_jobs=1):
 @pytest.mark.parametrize(
     "n_templates, length, d, n_queries, probed",
     # Above the matrix's limit (300 frames in all) and up to the probe's
-    # (2048), for enough queries (256): univariate only.
+    # (2048), for enough queries (256): univariate only, and not where the
+    # pruned search scores its candidates in lanes (32 templates or more).
     [(20, 24, 1, 300, True), (12, 24, 1, 300, False), (20, 24, 1, 200, False)]
-    + [(20, 24, 2, 300, False), (30, 70, 1, 300, False)],
+    + [(20, 24, 2, 300, False), (30, 70, 1, 300, False), (40, 24, 1, 300, False)],
 )
 def test_the_probe_takes_both_ways_where_either_may_be_faster(
     large, kernel_calls, n_templates, length, d, n_queries, probed
 ):
     cdist = kernel_calls("cdist_block")
     pruned = kernel_calls("nearest_template")
+    lanes = kernel_calls("nearest_template_lanes")
     rng = np.random.default_rng(0)
     search(walks(rng, n_queries, length, d), walks(rng, n_templates, length, d))
     assert bool(cdist) is (probed or n_templates * length <= 300)
-    assert bool(pruned) is (probed or n_templates * length > 300)
+    assert bool(pruned or lanes) is (probed or n_templates * length > 300)
+    assert bool(lanes) is (n_templates >= 32)
 
 
 @pytest.mark.parametrize("window", [None, 3, 0.2])
