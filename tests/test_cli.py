@@ -606,6 +606,11 @@ def test_segment_with_a_saved_model_predicts_the_same_segments(info_json, tmp_pa
     assert_one_line_error(missing, "does not record the markers", "--markers NAMES")
     wrong = sksew_cmd("segment", take, "--markers", first, "--model", bare)
     assert_one_line_error(wrong, "Give the --markers the model was fitted on")
+    odd = save_model(
+        load_model(bare), tmp_path / "odd.skops", metadata={"markers": markers}
+    )
+    result = sksew_cmd("segment", take, "--model", odd)
+    assert_one_line_error(result, "must be a list of names", "--markers NAMES")
     fitting = sksew_cmd(
         "segment",
         take,

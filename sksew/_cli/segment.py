@@ -427,6 +427,14 @@ def run(args, progress):
                 f"segment; got a {type(model[-1]).__name__} as its last step."
             )
         saved = metadata.get("markers")
+        if saved is not None and not (
+            isinstance(saved, list) and saved and all(isinstance(m, str) for m in saved)
+        ):
+            raise CommandError(
+                f"{model_path}: the markers its metadata records must be a list of "
+                f"names; got {saved!r}. Give them with --markers NAMES and save the "
+                "model again."
+            )
     else:
         model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
     markers = _markers(args, model_path, saved)
