@@ -142,16 +142,22 @@ def _split_rows(n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
             (int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo
         ]
     cum = np.concatenate([[0.0], np.cumsum(weights, dtype=np.float64)])
-    smallest = cum[-1] / (4 * per_worker * n_workers)
-    blocks = []
-    lo = 0
-    while lo < n_rows:
-        share = max((cum[-1] - cum[lo]) / (4 * n_workers), smallest)
-        hi = int(np.searchsorted(cum, cum[lo] + share, side="left"))
-        hi = min(max(hi, lo + 1), n_rows)
-        blocks.append((lo, hi))
-        lo = hi
-    return n_workers, blocks
+    total = float(cum[-1])
+    if not total > 0.0:
+        return _split_rows(n_rows, n_jobs, None, per_worker, n_workers)
+    # The blocks' ends in cost, in Python floats (a few dozen), then their rows
+    # at once: a searchsorted per block took 2-3 us each, 45 us a call.
+    smallest = total / (4 * per_worker * n_workers)
+    targets = []
+    done = 0.0
+    while done < total * (1.0 - 1e-9):  # not one more block for a rounding
+        done += max((total - done) / (4 * n_workers), smallest)
+        targets.append(done)
+    ends = np.searchsorted(cum, targets, side="left")
+    ends = np.unique(np.clip(ends, 1, n_rows))
+    ends[-1] = n_rows
+    starts = np.concatenate([[0], ends[:-1]])
+    return n_workers, list(zip(starts.tolist(), ends.tolist()))
 
 
 def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
