@@ -1,7 +1,9 @@
-"""Task generators shared by several test modules, as factory fixtures.
+"""Fixtures shared by several test folders.
 
-Each fixture returns a function, so a test draws the data it needs with its
-own seed and size: ``X, y = units_task(0, n_sequences=3)``.
+Task generators as factory fixtures: each returns a function, so a test
+draws the data it needs with its own seed and size: ``X, y =
+units_task(0, n_sequences=3)``. And ``search_way``, the ways of a DTW search
+that the metrics and neighbors tests run each public call through.
 """
 
 import numpy as np
@@ -58,3 +60,25 @@ def random_trials():
     ``walk=True`` gives their cumulative sums (random walks) instead.
     """
     return _random_trials
+
+
+@pytest.fixture(params=["small", "blocks", "matrix"])
+def search_way(request, monkeypatch):
+    """The ways of a DTW search or matrix, whatever the test's size.
+
+    ``"small"``: every size takes the small inputs' path (the full matrix
+    pair by pair, :func:`sksew.metrics._dtw._small_search`); ``"blocks"``:
+    none does (the pruned 1-NN kernels, the lane kernel, in row blocks and
+    threads), nor a univariate 1-NN from every cost; ``"matrix"``: not the
+    small path, and every univariate 1-NN from every cost
+    (:func:`sksew.metrics._dtw._nearest_by_matrix`). None of them times both
+    ways on a sample (:func:`sksew.metrics._dtw._nearest_probed`).
+    """
+    from sksew.metrics import _dtw
+
+    way = request.param
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", float("inf") if way == "small" else -1)
+    matrix = float("inf") if way == "matrix" else -1
+    monkeypatch.setattr(_dtw, "_MATRIX_SEARCH_MAX_FRAMES", matrix)
+    monkeypatch.setattr(_dtw, "_PROBE_MAX_FRAMES", -1)
+    return way

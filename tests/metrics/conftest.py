@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from sksew.metrics import _dtw
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics._dtw import _cdist_block, _nearest_block, _template_arrays
 
@@ -29,25 +28,6 @@ def _assert_nearest_is_row_min(qv, qo, tv, to, radius, independent, pairs=False)
 def assert_nearest_is_row_min():
     """:func:`_assert_nearest_is_row_min`, for the kernel tests."""
     return _assert_nearest_is_row_min
-
-
-@pytest.fixture(params=["small", "blocks", "matrix"])
-def search_way(request, monkeypatch):
-    """The ways of a search or a matrix through the public functions.
-
-    ``"small"``: every size takes the small inputs' path (the full matrix
-    pair by pair, :func:`sksew.metrics._dtw._small_search`); ``"blocks"``:
-    none does (the pruned 1-NN kernels, the lane kernel, in row blocks and
-    threads), whatever the test's size, nor a univariate 1-NN from every
-    cost; ``"matrix"``: not the small path, and every univariate 1-NN from
-    every cost (:func:`sksew.metrics._dtw._nearest_by_matrix`).
-    """
-    way = request.param
-    monkeypatch.setattr(_dtw, "_SMALL_CELLS", float("inf") if way == "small" else -1)
-    matrix = float("inf") if way == "matrix" else -1
-    monkeypatch.setattr(_dtw, "_MATRIX_SEARCH_MAX_FRAMES", matrix)
-    monkeypatch.setattr(_dtw, "_PROBE_MAX_FRAMES", -1)
-    return way
 
 
 @pytest.fixture
