@@ -54,9 +54,17 @@ def _markers(args, model_path, saved):
     ``saved``: the ``markers`` a model file records (``None`` for none, or
     without ``--model``).
     """
+    if saved is not None and not (
+        isinstance(saved, list) and saved and all(isinstance(m, str) for m in saved)
+    ):
+        raise CommandError(
+            f"{model_path}: the markers its metadata records must be a list of "
+            f"names; got {saved!r}. Give them with --markers NAMES and save the "
+            "model again."
+        )
     if args.markers is None:
         if saved is not None:
-            return list(saved)
+            return saved
         if model_path is not None:
             raise CommandError(
                 f"{model_path} does not record the markers it was fitted on (it was "
@@ -68,7 +76,7 @@ def _markers(args, model_path, saved):
             "TAKE' lists them)."
         )
     markers = _names(args.markers)
-    if saved is not None and markers != list(saved):
+    if saved is not None and markers != saved:
         raise CommandError(
             f"{model_path} was fitted on --markers {','.join(saved)}; got "
             f"{','.join(markers)}. Leave --markers out to read the model's."
@@ -427,14 +435,6 @@ def run(args, progress):
                 f"segment; got a {type(model[-1]).__name__} as its last step."
             )
         saved = metadata.get("markers")
-        if saved is not None and not (
-            isinstance(saved, list) and saved and all(isinstance(m, str) for m in saved)
-        ):
-            raise CommandError(
-                f"{model_path}: the markers its metadata records must be a list of "
-                f"names; got {saved!r}. Give them with --markers NAMES and save the "
-                "model again."
-            )
     else:
         model = _pipeline(settings, args.vertical_axis, args.jobs, progress)
     markers = _markers(args, model_path, saved)
