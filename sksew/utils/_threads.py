@@ -1,41 +1,91 @@
-"""Kernel blocks in threads: one pool per process, the caller working too.
+"""Kernel blocks in threads: kept worker threads, the caller working too.
 
 The DTW kernels release the GIL, so their row blocks run in threads of this
 process. A call takes milliseconds (a pruned 1-NN of hundreds of queries is
 10-80 ms), so what it costs to start threads and to hand blocks out counts:
 
-* The threads are made once per process and kept (:func:`_pool`). Starting a
-  thread pool per call cost 0.3-5 ms before the second thread took its first
-  block, a third of a small search.
-* The calling thread takes blocks too, rather than waiting for the pool's.
+* The threads are made once and kept, idle between calls (:class:`_Worker`).
+  Starting a thread pool per call cost 0.3-5 ms before the second thread took
+  its first block, a third of a small search.
+* A call hands an idle thread its work by releasing that thread's lock, and
+  waits for it on another: two C locks, where a ``ThreadPoolExecutor``'s
+  future, work queue and ``wait`` cost 0.1-0.2 ms a call (its Python runs
+  with cold caches after a kernel, several times slower than when timed in a
+  loop).
+* The calling thread takes blocks too, rather than waiting for the others'.
 * Each thread claims the next block from a shared counter when it is done with
   its last one, so blocks of uneven cost still share out and no thread waits
   for another's hand-off.
 
-A process made by ``fork`` does not have its parent's threads; the pools are
-keyed by process id, so a child makes its own.
+Threads busy with one call are not shared: a call made meanwhile (from another
+thread, or from inside a block) takes idle threads or makes new ones, which
+are then kept too; there are never more threads than calls have run at once.
+A process made by ``fork`` has none of its parent's threads: the idle list is
+emptied in the child.
 """
 
+import itertools
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor, wait
 
-_POOLS = {}
-_POOLS_LOCK = threading.Lock()
+# Idle workers, and the lock that guards the list (both remade in a child).
+_IDLE = []
+_IDLE_LOCK = threading.Lock()
 
 
-def _pool(n_threads):
-    """The process's pool of ``n_threads`` worker threads, made on first use."""
-    key = (os.getpid(), n_threads)
-    with _POOLS_LOCK:
-        pool = _POOLS.get(key)
-        if pool is None:
-            # Pools inherited through fork have no threads in this process.
-            for stale in [k for k in _POOLS if k[0] != key[0]]:
-                del _POOLS[stale]
-            pool = ThreadPoolExecutor(n_threads, thread_name_prefix="sksew-blocks")
-            _POOLS[key] = pool
-    return pool
+def _after_fork_in_child():
+    global _IDLE_LOCK
+    _IDLE.clear()
+    _IDLE_LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+class _Worker:
+    """A kept daemon thread that runs one job at a time.
+
+    ``start(job)`` hands it ``job`` (a callable taking no argument) by
+    releasing its ``_go`` lock; ``join()`` waits for the job on ``_done``. A
+    daemon thread, so that an idle one never holds up the interpreter's exit.
+    """
+
+    def __init__(self):
+        self._go = threading.Lock()
+        self._go.acquire()
+        self._done = threading.Lock()
+        self._done.acquire()
+        self._job = None
+        threading.Thread(target=self._loop, name="sksew-blocks", daemon=True).start()
+
+    def _loop(self):
+        while True:
+            self._go.acquire()
+            job, self._job = self._job, None
+            try:
+                job()
+            finally:
+                self._done.release()
+
+    def start(self, job):
+        self._job = job
+        self._go.release()
+
+    def join(self):
+        self._done.acquire()
+
+
+def _take_workers(n):
+    """``n`` idle workers, made when fewer are idle (kept after the call)."""
+    with _IDLE_LOCK:
+        taken = [_IDLE.pop() for _ in range(min(n, len(_IDLE)))]
+    return taken + [_Worker() for _ in range(n - len(taken))]
+
+
+def _give_back(workers):
+    with _IDLE_LOCK:
+        _IDLE.extend(workers)
 
 
 def run_blocks(func, blocks, n_threads):
@@ -50,7 +100,7 @@ def run_blocks(func, blocks, n_threads):
         Arguments of each call. Blocks are claimed in this order, each by the
         first thread that is free, so put the costly ones first.
     n_threads : int
-        Threads, the caller included (``n_threads - 1`` come from the pool).
+        Threads, the caller included (``n_threads - 1`` kept workers).
 
     Returns
     -------
@@ -61,7 +111,7 @@ def run_blocks(func, blocks, n_threads):
     Raises
     ------
     Exception
-        The first exception raised by a call (the caller's own first); the
+        The first exception raised by a call, whichever thread made it; the
         other threads stop claiming blocks and are waited for before it is
         raised.
 
@@ -74,32 +124,31 @@ def run_blocks(func, blocks, n_threads):
     n_threads = min(n_threads, len(blocks))
     if n_threads <= 1:
         return [func(*block) for block in blocks]
-    results = [None] * len(blocks)
-    claimed = iter(range(len(blocks)))
-    claim_lock = threading.Lock()
-    failed = threading.Event()
+    n_blocks = len(blocks)
+    results = [None] * n_blocks
+    # next() of an itertools.count is atomic under the GIL: no lock needed.
+    claimed = itertools.count()
+    errors = []
 
     def work():
-        while not failed.is_set():
-            with claim_lock:
-                i = next(claimed, None)
-            if i is None:
-                return
-            try:
+        try:
+            while not errors:
+                i = next(claimed)
+                if i >= n_blocks:
+                    return
                 results[i] = func(*blocks[i])
-            except BaseException:
-                failed.set()
-                raise
+        except BaseException as exc:  # the others stop at their next claim
+            errors.append(exc)
 
-    pool = _pool(n_threads - 1)
-    helpers = [pool.submit(work) for _ in range(n_threads - 1)]
+    workers = _take_workers(n_threads - 1)
+    for worker in workers:
+        worker.start(work)
     try:
         work()
     finally:
-        # A helper the pool has not started yet (its threads busy with another
-        # call) would find no block left: cancel it rather than wait for it.
-        wait([f for f in helpers if not f.cancel()])
-    for f in helpers:
-        if not f.cancelled() and f.exception() is not None:
-            raise f.exception()
+        for worker in workers:
+            worker.join()
+        _give_back(workers)
+    if errors:
+        raise errors[0]
     return results

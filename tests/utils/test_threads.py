@@ -6,7 +6,6 @@ import time
 
 import pytest
 
-from sksew.utils import _threads
 from sksew.utils._threads import run_blocks
 
 
@@ -36,11 +35,34 @@ def test_every_block_is_computed_once_and_the_caller_takes_some():
     assert len(threads) == 2
 
 
-def test_the_pool_is_kept_between_calls():
+def _helper_threads(n_calls):
+    """Idents of the threads other than the caller's in ``n_calls`` calls."""
+    caller = threading.get_ident()
+    seen = set()
+    started = threading.Barrier(2, timeout=10)
+
+    def func():
+        # Both threads take a block (the barrier holds the first one back).
+        started.wait()
+        if threading.get_ident() != caller:
+            seen.add(threading.get_ident())
+
+    for _ in range(n_calls):
+        run_blocks(func, [(), ()], 2)
+        started.reset()
+    return seen
+
+
+def test_the_worker_threads_are_kept_between_calls():
     run_blocks(lambda: None, [(), ()], 2)
-    pool = _threads._pool(1)
-    run_blocks(lambda: None, [(), ()], 2)
-    assert _threads._pool(1) is pool
+    before = threading.active_count()
+    helpers = _helper_threads(5)
+    # One kept worker served every call, and no thread was made.
+    assert len(helpers) == 1
+    assert threading.active_count() == before
+    assert [t.name for t in threading.enumerate() if t.ident in helpers] == [
+        "sksew-blocks"
+    ]
 
 
 def test_the_first_error_is_raised_and_the_rest_stop():
