@@ -123,41 +123,56 @@ def _split_rows(n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
     """Row blocks for ``n_jobs`` workers (about ``per_worker`` each).
 
     Without ``weights``, blocks of equal numbers of rows. With ``weights``
-    (the expected cost of each row), guided blocks: each takes a quarter of
-    the remaining cost per worker, down to ``1 / (4 * per_worker)`` of a
-    worker's share, so that the first blocks are large (little overhead) and
-    the last ones small: the pool hands each block to the first idle thread,
-    and small last blocks leave little idle time when the true costs (those
-    of a pruned search) differ from the expected ones. ``n_workers``: the
-    caller's ``_n_threads(n_jobs)``, when it has it.
+    (the expected cost of each row), guided blocks (:func:`_block_bounds`).
+    ``n_workers``: the caller's ``_n_threads(n_jobs)``, when it has it.
+    Returns ``(n_workers, [(row0, row1), ...])``.
     """
     if n_workers is None:
         n_workers = _n_threads(n_jobs)
+    bounds = _block_bounds(n_rows, weights, n_workers, per_worker)
+    return n_workers, list(zip(bounds[:-1], bounds[1:]))
+
+
+def _block_bounds(n_rows, weights, n_workers, per_worker=4):
+    """The blocks' first rows and the end, a list of ints (``[0]`` for none).
+
+    One block for one worker. Without ``weights``, about ``per_worker``
+    blocks of equal numbers of rows per worker. With ``weights`` (the expected
+    cost of each row), guided blocks: each takes a quarter of the remaining
+    cost per worker, down to ``1 / (4 * per_worker)`` of a worker's share, so
+    that the first blocks are large (little overhead) and the last ones small:
+    each block goes to the first idle thread, and small last blocks leave
+    little idle time when the true costs (those of a pruned search) differ
+    from the expected ones.
+    """
+    if n_rows <= 0:
+        return [0]
     if n_workers == 1:
-        return 1, [(0, n_rows)] if n_rows > 0 else []
+        return [0, n_rows]
     n_blocks = min(n_rows, per_worker * n_workers)
-    if weights is None or n_blocks == 1:
-        bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
-        return n_workers, [
-            (int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo
-        ]
-    cum = np.concatenate([[0.0], np.cumsum(weights, dtype=np.float64)])
-    total = float(cum[-1])
+    total = 0.0
+    if weights is not None and n_blocks > 1:
+        cum = np.cumsum(weights, dtype=np.float64)
+        total = float(cum[-1])
     if not total > 0.0:
-        return _split_rows(n_rows, n_jobs, None, per_worker, n_workers)
-    # The blocks' ends in cost, in Python floats (a few dozen), then their rows
-    # at once: a searchsorted per block took 2-3 us each, 45 us a call.
+        bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
+        return sorted(set(bounds.tolist()))
+    # The blocks' ends in cost, in Python floats and ints (a few dozen): NumPy
+    # calls cost 5-50 us each here, their Python cold after a kernel.
     smallest = total / (4 * per_worker * n_workers)
     targets = []
     done = 0.0
     while done < total * (1.0 - 1e-9):  # not one more block for a rounding
         done += max((total - done) / (4 * n_workers), smallest)
         targets.append(done)
-    ends = np.searchsorted(cum, targets, side="left")
-    ends = np.unique(np.clip(ends, 1, n_rows))
-    ends[-1] = n_rows
-    starts = np.concatenate([[0], ends[:-1]])
-    return n_workers, list(zip(starts.tolist(), ends.tolist()))
+    bounds = [0]
+    # Row r ends a block when the cost of rows 0..r-1 reaches the target.
+    for end in (np.searchsorted(cum, targets, side="left") + 1).tolist():
+        end = min(end, n_rows)
+        if end > bounds[-1]:
+            bounds.append(end)
+    bounds[-1] = n_rows
+    return bounds
 
 
 def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
@@ -630,15 +645,17 @@ def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes, pairs=False):
 
 @_probed_kernel
 def _nearest_kernel(
-    qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes,
-    buffers, idx, cost,
+    qv, qo, tv, to, shared, radius, frac, independent, exclude, bounds, claimed,
+    lanes, buffers, idx, cost,
 ):  # fmt: skip
-    """Nearest templates of queries ``lo <= q < hi`` into ``idx`` and ``cost``.
+    """Nearest templates of the query blocks ``bounds`` into ``idx`` and ``cost``.
 
     One call of :func:`_dtw_kernels.nearest_template` (or
     :func:`_dtw_kernels.nearest_template_lanes` with ``lanes``, from
     :func:`_lane_search`) with ``buffers`` from :func:`_nearest_buffers`;
-    ``idx`` and ``cost`` of shape ``(hi - lo,)`` receive the answers.
+    ``idx`` and ``cost`` of shape ``(bounds[-1] - bounds[0],)`` receive the
+    answers of the blocks this call claims (``claimed``, shared by the
+    threads of a search: see the kernels).
     """
     fw, iw, env, lw, liw, pair_fw = buffers
     if lanes:
@@ -649,16 +666,16 @@ def _nearest_kernel(
         liw[:] = 0
         return _k.nearest_template_lanes(
             qv, qo, tv, to, *shared, radius, frac, exclude, fw, iw, lw, liw,
-            env[0], env[1], idx, cost, lo, hi,
+            env[0], env[1], idx, cost, bounds, claimed,
         )  # fmt: skip
     if pair_fw is None:
         return _k.nearest_template(
             qv, qo, tv, to, *shared[:4], radius, frac, independent, exclude, fw, iw,
-            env[0], env[1], idx, cost, lo, hi,
+            env[0], env[1], idx, cost, bounds, claimed,
         )  # fmt: skip
     return _k.nearest_template(
         qv, qo, tv, to, *shared[:4], radius, frac, independent, exclude, fw, iw,
-        env[0], env[1], idx, cost, lo, hi, pair_fw,
+        env[0], env[1], idx, cost, bounds, claimed, pair_fw,
     )  # fmt: skip
 
 
@@ -684,9 +701,10 @@ def _nearest_block(
     )
     idx = np.empty(hi - lo, dtype=np.int64)
     cost = np.empty(hi - lo)
+    bounds = np.array([lo, hi], dtype=np.int64)
     return _nearest_kernel(
-        qv, qo, tv, to, shared, radius, frac, independent, exclude, lo, hi, lanes,
-        buffers, idx, cost,
+        qv, qo, tv, to, shared, radius, frac, independent, exclude, bounds,
+        np.zeros(1, dtype=np.int64), lanes, buffers, idx, cost,
     )  # fmt: skip
 
 
@@ -736,28 +754,26 @@ def _nearest_pruned(
     ex = exclude[order]
     lanes = _lane_search(tv, to, independent, n_search)
     pairs = _pair_search(to, independent, n_search, qlen)
-    # Everything a block needs but its rows is made here, once per call: each
-    # thread's buffers on its first block (sized for every block), the
-    # answers written in place. A block is then one kernel call, so the
-    # threads hardly meet on the GIL.
+    # Each thread makes one kernel call, which claims blocks of queries until
+    # none is left (the kernels' _claim_block): no Python, nor GIL, between
+    # blocks. A block handed out by Python cost each thread a GIL hand-off
+    # and a cold call per block (GunPoint: 1.52x on two threads, 1.76x so).
     sizes = (len(to) - 1, tv.shape[1], max_len, int(qlen.max()))
     sorted_idx = np.empty(nq, dtype=np.int64)
     sorted_cost = np.empty(nq)
-    local = threading.local()
+    bounds = np.array(_block_bounds(nq, sorted_len * total_len, n_workers))
+    claimed = np.zeros(1, dtype=np.int64)
 
-    def _block(lo, hi):
-        buffers = getattr(local, "buffers", None)
-        if buffers is None:
-            buffers = local.buffers = _nearest_buffers(
-                *sizes, radius, frac, lanes, pairs
-            )
+    def _search():
+        if claimed[0] >= len(bounds) - 1:
+            return  # a thread that came late: every block is taken
+        buffers = _nearest_buffers(*sizes, radius, frac, lanes, pairs)
         _nearest_kernel(
-            qv, qo, tv, to, shared, radius, frac, independent, ex, lo, hi, lanes,
-            buffers, sorted_idx[lo:hi], sorted_cost[lo:hi],
+            qv, qo, tv, to, shared, radius, frac, independent, ex, bounds, claimed,
+            lanes, buffers, sorted_idx, sorted_cost,
         )  # fmt: skip
 
-    weights = sorted_len * total_len
-    _run_blocks(_block, nq, n_jobs, weights, n_workers=n_workers)
+    run_blocks(_search, [()] * n_workers, n_workers)
     idx = np.empty(nq, dtype=np.int64)
     cost = np.empty(nq)
     idx[order] = sorted_idx

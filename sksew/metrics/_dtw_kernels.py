@@ -22,8 +22,12 @@ Conventions shared by every kernel:
   channel) instead of warping all channels together.
 """
 
+import threading
+
 import numpy as np
-from numba import njit
+from numba import config, njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 __all__ = [
     "LANES",
@@ -40,6 +44,41 @@ __all__ = [
 # Kernels called only from other kernels: no CPython wrapper to compile (the
 # first call after install compiles every kernel it needs).
 _helper = njit(cache=True, nogil=True, no_cpython_wrapper=True)
+
+
+@intrinsic
+def _fetch_add_first(typingctx, counter):
+    """``counter[0] += 1``, atomically; returns the value before."""
+    sig = types.int64(counter)
+
+    def codegen(context, builder, signature, args):
+        array_type = signature.args[0]
+        array = context.make_array(array_type)(context, builder, args[0])
+        first = cgutils.get_item_pointer(
+            context, builder, array_type, array, [context.get_constant(types.intp, 0)]
+        )
+        one = context.get_constant(types.int64, 1)
+        return builder.atomic_rmw("add", first, one, "seq_cst")
+
+    return sig, codegen
+
+
+_CLAIM_LOCK = threading.Lock()
+
+
+def _claim_block_python(claimed):
+    """:func:`_claim_block` without the JIT (``NUMBA_DISABLE_JIT=1``)."""
+    with _CLAIM_LOCK:
+        block = int(claimed[0])
+        claimed[0] = block + 1
+    return block
+
+
+# The next block of rows for the calling thread: ``claimed`` (int64, shape
+# (1,)) counts the blocks claimed by every thread of a search, each claim one
+# atomic add, so threads share out blocks of uneven cost inside one kernel call
+# each, with no Python (nor GIL) between blocks.
+_claim_block = _claim_block_python if config.DISABLE_JIT else _fetch_add_first
 
 # Relative slack of the pruning threshold. Cells are pruned only when they
 # exceed the best accumulated cost so far by this factor, so rounding in the
@@ -1701,8 +1740,8 @@ def nearest_template(
     env_up,
     out_idx,
     out_cost,
-    row0,
-    row1,
+    bounds,
+    claimed,
     pair_fw=None,
 ):
     """Exact nearest template of each query, with pruning.
@@ -1751,13 +1790,19 @@ def nearest_template(
         Band envelopes: ``n_slots = n_templates`` caches them per query
         length (a band and room for them), otherwise one slot recomputed per
         pair; ``max_n`` rows with a band, 1 without.
-    out_idx : ndarray of shape (row1 - row0,)
+    out_idx : ndarray of shape (bounds[-1] - bounds[0],)
         Receives the int64 index of each query's nearest template (``-1``
         when every template is excluded or every cost overflows).
-    out_cost : ndarray of shape (row1 - row0,)
+    out_cost : ndarray of shape (bounds[-1] - bounds[0],)
         Receives its accumulated cost.
-    row0, row1 : int
-        Queries ``row0 <= q < row1`` are searched, in this order.
+    bounds : ndarray of shape (n_blocks + 1,)
+        Int64 blocks of queries: block ``k`` is ``bounds[k] <= q <
+        bounds[k + 1]``, searched in this order.
+    claimed : ndarray of shape (1,)
+        Int64 count of the blocks claimed so far (``0`` to start with). The
+        call searches the blocks it claims (:func:`_claim_block`) until none
+        is left; calls in several threads with the same ``bounds``,
+        ``claimed`` and outputs share the blocks out.
     pair_fw : ndarray of shape (>= 3 * max_m + max_n + 1,), default=None
         Float64 work buffer for scoring candidates two at a time
         (:func:`_dtw_rows_pair`, for queries of at least ``_PAIR_MIN_ROWS``
@@ -1769,7 +1814,7 @@ def nearest_template(
     nt = len(to) - 1
     d = tv.shape[1]
     maxm = _longest(to, 0, nt)
-    maxn = _longest(qo, row0, row1)
+    maxn = _longest(qo, bounds[0], bounds[len(bounds) - 1])
     # Buffers, carved out of the caller's work arrays.
     p = 0
     prev = fw[p : p + maxm]
@@ -1814,157 +1859,167 @@ def nearest_template(
     cached = banded and n_slots == nt
     env_n = -1
     zero = nt - nt
-    for q in range(row0, row1):
-        qq = q - row0
-        a = qv[qo[q] : qo[q + 1]]
-        n = a.shape[0]
-        skip = exclude[q]
-        if cached and n != env_n:
-            _envelopes_for_length(tv, to, n, radius, frac, env_lo, env_up, qmax, qmin)
-            env_n = n
-        _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs)
-        order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
-        best_cost = np.inf
-        best_d = np.inf
-        # (zero - 1, not a literal -1: _nearer then compiles for one type)
-        best_idx = zero - 1
-        # A candidate waiting for a second, to be scored as a pair
-        # (_dtw_rows_pair), once a first one has set the best cost.
-        pend_t = zero - 1
-        pend_r = zero
-        # One pass more than the candidates (oi == nt), so that the one
-        # waiting is scored at one call site.
-        for oi in range(nt + 1):
-            last = oi == nt
-            if not last:
-                t = order[oi]
-                if t == skip:
-                    continue
-                thr = best_cost * (1.0 + _SLACK)
-                last = lbs[t] > thr
-            if last:
-                if pair_fw is not None:
-                    if pend_t >= 0:
-                        thr = best_cost * (1.0 + _SLACK)
-                        cost = _dtw_rows(
-                            a, tvt, to[pend_t], to[pend_t + 1] - to[pend_t], zero,
-                            d, pend_r, thr, ptail, prev, curr, cbuf,
-                        )  # fmt: skip
-                        best_idx, best_d, best_cost = _nearer(
-                            pend_t, cost, best_idx, best_d, best_cost
-                        )
-                break
-            # (No views of the shared arrays per candidate: see _keogh_terms.)
-            m = to[t + 1] - to[t]
-            r = pair_radius(n, m, radius, frac)
-            full_band = r < 0 or r >= max(n, m)
-            slot = t if cached else 0
-            if not full_band and not cached:
-                b = tv[to[t] : to[t + 1]]
-                _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
-            # LB_Keogh, per row (for early abandoning) or per channel.
-            if independent:
-                keogh = 0.0
-                for k in range(d):
-                    if full_band:
-                        lk = _keogh_terms(a, gmin, gmax, t, terms, k, k + 1, np.inf)
-                    else:
-                        lk = _keogh_terms(
-                            a, env_lo[slot], env_up[slot], zero - 1, terms, k, k + 1,
-                            np.inf,
-                        )  # fmt: skip
-                    lbch[k] = lk
-                    keogh += lk
-            else:
-                if full_band:
-                    keogh = _keogh_terms(a, gmin, gmax, t, terms, zero, d, thr)
+    first = bounds[0]
+    n_blocks = len(bounds) - 1
+    while True:
+        block = _claim_block(claimed)
+        if block >= n_blocks:
+            break
+        for q in range(bounds[block], bounds[block + 1]):
+            qq = q - first
+            a = qv[qo[q] : qo[q + 1]]
+            n = a.shape[0]
+            skip = exclude[q]
+            if cached and n != env_n:
+                _envelopes_for_length(
+                    tv, to, n, radius, frac, env_lo, env_up, qmax, qmin
+                )
+                env_n = n
+            _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs)
+            order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
+            best_cost = np.inf
+            best_d = np.inf
+            # (zero - 1, not a literal -1: _nearer then compiles for one type)
+            best_idx = zero - 1
+            # A candidate waiting for a second, to be scored as a pair
+            # (_dtw_rows_pair), once a first one has set the best cost.
+            pend_t = zero - 1
+            pend_r = zero
+            # One pass more than the candidates (oi == nt), so that the one
+            # waiting is scored at one call site.
+            for oi in range(nt + 1):
+                last = oi == nt
+                if not last:
+                    t = order[oi]
+                    if t == skip:
+                        continue
+                    thr = best_cost * (1.0 + _SLACK)
+                    last = lbs[t] > thr
+                if last:
+                    if pair_fw is not None:
+                        if pend_t >= 0:
+                            thr = best_cost * (1.0 + _SLACK)
+                            cost = _dtw_rows(
+                                a, tvt, to[pend_t], to[pend_t + 1] - to[pend_t], zero,
+                                d, pend_r, thr, ptail, prev, curr, cbuf,
+                            )  # fmt: skip
+                            best_idx, best_d, best_cost = _nearer(
+                                pend_t, cost, best_idx, best_d, best_cost
+                            )
+                    break
+                # (No views of the shared arrays per candidate: see _keogh_terms.)
+                m = to[t + 1] - to[t]
+                r = pair_radius(n, m, radius, frac)
+                full_band = r < 0 or r >= max(n, m)
+                slot = t if cached else 0
+                if not full_band and not cached:
+                    b = tv[to[t] : to[t + 1]]
+                    _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
+                # LB_Keogh, per row (for early abandoning) or per channel.
+                if independent:
+                    keogh = 0.0
+                    for k in range(d):
+                        if full_band:
+                            lk = _keogh_terms(a, gmin, gmax, t, terms, k, k + 1, np.inf)
+                        else:
+                            lk = _keogh_terms(
+                                a, env_lo[slot], env_up[slot], zero - 1, terms, k,
+                                k + 1, np.inf,
+                            )  # fmt: skip
+                        lbch[k] = lk
+                        keogh += lk
                 else:
-                    keogh = _keogh_terms(
-                        a, env_lo[slot], env_up[slot], zero - 1, terms, zero, d, thr
-                    )
+                    if full_band:
+                        keogh = _keogh_terms(a, gmin, gmax, t, terms, zero, d, thr)
+                    else:
+                        keogh = _keogh_terms(
+                            a, env_lo[slot], env_up[slot], zero - 1, terms, zero, d, thr
+                        )
+                    if keogh > thr:
+                        continue
+                    # The reverse bound pays on univariate series (GunPoint 1.14x
+                    # faster), not on many channels (JapaneseVowels 1.09x slower).
+                    if (
+                        full_band
+                        and d == 1
+                        and _keogh_reverse(tvt, to[t], m, qlo, qhi) > thr
+                    ):
+                        continue
+                    acc = 0.0
+                    tail[n] = 0.0
+                    for i in range(n - 1, -1, -1):
+                        acc += terms[i]
+                        tail[i] = acc
                 if keogh > thr:
                     continue
-                # The reverse bound pays on univariate series (GunPoint 1.14x
-                # faster), not on many channels (JapaneseVowels 1.09x slower).
-                if (
-                    full_band
-                    and d == 1
-                    and _keogh_reverse(tvt, to[t], m, qlo, qhi) > thr
-                ):
-                    continue
-                acc = 0.0
-                tail[n] = 0.0
-                for i in range(n - 1, -1, -1):
-                    acc += terms[i]
-                    tail[i] = acc
-            if keogh > thr:
-                continue
-            if independent:
-                rest = keogh
-                cost = 0.0
-                for k in range(d):
-                    rest -= lbch[k]
-                    ck = _dtw_rows(
-                        a,
-                        tvt,
-                        to[t],
-                        m,
-                        k,
-                        k + 1,
-                        r,
-                        thr - cost - rest,
-                        zero_tail,
-                        prev,
-                        curr,
-                        cbuf,
-                    )
-                    cost += ck
-                    if cost > thr:
-                        cost = np.inf
-                        break
-            else:
-                paired = False
-                if pair_fw is not None:
-                    # (A separate specialisation: with pair_fw None, numba
-                    # prunes this block and compiles no _dtw_rows_pair.)
-                    if best_idx >= 0 and n >= _PAIR_MIN_ROWS:
-                        if pend_t < 0:
-                            pend_t = t
-                            pend_r = r
-                            for i in range(n + 1):
-                                ptail[i] = tail[i]
-                            continue
-                        # Two at once, with the same threshold (the first's
-                        # cost cannot lower the second's threshold: a cost at
-                        # most the final best is exact either way).
-                        cost_p, cost = _dtw_rows_pair(
-                            a, tvt, zero, d, thr,
-                            to[pend_t], to[pend_t + 1] - to[pend_t], pend_r, ptail,
-                            prev2, curr2, cbuf2,
-                            to[t], m, r, tail, prev, curr, cbuf,
-                        )  # fmt: skip
-                        best_idx, best_d, best_cost = _nearer(
-                            pend_t, cost_p, best_idx, best_d, best_cost
+                if independent:
+                    rest = keogh
+                    cost = 0.0
+                    for k in range(d):
+                        rest -= lbch[k]
+                        ck = _dtw_rows(
+                            a,
+                            tvt,
+                            to[t],
+                            m,
+                            k,
+                            k + 1,
+                            r,
+                            thr - cost - rest,
+                            zero_tail,
+                            prev,
+                            curr,
+                            cbuf,
                         )
-                        pend_t = -1
-                        paired = True
-                if not paired:
-                    if best_cost == np.inf and m == n:
-                        # The first candidate's diagonal path (a warping path
-                        # in every band): an upper bound of its cost, summed
-                        # as the recursion sums (rounding is monotone), so
-                        # its recursion is pruned too, and exact.
-                        diag = 0.0
-                        for i in range(n):
-                            diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
-                        thr = diag * (1.0 + _SLACK)
-                    cost = _dtw_rows(
-                        a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr,
-                        cbuf,
-                    )  # fmt: skip
-            best_idx, best_d, best_cost = _nearer(t, cost, best_idx, best_d, best_cost)
-        out_idx[qq] = best_idx
-        out_cost[qq] = best_cost
+                        cost += ck
+                        if cost > thr:
+                            cost = np.inf
+                            break
+                else:
+                    paired = False
+                    if pair_fw is not None:
+                        # (A separate specialisation: with pair_fw None, numba
+                        # prunes this block and compiles no _dtw_rows_pair.)
+                        if best_idx >= 0 and n >= _PAIR_MIN_ROWS:
+                            if pend_t < 0:
+                                pend_t = t
+                                pend_r = r
+                                for i in range(n + 1):
+                                    ptail[i] = tail[i]
+                                continue
+                            # Two at once, with the same threshold (the first's
+                            # cost cannot lower the second's threshold: a cost at
+                            # most the final best is exact either way).
+                            cost_p, cost = _dtw_rows_pair(
+                                a, tvt, zero, d, thr,
+                                to[pend_t], to[pend_t + 1] - to[pend_t], pend_r, ptail,
+                                prev2, curr2, cbuf2,
+                                to[t], m, r, tail, prev, curr, cbuf,
+                            )  # fmt: skip
+                            best_idx, best_d, best_cost = _nearer(
+                                pend_t, cost_p, best_idx, best_d, best_cost
+                            )
+                            pend_t = -1
+                            paired = True
+                    if not paired:
+                        if best_cost == np.inf and m == n:
+                            # The first candidate's diagonal path (a warping path
+                            # in every band): an upper bound of its cost, summed
+                            # as the recursion sums (rounding is monotone), so
+                            # its recursion is pruned too, and exact.
+                            diag = 0.0
+                            for i in range(n):
+                                diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
+                            thr = diag * (1.0 + _SLACK)
+                        cost = _dtw_rows(
+                            a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr,
+                            cbuf,
+                        )  # fmt: skip
+                best_idx, best_d, best_cost = _nearer(
+                    t, cost, best_idx, best_d, best_cost
+                )
+            out_idx[qq] = best_idx
+            out_cost[qq] = best_cost
     return out_idx, out_cost
 
 
@@ -1993,8 +2048,8 @@ def nearest_template_lanes(
     env_up,
     out_idx,
     out_cost,
-    row0,
-    row1,
+    bounds,
+    claimed,
 ):
     """:func:`nearest_template` scoring its candidates in lanes.
 
@@ -2048,18 +2103,24 @@ def nearest_template_lanes(
         Band envelopes: ``n_slots = n_templates`` caches them per query
         length (a band and room for them), otherwise one slot recomputed per
         pair; ``max_n`` rows with a band, 1 without.
-    out_idx : ndarray of shape (row1 - row0,)
+    out_idx : ndarray of shape (bounds[-1] - bounds[0],)
         Receives the int64 index of each query's nearest template (``-1``
         when every template is excluded or every cost overflows).
-    out_cost : ndarray of shape (row1 - row0,)
+    out_cost : ndarray of shape (bounds[-1] - bounds[0],)
         Receives its accumulated cost.
-    row0, row1 : int
-        Queries ``row0 <= q < row1`` are searched, in this order.
+    bounds : ndarray of shape (n_blocks + 1,)
+        Int64 blocks of queries: block ``k`` is ``bounds[k] <= q <
+        bounds[k + 1]``, searched in this order.
+    claimed : ndarray of shape (1,)
+        Int64 count of the blocks claimed so far (``0`` to start with). The
+        call searches the blocks it claims (:func:`_claim_block`) until none
+        is left; calls in several threads with the same ``bounds``,
+        ``claimed`` and outputs share the blocks out.
     """
     nt = len(to) - 1
     d = tv.shape[1]
     maxm = _longest(to, 0, nt)
-    maxn = _longest(qo, row0, row1)
+    maxn = _longest(qo, bounds[0], bounds[len(bounds) - 1])
     # Buffers, carved out of the caller's work arrays.
     p = 0
     prev = fw[p : p + maxm]
@@ -2116,129 +2177,138 @@ def nearest_template_lanes(
     cached = banded and n_slots == nt
     env_n = -1
     zero = nt - nt
-    for q in range(row0, row1):
-        qq = q - row0
-        a = qv[qo[q] : qo[q + 1]]
-        n = a.shape[0]
-        skip = exclude[q]
-        if cached and n != env_n:
-            _envelopes_for_length(tv, to, n, radius, frac, env_lo, env_up, qmax, qmin)
-            env_n = n
-        _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs)
-        if nt <= _RANK_ALL:
-            order = _rank_order(lbs, sort_a)
-        else:
-            order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
-        best_cost = np.inf
-        best_d = np.inf
-        best_idx = -1
-        n_pend = 0
-        table_ready = False
-        # One pass more than the candidates (oi == nt), so that the lanes
-        # are scored at one call site (a second one doubles the compile
-        # time of this kernel).
-        for oi in range(nt + 1):
-            last = oi == nt
-            if not last:
-                t = order[oi]
-                if t == skip:
-                    continue
-                thr = best_cost * (1.0 + _SLACK)
-                last = lbs[t] > thr
-            if not last:
-                # (No views of the shared arrays per candidate: see
-                # _keogh_terms.)
-                m = to[t + 1] - to[t]
-                r = pair_radius(n, m, radius, frac)
-                full_band = r < 0 or r >= max(n, m)
-                # LB_Keogh, per row (for early abandoning).
-                if full_band:
-                    keogh = _keogh_terms(a, gmin, gmax, t, terms, zero, d, thr)
-                else:
-                    slot = t if cached else 0
-                    if not cached:
-                        b = tv[to[t] : to[t + 1]]
-                        _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
-                    keogh = _keogh_terms(
-                        a, env_lo[slot], env_up[slot], zero - 1, terms, zero, d, thr
-                    )
-                if keogh > thr:
-                    continue
-                if full_band:
-                    # The column bound (tighter than the reverse LB_Keogh
-                    # but for a bin's width: 35 to 29 candidates scored per
-                    # query on ItalyPowerDemand).
-                    if not table_ready:
-                        _value_table(a, sq, kq, grid, bin_lo, bin_hi, table)
-                        table_ready = True
-                    if _column_bound(lbs[t], tbin, to[t], m, table) > thr:
-                        continue
-                acc = 0.0
-                tail[n] = 0.0
-                for i in range(n - 1, -1, -1):
-                    acc += terms[i]
-                    tail[i] = acc
-                if best_idx < 0 and best_cost == np.inf:
-                    if m == n:
-                        # The first candidate's diagonal path (a warping path
-                        # in every band): an upper bound of its cost, summed
-                        # as the recursion sums (rounding is monotone), to
-                        # start the lanes from.
-                        diag = 0.0
-                        for i in range(n):
-                            diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
-                        best_cost = diag
-                    else:
-                        # One by one: it sets the best cost.
-                        cost = _dtw_rows(
-                            a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr, cbuf
-                        )
-                        if cost < np.inf:
-                            best_idx = t
-                            best_d = np.sqrt(cost)
-                            best_cost = cost
-                        continue
-                # Gather: the candidate's band, tail and frames into a lane.
-                lane_t[n_pend] = t
-                mlen[n_pend] = m
-                rad[n_pend] = r
-                for i in range(n + 1):
-                    tails[i * LANES + n_pend] = tail[i]
-                for k in range(d):
-                    for j in range(m):
-                        bl[k, j * LANES + n_pend] = tvt[k, to[t] + j]
-                n_pend += 1
-                if n_pend < LANES:
-                    continue
-            if n_pend > 0:
-                best_idx, best_d, best_cost = _score_lanes(
-                    a,
-                    tvt,
-                    to,
-                    n_pend,
-                    lane_t,
-                    mlen,
-                    rad,
-                    tails,
-                    bl,
-                    lprev,
-                    lcurr,
-                    lcb,
-                    llo,
-                    lhi,
-                    lout,
-                    rm,
-                    tail,
-                    prev,
-                    curr,
-                    cbuf,
-                    best_idx,
-                    best_d,
-                    best_cost,
+    first = bounds[0]
+    n_blocks = len(bounds) - 1
+    while True:
+        block = _claim_block(claimed)
+        if block >= n_blocks:
+            break
+        for q in range(bounds[block], bounds[block + 1]):
+            qq = q - first
+            a = qv[qo[q] : qo[q + 1]]
+            n = a.shape[0]
+            skip = exclude[q]
+            if cached and n != env_n:
+                _envelopes_for_length(
+                    tv, to, n, radius, frac, env_lo, env_up, qmax, qmin
                 )
-                n_pend = 0
-            if last:
-                break
-        out_idx[qq] = best_idx
-        out_cost[qq] = best_cost
+                env_n = n
+            _query_range_and_kim(a, skip, to, ends, qlo, qhi, lbs)
+            if nt <= _RANK_ALL:
+                order = _rank_order(lbs, sort_a)
+            else:
+                order = _argsort_into(lbs, sort_a, sort_b, sort_ka, sort_kb)
+            best_cost = np.inf
+            best_d = np.inf
+            best_idx = -1
+            n_pend = 0
+            table_ready = False
+            # One pass more than the candidates (oi == nt), so that the lanes
+            # are scored at one call site (a second one doubles the compile
+            # time of this kernel).
+            for oi in range(nt + 1):
+                last = oi == nt
+                if not last:
+                    t = order[oi]
+                    if t == skip:
+                        continue
+                    thr = best_cost * (1.0 + _SLACK)
+                    last = lbs[t] > thr
+                if not last:
+                    # (No views of the shared arrays per candidate: see
+                    # _keogh_terms.)
+                    m = to[t + 1] - to[t]
+                    r = pair_radius(n, m, radius, frac)
+                    full_band = r < 0 or r >= max(n, m)
+                    # LB_Keogh, per row (for early abandoning).
+                    if full_band:
+                        keogh = _keogh_terms(a, gmin, gmax, t, terms, zero, d, thr)
+                    else:
+                        slot = t if cached else 0
+                        if not cached:
+                            b = tv[to[t] : to[t + 1]]
+                            _envelope_into(b, n, r, env_lo[0], env_up[0], qmax, qmin)
+                        keogh = _keogh_terms(
+                            a, env_lo[slot], env_up[slot], zero - 1, terms, zero, d, thr
+                        )
+                    if keogh > thr:
+                        continue
+                    if full_band:
+                        # The column bound (tighter than the reverse LB_Keogh
+                        # but for a bin's width: 35 to 29 candidates scored per
+                        # query on ItalyPowerDemand).
+                        if not table_ready:
+                            _value_table(a, sq, kq, grid, bin_lo, bin_hi, table)
+                            table_ready = True
+                        if _column_bound(lbs[t], tbin, to[t], m, table) > thr:
+                            continue
+                    acc = 0.0
+                    tail[n] = 0.0
+                    for i in range(n - 1, -1, -1):
+                        acc += terms[i]
+                        tail[i] = acc
+                    if best_idx < 0 and best_cost == np.inf:
+                        if m == n:
+                            # The first candidate's diagonal path (a warping path
+                            # in every band): an upper bound of its cost, summed
+                            # as the recursion sums (rounding is monotone), to
+                            # start the lanes from.
+                            diag = 0.0
+                            for i in range(n):
+                                diag = _cell_cost(a, i, tvt, to[t] + i, zero, d) + diag
+                            best_cost = diag
+                        else:
+                            # One by one: it sets the best cost.
+                            cost = _dtw_rows(
+                                a, tvt, to[t], m, zero, d, r, thr, tail, prev, curr,
+                                cbuf,
+                            )  # fmt: skip
+                            if cost < np.inf:
+                                best_idx = t
+                                best_d = np.sqrt(cost)
+                                best_cost = cost
+                            continue
+                    # Gather: the candidate's band, tail and frames into a lane.
+                    lane_t[n_pend] = t
+                    mlen[n_pend] = m
+                    rad[n_pend] = r
+                    for i in range(n + 1):
+                        tails[i * LANES + n_pend] = tail[i]
+                    for k in range(d):
+                        for j in range(m):
+                            bl[k, j * LANES + n_pend] = tvt[k, to[t] + j]
+                    n_pend += 1
+                    if n_pend < LANES:
+                        continue
+                if n_pend > 0:
+                    best_idx, best_d, best_cost = _score_lanes(
+                        a,
+                        tvt,
+                        to,
+                        n_pend,
+                        lane_t,
+                        mlen,
+                        rad,
+                        tails,
+                        bl,
+                        lprev,
+                        lcurr,
+                        lcb,
+                        llo,
+                        lhi,
+                        lout,
+                        rm,
+                        tail,
+                        prev,
+                        curr,
+                        cbuf,
+                        best_idx,
+                        best_d,
+                        best_cost,
+                    )
+                    n_pend = 0
+                if last:
+                    break
+            out_idx[qq] = best_idx
+            out_cost[qq] = best_cost
     return out_idx, out_cost

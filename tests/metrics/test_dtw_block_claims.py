@@ -1,0 +1,136 @@
+"""The pruned 1-NN kernels claiming blocks of queries, in threads sharing a count."""
+
+import threading
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from sksew.metrics import _dtw
+from sksew.metrics import _dtw_kernels as K
+from sksew.metrics._dtw import (
+    _nearest_block,
+    _nearest_buffers,
+    _nearest_kernel,
+    _template_arrays,
+)
+from sksew.utils._trials import pack_trials
+
+pytestmark = pytest.mark.kernels
+
+
+def _queries_and_templates(kind, rng):
+    """Queries, templates, radius, lanes, pairs: a search of each kernel."""
+    if kind == "ragged":  # the one-pair kernel, two channels, a band
+        lengths = rng.integers(8, 30, 40).tolist() + [12, 20, 25, 9, 16]
+        walks = [rng.normal(size=(n, 2)).cumsum(axis=0) for n in lengths]
+        return walks[:40], walks[40:], 3, False, False
+    # 40 frames: at least _PAIR_MIN_ROWS, for the pairs.
+    assert K._PAIR_MIN_ROWS <= 40
+    walks = [rng.normal(size=(40, 1)).cumsum(axis=0) for _ in range(40)]
+    templates = walks[:12]
+    if kind == "pairs":  # two candidates at a time, no band
+        return walks, templates, -1, False, True
+    return walks, templates, -1, True, False  # "lanes"
+
+
+@pytest.mark.parametrize("kind", ["ragged", "pairs", "lanes"])
+@pytest.mark.parametrize("n_threads", [1, 2, 3])
+def test_threads_sharing_the_claims_give_the_answers_of_one_block(kind, n_threads):
+    rng = np.random.default_rng(7)
+    queries, templates, radius, lanes, pairs = _queries_and_templates(kind, rng)
+    qv, qo = pack_trials(queries)
+    tv, to = pack_trials(templates)
+    shared = _template_arrays(tv, to, bins=lanes)
+    nq = len(queries)
+    exclude = np.where(np.arange(nq) % 7 == 0, 2, -1).astype(np.int64)
+    want_idx, want_cost = _nearest_block(
+        qv, qo, tv, to, shared, radius, 0.0, False, exclude, 0, nq, lanes, pairs
+    )
+    # Blocks of one to five queries, from query 3 on (the answers' first row
+    # is the first block's), each claimed once by whichever thread is free.
+    bounds = np.unique(np.r_[3, rng.integers(4, nq, 12), nq]).astype(np.int64)
+    claimed = np.zeros(1, dtype=np.int64)
+    idx = np.full(nq - 3, -2, dtype=np.int64)
+    cost = np.full(nq - 3, np.nan)
+    sizes = (len(to) - 1, tv.shape[1], int(np.diff(to).max()), int(np.diff(qo).max()))
+
+    def search():
+        buffers = _nearest_buffers(*sizes, radius, 0.0, lanes, pairs)
+        _nearest_kernel(
+            qv, qo, tv, to, shared, radius, 0.0, False, exclude, bounds, claimed,
+            lanes, buffers, idx, cost,
+        )  # fmt: skip
+
+    threads = [threading.Thread(target=search) for _ in range(n_threads)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert_array_equal(idx, want_idx[3:])
+    assert_array_equal(cost, want_cost[3:])
+    # Every block was claimed once, and each thread's last claim found none.
+    assert claimed[0] == len(bounds) - 1 + n_threads
+
+
+def test_a_call_that_finds_every_block_claimed_writes_nothing():
+    rng = np.random.default_rng(1)
+    queries, templates, radius, lanes, pairs = _queries_and_templates("ragged", rng)
+    qv, qo = pack_trials(queries)
+    tv, to = pack_trials(templates)
+    nq = len(queries)
+    buffers = _nearest_buffers(
+        len(to) - 1, 2, int(np.diff(to).max()), int(np.diff(qo).max()), radius, 0.0,
+        False,
+    )  # fmt: skip
+    idx = np.full(nq, -2, dtype=np.int64)
+    cost = np.full(nq, np.nan)
+    claimed = np.array([2], dtype=np.int64)
+    _nearest_kernel(
+        qv, qo, tv, to, _template_arrays(tv, to), radius, 0.0, False,
+        np.full(nq, -1, dtype=np.int64), np.array([0, 10, nq]), claimed, False,
+        buffers, idx, cost,
+    )  # fmt: skip
+    assert (idx == -2).all() and np.isnan(cost).all()
+    assert claimed[0] == 3
+
+
+def test_claims_count_up_once_each_across_threads():
+    # The claim itself (compiled: one atomic add; without the JIT: a lock),
+    # from a kernel that only claims.
+    counter = np.zeros(1, dtype=np.int64)
+    got = [[] for _ in range(4)]
+
+    def claim(k):
+        for _ in range(500):
+            got[k].append(K._claim_block_python(counter))
+
+    threads = [threading.Thread(target=claim, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(sum(got, [])) == list(range(2000))
+    assert counter[0] == 2000
+
+
+def test_the_pruned_search_makes_one_kernel_call_per_thread(monkeypatch, kernel_calls):
+    # GunPoint-like: the blocks are claimed inside the kernel, so two threads
+    # make two calls whatever the number of blocks.
+    monkeypatch.setattr(_dtw, "_SMALL_CELLS", -1)
+    monkeypatch.setattr(_dtw, "_PROBE_MAX_FRAMES", -1)
+    rng = np.random.default_rng(3)
+    queries = [rng.normal(size=(40, 2)) for _ in range(60)]
+    templates = [rng.normal(size=(40, 2)) for _ in range(8)]
+    calls = kernel_calls("nearest_template")
+    packed = _dtw._search_templates(templates)
+    one = _dtw._nearest_template(
+        queries, templates, -1, 0.0, False, np.full(60, -1), 1, packed
+    )
+    assert len(calls) == 1
+    two = _dtw._nearest_template(
+        queries, templates, -1, 0.0, False, np.full(60, -1), 2, packed
+    )
+    assert len(calls) == 3
+    assert_array_equal(one[0], two[0])
+    assert_array_equal(one[1], two[1])
