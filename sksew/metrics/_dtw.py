@@ -645,8 +645,8 @@ def _nearest_buffers(nt, d, maxm, maxn, radius, frac, lanes, pairs=False):
 
 @_probed_kernel
 def _nearest_kernel(
-    qv, qo, tv, to, shared, radius, frac, independent, exclude, bounds, claimed,
-    lanes, buffers, idx, cost,
+    qv, qo, tv, to, shared, radius, frac, independent, exclude, query_order,
+    bounds, claimed, lanes, buffers, idx, cost,
 ):  # fmt: skip
     """Nearest templates of the query blocks ``bounds`` into ``idx`` and ``cost``.
 
@@ -654,8 +654,9 @@ def _nearest_kernel(
     :func:`_dtw_kernels.nearest_template_lanes` with ``lanes``, from
     :func:`_lane_search`) with ``buffers`` from :func:`_nearest_buffers`;
     ``idx`` and ``cost`` of shape ``(bounds[-1] - bounds[0],)`` receive the
-    answers of the blocks this call claims (``claimed``, shared by the
-    threads of a search: see the kernels).
+    answers of the blocks of positions this call claims (``claimed``, shared
+    by the threads of a search), for the queries ``query_order`` of those
+    positions (see the kernels).
     """
     fw, iw, env, lw, liw, pair_fw = buffers
     if lanes:
@@ -666,16 +667,17 @@ def _nearest_kernel(
         liw[:] = 0
         return _k.nearest_template_lanes(
             qv, qo, tv, to, *shared, radius, frac, exclude, fw, iw, lw, liw,
-            env[0], env[1], idx, cost, bounds, claimed,
+            env[0], env[1], idx, cost, query_order, bounds, claimed,
         )  # fmt: skip
     if pair_fw is None:
         return _k.nearest_template(
             qv, qo, tv, to, *shared[:4], radius, frac, independent, exclude, fw, iw,
-            env[0], env[1], idx, cost, bounds, claimed,
+            env[0], env[1], idx, cost, query_order, bounds, claimed,
         )  # fmt: skip
     return _k.nearest_template(
         qv, qo, tv, to, *shared[:4], radius, frac, independent, exclude, fw, iw,
-        env[0], env[1], idx, cost, bounds, claimed, pair_fw,
+        env[0], env[1], idx, cost, query_order, bounds, claimed,
+        pair_fw,
     )  # fmt: skip
 
 
@@ -701,10 +703,10 @@ def _nearest_block(
     )
     idx = np.empty(hi - lo, dtype=np.int64)
     cost = np.empty(hi - lo)
-    bounds = np.array([lo, hi], dtype=np.int64)
     return _nearest_kernel(
-        qv, qo, tv, to, shared, radius, frac, independent, exclude, bounds,
-        np.zeros(1, dtype=np.int64), lanes, buffers, idx, cost,
+        qv, qo, tv, to, shared, radius, frac, independent, exclude,
+        np.arange(len(qo) - 1), np.array([lo, hi]), np.zeros(1, dtype=np.int64),
+        lanes, buffers, idx, cost,
     )  # fmt: skip
 
 
@@ -749,9 +751,7 @@ def _nearest_pruned(
         order = np.lexsort((np.arange(nq) % (8 * n_workers), qlen))
     else:
         order = np.argsort(qlen, kind="stable")
-    qv, qo = _take_trials(qv, qo, order)
     sorted_len = qlen[order]
-    ex = exclude[order]
     lanes = _lane_search(tv, to, independent, n_search)
     pairs = _pair_search(to, independent, n_search, qlen)
     # Each thread makes one kernel call, which claims blocks of queries until
@@ -769,8 +769,8 @@ def _nearest_pruned(
             return  # a thread that came late: every block is taken
         buffers = _nearest_buffers(*sizes, radius, frac, lanes, pairs)
         _nearest_kernel(
-            qv, qo, tv, to, shared, radius, frac, independent, ex, bounds, claimed,
-            lanes, buffers, sorted_idx, sorted_cost,
+            qv, qo, tv, to, shared, radius, frac, independent, exclude, order,
+            bounds, claimed, lanes, buffers, sorted_idx, sorted_cost,
         )  # fmt: skip
 
     run_blocks(_search, [()] * n_workers, n_workers)

@@ -120,6 +120,15 @@ def _longest(offsets, lo, hi):
 
 
 @_helper
+def _longest_of(offsets, order, lo, hi):
+    """Most frames among trials ``order[lo:hi]``."""
+    n = 0
+    for k in range(lo, hi):
+        n = max(n, offsets[order[k] + 1] - offsets[order[k]])
+    return n
+
+
+@_helper
 def _row_band(i, n, m, radius):
     if radius < 0:
         return 0, m - 1
@@ -1740,6 +1749,7 @@ def nearest_template(
     env_up,
     out_idx,
     out_cost,
+    query_order,
     bounds,
     claimed,
     pair_fw=None,
@@ -1753,8 +1763,9 @@ def nearest_template(
     with the best cost as threshold, dropping cells that cannot beat it given
     the cumulative LB_Keogh of the rows still to come, and is abandoned when
     no cell is left. Among equal distances the template of lowest index wins.
-    Queries are visited in the given order, which should be by length: band
-    envelopes are then computed once per query length. Each query's answer
+    Queries are visited in the order ``query_order``, which should be by
+    length: band envelopes are then computed once per query length, and no
+    reordered copy of the queries is made. Each query's answer
     does not depend on the others. Every buffer comes from the caller
     (:func:`sksew.metrics._dtw._nearest_block`), so that no NumPy allocation
     routine is compiled (see the first-call notes in the development guide).
@@ -1791,12 +1802,17 @@ def nearest_template(
         length (a band and room for them), otherwise one slot recomputed per
         pair; ``max_n`` rows with a band, 1 without.
     out_idx : ndarray of shape (bounds[-1] - bounds[0],)
-        Receives the int64 index of each query's nearest template (``-1``
-        when every template is excluded or every cost overflows).
+        Receives the int64 index of the nearest template of each query
+        ``query_order[q]``, at ``q - bounds[0]`` (``-1`` when every template
+        is excluded or every cost overflows).
     out_cost : ndarray of shape (bounds[-1] - bounds[0],)
         Receives its accumulated cost.
+    query_order : ndarray of shape (n_positions,)
+        Int64 query searched at each position ``q`` (an index into ``qo``;
+        ``exclude`` too is per query): queries go in this order, which
+        should be by length (band envelopes are computed once per length).
     bounds : ndarray of shape (n_blocks + 1,)
-        Int64 blocks of queries: block ``k`` is ``bounds[k] <= q <
+        Int64 blocks of positions: block ``k`` is ``bounds[k] <= q <
         bounds[k + 1]``, searched in this order.
     claimed : ndarray of shape (1,)
         Int64 count of the blocks claimed so far (``0`` to start with). The
@@ -1814,7 +1830,7 @@ def nearest_template(
     nt = len(to) - 1
     d = tv.shape[1]
     maxm = _longest(to, 0, nt)
-    maxn = _longest(qo, bounds[0], bounds[len(bounds) - 1])
+    maxn = _longest_of(qo, query_order, bounds[0], bounds[len(bounds) - 1])
     # Buffers, carved out of the caller's work arrays.
     p = 0
     prev = fw[p : p + maxm]
@@ -1867,9 +1883,10 @@ def nearest_template(
             break
         for q in range(bounds[block], bounds[block + 1]):
             qq = q - first
-            a = qv[qo[q] : qo[q + 1]]
+            qi = query_order[q]
+            a = qv[qo[qi] : qo[qi + 1]]
             n = a.shape[0]
-            skip = exclude[q]
+            skip = exclude[qi]
             if cached and n != env_n:
                 _envelopes_for_length(
                     tv, to, n, radius, frac, env_lo, env_up, qmax, qmin
@@ -2048,6 +2065,7 @@ def nearest_template_lanes(
     env_up,
     out_idx,
     out_cost,
+    query_order,
     bounds,
     claimed,
 ):
@@ -2104,12 +2122,17 @@ def nearest_template_lanes(
         length (a band and room for them), otherwise one slot recomputed per
         pair; ``max_n`` rows with a band, 1 without.
     out_idx : ndarray of shape (bounds[-1] - bounds[0],)
-        Receives the int64 index of each query's nearest template (``-1``
-        when every template is excluded or every cost overflows).
+        Receives the int64 index of the nearest template of each query
+        ``query_order[q]``, at ``q - bounds[0]`` (``-1`` when every template
+        is excluded or every cost overflows).
     out_cost : ndarray of shape (bounds[-1] - bounds[0],)
         Receives its accumulated cost.
+    query_order : ndarray of shape (n_positions,)
+        Int64 query searched at each position ``q`` (an index into ``qo``;
+        ``exclude`` too is per query): queries go in this order, which
+        should be by length (band envelopes are computed once per length).
     bounds : ndarray of shape (n_blocks + 1,)
-        Int64 blocks of queries: block ``k`` is ``bounds[k] <= q <
+        Int64 blocks of positions: block ``k`` is ``bounds[k] <= q <
         bounds[k + 1]``, searched in this order.
     claimed : ndarray of shape (1,)
         Int64 count of the blocks claimed so far (``0`` to start with). The
@@ -2120,7 +2143,7 @@ def nearest_template_lanes(
     nt = len(to) - 1
     d = tv.shape[1]
     maxm = _longest(to, 0, nt)
-    maxn = _longest(qo, bounds[0], bounds[len(bounds) - 1])
+    maxn = _longest_of(qo, query_order, bounds[0], bounds[len(bounds) - 1])
     # Buffers, carved out of the caller's work arrays.
     p = 0
     prev = fw[p : p + maxm]
@@ -2185,9 +2208,10 @@ def nearest_template_lanes(
             break
         for q in range(bounds[block], bounds[block + 1]):
             qq = q - first
-            a = qv[qo[q] : qo[q + 1]]
+            qi = query_order[q]
+            a = qv[qo[qi] : qo[qi + 1]]
             n = a.shape[0]
-            skip = exclude[q]
+            skip = exclude[qi]
             if cached and n != env_n:
                 _envelopes_for_length(
                     tv, to, n, radius, frac, env_lo, env_up, qmax, qmin

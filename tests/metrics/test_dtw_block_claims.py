@@ -47,8 +47,10 @@ def test_threads_sharing_the_claims_give_the_answers_of_one_block(kind, n_thread
     want_idx, want_cost = _nearest_block(
         qv, qo, tv, to, shared, radius, 0.0, False, exclude, 0, nq, lanes, pairs
     )
-    # Blocks of one to five queries, from query 3 on (the answers' first row
-    # is the first block's), each claimed once by whichever thread is free.
+    # The queries by length (the caller's order), in blocks of positions from
+    # 3 on (the answers' first row is the first block's), each block claimed
+    # once by whichever thread is free.
+    order = np.argsort(np.diff(qo), kind="stable")
     bounds = np.unique(np.r_[3, rng.integers(4, nq, 12), nq]).astype(np.int64)
     claimed = np.zeros(1, dtype=np.int64)
     idx = np.full(nq - 3, -2, dtype=np.int64)
@@ -58,8 +60,8 @@ def test_threads_sharing_the_claims_give_the_answers_of_one_block(kind, n_thread
     def search():
         buffers = _nearest_buffers(*sizes, radius, 0.0, lanes, pairs)
         _nearest_kernel(
-            qv, qo, tv, to, shared, radius, 0.0, False, exclude, bounds, claimed,
-            lanes, buffers, idx, cost,
+            qv, qo, tv, to, shared, radius, 0.0, False, exclude, order, bounds,
+            claimed, lanes, buffers, idx, cost,
         )  # fmt: skip
 
     threads = [threading.Thread(target=search) for _ in range(n_threads)]
@@ -67,8 +69,8 @@ def test_threads_sharing_the_claims_give_the_answers_of_one_block(kind, n_thread
         t.start()
     for t in threads:
         t.join()
-    assert_array_equal(idx, want_idx[3:])
-    assert_array_equal(cost, want_cost[3:])
+    assert_array_equal(idx, want_idx[order[3:]])
+    assert_array_equal(cost, want_cost[order[3:]])
     # Every block was claimed once, and each thread's last claim found none.
     assert claimed[0] == len(bounds) - 1 + n_threads
 
@@ -88,8 +90,8 @@ def test_a_call_that_finds_every_block_claimed_writes_nothing():
     claimed = np.array([2], dtype=np.int64)
     _nearest_kernel(
         qv, qo, tv, to, _template_arrays(tv, to), radius, 0.0, False,
-        np.full(nq, -1, dtype=np.int64), np.array([0, 10, nq]), claimed, False,
-        buffers, idx, cost,
+        np.full(nq, -1, dtype=np.int64), np.arange(nq), np.array([0, 10, nq]),
+        claimed, False, buffers, idx, cost,
     )  # fmt: skip
     assert (idx == -2).all() and np.isnan(cost).all()
     assert claimed[0] == 3
@@ -115,8 +117,8 @@ def test_claims_count_up_once_each_across_threads():
 
 
 def test_the_pruned_search_makes_one_kernel_call_per_thread(monkeypatch, kernel_calls):
-    # GunPoint-like: the blocks are claimed inside the kernel, so two threads
-    # make two calls whatever the number of blocks.
+    # The blocks are claimed inside the kernel, so two threads make at most
+    # two calls, whatever the number of blocks.
     monkeypatch.setattr(_dtw, "_SMALL_CELLS", -1)
     monkeypatch.setattr(_dtw, "_PROBE_MAX_FRAMES", -1)
     rng = np.random.default_rng(3)
@@ -131,6 +133,9 @@ def test_the_pruned_search_makes_one_kernel_call_per_thread(monkeypatch, kernel_
     two = _dtw._nearest_template(
         queries, templates, -1, 0.0, False, np.full(60, -1), 2, packed
     )
-    assert len(calls) == 3
+    # (One when the second thread comes after the first has claimed every
+    # block; never one per block.)
+    assert 1 <= len(calls) - 1 <= 2
+    assert len(_dtw._block_bounds(60, np.ones(60), 2)) - 1 > 2
     assert_array_equal(one[0], two[0])
     assert_array_equal(one[1], two[1])
