@@ -36,9 +36,10 @@ More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threa
   lengths and kinds of data: the grid behind ``_MATRIX_SEARCH_MAX_FRAMES``,
   with, where the search times both ways on a sample of the queries
   (``_nearest_probed``), its time over that of the faster way;
-* **balance**: how evenly ``n_jobs=2`` shares the pruned 1-NN, from the CPU
-  time of each kernel block replayed on two idle threads, and the predicted
-  speed-up on two idle cores (load-insensitive; see ``balance_table``);
+* **balance**: where the time of the pruned 1-NN with ``n_jobs=2`` goes:
+  kernel CPU time on one and two threads, the serial part, the second
+  thread's late start, the end of the call, and the predicted speed-up on two
+  idle cores (see ``balance_table``);
 
 * **matrix**: the full distance matrix, test against train, of sksew
   ``cdist_dtw`` (one thread) and dtaidistance ``distance_matrix_fast``
@@ -645,28 +646,27 @@ def threads_table(names, repeats):
             )
 
 
-def _recorded_blocks(func, kernel_names):
-    """Call ``func()`` with the DTW kernels ``kernel_names`` timed per block.
+def _recorded_calls(func, kernel_names):
+    """Call ``func()`` with the DTW kernels ``kernel_names`` timed per call.
 
-    Returns ``(process CPU time, {thread: [block CPU times]})``; the block
-    times are each block's own thread CPU time (``time.thread_time``), which
-    the machine's load does not inflate.
+    Returns ``(process CPU time, wall time, calls)``: each kernel call as
+    ``(thread, CPU time, start, end)``, its own thread CPU time
+    (``time.thread_time``, which the machine's load does not inflate) and
+    its wall start and end from the start of ``func()``.
     """
     import threading
 
     from sksew.metrics import _dtw_kernels
 
     kernels = {name: getattr(_dtw_kernels, name) for name in kernel_names}
-    blocks = {}
+    calls = []
 
     def timed(kernel):
         def run(*args):
-            c0 = time.thread_time()
+            w0, c0 = time.perf_counter(), time.thread_time()
             out = kernel(*args)
-            cost = time.thread_time() - c0
-            # args[-2:] are the block's first and last row: the order the
-            # pool hands the blocks out in.
-            blocks.setdefault(threading.get_ident(), []).append((args[-2], cost))
+            c1, w1 = time.thread_time(), time.perf_counter()
+            calls.append((threading.get_ident(), c1 - c0, w0 - t0, w1 - t0))
             return out
 
         return run
@@ -675,87 +675,60 @@ def _recorded_blocks(func, kernel_names):
         setattr(_dtw_kernels, name, timed(kernel))
     try:
         c0 = time.process_time()
+        t0 = time.perf_counter()
         func()
+        wall = time.perf_counter() - t0
         cpu = time.process_time() - c0
     finally:
         for name, kernel in kernels.items():
             setattr(_dtw_kernels, name, kernel)
-    return cpu, blocks
+    return cpu, wall, calls
 
 
 def balance_table(names, repeats):
-    """Work balance of the pruned 1-NN over two threads (load-insensitive).
+    """Where the time of the pruned 1-NN goes on two threads.
 
-    For ``n_jobs=1`` and ``n_jobs=2``: the CPU time of each kernel block
-    (``time.thread_time``) and of the rest of the call (serial Python:
-    validation, packing). Which thread runs which block depends on the
-    machine's load (a descheduled thread takes fewer blocks), so the threads
-    are replayed: the blocks, with their measured costs, are handed in order
-    to the first idle one of two threads, as the pool does on idle cores.
-    ``imbalance`` is the busier replayed thread over the mean; the predicted
-    speed-up on two idle cores is ``cpu(n_jobs=1) / (serial + busier
-    thread)``, the serial part measured with ``n_jobs=1``. The kernel's CPU
-    time is shown three ways: in one block (``n_jobs=1``), in the blocks of
-    ``n_jobs=2`` run one after the other on one thread (what splitting
-    costs), and in those blocks on two threads at once (what running
-    together costs: the cores' shared caches, clocks or host).
+    Each thread of ``n_jobs=2`` makes one kernel call, which claims blocks of
+    queries until none is left (inside the kernel, so the blocks' own times
+    are not seen from Python). Per call, from the kernels' CPU times
+    (``time.thread_time``, load-insensitive) and wall times: the kernel CPU
+    time with ``n_jobs=1`` and summed over the two threads (their ratio is
+    what running together costs: the cores' shared caches, clocks or host);
+    the serial part (the ``n_jobs=1`` call's CPU time outside the kernel:
+    validation, packing); how late the second thread's kernel starts after
+    the first's, and the wall time from the last kernel's end to the call's
+    end. ``predicted``: the speed-up on two idle cores with the blocks shared
+    evenly, ``cpu(n_jobs=1) / (serial + kernel(n_jobs=2) / 2)``.
     """
-    from sksew.metrics import _dtw
     from sksew.neighbors import DTWNearestTemplate
 
-    def one_thread(func, blocks, n_threads):
-        return [func(*block) for block in blocks]
-
     print(
-        f"{'dataset':<17} {'blocks':>6} {'thread busy (ms)':>17} {'imbalance':>9} "
-        f"{'kernel 1/split/2 (ms)':>23} {'serial (ms)':>11} {'predicted':>9}"
+        f"{'dataset':<17} {'kernel 1/2 threads (ms)':>23} {'ratio':>6} "
+        f"{'serial (ms)':>11} {'late start':>10} {'end gap':>8} {'predicted':>9}"
     )
     kernels = ("nearest_template", "nearest_template_lanes")
-    pooled = _dtw.run_blocks
     for name in names:
         (train, y_train), (test, _) = load(name)
+        one = DTWNearestTemplate(n_jobs=1).fit(train, y_train)
+        two = DTWNearestTemplate(n_jobs=2).fit(train, y_train)
         rows = []
         for _ in range(repeats + 1):
-            res = {}
-            for n_jobs in (1, 2, "split"):
-                clf = DTWNearestTemplate(n_jobs=1 if n_jobs == 1 else 2)
-                clf.fit(train, y_train)
-                if n_jobs == "split":
-                    _dtw.run_blocks = one_thread
-                try:
-                    res[n_jobs] = _recorded_blocks(
-                        lambda c=clf: c.predict(test), kernels
-                    )
-                finally:
-                    _dtw.run_blocks = pooled
-            cpu1, b1 = res[1]
-            k1 = sum(c for v in b1.values() for _, c in v)
-            k_split = sum(c for v in res["split"][1].values() for _, c in v)
-            costs = [c for _, c in sorted(x for v in res[2][1].values() for x in v)]
-            free = [0.0, 0.0]  # replay: next block to the first idle thread
-            for c in costs:
-                free[free.index(min(free))] += c
-            busy = sorted(free, reverse=True)
-            k2 = sum(costs)
+            cpu1, _, calls1 = _recorded_calls(lambda: one.predict(test), kernels)
+            _, wall2, calls2 = _recorded_calls(lambda: two.predict(test), kernels)
+            k1 = sum(c for _, c, _, _ in calls1)
+            k2 = sum(c for _, c, _, _ in calls2)
+            starts = sorted(w0 for _, _, w0, _ in calls2)
+            late = starts[1] - starts[0] if len(starts) > 1 else 0.0
+            end_gap = wall2 - max(w1 for _, _, _, w1 in calls2)
             serial = cpu1 - k1
             rows.append(
-                (
-                    len(costs),
-                    busy[0],
-                    busy[1],
-                    busy[0] / (k2 / 2),
-                    k1,
-                    k_split,
-                    k2,
-                    serial,
-                    cpu1 / (serial + busy[0]),
-                )
+                (k1, k2, k2 / k1, serial, late, end_gap, cpu1 / (serial + k2 / 2))
             )
-        med = [statistics.median(r[i] for r in rows[1:]) for i in range(9)]
+        med = [statistics.median(r[i] for r in rows[1:]) for i in range(7)]
         print(
-            f"{name:<17} {med[0]:>6.0f} {1e3 * med[1]:>8.2f} {1e3 * med[2]:>8.2f} "
-            f"{med[3]:>9.3f} {1e3 * med[4]:>7.1f} {1e3 * med[5]:>7.1f} "
-            f"{1e3 * med[6]:>7.1f} {1e3 * med[7]:>11.2f} {med[8]:>9.2f}",
+            f"{name:<17} {1e3 * med[0]:>11.2f} {1e3 * med[1]:>11.2f} {med[2]:>6.3f} "
+            f"{1e3 * med[3]:>11.2f} {1e3 * med[4]:>10.3f} {1e3 * med[5]:>8.3f} "
+            f"{med[6]:>9.2f}",
             flush=True,
         )
 
