@@ -179,8 +179,8 @@ def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None
     """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
 
     ``weights``: cost of each row, to balance the blocks (see
-    :func:`_split_rows`). The caller and the process's kept pool threads each
-    claim the next block when done with their last
+    :func:`_split_rows`). The caller and the process's kept worker threads
+    each claim the next block when done with their last
     (:func:`sksew.utils._threads.run_blocks`), so blocks of uneven cost still
     share out. The threads are local under every joblib backend (see
     :func:`_n_threads`): a joblib ``Parallel`` call costs milliseconds, as much
@@ -705,8 +705,8 @@ def _nearest_block(
     cost = np.empty(hi - lo)
     return _nearest_kernel(
         qv, qo, tv, to, shared, radius, frac, independent, exclude,
-        np.arange(len(qo) - 1), np.array([lo, hi]), np.zeros(1, dtype=np.int64),
-        lanes, buffers, idx, cost,
+        np.arange(len(qo) - 1, dtype=np.int64), np.array([lo, hi], dtype=np.int64),
+        np.zeros(1, dtype=np.int64), lanes, buffers, idx, cost,
     )  # fmt: skip
 
 
@@ -761,7 +761,7 @@ def _nearest_pruned(
     sizes = (len(to) - 1, tv.shape[1], max_len, int(qlen.max()))
     sorted_idx = np.empty(nq, dtype=np.int64)
     sorted_cost = np.empty(nq)
-    bounds = np.array(_block_bounds(nq, sorted_len * total_len, n_workers))
+    bounds = np.array(_block_bounds(nq, sorted_len * total_len, n_workers), np.int64)
     claimed = np.zeros(1, dtype=np.int64)
 
     def _search():

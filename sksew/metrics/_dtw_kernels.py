@@ -49,6 +49,8 @@ _helper = njit(cache=True, nogil=True, no_cpython_wrapper=True)
 @intrinsic
 def _fetch_add_first(typingctx, counter):
     """``counter[0] += 1``, atomically; returns the value before."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None  # typing fails: an int64 array only
     sig = types.int64(counter)
 
     def codegen(context, builder, signature, args):
