@@ -12,7 +12,9 @@ process. A call takes milliseconds (a pruned 1-NN of hundreds of queries is
   future, work queue and ``wait`` cost 0.1-0.2 ms a call (its Python runs
   with cold caches after a kernel, several times slower than when timed in a
   loop).
-* The calling thread takes blocks too, rather than waiting for the others'.
+* The calling thread takes blocks too, rather than waiting for the others',
+  and does not wait for a thread that has not started when every block is
+  done.
 * Each thread claims the next block from a shared counter when it is done with
   its last one, so blocks of uneven cost still share out and no thread waits
   for another's hand-off.
@@ -47,8 +49,11 @@ class _Worker:
     """A kept daemon thread that runs one job at a time.
 
     ``start(job)`` hands it ``job`` (a callable taking no argument) by
-    releasing its ``_go`` lock; ``join()`` waits for the job on ``_done``. A
-    daemon thread, so that an idle one never holds up the interpreter's exit.
+    releasing its ``_go`` lock; ``join()`` waits for the job on ``_done``.
+    ``cancel()`` withdraws a job the thread has not started (it may be
+    descheduled, or slow to wake): the caller need not wait for it, and the
+    thread goes back to the idle list by itself when it wakes. A daemon
+    thread, so that an idle one never holds up the interpreter's exit.
     """
 
     def __init__(self):
@@ -57,12 +62,19 @@ class _Worker:
         self._done = threading.Lock()
         self._done.acquire()
         self._job = None
+        self._state_lock = threading.Lock()
+        self._started = True  # whether the last job handed over has started
         threading.Thread(target=self._loop, name="sksew-blocks", daemon=True).start()
 
     def _loop(self):
         while True:
             self._go.acquire()
-            job, self._job = self._job, None
+            with self._state_lock:
+                job, self._job = self._job, None
+                self._started = True
+            if job is None:  # withdrawn before it started
+                _give_back([self])
+                continue
             try:
                 job()
             finally:
@@ -70,7 +82,16 @@ class _Worker:
 
     def start(self, job):
         self._job = job
+        self._started = False
         self._go.release()
+
+    def cancel(self):
+        """Withdraw the job if it has not started; whether it was withdrawn."""
+        with self._state_lock:
+            if self._started:
+                return False
+            self._job = None
+            return True
 
     def join(self):
         self._done.acquire()
@@ -146,9 +167,12 @@ def run_blocks(func, blocks, n_threads):
     try:
         work()
     finally:
-        for worker in workers:
+        # A thread that has not started yet (descheduled, or slow to wake)
+        # would find no block left: withdraw its job rather than wait for it.
+        started = [worker for worker in workers if not worker.cancel()]
+        for worker in started:
             worker.join()
-        _give_back(workers)
+        _give_back(started)
     if errors:
         raise errors[0]
     return results

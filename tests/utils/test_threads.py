@@ -6,6 +6,7 @@ import time
 
 import pytest
 
+from sksew.utils import _threads
 from sksew.utils._threads import run_blocks
 
 
@@ -145,3 +146,35 @@ def test_a_forked_child_makes_its_own_pool():
     child.join(timeout=30)
     assert child.exitcode == 0
     assert got == [i * i for i in range(6)]
+
+
+def test_a_thread_that_has_not_started_is_not_waited_for(monkeypatch):
+    # The worker's wake-up is held back (as when its core is busy): the caller
+    # does every block, withdraws the worker's job and returns before the
+    # worker wakes; the worker, once awake, goes back to the idle list itself.
+    run_blocks(lambda: None, [(), ()], 2)  # a kept worker exists
+    late = []
+    woken = threading.Event()
+
+    def late_start(worker, job):
+        def wake():
+            worker._go.release()
+            woken.set()
+
+        late.append(worker)
+        worker._job, worker._started = job, False
+        threading.Timer(0.5, wake).start()
+
+    monkeypatch.setattr(_threads._Worker, "start", late_start)
+    calls = []
+    got = run_blocks(lambda i: calls.append(i) or i, [(i,) for i in range(6)], 2)
+    assert not woken.is_set()
+    assert got == calls == list(range(6))
+    assert late[0] not in _threads._IDLE  # not handed back by the caller
+    monkeypatch.undo()
+    assert woken.wait(10)
+    deadline = time.monotonic() + 10
+    while late[0] not in _threads._IDLE and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert late[0] in _threads._IDLE
+    assert run_blocks(lambda i: i, [(i,) for i in range(4)], 2) == [0, 1, 2, 3]
