@@ -197,12 +197,29 @@ def _check_finite(trial, index, estimator, allow_nan):
         )
 
 
-def _strip_padding(trial):
-    """Drop the trailing frames that are NaN in every channel."""
-    finite_rows = ~np.isnan(trial).all(axis=1)
-    if not finite_rows.any():
-        return trial[:0]
-    return trial[: int(np.flatnonzero(finite_rows)[-1]) + 1]
+def _array_trials(X, padded):
+    """Trials, packed values and lengths of a 3-D float64 array, at once.
+
+    ``padded``: each trial ends at its last frame with a non-NaN value
+    (trailing frames NaN in every channel are padding); otherwise every trial
+    has every frame. The trials are views of ``X`` made C-contiguous once,
+    and the packed values a view of it when no trial is padded. A loop over
+    the trials took 4 us a trial (2000 trials of 24 frames: 7.9 ms).
+    """
+    X = np.ascontiguousarray(X)
+    n, n_frames, _ = X.shape
+    if not padded:
+        lengths = np.full(n, n_frames, dtype=np.int64)
+        return list(X), X.reshape(n * n_frames, -1), lengths
+    has_value = ~np.isnan(X).all(axis=2)
+    lengths = n_frames - np.argmax(has_value[:, ::-1], axis=1)
+    lengths[~has_value.any(axis=1)] = 0
+    lengths = lengths.astype(np.int64)
+    if lengths.min() == n_frames:
+        return list(X), X.reshape(n * n_frames, -1), lengths
+    stacked = X[np.arange(n_frames) < lengths[:, np.newaxis]]
+    trials = [trial[:length] for trial, length in zip(X, lengths.tolist())]
+    return trials, stacked, lengths
 
 
 def _to_trial_list(X, kind, estimator):
@@ -224,8 +241,6 @@ def _to_trial_list(X, kind, estimator):
         return [
             _as_float_trial(t, i, estimator)[:, np.newaxis] for i, t in enumerate(X)
         ]
-    if kind == "padded":
-        return [_strip_padding(trial) for trial in X]
     raise AssertionError(f"unknown kind {kind!r}")  # pragma: no cover
 
 
@@ -342,8 +357,7 @@ def _check_trials(
     name = _name(estimator)
     if _plain_trials(X):
         # Kind "list", every conversion the identity (see _plain_trials).
-        if estimator is not None and reset and hasattr(estimator, "n_features_in_"):
-            del estimator.n_features_in_
+        _forget_features(estimator, reset)
         return _checked_trials(
             estimator,
             list(X),
@@ -421,27 +435,41 @@ def _check_trials(
         source=source if kind in ("list", "list1d") else None,
     )
 
-    if kind == "univariate":
-        trials = [np.ascontiguousarray(row[:, np.newaxis]) for row in X]
-    else:
-        trials = _to_trial_list(X, kind, estimator)
-        if estimator is not None and reset and hasattr(estimator, "n_features_in_"):
-            # A list has no fixed number of columns; forget a previous 2-D fit.
-            del estimator.n_features_in_
+    if kind in ("univariate", "padded"):
+        # Every trial at once (a view each), not trial by trial.
+        trials, stacked, lengths = _array_trials(
+            X[:, :, np.newaxis] if kind == "univariate" else X, kind == "padded"
+        )
+        if kind == "padded":
+            _forget_features(estimator, reset)
+        return _checked_trials(
+            estimator, trials, y, form, reset, allow_nan, min_frames, return_form,
+            return_packed, plain=True, stacked=stacked, lengths=lengths,
+        )  # fmt: skip
+    trials = _to_trial_list(X, kind, estimator)
+    _forget_features(estimator, reset)
     return _checked_trials(
         estimator, trials, y, form, reset, allow_nan, min_frames, return_form,
         return_packed,
     )  # fmt: skip
 
 
+def _forget_features(estimator, reset):
+    """A list or a 3-D array has no fixed number of columns: forget those of
+    a previous 2-D fit."""
+    if estimator is not None and reset and hasattr(estimator, "n_features_in_"):
+        del estimator.n_features_in_
+
+
 def _checked_trials(
     estimator, trials, y, form, reset, allow_nan, min_frames, return_form,
-    return_packed, plain=False,
+    return_packed, plain=False, stacked=None, lengths=None,
 ):  # fmt: skip
     """The checks of :func:`check_trials` on a list of 2-D float arrays.
 
     ``plain``: the trials are C-contiguous float64 arrays already
-    (:func:`_plain_trials`).
+    (:func:`_plain_trials`). ``stacked``, ``lengths``: their values packed
+    and their lengths, when the caller has them (:func:`_array_trials`).
     """
     name = _name(estimator)
     kind = form.kind
@@ -450,7 +478,8 @@ def _checked_trials(
     # wrong. Trials of other channel counts do not stack (counting them first
     # took 0.2 us a trial).
     try:
-        stacked = np.concatenate(trials, axis=0)
+        if stacked is None:
+            stacked = np.concatenate(trials, axis=0)
     except ValueError:
         channel_counts = [t.shape[1] for t in trials]
         if len(set(channel_counts)) == 1:
@@ -466,7 +495,8 @@ def _checked_trials(
             "every trial (sksew.io.to_trials does)."
         ) from None
     finite = bool(np.isfinite(stacked).all())
-    lengths = np.fromiter(map(len, trials), np.int64, len(trials))
+    if lengths is None:
+        lengths = np.fromiter(map(len, trials), np.int64, len(trials))
     short = lengths.min() < max(min_frames, 1)
     for i, trial in enumerate(trials if short or not finite else ()):
         if trial.shape[0] == 0:
