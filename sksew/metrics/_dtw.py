@@ -290,6 +290,18 @@ def _lane_chunks(yv, yo, upper):
     Returns ``(yt, values, lengths, index)`` as the kernel takes them; made
     once per distance matrix and shared by its row blocks.
     """
+    yt, padded, trial, lengths, index = _lane_layout(yv, yo, upper)
+    return yt, _lane_values(padded, trial, 0, len(lengths)), lengths, index
+
+
+def _lane_layout(yv, yo, upper):
+    """What :func:`_lane_chunks` makes but the lanes' values.
+
+    Returns ``(yt, padded, trial, lengths, index)``: the trials zero-padded to
+    ``(n_y, width, d)`` (a view when they share one length) and the trial of
+    each lane slot, from which :func:`_lane_values` makes the values of any
+    run of chunks (each thread its own, in NumPy copies that release the GIL).
+    """
     lanes = _k.LANES
     ylen = np.diff(yo)
     ny, d = len(ylen), yv.shape[1]
@@ -309,9 +321,17 @@ def _lane_chunks(yv, yo, upper):
         padded = np.zeros((ny, width, d))
         owner = np.repeat(np.arange(ny), ylen)
         padded[owner, np.arange(len(yv)) - yo[owner]] = yv
-    values = padded[trial].reshape(n_chunks, lanes, width, d).transpose(0, 3, 2, 1)
-    values = np.ascontiguousarray(values).reshape(n_chunks, d, width * lanes)
-    return np.ascontiguousarray(yv.T), values, lengths, np.ascontiguousarray(index)
+    yt = np.ascontiguousarray(yv.T)
+    return yt, padded, trial, lengths, np.ascontiguousarray(index)
+
+
+def _lane_values(padded, trial, c0, c1):
+    """The lanes' values of chunks ``c0 <= c < c1`` (see :func:`_lane_layout`)."""
+    lanes = _k.LANES
+    _, width, d = padded.shape
+    values = padded[trial[c0 * lanes : c1 * lanes]]
+    values = values.reshape(c1 - c0, lanes, width, d).transpose(0, 3, 2, 1)
+    return np.ascontiguousarray(values).reshape(c1 - c0, d, width * lanes)
 
 
 def _cdist_buffers(width, max_n):
@@ -809,12 +829,14 @@ def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_job
     """
     nq = len(qo) - 1
     nt = len(to) - 1
-    yt, values, lengths, index = _lane_chunks(qv, qo, False)
-    width = values.shape[2] // _k.LANES
+    yt, padded, trial, lengths, index = _lane_layout(qv, qo, False)
+    width = padded.shape[1]
     max_n = int(np.diff(to).max())
-    # The chunks are made once and each block is one kernel call into the
-    # shared output (each thread its buffers): blocks that made their own
-    # chunks held the GIL in turns, two threads slower than one.
+    # The layout is made once; each block makes its chunks' values (large
+    # NumPy copies, which release the GIL: 20000 queries of 60 frames took
+    # 7.9 ms serial) and is one kernel call into the shared output, each
+    # thread with its buffers. (Blocks that made their whole chunks, layout
+    # included, held the GIL in turns: two threads slower than one.)
     cost = np.empty((nt, nq))
     local = threading.local()
 
@@ -822,7 +844,8 @@ def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_job
         buffers = getattr(local, "buffers", None)
         if buffers is None:
             buffers = local.buffers = _cdist_buffers(width, max_n)
-        chunks = (yt, values[lo:hi], lengths[lo:hi], index[lo:hi])
+        values = _lane_values(padded, trial, lo, hi)
+        chunks = (yt, values, lengths[lo:hi], index[lo:hi])
         _cdist_block(
             tv, to, qv, qo, radius, frac, independent, 0, nt, False, chunks, cost,
             buffers,
