@@ -207,10 +207,11 @@ def _array_trials(X, padded):
     the trials took 4 us a trial (2000 trials of 24 frames: 7.9 ms).
     """
     X = np.ascontiguousarray(X)
-    n, n_frames, _ = X.shape
-    if not padded:
+    n, n_frames, d = X.shape
+    # Padding ends a trial, so none is padded when no last frame is all NaN.
+    if not padded or n_frames == 0 or not np.isnan(X[:, -1]).all(axis=1).any():
         lengths = np.full(n, n_frames, dtype=np.int64)
-        return list(X), X.reshape(n * n_frames, -1), lengths
+        return list(X), X.reshape(n * n_frames, d), lengths
     has_value = ~np.isnan(X).all(axis=2)
     lengths = n_frames - np.argmax(has_value[:, ::-1], axis=1)
     lengths[~has_value.any(axis=1)] = 0

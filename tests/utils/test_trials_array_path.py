@@ -78,3 +78,14 @@ def test_a_padded_trial_with_no_frame_is_named():
     X[1] = np.nan
     with pytest.raises(ValueError, match="Trial 1 has no frames"):
         check_trials(None, X, reset=True)
+
+
+def test_inner_nan_frames_without_padding_are_kept():
+    # No last frame is all NaN, so no trial is padded: an all-NaN frame inside
+    # is a missing frame, kept with allow_nan and named without.
+    X = np.random.default_rng(3).normal(size=(3, 5, 2))
+    X[1, 2] = np.nan
+    trials = check_trials(None, X, reset=True, allow_nan=True)
+    assert [t.shape for t in trials] == [(5, 2)] * 3
+    with pytest.raises(ValueError, match="Trial 1 contains NaN at frame 2"):
+        check_trials(None, X, reset=True)
