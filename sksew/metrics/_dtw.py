@@ -345,7 +345,7 @@ def _cdist_buffers(width, max_n):
 @_probed_kernel
 def _cdist_block(
     xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks=None,
-    out=None, buffers=None,
+    out=None, buffers=None, claims=None,
 ):  # fmt: skip
     """Accumulated costs of rows ``lo <= i < hi`` of X against Y (one kernel call).
 
@@ -353,7 +353,10 @@ def _cdist_block(
     its chunks only, to compute those columns); ``out`` of shape
     ``(hi - lo, n_y)`` receives the costs (made here when ``None``) and
     ``buffers`` are the kernel's (:func:`_cdist_buffers`, made here when
-    ``None``). Returns ``out``.
+    ``None``). ``claims``: ``(bounds, claimed)`` shared by the threads of
+    one matrix, blocks of rows from ``lo`` to ``hi`` that the call claims
+    (see :func:`_dtw_kernels.cdist_block`); one block by default. Returns
+    ``out``.
     """
     if chunks is None:
         chunks = _lane_chunks(yv, yo, upper)
@@ -363,9 +366,11 @@ def _cdist_block(
         buffers = _cdist_buffers(width, max_n)
     if out is None:
         out = np.zeros((hi - lo, len(yo) - 1))
+    if claims is None:
+        claims = np.array([lo, hi], dtype=np.int64), np.zeros(1, dtype=np.int64)
     return _k.cdist_block(
-        xv, xo, yv, yo, *chunks, radius, frac, independent, lo, hi, upper, *buffers,
-        out,
+        xv, xo, yv, yo, *chunks, radius, frac, independent, *claims, upper,
+        *buffers, out,
     )  # fmt: skip
 
 
@@ -380,14 +385,26 @@ def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
         yt = np.ascontiguousarray(yv.T)
         return _cdist_rows(xv, xo, yt, yo, radius, frac, independent, upper)
     chunks = _lane_chunks(yv, yo, upper)
-
-    def _block(lo, hi):
-        return _cdist_block(
-            xv, xo, yv, yo, radius, frac, independent, lo, hi, upper, chunks
-        )
-
+    n = len(xo) - 1
+    width = chunks[1].shape[2] // _k.LANES
+    max_n = int(np.diff(xo).max())
+    out = np.zeros((n, len(yo) - 1))
+    # Each thread one kernel call, which claims blocks of rows (as in
+    # _nearest_pruned), into one output.
+    n_workers = _n_threads(n_jobs)
     weights = _row_weights(xo, yo, upper)
-    return np.concatenate(_run_blocks(_block, len(xo) - 1, n_jobs, weights), axis=0)
+    bounds = np.array(_block_bounds(n, weights, n_workers), dtype=np.int64)
+    claimed = np.zeros(1, dtype=np.int64)
+
+    def _search():
+        if claimed[0] < len(bounds) - 1:
+            _cdist_block(
+                xv, xo, yv, yo, radius, frac, independent, 0, n, upper, chunks, out,
+                _cdist_buffers(width, max_n), (bounds, claimed),
+            )  # fmt: skip
+
+    run_blocks(_search, [()] * n_workers, n_workers)
+    return out
 
 
 def _pow2_scale(arrays):

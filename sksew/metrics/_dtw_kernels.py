@@ -1043,14 +1043,14 @@ def cdist_block(
     radius,
     frac,
     independent,
-    row0,
-    row1,
+    bounds,
+    claimed,
     upper,
     fw,
     iw,
     out,
 ):
-    """Accumulated DTW costs of rows ``row0 <= i < row1`` of X against Y.
+    """Accumulated DTW costs of the blocks of rows ``bounds`` of X against Y.
 
     Y is computed ``LANES`` trials at a time (:func:`_dtw_lanes`), by
     increasing length; the costs are bitwise those of :func:`dtw_pair`.
@@ -1077,8 +1077,14 @@ def cdist_block(
         When ``> 0``, the radius of each pair is ``floor(frac * max(n, m))``.
     independent : bool
         Sum of per-channel costs (``True``) or one warping (``False``).
-    row0, row1 : int
-        Rows of X to compute.
+    bounds : ndarray of shape (n_blocks + 1,)
+        Int64 blocks of rows of X: block ``k`` is ``bounds[k] <= i <
+        bounds[k + 1]``.
+    claimed : ndarray of shape (1,)
+        Int64 count of the blocks claimed so far (``0`` to start with): the
+        call computes the blocks it claims (:func:`_claim_block`) until none
+        is left, so calls in several threads with the same ``bounds``,
+        ``claimed`` and ``out`` share the blocks out.
     upper : bool
         Compute only columns ``j > i`` (X is Y, the chunks in the order of
         Y; the rest is left as it was). Sort X by length first.
@@ -1087,15 +1093,17 @@ def cdist_block(
         ``max_n``: the longest row of X).
     iw : ndarray of shape (>= 3 * LANES,)
         Int64 work buffer.
-    out : ndarray of shape (row1 - row0, n_y)
-        Receives the accumulated costs (returned).
+    out : ndarray of shape (bounds[-1] - bounds[0], n_y)
+        Receives the accumulated costs, row ``i`` at ``i - bounds[0]``
+        (returned).
     """
     ny = len(yo) - 1
     d = xv.shape[1]
-    if ny == 0 or row1 <= row0:
+    row_first = bounds[0]
+    if ny == 0 or bounds[len(bounds) - 1] <= row_first:
         return out
     width = values.shape[2] // LANES
-    max_n = _longest(xo, row0, row1)
+    max_n = _longest(xo, row_first, bounds[len(bounds) - 1])
     p = 0
     prev = fw[p : p + (width + 1) * LANES]
     p += (width + 1) * LANES
@@ -1120,36 +1128,56 @@ def cdist_block(
     lo = iw[0:LANES]
     hi = iw[LANES : 2 * LANES]
     rad = iw[2 * LANES : 3 * LANES]
-    for i in range(row0, row1):
-        a = xv[xo[i] : xo[i + 1]]
-        n = a.shape[0]
-        first = (i + 1) // LANES if upper else 0
-        for c in range(first, values.shape[0]):
-            wanted = 0
-            for lane in range(LANES):
-                j = index[c, lane]
-                if j >= 0 and (not upper or j > i):
-                    wanted += 1
-            if wanted <= LANES // 4:
-                # A chunk costs about as much as four single pairs: compute
-                # the few wanted pairs one by one (same values, bitwise).
+    n_blocks = len(bounds) - 1
+    while True:
+        block = _claim_block(claimed)
+        if block >= n_blocks:
+            break
+        for i in range(bounds[block], bounds[block + 1]):
+            a = xv[xo[i] : xo[i + 1]]
+            n = a.shape[0]
+            first = (i + 1) // LANES if upper else 0
+            for c in range(first, values.shape[0]):
+                wanted = 0
                 for lane in range(LANES):
                     j = index[c, lane]
-                    if j < 0 or (upper and j <= i):
-                        continue
-                    off = yo[j]
-                    m = yo[j + 1] - off
-                    r = pair_radius(n, m, radius, frac)
-                    if independent:
-                        cost = 0.0
-                        for k in range(d):
-                            cost += _dtw_rows(
+                    if j >= 0 and (not upper or j > i):
+                        wanted += 1
+                if wanted <= LANES // 4:
+                    # A chunk costs about as much as four single pairs: compute
+                    # the few wanted pairs one by one (same values, bitwise).
+                    for lane in range(LANES):
+                        j = index[c, lane]
+                        if j < 0 or (upper and j <= i):
+                            continue
+                        off = yo[j]
+                        m = yo[j + 1] - off
+                        r = pair_radius(n, m, radius, frac)
+                        if independent:
+                            cost = 0.0
+                            for k in range(d):
+                                cost += _dtw_rows(
+                                    a,
+                                    yt,
+                                    off,
+                                    m,
+                                    k,
+                                    k + 1,
+                                    r,
+                                    np.inf,
+                                    tail,
+                                    prev1,
+                                    curr1,
+                                    cbuf1,
+                                )
+                        else:
+                            cost = _dtw_rows(
                                 a,
                                 yt,
                                 off,
                                 m,
-                                k,
-                                k + 1,
+                                d - d,
+                                d,
                                 r,
                                 np.inf,
                                 tail,
@@ -1157,72 +1185,57 @@ def cdist_block(
                                 curr1,
                                 cbuf1,
                             )
-                    else:
-                        cost = _dtw_rows(
-                            a,
-                            yt,
-                            off,
-                            m,
-                            d - d,
-                            d,
-                            r,
-                            np.inf,
-                            tail,
-                            prev1,
-                            curr1,
-                            cbuf1,
-                        )
-                    out[i - row0, j] = cost
-                continue
-            for lane in range(LANES):
-                rad[lane] = pair_radius(n, lengths[c, lane], radius, frac)
-            if independent:
+                        out[i - row_first, j] = cost
+                    continue
                 for lane in range(LANES):
-                    total[lane] = 0.0
-                for k in range(d):
+                    rad[lane] = pair_radius(n, lengths[c, lane], radius, frac)
+                if independent:
+                    for lane in range(LANES):
+                        total[lane] = 0.0
+                    for k in range(d):
+                        _dtw_lanes(
+                            a,
+                            values[c],
+                            lengths[c],
+                            rad,
+                            k,
+                            k + 1,
+                            prev,
+                            curr,
+                            cb,
+                            lo,
+                            hi,
+                            part,
+                            part,
+                            np.inf,
+                            0,
+                            part,
+                        )
+                        for lane in range(LANES):
+                            total[lane] += part[lane]
+                else:
                     _dtw_lanes(
                         a,
                         values[c],
                         lengths[c],
                         rad,
-                        k,
-                        k + 1,
+                        d - d,
+                        d,
                         prev,
                         curr,
                         cb,
                         lo,
                         hi,
-                        part,
-                        part,
+                        total,
+                        total,
                         np.inf,
                         0,
-                        part,
+                        total,
                     )
-                    for lane in range(LANES):
-                        total[lane] += part[lane]
-            else:
-                _dtw_lanes(
-                    a,
-                    values[c],
-                    lengths[c],
-                    rad,
-                    d - d,
-                    d,
-                    prev,
-                    curr,
-                    cb,
-                    lo,
-                    hi,
-                    total,
-                    total,
-                    np.inf,
-                    0,
-                    total,
-                )
-            for lane in range(LANES):
-                j = index[c, lane]
-                if j >= 0 and (not upper or j > i):
-                    out[i - row0, j] = total[lane]
+                for lane in range(LANES):
+                    j = index[c, lane]
+                    if j >= 0 and (not upper or j > i):
+                        out[i - row_first, j] = total[lane]
     return out
 
 

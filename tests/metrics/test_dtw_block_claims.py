@@ -139,3 +139,37 @@ def test_the_pruned_search_makes_one_kernel_call_per_thread(monkeypatch, kernel_
     assert len(_dtw._block_bounds(60, np.ones(60), 2)) - 1 > 2
     assert_array_equal(one[0], two[0])
     assert_array_equal(one[1], two[1])
+
+
+@pytest.mark.parametrize("upper", [False, True])
+@pytest.mark.parametrize("n_threads", [2, 3])
+def test_matrix_rows_claimed_by_threads_are_those_of_one_block(upper, n_threads):
+    # cdist_block with blocks of rows claimed from one count, into one output.
+    from sksew.metrics._dtw import _cdist_block, _cdist_buffers, _lane_chunks
+
+    rng = np.random.default_rng(5)
+    lengths = np.sort(rng.integers(5, 30, 37))  # sorted, as upper wants
+    xs = [rng.normal(size=(n, 2)).cumsum(axis=0) for n in lengths]
+    xv, xo = pack_trials(xs)
+    yv, yo = (xv, xo) if upper else pack_trials(xs[::2])
+    n = len(xo) - 1
+    want = _cdist_block(xv, xo, yv, yo, 4, 0.0, False, 0, n, upper)
+    chunks = _lane_chunks(yv, yo, upper)
+    bounds = np.unique(np.r_[0, rng.integers(1, n, 9), n]).astype(np.int64)
+    claimed = np.zeros(1, dtype=np.int64)
+    out = np.zeros((n, len(yo) - 1))
+    width = chunks[1].shape[2] // K.LANES
+
+    def search():
+        _cdist_block(
+            xv, xo, yv, yo, 4, 0.0, False, 0, n, upper, chunks, out,
+            _cdist_buffers(width, int(lengths.max())), (bounds, claimed),
+        )  # fmt: skip
+
+    threads = [threading.Thread(target=search) for _ in range(n_threads)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert_array_equal(out, want)
+    assert claimed[0] == len(bounds) - 1 + n_threads
