@@ -54,7 +54,9 @@ More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threa
   twice the one-call time over the wall time of the pair; their Python parts
   contend for the GIL, so it is a reference, not a bound) and, for the
   pruned 1-NN, of two copies of its whole kernel search run at once on the
-  kept thread pool (``kernel pair``: what two cores give the compiled part).
+  kept thread pool (``kernel pair``: what two cores give the compiled part);
+  with ``--alone``, ``n_jobs=1`` and ``n_jobs=2`` of one method take turns with
+  each other only, the pruned 1-NN timing ``predict`` on estimators fitted once.
 
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
@@ -607,8 +609,14 @@ def _kernel_pair(train, test, repeats):
     return 2 * statistics.median(one) / statistics.median(pair)
 
 
-def threads_table(names, repeats):
-    """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw, and two at once."""
+def threads_table(names, repeats, alone=False):
+    """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw, and two at once.
+
+    With ``alone``, ``n_jobs=1`` and ``n_jobs=2`` of one method take turns
+    with each other only (the other method and dtaidistance timed apart), and
+    the pruned 1-NN times ``predict`` on estimators fitted once: the speed-up
+    of the call itself, on caches the other method has not just filled.
+    """
     from sksew.metrics import cdist_dtw
     from sksew.neighbors import DTWNearestTemplate
 
@@ -631,7 +639,21 @@ def threads_table(names, repeats):
             "cd2": lambda: cdist_dtw(test, train, n_jobs=2),
             "dtai": lambda: y_train[_dtai_matrix(test, train).argmin(axis=1)],
         }
-        t, out = _median_times(funcs, repeats)
+        if alone:
+            one = DTWNearestTemplate(n_jobs=1).fit(train, y_train)
+            two = DTWNearestTemplate(n_jobs=2).fit(train, y_train)
+            predict = {
+                "nn1": lambda: one.predict(test),
+                "nn2": lambda: two.predict(test),
+            }
+            t, out = {}, {}
+            for group in (("nn1", "nn2"), ("cd1", "cd2"), ("dtai",)):
+                group = {k: predict[k] if k in predict else funcs[k] for k in group}
+                times, outs = _median_times(group, repeats)
+                t.update(times)
+                out.update(outs)
+        else:
+            t, out = _median_times(funcs, repeats)
         assert np.array_equal(out["nn1"], out["nn2"])
         assert np.array_equal(out["cd1"], out["cd2"])
         kernel_pair = _kernel_pair(train, test, repeats)
@@ -759,6 +781,11 @@ def main(argv=None):
         action="store_true",
         help="nn and few: time each call after an untimed call of the same method",
     )
+    parser.add_argument(
+        "--alone",
+        action="store_true",
+        help="threads: n_jobs=1 and 2 of one method in turn, apart from the others",
+    )
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
     all_sections = {"peers", "nn", "few", "crossover", "matrix", "threads", "balance"}
@@ -781,7 +808,7 @@ def main(argv=None):
         matrix_table(args.matrix_datasets, args.repeats)
         print()
     if "threads" in sections:
-        threads_table(args.matrix_datasets, args.repeats)
+        threads_table(args.matrix_datasets, args.repeats, args.alone)
         print()
     if "peers" not in sections:
         return 0
