@@ -21,7 +21,8 @@ process. A call takes milliseconds (a pruned 1-NN of hundreds of queries is
 
 Threads busy with one call are not shared: a call made meanwhile (from another
 thread, or from inside a block) takes idle threads or makes new ones, which
-are then kept too; there are never more threads than calls have run at once.
+are then kept too: there are as many threads as calls have run at once (and
+one more for a withdrawn thread not awake yet when the next call comes).
 A process made by ``fork`` has none of its parent's threads: the idle list is
 emptied in the child.
 """

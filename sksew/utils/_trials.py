@@ -217,7 +217,7 @@ def _array_trials(X, padded):
     lengths[~has_value.any(axis=1)] = 0
     lengths = lengths.astype(np.int64)
     if lengths.min() == n_frames:
-        return list(X), X.reshape(n * n_frames, -1), lengths
+        return list(X), X.reshape(n * n_frames, d), lengths
     stacked = X[np.arange(n_frames) < lengths[:, np.newaxis]]
     trials = [trial[:length] for trial, length in zip(X, lengths.tolist())]
     return trials, stacked, lengths
