@@ -19,6 +19,19 @@ from sksew.utils._trials import pack_trials
 pytestmark = pytest.mark.kernels
 
 
+def _in_threads(func, n_threads, with_index=False):
+    """``func()`` (``func(k)`` with ``with_index``) in ``n_threads`` threads at
+    once, waited for."""
+    threads = [
+        threading.Thread(target=func, args=(k,) if with_index else ())
+        for k in range(n_threads)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+
+
 def _queries_and_templates(kind, rng):
     """Queries, templates, radius, lanes, pairs: a search of each kernel."""
     if kind == "ragged":  # the one-pair kernel, two channels, a band
@@ -64,11 +77,7 @@ def test_threads_sharing_the_claims_give_the_answers_of_one_block(kind, n_thread
             claimed, lanes, buffers, idx, cost,
         )  # fmt: skip
 
-    threads = [threading.Thread(target=search) for _ in range(n_threads)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    _in_threads(search, n_threads)
     assert_array_equal(idx, want_idx[order[3:]])
     assert_array_equal(cost, want_cost[order[3:]])
     # Every block was claimed once, and each thread's last claim found none.
@@ -107,11 +116,7 @@ def test_claims_count_up_once_each_across_threads():
         for _ in range(500):
             got[k].append(K._claim_block_python(counter))
 
-    threads = [threading.Thread(target=claim, args=(k,)) for k in range(4)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    _in_threads(claim, 4, with_index=True)
     assert sorted(sum(got, [])) == list(range(2000))
     assert counter[0] == 2000
 
@@ -166,10 +171,6 @@ def test_matrix_rows_claimed_by_threads_are_those_of_one_block(upper, n_threads)
             _cdist_buffers(width, int(lengths.max())), (bounds, claimed),
         )  # fmt: skip
 
-    threads = [threading.Thread(target=search) for _ in range(n_threads)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    _in_threads(search, n_threads)
     assert_array_equal(out, want)
     assert claimed[0] == len(bounds) - 1 + n_threads
