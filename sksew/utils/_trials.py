@@ -197,6 +197,17 @@ def _check_finite(trial, index, estimator, allow_nan):
         )
 
 
+def _writeable(trial):
+    """``trial`` as a writeable C-contiguous float64 array (a copy if need be).
+
+    The kernels compile once per array type, and a read-only array
+    (memory-mapped, a pandas view, ``setflags(write=False)``) is a type of its
+    own: it would compile them again (2 s for ``dtw`` on first use).
+    """
+    trial = np.ascontiguousarray(trial, dtype=np.float64)
+    return trial if trial.flags.writeable else trial.copy()
+
+
 def _array_trials(X, padded):
     """Trials, packed values and lengths of a 3-D float64 array, at once.
 
@@ -204,9 +215,10 @@ def _array_trials(X, padded):
     (trailing frames NaN in every channel are padding); otherwise every trial
     has every frame. The trials are views of ``X`` made C-contiguous once,
     and the packed values a view of it when no trial is padded. A loop over
-    the trials took 4 us a trial (2000 trials of 24 frames: 7.9 ms).
+    the trials took 4 us a trial (2000 trials of 24 frames: 7.9 ms). A
+    read-only array is copied (:func:`_writeable`).
     """
-    X = np.ascontiguousarray(X)
+    X = _writeable(X)
     n, n_frames, d = X.shape
     # Padding ends a trial, so none is padded when no last frame is all NaN.
     if not padded or n_frames == 0 or not np.isnan(X[:, -1]).all(axis=1).any():
@@ -296,7 +308,8 @@ def check_trials(
     Returns
     -------
     trials : list of ndarray of shape (n_frames_i, n_channels)
-        C-contiguous float64 arrays, one per trial, in input order.
+        Writeable C-contiguous float64 arrays, one per trial, in input order
+        (a read-only one is copied).
     y : ndarray of shape (n_trials,)
         Only when ``y`` is given.
     form : TrialForm
@@ -329,13 +342,14 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 def _plain_trials(X):
-    """Whether ``X`` is a list (or tuple) of C-contiguous float64 2-D arrays.
+    """Whether ``X`` is a list (or tuple) of writeable C-contiguous float64
+    2-D arrays.
 
     Such a collection is already what :func:`check_trials` returns (its
     conversions would hand back the same arrays), so only the checks of the
     channels, lengths and values remain: about 0.1 us a trial instead of 1.
     Exact ``np.ndarray`` only (a masked array or another subclass takes the
-    general path).
+    general path, and so does a read-only array: see :func:`_writeable`).
     """
     if type(X) is not list and type(X) is not tuple or not X:
         return False
@@ -345,7 +359,8 @@ def _plain_trials(X):
             type(t) is not ndarray
             or t.dtype is not f8
             or t.ndim != 2
-            or not t.flags.c_contiguous
+            or not (flags := t.flags).c_contiguous
+            or not flags.writeable
         ):
             return False
     return True
@@ -512,7 +527,7 @@ def _checked_trials(
         if not finite:
             _check_finite(trial, i, estimator, allow_nan)
     if not plain:
-        trials = [np.ascontiguousarray(t, dtype=np.float64) for t in trials]
+        trials = [_writeable(t) for t in trials]
 
     n_channels = trials[0].shape[1]
     if estimator is not None:

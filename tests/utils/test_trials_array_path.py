@@ -89,3 +89,25 @@ def test_inner_nan_frames_without_padding_are_kept():
     assert [t.shape for t in trials] == [(5, 2)] * 3
     with pytest.raises(ValueError, match="Trial 1 contains NaN at frame 2"):
         check_trials(None, X, reset=True)
+
+
+@pytest.mark.parametrize("shape", [(4, 6), (4, 6, 2)])
+def test_read_only_arrays_pack_writeable(shape):
+    # The kernels take writeable arrays; a read-only one (memory-mapped, a
+    # pandas view) would make numba compile them again.
+    X = np.random.default_rng(4).normal(size=shape)
+    X.setflags(write=False)
+    trials, values, offsets = check_trials(None, X, reset=True, return_packed=True)
+    assert values.flags.writeable and not np.shares_memory(values, X)
+    assert all(t.flags.writeable for t in trials)
+    assert_array_equal(values, X.reshape(-1, shape[2] if len(shape) == 3 else 1))
+
+
+def test_a_read_only_trial_in_a_list_is_copied_alone():
+    rng = np.random.default_rng(5)
+    trials = [rng.normal(size=(n, 2)) for n in (4, 6, 5)]
+    trials[1].setflags(write=False)
+    out = check_trials(None, trials, reset=True)
+    assert out[0] is trials[0] and out[2] is trials[2]
+    assert out[1] is not trials[1] and out[1].flags.writeable
+    assert_array_equal(out[1], trials[1])
