@@ -175,19 +175,31 @@ def _block_bounds(n_rows, weights, n_workers, per_worker=4):
     return bounds
 
 
-def _run_blocks(func, n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
-    """Call ``func(row0, row1)`` on row blocks, in threads when n_jobs > 1.
+def _run_claimed(call, n_rows, weights, n_workers):
+    """``call(bounds, claimed)`` once in each of ``n_workers`` threads.
 
-    ``weights``: cost of each row, to balance the blocks (see
-    :func:`_split_rows`). The caller and the process's kept worker threads
-    each claim the next block when done with their last
-    (:func:`sksew.utils._threads.run_blocks`), so blocks of uneven cost still
-    share out. The threads are local under every joblib backend (see
-    :func:`_n_threads`): a joblib ``Parallel`` call costs milliseconds, as much
-    as a whole small search.
+    ``bounds`` (int64 starts of guided blocks of rows and the end,
+    :func:`_block_bounds`) and ``claimed`` (the int64 count of blocks taken)
+    are shared: each call is one kernel call that claims blocks until none is
+    left (the kernels' ``_claim_block``), with no Python, nor GIL, between
+    blocks. A thread that comes when every block is taken makes no call. The
+    threads are the calling one and the kept workers
+    (:func:`sksew.utils._threads.run_blocks`), local under every joblib
+    backend (see :func:`_n_threads`).
     """
-    n_workers, blocks = _split_rows(n_rows, n_jobs, weights, per_worker, n_workers)
-    return run_blocks(func, blocks, n_workers)
+    bounds = np.array(_block_bounds(n_rows, weights, n_workers), dtype=np.int64)
+    claimed = np.zeros(1, dtype=np.int64)
+
+    def _thread():
+        if claimed[0] < len(bounds) - 1:
+            call(bounds, claimed)
+
+    run_blocks(_thread, [()] * n_workers, n_workers)
+
+
+def _one_block(lo, hi):
+    """``(bounds, claimed)`` of a kernel call on rows ``lo <= i < hi`` alone."""
+    return np.array([lo, hi], dtype=np.int64), np.zeros(1, dtype=np.int64)
 
 
 # Per thread: while a probe of _nearest_probed runs, ``seconds`` sums the CPU
@@ -367,7 +379,7 @@ def _cdist_block(
     if out is None:
         out = np.zeros((hi - lo, len(yo) - 1))
     if claims is None:
-        claims = np.array([lo, hi], dtype=np.int64), np.zeros(1, dtype=np.int64)
+        claims = _one_block(lo, hi)
     return _k.cdist_block(
         xv, xo, yv, yo, *chunks, radius, frac, independent, *claims, upper,
         *buffers, out,
@@ -389,21 +401,14 @@ def _cdist_packed(xv, xo, yv, yo, radius, frac, independent, upper, n_jobs):
     width = chunks[1].shape[2] // _k.LANES
     max_n = int(np.diff(xo).max())
     out = np.zeros((n, len(yo) - 1))
-    # Each thread one kernel call, which claims blocks of rows (as in
-    # _nearest_pruned), into one output.
-    n_workers = _n_threads(n_jobs)
-    weights = _row_weights(xo, yo, upper)
-    bounds = np.array(_block_bounds(n, weights, n_workers), dtype=np.int64)
-    claimed = np.zeros(1, dtype=np.int64)
 
-    def _search():
-        if claimed[0] < len(bounds) - 1:
-            _cdist_block(
-                xv, xo, yv, yo, radius, frac, independent, 0, n, upper, chunks, out,
-                _cdist_buffers(width, max_n), (bounds, claimed),
-            )  # fmt: skip
+    def _search(bounds, claimed):  # one per thread, into one output
+        _cdist_block(
+            xv, xo, yv, yo, radius, frac, independent, 0, n, upper, chunks, out,
+            _cdist_buffers(width, max_n), (bounds, claimed),
+        )  # fmt: skip
 
-    run_blocks(_search, [()] * n_workers, n_workers)
+    _run_claimed(_search, n, _row_weights(xo, yo, upper), _n_threads(n_jobs))
     return out
 
 
@@ -742,8 +747,8 @@ def _nearest_block(
     cost = np.empty(hi - lo)
     return _nearest_kernel(
         qv, qo, tv, to, shared, radius, frac, independent, exclude,
-        np.arange(len(qo) - 1, dtype=np.int64), np.array([lo, hi], dtype=np.int64),
-        np.zeros(1, dtype=np.int64), lanes, buffers, idx, cost,
+        np.arange(len(qo) - 1, dtype=np.int64), *_one_block(lo, hi), lanes, buffers,
+        idx, cost,
     )  # fmt: skip
 
 
@@ -791,26 +796,22 @@ def _nearest_pruned(
     sorted_len = qlen[order]
     lanes = _lane_search(tv, to, independent, n_search)
     pairs = _pair_search(to, independent, n_search, qlen)
-    # Each thread makes one kernel call, which claims blocks of queries until
-    # none is left (the kernels' _claim_block): no Python, nor GIL, between
-    # blocks. A block handed out by Python cost each thread a GIL hand-off
-    # and a cold call per block (GunPoint: 1.52x on two threads, 1.76x so).
+    # Each thread makes one kernel call, which claims blocks of queries
+    # (_run_claimed). A block handed out by Python cost each thread a GIL
+    # hand-off and a cold call per block (GunPoint: 1.52x on two threads,
+    # 1.76x so).
     sizes = (len(to) - 1, tv.shape[1], max_len, int(qlen.max()))
     sorted_idx = np.empty(nq, dtype=np.int64)
     sorted_cost = np.empty(nq)
-    bounds = np.array(_block_bounds(nq, sorted_len * total_len, n_workers), np.int64)
-    claimed = np.zeros(1, dtype=np.int64)
 
-    def _search():
-        if claimed[0] >= len(bounds) - 1:
-            return  # a thread that came late: every block is taken
+    def _search(bounds, claimed):
         buffers = _nearest_buffers(*sizes, radius, frac, lanes, pairs)
         _nearest_kernel(
             qv, qo, tv, to, shared, radius, frac, independent, exclude, order,
             bounds, claimed, lanes, buffers, sorted_idx, sorted_cost,
         )  # fmt: skip
 
-    run_blocks(_search, [()] * n_workers, n_workers)
+    _run_claimed(_search, nq, sorted_len * total_len, n_workers)
     idx = np.empty(nq, dtype=np.int64)
     cost = np.empty(nq)
     idx[order] = sorted_idx
@@ -869,7 +870,8 @@ def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_job
         )  # fmt: skip
 
     weights = lengths.sum(axis=1).astype(np.float64)
-    _run_blocks(_block, len(lengths), n_jobs, weights)
+    n_workers, blocks = _split_rows(len(lengths), n_jobs, weights)
+    run_blocks(_block, blocks, n_workers)
     excluded = np.flatnonzero(exclude >= 0)
     cost[exclude[excluded], excluded] = np.inf
     idx = np.sqrt(cost).argmin(axis=0)
