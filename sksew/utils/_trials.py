@@ -228,8 +228,7 @@ def _array_trials(X, padded):
     lengths = n_frames - np.argmax(has_value[:, ::-1], axis=1)
     lengths[~has_value.any(axis=1)] = 0
     lengths = lengths.astype(np.int64)
-    if lengths.min() == n_frames:
-        return list(X), X.reshape(n * n_frames, d), lengths
+    # Some trial is padded here (its last frame is all NaN).
     stacked = X[np.arange(n_frames) < lengths[:, np.newaxis]]
     trials = [trial[:length] for trial, length in zip(X, lengths.tolist())]
     return trials, stacked, lengths
