@@ -9,6 +9,9 @@ from numpy.testing import assert_array_equal
 from sksew.metrics import _dtw
 from sksew.metrics import _dtw_kernels as K
 from sksew.metrics._dtw import (
+    _cdist_block,
+    _cdist_buffers,
+    _lane_chunks,
     _nearest_block,
     _nearest_buffers,
     _nearest_kernel,
@@ -150,8 +153,6 @@ def test_the_pruned_search_makes_one_kernel_call_per_thread(monkeypatch, kernel_
 @pytest.mark.parametrize("n_threads", [2, 3])
 def test_matrix_rows_claimed_by_threads_are_those_of_one_block(upper, n_threads):
     # cdist_block with blocks of rows claimed from one count, into one output.
-    from sksew.metrics._dtw import _cdist_block, _cdist_buffers, _lane_chunks
-
     rng = np.random.default_rng(5)
     lengths = np.sort(rng.integers(5, 30, 37))  # sorted, as upper wants
     xs = [rng.normal(size=(n, 2)).cumsum(axis=0) for n in lengths]
