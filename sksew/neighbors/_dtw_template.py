@@ -287,6 +287,15 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
         self._search_cache = _search_templates(templates)
         return self
 
+    def _check_fitted(self):
+        """:func:`~sklearn.utils.validation.check_is_fitted`, when not fitted.
+
+        A fitted estimator has `templates_`; scikit-learn's check reads the
+        estimator's tags first, which took 60 us of a call's serial time.
+        """
+        if not hasattr(self, "templates_"):
+            check_is_fitted(self)
+
     def _packed_templates(self):
         """The templates packed at fit (:func:`_search_templates`).
 
@@ -376,7 +385,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             Indices of the neighbours in `templates_`; ties go to the lower
             index.
         """
-        check_is_fitted(self)
+        self._check_fitted()
         if n_neighbors is None:
             n_neighbors = self.n_neighbors
         if (
@@ -413,7 +422,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             Weighted share of the neighbours' votes of each class, columns in
             the order of `classes_`; one-hot when ``n_neighbors=1``.
         """
-        check_is_fitted(self)
+        self._check_fitted()
         queries, window_args, packed, qpacked = self._check_queries(X)
         dist, idx = self._search(
             queries, window_args, self.n_neighbors, False, packed, qpacked
@@ -451,7 +460,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             Label of the nearest template (``n_neighbors=1``), or the class
             with the largest weighted vote among the nearest templates.
         """
-        check_is_fitted(self)
+        self._check_fitted()
         queries, window_args, packed, qpacked = self._check_queries(X)
         dist, idx = self._search(
             queries, window_args, self.n_neighbors, False, packed, qpacked
