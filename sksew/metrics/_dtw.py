@@ -6,7 +6,7 @@ import time
 from numbers import Integral, Real
 
 import numpy as np
-from joblib import cpu_count, effective_n_jobs
+from joblib import cpu_count
 from joblib.parallel import get_active_backend
 
 from sksew.metrics import _dtw_kernels as _k
@@ -111,9 +111,13 @@ def _n_threads(n_jobs):
     many threads here, so that a ``GridSearchCV`` on a cluster does not send
     each fit's query blocks back to the scheduler.
     """
-    backend, _ = get_active_backend()
+    if n_jobs == 1:
+        return 1  # under every backend
+    # One look-up of the backend (joblib.effective_n_jobs makes its own):
+    # 20-25 us each on this serial path, cold after a kernel.
+    backend, context_n_jobs = get_active_backend()
     if type(backend).__module__ == "joblib._parallel_backends":
-        return effective_n_jobs(n_jobs)
+        return backend.effective_n_jobs(context_n_jobs if n_jobs is None else n_jobs)
     if n_jobs is None:
         return 1
     return n_jobs if n_jobs > 0 else max(1, cpu_count() + 1 + n_jobs)
@@ -1030,9 +1034,12 @@ def _nearest_template(
             exclude, n_jobs,
         )  # fmt: skip
     dist = np.sqrt(cost)
-    possible = (exclude < 0) | (len(templates) > 1)
-    lost = np.flatnonzero((idx < 0) & possible)
-    if lost.size:
+    lost = None
+    # A test first: each NumPy call of this serial path costs 5-10 us, cold
+    # after a kernel, and a lost answer is rare.
+    if idx.size and idx.min() < 0:
+        lost = np.flatnonzero((idx < 0) & ((exclude < 0) | (len(templates) > 1)))
+    if lost is not None and lost.size:
         # Every cost of these queries overflowed: rescale, exactly.
         s = _pow2_scale([queries[i] for i in lost] + list(templates))
         qv, qo = pack_trials([queries[i] * s for i in lost])

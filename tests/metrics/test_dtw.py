@@ -472,6 +472,19 @@ def test_lb_envelope_bad_n_frames_raises():
         lb_envelope(np.zeros(5), n_frames=0)
 
 
+@pytest.mark.parametrize("n_jobs", [None, 1, 2, 3, -1, -2])
+@pytest.mark.parametrize(
+    "context", [{}, {"n_jobs": 3}, {"backend": "threading", "n_jobs": -1}]
+)
+def test_dtw_threads_count_as_joblib_under_its_own_backends(n_jobs, context):
+    import joblib
+
+    from sksew.metrics._dtw import _n_threads
+
+    with joblib.parallel_config(**context):
+        assert _n_threads(n_jobs) == joblib.effective_n_jobs(n_jobs)
+
+
 def test_dtw_blocks_stay_local_under_a_foreign_joblib_backend():
     # Under dask's or ray's context the folds are the tasks; the millisecond
     # DTW blocks run in local threads instead of going back to the scheduler.
