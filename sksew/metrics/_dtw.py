@@ -877,7 +877,8 @@ def _nearest_by_matrix(qv, qo, tv, to, radius, frac, independent, exclude, n_job
     n_workers, blocks = _split_rows(len(lengths), n_jobs, weights)
     run_blocks(_block, blocks, n_workers)
     excluded = np.flatnonzero(exclude >= 0)
-    cost[exclude[excluded], excluded] = np.inf
+    if excluded.size:
+        cost[exclude[excluded], excluded] = np.inf
     idx = np.sqrt(cost).argmin(axis=0)
     best = cost[idx, np.arange(nq)]
     idx[np.isinf(best)] = -1

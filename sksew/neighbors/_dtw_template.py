@@ -256,7 +256,7 @@ class DTWNearestTemplate(ClassifierMixin, BaseEstimator):
             self, X, y, reset=True, return_packed=True
         )
         check_class_targets(y)
-        _window_args(self.window, max(t.shape[0] for t in trials))
+        _window_args(self.window, int(np.diff(trials_packed[1]).max()))
         self.classes_, labels = np.unique(y, return_inverse=True)
         if self.templates == "all":
             self.templates_ = trials
