@@ -57,6 +57,9 @@ More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threa
   kept thread pool (``kernel pair``: what two cores give the compiled part);
   with ``--alone``, ``n_jobs=1`` and ``n_jobs=2`` of one method take turns with
   each other only, the pruned 1-NN timing ``predict`` on estimators fitted once.
+  ``speed-up`` is the ratio of the median times, ``min`` that of the smallest
+  ones (the host's other jobs only add time: the smallest is the time on idle
+  cores);
 
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
@@ -272,8 +275,13 @@ def _dtai_matrix(test, train, window=None):
     return np.asarray(D)[: len(test), len(test) :]
 
 
-def _median_times(funcs, repeats, cpu=False, warm=False):
+def _median_times(funcs, repeats, cpu=False, warm=False, lowest=False):
     """Median time of each function, taking turns (one warm-up call each).
+
+    With ``lowest`` (and not ``cpu``), also the smallest wall time of each,
+    as a third item: the host's other jobs only ever add time, so the
+    smallest of the rounds is the time on idle cores, which for a threaded
+    call the CPU time cannot give.
 
     With ``cpu``, also the median and the smallest process CPU times
     (``time.process_time``), as a third and a fourth item: for one-thread
@@ -301,6 +309,8 @@ def _median_times(funcs, repeats, cpu=False, warm=False):
     if cpu:
         median = {n: statistics.median(t) for n, t in cpus.items()}
         return wall, outs, median, {n: min(t) for n, t in cpus.items()}
+    if lowest:
+        return wall, outs, {n: min(t) for n, t in times.items()}
     return wall, outs
 
 
@@ -622,7 +632,7 @@ def threads_table(names, repeats, alone=False):
 
     print(
         f"{'dataset':<17} {'method':<20} {'n_jobs=1':>9} {'n_jobs=2':>9} "
-        f"{'speed-up':>8} {'pair':>6} {'kernel pair':>11} "
+        f"{'speed-up':>8} {'min':>5} {'pair':>6} {'kernel pair':>11} "
         f"{'dtai 1-NN / n_jobs=1':>21}"
     )
     for name in names:
@@ -646,14 +656,15 @@ def threads_table(names, repeats, alone=False):
                 "nn1": lambda: one.predict(test),
                 "nn2": lambda: two.predict(test),
             }
-            t, out = {}, {}
+            t, out, low = {}, {}, {}
             for group in (("nn1", "nn2"), ("cd1", "cd2"), ("dtai",)):
                 group = {k: predict[k] if k in predict else funcs[k] for k in group}
-                times, outs = _median_times(group, repeats)
+                times, outs, lows = _median_times(group, repeats, lowest=True)
                 t.update(times)
                 out.update(outs)
+                low.update(lows)
         else:
-            t, out = _median_times(funcs, repeats)
+            t, out, low = _median_times(funcs, repeats, lowest=True)
         assert np.array_equal(out["nn1"], out["nn2"])
         assert np.array_equal(out["cd1"], out["cd2"])
         kernel_pair = _kernel_pair(train, test, repeats)
@@ -662,7 +673,8 @@ def threads_table(names, repeats, alone=False):
             kp = f"{kernel_pair:>11.2f}" if k == "nn" else f"{'':>11}"
             print(
                 f"{name:<17} {label:<20} {t[k + '1']:>9.4f} {t[k + '2']:>9.4f} "
-                f"{t[k + '1'] / t[k + '2']:>8.2f} {pair:>6.2f} {kp} "
+                f"{t[k + '1'] / t[k + '2']:>8.2f} {low[k + '1'] / low[k + '2']:>5.2f} "
+                f"{pair:>6.2f} {kp} "
                 f"{t['dtai'] / t[k + '1']:>21.1f}",
                 flush=True,
             )
