@@ -359,8 +359,9 @@ def test_bad_window_parameter_raises():
         DTWNearestTemplate(window=1.5).fit([np.zeros(4), np.ones(4)], [0, 1])
 
 
-def test_predict_before_fit_raises():
+@pytest.mark.parametrize("method", ["predict", "predict_proba", "kneighbors"])
+def test_methods_before_fit_raise_scikit_learns_error(method):
     from sklearn.exceptions import NotFittedError
 
-    with pytest.raises(NotFittedError):
-        DTWNearestTemplate().predict([np.zeros(4)])
+    with pytest.raises(NotFittedError, match="DTWNearestTemplate instance is not fit"):
+        getattr(DTWNearestTemplate(), method)([np.zeros(4)])
