@@ -511,23 +511,17 @@ def _value_bins(tv):
     if not (np.isfinite(scale) and scale > 0):
         n_bins, scale = 1, 0.0
 
-    def rule(v):
-        with np.errstate(all="ignore"):
-            pos = np.floor((v - lo) * scale)
-        return np.clip(np.nan_to_num(pos), 0, n_bins - 1).astype(np.int64)
-
-    # The rule is monotone: the sorted values' bins ascend.
-    ascending = np.sort(x)
-    sorted_bins = rule(ascending)
-    keys = np.arange(n_bins)
-    first = np.searchsorted(sorted_bins, keys, side="left")
-    stop = np.searchsorted(sorted_bins, keys, side="right")
-    held = stop > first
+    with np.errstate(all="ignore"):
+        pos = np.floor((x - lo) * scale)
+    tbin = np.clip(np.nan_to_num(pos), 0, n_bins - 1).astype(np.int64)
+    # Each bin's smallest and largest value, unbuffered (half the time of
+    # sorting the values and searching the bins' ends: 41 against 81 us for
+    # ItalyPowerDemand's 1608 frames).
     bin_lo = np.full(n_bins, np.inf)
     bin_hi = np.full(n_bins, -np.inf)
-    bin_lo[held] = ascending[first[held]]
-    bin_hi[held] = ascending[stop[held] - 1]
-    return rule(x), np.array([lo, scale]), bin_lo, bin_hi
+    np.minimum.at(bin_lo, tbin, x)
+    np.maximum.at(bin_hi, tbin, x)
+    return tbin, np.array([lo, scale]), bin_lo, bin_hi
 
 
 def _template_arrays(tv, to, bins=None):

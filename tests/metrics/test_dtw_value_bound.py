@@ -72,6 +72,17 @@ def test_value_bins_hold_their_values_and_ascend(kind):
         assert len(bin_lo) == 1
 
 
+@pytest.mark.parametrize("kind", list(TEMPLATE_SETS))
+def test_each_value_bin_spans_its_smallest_and_largest_value(kind):
+    x, (tbin, _, bin_lo, bin_hi) = binned(kind, np.random.default_rng(3))
+    for b in range(len(bin_lo)):
+        held = x[tbin == b]
+        if held.size:
+            assert (bin_lo[b], bin_hi[b]) == (held.min(), held.max())
+        else:
+            assert (bin_lo[b], bin_hi[b]) == (np.inf, -np.inf)
+
+
 def test_value_bins_of_several_channels_are_empty():
     tv, _ = pack_trials([np.ones((5, 2))])
     tbin, grid, bin_lo, bin_hi = _value_bins(tv)
