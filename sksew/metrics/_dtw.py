@@ -123,17 +123,15 @@ def _n_threads(n_jobs):
     return n_jobs if n_jobs > 0 else max(1, cpu_count() + 1 + n_jobs)
 
 
-def _split_rows(n_rows, n_jobs, weights=None, per_worker=4, n_workers=None):
-    """Row blocks for ``n_jobs`` workers (about ``per_worker`` each).
+def _split_rows(n_rows, n_jobs, weights=None):
+    """Row blocks for ``n_jobs`` workers (about 4 each).
 
     Without ``weights``, blocks of equal numbers of rows. With ``weights``
     (the expected cost of each row), guided blocks (:func:`_block_bounds`).
-    ``n_workers``: the caller's ``_n_threads(n_jobs)``, when it has it.
     Returns ``(n_workers, [(row0, row1), ...])``.
     """
-    if n_workers is None:
-        n_workers = _n_threads(n_jobs)
-    bounds = _block_bounds(n_rows, weights, n_workers, per_worker)
+    n_workers = _n_threads(n_jobs)
+    bounds = _block_bounds(n_rows, weights, n_workers)
     return n_workers, list(zip(bounds[:-1], bounds[1:]))
 
 
