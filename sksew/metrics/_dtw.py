@@ -135,7 +135,7 @@ def _split_rows(n_rows, n_jobs, weights=None):
     return n_workers, list(zip(bounds[:-1], bounds[1:]))
 
 
-def _block_bounds(n_rows, weights, n_workers, per_worker=4):
+def _block_bounds(n_rows, weights, n_workers, per_worker=4, claimed=False):
     """The blocks' first rows and the end, a list of ints (``[0]`` for none).
 
     One block for one worker. Without ``weights``, about ``per_worker``
@@ -145,7 +145,9 @@ def _block_bounds(n_rows, weights, n_workers, per_worker=4):
     that the first blocks are large (little overhead) and the last ones small:
     each block goes to the first idle thread, and small last blocks leave
     little idle time when the true costs (those of a pruned search) differ
-    from the expected ones.
+    from the expected ones. With ``claimed`` (blocks claimed inside a kernel,
+    :func:`_run_claimed`, where a block costs one atomic add), down to one
+    row's mean cost: the last blocks are single rows.
     """
     if n_rows <= 0:
         return [0]
@@ -159,9 +161,12 @@ def _block_bounds(n_rows, weights, n_workers, per_worker=4):
     if not total > 0.0:
         bounds = np.linspace(0, n_rows, n_blocks + 1).round().astype(np.int64)
         return sorted(set(bounds.tolist()))
-    # The blocks' ends in cost, in Python floats and ints (a few dozen): NumPy
+    # The blocks' ends in cost, in Python floats and ints (dozens): NumPy
     # calls cost 5-50 us each here, their Python cold after a kernel.
-    smallest = total / (4 * per_worker * n_workers)
+    if claimed:
+        smallest = total / n_rows
+    else:
+        smallest = total / (4 * per_worker * n_workers)
     targets = []
     done = 0.0
     while done < total * (1.0 - 1e-9):  # not one more block for a rounding
@@ -189,7 +194,8 @@ def _run_claimed(call, n_rows, weights, n_workers):
     (:func:`sksew.utils._threads.run_blocks`), local under every joblib
     backend (see :func:`_n_threads`).
     """
-    bounds = np.array(_block_bounds(n_rows, weights, n_workers), dtype=np.int64)
+    bounds = _block_bounds(n_rows, weights, n_workers, claimed=True)
+    bounds = np.array(bounds, dtype=np.int64)
     claimed = np.zeros(1, dtype=np.int64)
 
     def _thread():

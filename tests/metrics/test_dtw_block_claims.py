@@ -175,3 +175,26 @@ def test_matrix_rows_claimed_by_threads_are_those_of_one_block(upper, n_threads)
     _in_threads(search, n_threads)
     assert_array_equal(out, want)
     assert claimed[0] == len(bounds) - 1 + n_threads
+
+
+@pytest.mark.parametrize("n_rows", [1, 2, 40, 150, 1029])
+@pytest.mark.parametrize("uniform", [True, False])
+def test_claimed_blocks_are_guided_down_to_about_one_row(n_rows, uniform):
+    # A claim costs one atomic add, so the last blocks cost about one row
+    # each: the threads finish within about one row's time of each other.
+    rng = np.random.default_rng(n_rows)
+    weights = np.ones(n_rows) if uniform else rng.uniform(1.0, 3.0, n_rows)
+    bounds = _dtw._block_bounds(n_rows, weights, 2, claimed=True)
+    sizes = np.diff(bounds)
+    assert bounds[0] == 0 and bounds[-1] == n_rows and (sizes > 0).all()
+    if n_rows >= 40:
+        last = [weights[lo:hi].sum() for lo, hi in zip(bounds[-4:-1], bounds[-3:])]
+        assert max(last) <= weights.mean() + weights.max()
+        if uniform:
+            assert (sizes[-3:] == 1).all()
+        # Large first: a quarter of the cost per thread, no more.
+        first = weights[: bounds[1]].sum()
+        assert weights.sum() / 8 <= first <= weights.sum() / 8 + weights.max()
+        # Python-dispatched blocks stop coarser.
+        assert len(_dtw._block_bounds(n_rows, weights, 2)) < len(bounds)
+    assert _dtw._block_bounds(n_rows, weights, 1, claimed=True) == [0, n_rows]
