@@ -124,7 +124,7 @@ def _n_threads(n_jobs):
 
 
 def _split_rows(n_rows, n_jobs, weights=None):
-    """Row blocks for ``n_jobs`` workers (about 4 each).
+    """Row blocks for ``n_jobs`` workers (about ``_BLOCKS_PER_WORKER`` each).
 
     Without ``weights``, blocks of equal numbers of rows. With ``weights``
     (the expected cost of each row), guided blocks (:func:`_block_bounds`).
@@ -135,25 +135,30 @@ def _split_rows(n_rows, n_jobs, weights=None):
     return n_workers, list(zip(bounds[:-1], bounds[1:]))
 
 
-def _block_bounds(n_rows, weights, n_workers, per_worker=4, claimed=False):
+# Blocks per worker: without weights, about this many of equal size; the
+# guided blocks handed out from Python go down to 1 / (4 * this) of a share.
+_BLOCKS_PER_WORKER = 4
+
+
+def _block_bounds(n_rows, weights, n_workers, claimed=False):
     """The blocks' first rows and the end, a list of ints (``[0]`` for none).
 
-    One block for one worker. Without ``weights``, about ``per_worker``
-    blocks of equal numbers of rows per worker. With ``weights`` (the expected
-    cost of each row), guided blocks: each takes a quarter of the remaining
-    cost per worker, down to ``1 / (4 * per_worker)`` of a worker's share, so
-    that the first blocks are large (little overhead) and the last ones small:
-    each block goes to the first idle thread, and small last blocks leave
-    little idle time when the true costs (those of a pruned search) differ
-    from the expected ones. With ``claimed`` (blocks claimed inside a kernel,
-    :func:`_run_claimed`, where a block costs one atomic add), down to one
-    row's mean cost: the last blocks are single rows.
+    One block for one worker. Without ``weights``, about
+    ``_BLOCKS_PER_WORKER`` blocks of equal numbers of rows per worker. With
+    ``weights`` (the expected cost of each row), guided blocks: each takes a
+    quarter of the remaining cost per worker, down to a sixteenth of a
+    worker's share, so that the first blocks are large (little overhead) and
+    the last ones small: each block goes to the first idle thread, and small
+    last blocks leave little idle time when the true costs (those of a pruned
+    search) differ from the expected ones. With ``claimed`` (blocks claimed
+    inside a kernel, :func:`_run_claimed`, where a block costs one atomic
+    add), down to one row's mean cost: the last blocks are single rows.
     """
     if n_rows <= 0:
         return [0]
     if n_workers == 1:
         return [0, n_rows]
-    n_blocks = min(n_rows, per_worker * n_workers)
+    n_blocks = min(n_rows, _BLOCKS_PER_WORKER * n_workers)
     total = 0.0
     if weights is not None and n_blocks > 1:
         cum = np.cumsum(weights, dtype=np.float64)
@@ -166,7 +171,7 @@ def _block_bounds(n_rows, weights, n_workers, per_worker=4, claimed=False):
     if claimed:
         smallest = total / n_rows
     else:
-        smallest = total / (4 * per_worker * n_workers)
+        smallest = total / (4 * _BLOCKS_PER_WORKER * n_workers)
     targets = []
     done = 0.0
     while done < total * (1.0 - 1e-9):  # not one more block for a rounding
@@ -1033,12 +1038,12 @@ def _nearest_template(
             exclude, n_jobs,
         )  # fmt: skip
     dist = np.sqrt(cost)
-    lost = None
     # A test first: each NumPy call of this serial path costs 5-10 us, cold
     # after a kernel, and a lost answer is rare.
+    lost = idx[:0]
     if idx.size and idx.min() < 0:
         lost = np.flatnonzero((idx < 0) & ((exclude < 0) | (len(templates) > 1)))
-    if lost is not None and lost.size:
+    if lost.size:
         # Every cost of these queries overflowed: rescale, exactly.
         s = _pow2_scale([queries[i] for i in lost] + list(templates))
         qv, qo = pack_trials([queries[i] * s for i in lost])
