@@ -349,6 +349,10 @@ def _plain_trials(X):
     channels, lengths and values remain: about 0.1 us a trial instead of 1.
     Exact ``np.ndarray`` only (a masked array or another subclass takes the
     general path, and so does a read-only array: see :func:`_writeable`).
+    The dtype is compared by identity first (NumPy's own float64), then by
+    value: an array unpickled (``pickle``, ``joblib.load``) has a float64
+    dtype of its own, and took the general path (1029 trials of 24 frames:
+    4.4 ms, against 1.0-1.6 ms).
     """
     if type(X) is not list and type(X) is not tuple or not X:
         return False
@@ -356,7 +360,7 @@ def _plain_trials(X):
     for t in X:
         if (
             type(t) is not ndarray
-            or t.dtype is not f8
+            or (t.dtype is not f8 and t.dtype != f8)
             or t.ndim != 2
             or not (flags := t.flags).c_contiguous
             or not flags.writeable

@@ -1,9 +1,13 @@
 """check_trials' path for lists of C-contiguous float64 arrays behaves as the rest."""
 
+import io
+import pickle
+
+import joblib
 import numpy as np
 import pytest
 
-from sksew.utils._trials import check_trials, pack_trials
+from sksew.utils._trials import _plain_trials, check_trials, pack_trials
 
 
 def _both(trials, **kwargs):
@@ -32,6 +36,26 @@ def test_plain_arrays_come_back_as_they_are():
     out = check_trials(None, odd, reset=True)
     assert out[0] is trials[0] and out[1].flags.c_contiguous
     assert out[2].dtype == np.float64
+
+
+def test_unpickled_arrays_take_the_plain_path():
+    # An unpickled array's float64 dtype is not NumPy's own object; equal to
+    # it, it is as plain (the general path cost 4 us a trial more).
+    trials = [np.zeros((3, 2)), np.ones((4, 2))]
+    buffer = io.BytesIO()
+    joblib.dump(trials, buffer)
+    buffer.seek(0)
+    for loaded in (pickle.loads(pickle.dumps(trials)), joblib.load(buffer)):
+        assert loaded[0].dtype is not np.dtype(np.float64)
+        assert _plain_trials(loaded)
+        out = check_trials(None, loaded, reset=True)
+        assert all(a is b for a, b in zip(out, loaded, strict=True))
+    # Float64 of the other byte order is not plain: it comes back native.
+    swapped = [t.astype(">f8") for t in trials]
+    assert not _plain_trials(swapped)
+    out = check_trials(None, swapped, reset=True)
+    assert all(t.dtype == np.float64 and t.dtype.isnative for t in out)
+    np.testing.assert_array_equal(out[1], trials[1])
 
 
 @pytest.mark.parametrize(
