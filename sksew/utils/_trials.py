@@ -341,8 +341,8 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 def _plain_trials(X):
-    """Whether ``X`` is a list (or tuple) of writeable C-contiguous float64
-    2-D arrays.
+    """Whether ``X`` is a list (a tuple, a :class:`~sksew.io.Trials`) of
+    writeable C-contiguous float64 2-D arrays.
 
     Such a collection is already what :func:`check_trials` returns (its
     conversions would hand back the same arrays), so only the checks of the
@@ -354,7 +354,7 @@ def _plain_trials(X):
     dtype of its own, and took the general path (1029 trials of 24 frames:
     4.4 ms, against 1.0-1.6 ms).
     """
-    if type(X) is not list and type(X) is not tuple or not X:
+    if type(X) not in (list, tuple, Trials) or not X:
         return False
     ndarray, f8 = np.ndarray, _FLOAT64
     for t in X:
@@ -375,13 +375,17 @@ def _check_trials(
 ):  # fmt: skip
     name = _name(estimator)
     if _plain_trials(X):
-        # Kind "list", every conversion the identity (see _plain_trials).
+        # Kind "list", every conversion the identity (see _plain_trials). A
+        # Trials (what sksew.io.to_trials returns) took the general path
+        # (1000 trials of 24 frames, 3 channels: 4.3 ms, now 1.5-1.8 ms).
         _forget_features(estimator, reset)
+        source = X if type(X) is Trials else None
+        form = TrialForm("list", fs=carried_rate(source), source=source)
         return _checked_trials(
             estimator,
             list(X),
             y,
-            TrialForm("list"),
+            form,
             reset,
             allow_nan,
             min_frames,

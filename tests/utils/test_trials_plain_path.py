@@ -7,6 +7,7 @@ import joblib
 import numpy as np
 import pytest
 
+from sksew.io import Trials
 from sksew.utils._trials import _plain_trials, check_trials, pack_trials
 
 
@@ -56,6 +57,20 @@ def test_unpickled_arrays_take_the_plain_path():
     out = check_trials(None, swapped, reset=True)
     assert all(t.dtype == np.float64 and t.dtype.isnative for t in out)
     np.testing.assert_array_equal(out[1], trials[1])
+
+
+def test_trials_of_plain_arrays_take_the_plain_path_and_keep_their_origin():
+    rng = np.random.default_rng(3)
+    arrays = [rng.normal(size=(n, 2)) for n in (3, 5)]
+    plain = Trials(arrays, fs=120.0)
+    general = Trials(_general(arrays), fs=120.0)
+    assert _plain_trials(plain) and not _plain_trials(general)
+    for X in (plain, general):
+        out, form = check_trials(None, X, reset=True, return_form=True)
+        assert type(out) is list and (out[0] is arrays[0]) == (X is plain)
+        assert form.kind == "list" and form.fs == 120.0 and form.source is X
+        for a, b in zip(out, arrays, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize(
