@@ -346,7 +346,9 @@ def _plain_trials(X):
 
     Such a collection is already what :func:`check_trials` returns (its
     conversions would hand back the same arrays), so only the checks of the
-    channels, lengths and values remain: about 0.1 us a trial instead of 1.
+    channels, lengths and values remain (1000 trials of 24 frames and 3
+    channels: 1.5-1.9 ms for all of :func:`check_trials`, 4.3 ms the general
+    way).
     Exact ``np.ndarray`` only (a masked array or another subclass takes the
     general path, and so does a read-only array: see :func:`_writeable`).
     The dtype is compared by identity first (NumPy's own float64), then by
@@ -375,9 +377,8 @@ def _check_trials(
 ):  # fmt: skip
     name = _name(estimator)
     if _plain_trials(X):
-        # Kind "list", every conversion the identity (see _plain_trials). A
-        # Trials (what sksew.io.to_trials returns) took the general path
-        # (1000 trials of 24 frames, 3 channels: 4.3 ms, now 1.5-1.8 ms).
+        # Kind "list", every conversion the identity (see _plain_trials); a
+        # Trials (what sksew.io.to_trials returns) keeps its rate and origin.
         _forget_features(estimator, reset)
         source = X if type(X) is Trials else None
         form = TrialForm("list", fs=carried_rate(source), source=source)
