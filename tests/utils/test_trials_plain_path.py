@@ -41,7 +41,7 @@ def test_plain_arrays_come_back_as_they_are():
 
 def test_unpickled_arrays_take_the_plain_path():
     # An unpickled array's float64 dtype is not NumPy's own object; equal to
-    # it, it is as plain (the general path cost 4 us a trial more).
+    # it, it is as plain (the general path cost about 3 us a trial more).
     trials = [np.zeros((3, 2)), np.ones((4, 2))]
     buffer = io.BytesIO()
     joblib.dump(trials, buffer)
