@@ -680,6 +680,10 @@ def threads_table(names, repeats, alone=False):
             )
 
 
+# The kernels of the pruned 1-NN (one call per thread of a search).
+PRUNED_KERNELS = ("nearest_template", "nearest_template_lanes")
+
+
 def _recorded_calls(func, kernel_names):
     """Call ``func()`` with the DTW kernels ``kernel_names`` timed per call.
 
@@ -740,15 +744,16 @@ def balance_table(names, repeats):
         f"{'dataset':<17} {'kernel 1/2 threads (ms)':>23} {'ratio':>6} "
         f"{'serial (ms)':>11} {'late start':>10} {'end gap':>8} {'predicted':>9}"
     )
-    kernels = ("nearest_template", "nearest_template_lanes")
     for name in names:
         (train, y_train), (test, _) = load(name)
         one = DTWNearestTemplate(n_jobs=1).fit(train, y_train)
         two = DTWNearestTemplate(n_jobs=2).fit(train, y_train)
         rows = []
         for _ in range(repeats + 1):
-            cpu1, _, calls1 = _recorded_calls(lambda: one.predict(test), kernels)
-            _, wall2, calls2 = _recorded_calls(lambda: two.predict(test), kernels)
+            cpu1, _, calls1 = _recorded_calls(lambda: one.predict(test), PRUNED_KERNELS)
+            _, wall2, calls2 = _recorded_calls(
+                lambda: two.predict(test), PRUNED_KERNELS
+            )
             k1 = sum(c for _, c, _, _ in calls1)
             k2 = sum(c for _, c, _, _ in calls2)
             starts = sorted(w0 for _, _, w0, _ in calls2)

@@ -35,31 +35,16 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import threading
 
-from bench_dtw import MATRIX_DATASETS, load
-
-KERNELS = ("nearest_template", "nearest_template_lanes")
+from bench_dtw import MATRIX_DATASETS, PRUNED_KERNELS, _recorded_calls, load
 
 
 def _count_predicts(data_path, n_jobs, repeats):
     """In the counted process: fit, predict once, then count ``repeats`` predicts."""
     with open(data_path, "rb") as f:
         (train, y_train), (test, _) = pickle.load(f)
-    from sksew.metrics import _dtw_kernels
     from sksew.neighbors import DTWNearestTemplate
 
-    threads = set()
-
-    def noted(kernel):
-        def run(*args):
-            threads.add(threading.get_ident())
-            return kernel(*args)
-
-        return run
-
-    for name in KERNELS:
-        setattr(_dtw_kernels, name, noted(getattr(_dtw_kernels, name)))
     clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
     clf.predict(test)
 
@@ -70,12 +55,16 @@ def _count_predicts(data_path, n_jobs, repeats):
             stdout=subprocess.DEVNULL,
         )
 
-    threads.clear()
-    instrument("on")
-    for _ in range(repeats):
-        clf.predict(test)
-    instrument("off")
-    print(json.dumps({"threads": len(threads)}))
+    def counted():
+        instrument("on")
+        for _ in range(repeats):
+            clf.predict(test)
+        instrument("off")
+
+    # The kernel calls timed and noted by thread (a few hundred instructions
+    # a call, counted too).
+    _, _, calls = _recorded_calls(counted, PRUNED_KERNELS)
+    print(json.dumps({"threads": len({thread for thread, *_ in calls})}))
 
 
 def _counted(data_path, n_jobs, repeats, out_dir):
