@@ -59,7 +59,12 @@ More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threa
   each other only, the pruned 1-NN timing ``predict`` on estimators fitted once.
   ``speed-up`` is the ratio of the median times, ``min`` that of the smallest
   ones (the host's other jobs only add time: the smallest is the time on idle
-  cores);
+  cores), ``paired`` the median of each round's ratio (the two calls of a
+  round run one after the other, in alternate order with ``--alone``, so a
+  host whose speed drifts over seconds moves both alike). Above the table and
+  below it, ``host_cores.py``'s probe says whether the two CPUs are two cores
+  or one core's two hyperthreads, on which no DTW search runs 2x faster on
+  two threads;
 
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
@@ -275,13 +280,20 @@ def _dtai_matrix(test, train, window=None):
     return np.asarray(D)[: len(test), len(test) :]
 
 
-def _median_times(funcs, repeats, cpu=False, warm=False, lowest=False):
+def _median_times(
+    funcs, repeats, cpu=False, warm=False, lowest=False, rounds=None, alternate=False
+):
     """Median time of each function, taking turns (one warm-up call each).
 
     With ``lowest`` (and not ``cpu``), also the smallest wall time of each,
     as a third item: the host's other jobs only ever add time, so the
     smallest of the rounds is the time on idle cores, which for a threaded
     call the CPU time cannot give.
+
+    ``rounds``: a dict that receives each function's wall time of every
+    round (a list per name), for ratios within a round. With ``alternate``,
+    every other round takes the functions in reverse order, so that none is
+    always the first after the other's call.
 
     With ``cpu``, also the median and the smallest process CPU times
     (``time.process_time``), as a third and a fourth item: for one-thread
@@ -297,14 +309,18 @@ def _median_times(funcs, repeats, cpu=False, warm=False, lowest=False):
     outs = {name: f() for name, f in funcs.items()}
     times = {name: [] for name in funcs}
     cpus = {name: [] for name in funcs}
-    for _ in range(repeats):
-        for name, f in funcs.items():
+    for r in range(repeats):
+        names = list(funcs)
+        for name in names[::-1] if alternate and r % 2 else names:
+            f = funcs[name]
             if warm:
                 f()
             t0, c0 = time.perf_counter(), time.process_time()
             f()
             times[name].append(time.perf_counter() - t0)
             cpus[name].append(time.process_time() - c0)
+    if rounds is not None:
+        rounds.update(times)
     wall = {n: statistics.median(t) for n, t in times.items()}
     if cpu:
         median = {n: statistics.median(t) for n, t in cpus.items()}
@@ -627,16 +643,21 @@ def threads_table(names, repeats, alone=False):
     the pruned 1-NN times ``predict`` on estimators fitted once: the speed-up
     of the call itself, on caches the other method has not just filled.
     """
+    from host_cores import probe, summary
+
     from sksew.metrics import cdist_dtw
     from sksew.neighbors import DTWNearestTemplate
 
+    # Whether the two CPUs are two cores, before the table and after it.
+    print("\n".join(summary(probe())), flush=True)
     print(
         f"{'dataset':<17} {'method':<20} {'n_jobs=1':>9} {'n_jobs=2':>9} "
-        f"{'speed-up':>8} {'min':>5} {'pair':>6} {'kernel pair':>11} "
+        f"{'speed-up':>8} {'min':>5} {'paired':>6} {'pair':>6} {'kernel pair':>11} "
         f"{'dtai 1-NN / n_jobs=1':>21}"
     )
     for name in names:
         (train, y_train), (test, _) = load(name)
+        rounds = {}
 
         def nn(n_jobs):
             clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
@@ -659,25 +680,31 @@ def threads_table(names, repeats, alone=False):
             t, out, low = {}, {}, {}
             for group in (("nn1", "nn2"), ("cd1", "cd2"), ("dtai",)):
                 group = {k: predict[k] if k in predict else funcs[k] for k in group}
-                times, outs, lows = _median_times(group, repeats, lowest=True)
+                times, outs, lows = _median_times(
+                    group, repeats, lowest=True, rounds=rounds, alternate=True
+                )
                 t.update(times)
                 out.update(outs)
                 low.update(lows)
         else:
-            t, out, low = _median_times(funcs, repeats, lowest=True)
+            t, out, low = _median_times(funcs, repeats, lowest=True, rounds=rounds)
         assert np.array_equal(out["nn1"], out["nn2"])
         assert np.array_equal(out["cd1"], out["cd2"])
         kernel_pair = _kernel_pair(train, test, repeats)
         for label, k in (("DTWNearestTemplate", "nn"), ("cdist_dtw", "cd")):
             pair = _pair_throughput(funcs[k + "1"], repeats)
             kp = f"{kernel_pair:>11.2f}" if k == "nn" else f"{'':>11}"
+            paired = statistics.median(
+                a / b for a, b in zip(rounds[k + "1"], rounds[k + "2"])
+            )
             print(
                 f"{name:<17} {label:<20} {t[k + '1']:>9.4f} {t[k + '2']:>9.4f} "
                 f"{t[k + '1'] / t[k + '2']:>8.2f} {low[k + '1'] / low[k + '2']:>5.2f} "
-                f"{pair:>6.2f} {kp} "
+                f"{paired:>6.2f} {pair:>6.2f} {kp} "
                 f"{t['dtai'] / t[k + '1']:>21.1f}",
                 flush=True,
             )
+    print("\n".join(summary(probe())), flush=True)
 
 
 # The kernels of the pruned 1-NN (one call per thread of a search).
