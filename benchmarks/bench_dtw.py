@@ -64,7 +64,9 @@ More sections (``--section nn`` / ``few`` / ``crossover`` / ``matrix`` / ``threa
   host whose speed drifts over seconds moves both alike). Above the table and
   below it, ``host_cores.py``'s probe says whether the two CPUs are two cores
   or one core's two hyperthreads, on which no DTW search runs 2x faster on
-  two threads;
+  two threads, and ``host`` gives its slow-down just before and after each
+  dataset (``--wait-for-cores SECONDS``: each dataset waits until it reads
+  two cores);
 
 Run by hand (the data ship with aeon; the peers are the ``bench`` extra)::
 
@@ -635,15 +637,21 @@ def _kernel_pair(train, test, repeats):
     return 2 * statistics.median(one) / statistics.median(pair)
 
 
-def threads_table(names, repeats, alone=False):
+def threads_table(names, repeats, alone=False, wait=None):
     """n_jobs=1 against n_jobs=2: pruned 1-NN and cdist_dtw, and two at once.
 
     With ``alone``, ``n_jobs=1`` and ``n_jobs=2`` of one method take turns
     with each other only (the other method and dtaidistance timed apart), and
     the pruned 1-NN times ``predict`` on estimators fitted once: the speed-up
     of the call itself, on caches the other method has not just filled.
+
+    Each dataset's rows end with ``host``: the slow-down of
+    ``host_cores.py``'s DTW-like loop on both CPUs at once, just before the
+    dataset's timings and just after (about 1 on two cores, near 2 on one
+    core's two hyperthreads). With ``wait`` (seconds), each dataset first
+    waits, for up to that long, until the probe reads two cores.
     """
-    from host_cores import probe, summary
+    from host_cores import probe, summary, wait_for_cores
 
     from sksew.metrics import cdist_dtw
     from sksew.neighbors import DTWNearestTemplate
@@ -653,11 +661,16 @@ def threads_table(names, repeats, alone=False):
     print(
         f"{'dataset':<17} {'method':<20} {'n_jobs=1':>9} {'n_jobs=2':>9} "
         f"{'speed-up':>8} {'min':>5} {'paired':>6} {'pair':>6} {'kernel pair':>11} "
-        f"{'dtai 1-NN / n_jobs=1':>21}"
+        f"{'dtai 1-NN / n_jobs=1':>21} {'host':>9}"
     )
     for name in names:
         (train, y_train), (test, _) = load(name)
         rounds = {}
+        if wait:
+            before, waited = wait_for_cores(wait)
+            print(f"# {name}: waited {waited:.0f} s for two cores", flush=True)
+        else:
+            before = probe(20)["DTW-like loop"][3]
 
         def nn(n_jobs):
             clf = DTWNearestTemplate(n_jobs=n_jobs).fit(train, y_train)
@@ -691,6 +704,7 @@ def threads_table(names, repeats, alone=False):
         assert np.array_equal(out["nn1"], out["nn2"])
         assert np.array_equal(out["cd1"], out["cd2"])
         kernel_pair = _kernel_pair(train, test, repeats)
+        host = f"{before:.2f}/{probe(20)['DTW-like loop'][3]:.2f}"
         for label, k in (("DTWNearestTemplate", "nn"), ("cdist_dtw", "cd")):
             pair = _pair_throughput(funcs[k + "1"], repeats)
             kp = f"{kernel_pair:>11.2f}" if k == "nn" else f"{'':>11}"
@@ -701,7 +715,7 @@ def threads_table(names, repeats, alone=False):
                 f"{name:<17} {label:<20} {t[k + '1']:>9.4f} {t[k + '2']:>9.4f} "
                 f"{t[k + '1'] / t[k + '2']:>8.2f} {low[k + '1'] / low[k + '2']:>5.2f} "
                 f"{paired:>6.2f} {pair:>6.2f} {kp} "
-                f"{t['dtai'] / t[k + '1']:>21.1f}",
+                f"{t['dtai'] / t[k + '1']:>21.1f} {host:>9}",
                 flush=True,
             )
     print("\n".join(summary(probe())), flush=True)
@@ -826,6 +840,15 @@ def main(argv=None):
         help="nn and few: time each call after an untimed call of the same method",
     )
     parser.add_argument(
+        "--wait-for-cores",
+        dest="wait",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="threads: before each dataset, wait up to SECONDS until the CPUs "
+        "act as two cores (host_cores.py's probe)",
+    )
+    parser.add_argument(
         "--alone",
         action="store_true",
         help="threads: n_jobs=1 and 2 of one method in turn, apart from the others",
@@ -852,7 +875,7 @@ def main(argv=None):
         matrix_table(args.matrix_datasets, args.repeats)
         print()
     if "threads" in sections:
-        threads_table(args.matrix_datasets, args.repeats, args.alone)
+        threads_table(args.matrix_datasets, args.repeats, args.alone, args.wait)
         print()
     if "peers" not in sections:
         return 0

@@ -20,17 +20,19 @@ alone and then as two copies at once (one per CPU, on sksew's kept threads,
 
 It prints, for each loop, the smallest and the median time alone, the
 median time of the pair, and each thread's slow-down when both run: the
-pair's median over the smallest time alone, that of a thread with a whole
-core to itself. It is about 1 for both loops on two idle cores; about 1 for
-the chain and near 2 for the DTW-like loop on SMT siblings. (A loop alone
-also runs slower while the core's other hyperthread is busy with someone
-else's work, which is why the smallest time is the reference: on one host,
-the DTW-like loop took 4.8 or 9 ms alone, minutes apart, and 9.3-9.6 ms two
-at once.) Run by hand::
+pair's median over the smallest time alone (in this process), that of a
+thread with a whole core to itself. It is about 1 for both loops on two idle
+cores; about 1 for the chain and near 2 for the DTW-like loop on SMT
+siblings. (A loop alone also runs slower while the core's other hyperthread
+is busy with someone else's work, which is why the smallest time is the
+reference: on one host, the DTW-like loop took 6 or 10-12 ms alone, minutes
+apart, and 12-13 ms two at once.) Run by hand::
 
     python benchmarks/host_cores.py --rounds 100
 
-``bench_dtw.py --section threads`` prints the same probe above its table.
+``bench_dtw.py --section threads`` prints the same probe above its table and
+below it, and the DTW-like loop's slow-down before and after each row;
+``--wait-for-cores`` makes each row wait until the probe reads two cores.
 """
 
 import argparse
@@ -74,6 +76,10 @@ LOOPS = {
     "register chain": (_register_chain, 2_000_000),
     "DTW-like loop": (_dtw_like, 2_000_000),
 }
+# Each loop's smallest time alone in this process: a probe whose calls alone
+# all fell while the core's other hyperthread was busy would otherwise take
+# half a core for a whole one.
+_FASTEST = {}
 
 
 def probe(rounds=60):
@@ -87,9 +93,10 @@ def probe(rounds=60):
     Returns
     -------
     times : dict
-        Loop name to ``(fastest, alone, pair, slow-down)``: the smallest and
-        the median wall time alone and the median two at once, in seconds,
-        and ``pair / fastest``.
+        Loop name to ``(fastest, alone, pair, slow-down)``: the smallest
+        wall time alone (of this probe and the earlier ones in this process),
+        the median alone and the median two at once, in seconds, and
+        ``pair / fastest``.
     """
     # Each thread its own values, in its own allocation.
     values = [np.random.default_rng(seed).random(256) for seed in range(2)]
@@ -105,9 +112,29 @@ def probe(rounds=60):
             t0 = time.perf_counter()
             run_blocks(lambda k: loop(values[k], n_steps), [(0,), (1,)], 2)
             pair.append(time.perf_counter() - t0)
+        fastest = _FASTEST[name] = min(min(alone), _FASTEST.get(name, np.inf))
         p = statistics.median(pair)
-        out[name] = (min(alone), statistics.median(alone), p, p / min(alone))
+        out[name] = (fastest, statistics.median(alone), p, p / fastest)
     return out
+
+
+# The DTW-like loop's slow-down below which the two CPUs count as two cores.
+TWO_CORES = 1.2
+
+
+def wait_for_cores(limit, rounds=20, pause=10.0):
+    """Probe until the two CPUs act as two cores, for at most ``limit`` seconds.
+
+    Returns ``(slow-down, seconds waited)``: the DTW-like loop's last
+    slow-down (below :data:`TWO_CORES` unless the time ran out).
+    """
+    start = time.perf_counter()
+    while True:
+        slow_down = probe(rounds)["DTW-like loop"][3]
+        waited = time.perf_counter() - start
+        if slow_down < TWO_CORES or waited + pause > limit:
+            return slow_down, waited
+        time.sleep(pause)
 
 
 def verdict(times):
@@ -116,7 +143,7 @@ def verdict(times):
     busy = times["DTW-like loop"][3]
     if chain > 1.3:
         return "the two CPUs do not run at once (one CPU shared in time, or loaded)"
-    if busy < 1.2:
+    if busy < TWO_CORES:
         return "two cores: the DTW-like loop runs as fast on both CPUs at once"
     if busy > 1.5:
         return (
