@@ -455,7 +455,7 @@ def _check_trials(
     form = TrialForm(
         kind,
         X.shape[1] if kind == "padded" else None,
-        fs=None if source is None else source.fs,
+        fs=carried_rate(source),
         source=source if kind in ("list", "list1d") else None,
     )
 
